@@ -1,0 +1,26 @@
+# Conda environment for twolink-edu: the same dependencies as pyproject.toml
+# (project dependencies plus the torch, grading and dev extras; tests/test_project.py
+# checks the two lists agree).
+#   conda env create -f environment.yml && conda activate twolink-edu
+name: twolink-edu
+channels:
+  - conda-forge
+dependencies:
+  - python=3.11
+  - pip
+  - numpy>=1.26
+  - matplotlib>=3.8
+  - pymunk>=7.0
+  - gymnasium>=1.1
+  - ipywidgets>=8.0
+  - jupyterlab>=4.0
+  - tqdm>=4.66
+  - pytorch>=2.2
+  - pytest>=8.0
+  - pytest-timeout>=2.3
+  - nbval>=0.11
+  - nbformat>=5.9
+  - ruff>=0.6
+  - pip:
+      - otter-grader>=6.0
+      - --no-deps -e .

@@ -1,0 +1,159 @@
+"""The reaching task: target, state (7 values), reward (Eqs. 14-16) and episode rules.
+
+One implementation of the rules, on arrays of any number of arms, shared by the
+kinematic arm (:mod:`twolink_edu.envs.kinematic`), its vectorised form and the physics
+arm.  What differs between those is only how a joint command moves the arm.
+
+The paper's Eqs. 14-15 and its termination rule are garbled; SPEC §2 gives the
+corrected rules used here:
+
+* ``r1 = -d / 200``, ``d`` the Euclidean distance from tip to target centre (Eq. 14);
+* ``+1`` for each step the tip is inside the target, ``+10`` once when the hold
+  completes (Eq. 15); ``R`` is their sum (Eq. 16);
+* success = ``HOLD_STEPS`` (50) consecutive steps inside; the episode then terminates;
+  it is truncated after ``MAX_EPISODE_STEPS`` (300) steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from twolink_edu import config
+from twolink_edu.kinematics import wrap_angle
+
+OBS_SIZE = 7
+ACT_SIZE = 2
+RESET_OPTIONS = ("target", "q")
+
+
+@dataclass(frozen=True)
+class ReachTask:
+    """Parameters of the reaching task (defaults: ``twolink_edu.config``, with sources)."""
+
+    l1: float = config.LINK_LENGTHS[0]
+    l2: float = config.LINK_LENGTHS[1]
+    delta_q: float = config.DELTA_Q
+    target_size: float = config.TARGET_SIZE
+    target_range: float = config.TARGET_RANGE
+    reach_scale: float = config.REACH_SCALE
+    inside_reward: float = config.INSIDE_REWARD
+    success_reward: float = config.SUCCESS_REWARD
+    hold_steps: int = config.HOLD_STEPS
+    max_episode_steps: int = config.MAX_EPISODE_STEPS
+
+    def __post_init__(self) -> None:
+        for name in ("l1", "l2", "delta_q", "target_size", "target_range", "reach_scale"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"ReachTask.{name} must be a positive finite number, got {value!r}")
+        for name in ("hold_steps", "max_episode_steps"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, np.integer)) and value >= 1):
+                raise ValueError(f"ReachTask.{name} must be a whole number >= 1, got {value!r}")
+
+    @property
+    def reach(self) -> float:
+        """Largest distance of the tip from the base, ``l1 + l2``."""
+        return self.l1 + self.l2
+
+    # --- checking inputs -----------------------------------------------------------
+    def check_target(self, g: Any) -> np.ndarray:
+        """A target centre as a float array of shape (2,), or a clear error if it cannot be reached."""
+        g = np.asarray(g, dtype=float)
+        if g.shape != (2,) or not np.all(np.isfinite(g)):
+            raise ValueError(f"a target must be two finite numbers (x, y), got {g!r}")
+        r = float(np.hypot(*g))
+        if not abs(self.l1 - self.l2) <= r <= self.reach:
+            raise ValueError(
+                f"target {g.tolist()} is at distance {r:.1f} from the base; the tip reaches "
+                f"{abs(self.l1 - self.l2):g} to {self.reach:g}: choose a target within that ring"
+            )
+        return g
+
+    def check_action(self, a: Any, n: int | None = None) -> np.ndarray:
+        """Validate and clip actions: shape ``(2,)`` (or ``(n, 2)``), finite; clipped to [-1, 1]."""
+        try:
+            a = np.asarray(a, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"an action must be numbers, got {a!r}") from err
+        shape = (ACT_SIZE,) if n is None else (n, ACT_SIZE)
+        if a.shape != shape:
+            raise ValueError(
+                f"action has shape {a.shape}, expected {shape}: one rate in [-1, 1] per joint"
+                + ("" if n is None else " for each arm")
+            )
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action holds NaN or inf: {a.tolist()}; a policy produced a non-finite value")
+        return np.clip(a, -1.0, 1.0)
+
+    # --- an episode's start ---------------------------------------------------------
+    def draw_start(
+        self, rng: np.random.Generator, fixed_target: np.ndarray | None, options: dict | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Target centre ``g`` and start angles ``q`` of a new episode.
+
+        ``g`` is uniform in ``[-target_range, target_range]^2`` (drawn first) unless a
+        fixed target is given; ``q`` is uniform in ``[-pi, pi)^2``.  ``options`` may set
+        ``"target"`` and/or ``"q"`` for this episode (the random draws still happen, so
+        the generator advances the same way).
+        """
+        options = dict(options or {})
+        unknown = set(options) - set(RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; known: {list(RESET_OPTIONS)}")
+        if fixed_target is None:
+            g = rng.uniform(-self.target_range, self.target_range, size=2)
+        else:
+            g = np.array(fixed_target, dtype=float)
+        q = rng.uniform(-np.pi, np.pi, size=2)
+        if options.get("target") is not None:
+            g = self.check_target(options["target"])
+        if options.get("q") is not None:
+            q = np.asarray(options["q"], dtype=float)
+            if q.shape != (2,) or not np.all(np.isfinite(q)):
+                raise ValueError(f"options['q'] must be two finite joint angles, got {options['q']!r}")
+            q = wrap_angle(q)
+        return g, q
+
+    # --- what the agent sees and gets ---------------------------------------------------
+    def is_inside(self, p_tip: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """The tip is inside the square target: ``|x2 - gx| <= 10`` and ``|y2 - gy| <= 10``."""
+        return np.all(np.abs(p_tip - g) <= self.target_size / 2.0, axis=-1)
+
+    def observe(self, p_elbow: np.ndarray, p_tip: np.ndarray, g: np.ndarray, inside: np.ndarray) -> np.ndarray:
+        """The 7-value state (paper §5.3 (2)), as the lineage defines its components.
+
+        ``[(p_elbow - g)/200, (p_tip - g)/200, (0 - g)/200, inside]``, float32, shape (..., 7).
+        """
+        s = self.reach_scale
+        return np.concatenate(
+            [(p_elbow - g) / s, (p_tip - g) / s, -g / s, np.asarray(inside, dtype=float)[..., None]],
+            axis=-1,
+        ).astype(np.float32)
+
+    def reward(self, d: np.ndarray, inside: np.ndarray, success: np.ndarray) -> np.ndarray:
+        """``R = r1 + r2`` (Eq. 16) with ``r1 = -d/200`` (Eq. 14) and the corrected Eq. 15."""
+        r1 = -d / self.reach_scale  # Eq. 14 (corrected: Euclidean distance, scaled by the reach)
+        r2 = self.inside_reward * inside + self.success_reward * success  # Eq. 15 (corrected, SPEC §2)
+        return r1 + r2  # Eq. 16
+
+    def outcome(
+        self, p_elbow: np.ndarray, p_tip: np.ndarray, g: np.ndarray, hold: np.ndarray, t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """Everything that follows from the arm's pose after the move of step ``t`` (1-based).
+
+        Returns ``(obs, reward, terminated, truncated, hold, info)``, each over the arms;
+        ``hold`` is the updated count of consecutive steps inside (reset when the tip leaves).
+        """
+        d = np.hypot(p_tip[..., 0] - g[..., 0], p_tip[..., 1] - g[..., 1])
+        inside = self.is_inside(p_tip, g)
+        hold = np.where(inside, hold + 1, 0)
+        success = hold >= self.hold_steps
+        reward = self.reward(d, inside, success)
+        truncated = (t >= self.max_episode_steps) & ~success
+        obs = self.observe(p_elbow, p_tip, g, inside)
+        info = {"distance": d, "inside": inside, "hold": hold, "is_success": success}
+        return obs, reward, success, truncated, hold, info

@@ -1,0 +1,148 @@
+"""The paper's figures and Table 1, drawn in code (one function each), and saving them.
+
+The book's chapters call these functions; ``twolink-edu reproduce`` calls them too and
+writes PNG and PDF files.  Every function returns a new :class:`matplotlib.figure.Figure`
+(no pyplot state), which a notebook displays as is.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from twolink_edu.control import IKController
+from twolink_edu.drawing import draw_arm, draw_scene
+from twolink_edu.envs.kinematic import ReachEnv
+from twolink_edu.envs.task import ReachTask
+from twolink_edu.evaluation import rollout
+from twolink_edu.kinematics import TABLE_1_PAPER, TABLE_1_PLANAR, dh_chain, forward_kinematics
+
+
+def _figure(figsize: tuple[float, float]) -> Figure:
+    fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _fmt_angle(alpha: float) -> str:
+    return "π/2" if np.isclose(alpha, np.pi / 2) else f"{alpha:g}"
+
+
+def table_1() -> Figure:
+    """Table 1 (DH parameters) as printed, beside the corrected planar table."""
+    fig = _figure((7.5, 2.0))
+    for ax, table, title in (
+        (fig.add_subplot(1, 2, 1), TABLE_1_PAPER, "Table 1 as printed (spatial arm)"),
+        (fig.add_subplot(1, 2, 2), TABLE_1_PLANAR, "corrected: the planar arm simulated"),
+    ):
+        ax.set_axis_off()
+        rows = [["θ", "θ₁", "θ₂"], ["d", *(f"{r.d:g}" for r in table)], ["a", *(f"{r.a:g}" for r in table)]]
+        rows.append(["α", *(_fmt_angle(r.alpha) for r in table)])
+        t = ax.table(cellText=rows, colLabels=["parameter", "link 1", "link 2"], loc="center", cellLoc="center")
+        t.scale(1, 1.4)
+        ax.set_title(title, fontsize=10)
+    return fig
+
+
+def figure_4(q: tuple[float, float] = (0.5, 1.1)) -> Figure:
+    """Fig. 4: the two-link manipulator model, with its joint angles and link lengths."""
+    task = ReachTask()
+    fig = _figure((5.0, 4.6))
+    ax = fig.add_subplot()
+    frames = dh_chain(np.asarray(q), TABLE_1_PLANAR)
+    p = [f[:2, 3] for f in frames]
+    draw_arm(ax, q, task)
+    for k, frame in enumerate(frames):  # each DH frame's x (red) and y (green) axis
+        o = frame[:2, 3]
+        for axis, color in ((0, "tab:red"), (1, "tab:green")):
+            ax.annotate("", o + 35 * frame[:2, axis], o, arrowprops=dict(arrowstyle="->", color=color, lw=1.2))
+        ax.text(*(o + np.array([6, -16])), f"$O_{k}$", fontsize=10)
+    ax.plot([0, 60], [0, 0], ls=":", color="grey")
+    u1 = p[1] - p[0]
+    ax.plot(*np.transpose([p[1], p[1] + 0.6 * u1]), ls=":", color="grey")
+    for centre, start, sweep, name in (
+        (p[0], 0.0, q[0], "$q_1$"),
+        (p[1], q[0], q[1], "$q_2$"),
+    ):
+        t = np.linspace(start, start + sweep, 30)
+        r = 28
+        ax.plot(centre[0] + r * np.cos(t), centre[1] + r * np.sin(t), color="black", lw=1)
+        mid = start + sweep / 2
+        ax.text(centre[0] + 1.35 * r * np.cos(mid), centre[1] + 1.35 * r * np.sin(mid), name, fontsize=12)
+    for a, b, name in ((p[0], p[1], "$l_1 = 100$"), (p[1], p[2], "$l_2 = 100$")):
+        m, d = (a + b) / 2, b - a
+        n = np.array([-d[1], d[0]]) / np.hypot(*d)
+        ax.text(*(m + 14 * n), name, ha="center", va="center", fontsize=10)
+    ax.set_xlim(-60, 160)
+    ax.set_ylim(-40, 200)
+    ax.set_aspect("equal")
+    ax.set_title("Fig. 4: two-link arm, standard DH frames (α₁ = α₂ = 0)")
+    return fig
+
+
+def alpha_erratum_3d(q: tuple[float, float] = (0.5, 1.1)) -> Figure:
+    """Why Table 1's α₁ = π/2 is an erratum: the same joint angles on both tables, in 3-D."""
+    fig = _figure((6.0, 5.0))
+    ax = fig.add_subplot(projection="3d")
+    for table, color, name in ((TABLE_1_PLANAR, "tab:blue", "α₁ = 0 (planar)"), (TABLE_1_PAPER, "tab:red", "α₁ = π/2")):
+        pts = np.array([f[:3, 3] for f in dh_chain(np.asarray(q), table)])
+        ax.plot(*pts.T, "-o", color=color, lw=3, label=name)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    ax.set_xlim(-200, 200)
+    ax.set_ylim(-200, 200)
+    ax.set_zlim(-200, 200)
+    ax.legend()
+    ax.set_title(f"q = ({q[0]}, {q[1]}): with α₁ = π/2 the tip leaves the plane")
+    return fig
+
+
+def figure_5(seed: int = 3) -> Figure:
+    """Fig. 5: the simulation environment -- an episode of the IK controller, start to success."""
+    env = ReachEnv()
+    episode = rollout(env, IKController(env.task), seed=seed)
+    fig = _figure((10.0, 3.6))
+    shown = [0, min(8, episode.length), episode.length]
+    for k, step in enumerate(shown):
+        ax = fig.add_subplot(1, len(shown), k + 1)
+        draw_scene(ax, episode.q[step], episode.target[step], env.task, title=f"step {step}")
+        if k == 0:
+            p_tips = forward_kinematics(episode.q, env.task.l1, env.task.l2)[1]
+            ax.plot(*p_tips.T, color="crimson", lw=0.8, alpha=0.6)
+    fig.suptitle(f"Fig. 5: the environment (IK controller, seed {seed}, return {episode.ret:.1f})")
+    return fig
+
+
+FIGURES: dict[str, Callable[[], Figure]] = {
+    "table1": table_1,
+    "fig4": figure_4,
+    "fig4_alpha3d": alpha_erratum_3d,
+    "fig5": figure_5,
+}
+"""Everything ``twolink-edu reproduce`` can draw, by name (Figs. 6 and 7 come with the experiments)."""
+
+
+def save_figure(fig: Figure, name: str, out_dir: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
+    """Write ``fig`` as ``out_dir/name.<fmt>`` for each format, atomically (temp file, then rename)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for fmt in formats:
+        final = out_dir / f"{name}.{fmt}"
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=f".{fmt}", dir=out_dir)
+        os.close(fd)
+        try:
+            fig.savefig(tmp, format=fmt, dpi=150)
+            os.replace(tmp, final)
+        finally:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+        written.append(final)
+    return written
