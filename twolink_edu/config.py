@@ -16,7 +16,6 @@ notebook finish in seconds.  Notebooks read :data:`QUICK` and write, e.g.,
 
 from __future__ import annotations
 
-import math
 import os
 
 
@@ -55,5 +54,3 @@ EVAL_SEED: int = 10_000  # ours: evaluation seeds 10000, 10001, ... never used f
 
 # --- the traditional controller (SPEC §5) -------------------------------------------
 IK_GAIN: float = 1.0  # ours: a = clip(K * (q* - q) / DELTA_Q); K = 1 moves at full speed until within one step
-
-TWO_PI: float = 2.0 * math.pi

@@ -87,20 +87,27 @@ def figure_4(q: tuple[float, float] = (0.5, 1.1)) -> Figure:
 
 
 def alpha_erratum_3d(q: tuple[float, float] = (0.5, 1.1)) -> Figure:
-    """Why Table 1's α₁ = π/2 is an erratum: the same joint angles on both tables, in 3-D."""
+    """Why Table 1's α₁ = π/2 is an erratum: the same joint angles on both tables, in 3-D.
+
+    Beside the two arms, the dashed curves are the tip's path as q₂ turns a full circle:
+    in the plane z = 0 for the planar table, in a vertical plane for the printed one.
+    """
     fig = _figure((6.0, 5.0))
     ax = fig.add_subplot(projection="3d")
+    sweep = np.linspace(-np.pi, np.pi, 121)
     for table, color, name in ((TABLE_1_PLANAR, "tab:blue", "α₁ = 0 (planar)"), (TABLE_1_PAPER, "tab:red", "α₁ = π/2")):
         pts = np.array([f[:3, 3] for f in dh_chain(np.asarray(q), table)])
         ax.plot(*pts.T, "-o", color=color, lw=3, label=name)
+        tips = np.array([dh_chain(np.array([q[0], q2]), table)[-1][:3, 3] for q2 in sweep])
+        ax.plot(*tips.T, ls="--", lw=1, color=color)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
-    ax.set_xlim(-200, 200)
-    ax.set_ylim(-200, 200)
-    ax.set_zlim(-200, 200)
-    ax.legend()
-    ax.set_title(f"q = ({q[0]}, {q[1]}): with α₁ = π/2 the tip leaves the plane")
+    for set_lim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
+        set_lim(-200, 200)
+    ax.view_init(elev=25, azim=-60)
+    ax.legend(loc="upper left")
+    ax.set_title(f"q = ({q[0]}, {q[1]}): with α₁ = π/2 the tip leaves the plane z = 0")
     return fig
 
 

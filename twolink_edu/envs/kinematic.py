@@ -221,7 +221,7 @@ class ReachVectorEnv(VectorEnv):
         a = self.task.check_action(actions, self.num_envs)
         obs, reward, terminated, truncated, info = self.arms.step(a)
         done = terminated | truncated
-        info = _with_masks(info)
+        info = _with_masks({k: v.copy() for k, v in info.items()})  # own arrays: resets below must not touch results
         if np.any(done):
             info["final_obs"] = obs.copy()
             info["_final_obs"] = done.copy()

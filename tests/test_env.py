@@ -1,0 +1,182 @@
+"""The kinematic reaching environment (SPEC §3): API, state, reward and episode rules, bad input."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import twolink_edu  # noqa: F401  (registers the environments)
+from twolink_edu.envs.kinematic import ReachEnv
+from twolink_edu.envs.task import ReachTask
+from twolink_edu.kinematics import forward_kinematics, inverse_kinematics
+
+G = np.array([100.0, 50.0])
+
+
+def start_at(env, target=G, q_offset=(0.0, 0.0)):
+    """Reset with the tip exactly on ``target`` (or offset in joint space from there)."""
+    q_star = inverse_kinematics(np.asarray(target))[0]
+    return env.reset(seed=0, options={"target": target, "q": q_star + np.asarray(q_offset)})
+
+
+def test_check_env_passes():
+    check_env(gym.make("twolink_edu/Reach-v0", render_mode="rgb_array").unwrapped, skip_render_check=False)
+
+
+def test_registered_with_gym_make():
+    env = gym.make("twolink_edu/Reach-v0")
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (7,) and obs.dtype == np.float32
+    assert {"distance", "inside", "hold", "is_success", "q", "target"} <= set(info)
+    assert env.spec.max_episode_steps is None  # the env truncates at 300 itself (no TimeLimit wrapper)
+
+
+def test_state_components_follow_the_lineage_definition():
+    env = ReachEnv()
+    obs, info = env.reset(seed=4, options={"q": (0.3, -0.8)})
+    g = info["target"]
+    p_elbow, p_tip = forward_kinematics(np.array([0.3, -0.8]))
+    expected = [*(p_elbow - g) / 200, *(p_tip - g) / 200, *(-g) / 200, 0.0]
+    np.testing.assert_allclose(obs, expected, rtol=1e-6, atol=1e-7)
+    assert info["distance"] == pytest.approx(np.hypot(*(p_tip - g)))
+
+
+def test_action_moves_each_joint_by_a_times_delta():
+    env = ReachEnv()
+    env.reset(seed=0, options={"q": (0.0, 0.0)})
+    _, _, _, _, info = env.step(np.array([1.0, -0.5]))
+    np.testing.assert_allclose(info["q"], [0.1, -0.05])
+    _, _, _, _, info = env.step(np.array([7.0, -3.0]))  # finite out-of-range values are clipped
+    np.testing.assert_allclose(info["q"], [0.2, -0.15])
+
+
+def test_approach_reward_is_minus_distance_over_200():
+    env = ReachEnv()
+    start_at(env, q_offset=(0.6, 0.0))
+    _, r0, *_ , info0 = env.step(np.zeros(2))
+    assert not info0["inside"]
+    assert r0 == pytest.approx(-info0["distance"] / 200)  # Eq. 14 alone outside the target
+    _, r1, *_, info1 = env.step(np.array([-1.0, 0.0]))  # turn towards the target
+    assert info1["distance"] < info0["distance"] and r1 > r0
+
+
+def test_enter_gives_plus_one_and_counts_the_hold():
+    env = ReachEnv()
+    start_at(env, q_offset=(0.1, 0.0))
+    obs, r, terminated, truncated, info = env.step(np.array([-1.0, 0.0]))  # lands exactly on the target
+    assert info["inside"] and obs[6] == 1.0  # the flag describes the pose after this step's move
+    assert info["hold"] == 1
+    assert r == pytest.approx(1.0 - info["distance"] / 200)
+    assert not terminated and not truncated
+
+
+def test_leaving_resets_the_hold_counter():
+    env = ReachEnv()
+    start_at(env)
+    for k in range(1, 6):
+        *_, info = env.step(np.zeros(2))
+        assert info["hold"] == k
+    obs, r, *_, info = env.step(np.array([1.0, 1.0]))  # both joints +0.1 rad: the tip leaves the square
+    assert not info["inside"] and info["hold"] == 0 and obs[6] == 0.0
+    assert r == pytest.approx(-info["distance"] / 200)
+    *_, info = env.step(np.array([-1.0, -1.0]))
+    assert info["inside"] and info["hold"] == 1
+
+
+def test_success_at_exactly_50_inside_steps_with_plus_10():
+    env = ReachEnv()
+    start_at(env)
+    rewards = []
+    for k in range(1, 51):
+        _, r, terminated, truncated, info = env.step(np.zeros(2))
+        rewards.append(r)
+        assert info["hold"] == k
+        assert terminated == (k == 50) and not truncated
+        assert info["is_success"] == (k == 50)
+    assert rewards[-1] == pytest.approx(rewards[-2] + 10.0)
+    assert sum(rewards) == pytest.approx(50 * 1.0 + 10.0)  # the tip sits on the centre: d = 0
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2))
+
+
+def test_truncation_at_300_steps_without_success():
+    env = ReachEnv(target_mode="fixed")
+    obs, info = env.reset(seed=0, options={"q": inverse_kinematics(info_target := np.array([100.0, 100.0]))[0] + 1.0})
+    assert np.array_equal(info["target"], info_target)
+    for t in range(1, 301):
+        _, _, terminated, truncated, info = env.step(np.zeros(2))
+        assert not terminated
+        assert truncated == (t == 300)
+    assert not info["is_success"]
+
+
+def test_random_targets_are_redrawn_and_fixed_ones_kept():
+    env = ReachEnv()
+    targets = {tuple(env.reset(seed=s)[1]["target"]) for s in range(5)}
+    assert len(targets) == 5
+    assert all(max(abs(x), abs(y)) <= 100 for x, y in targets)
+    fixed = ReachEnv(target_mode="fixed", target=(-50.0, 20.0))
+    assert {tuple(fixed.reset(seed=s)[1]["target"]) for s in range(5)} == {(-50.0, 20.0)}
+
+
+def test_seeding_is_deterministic():
+    def run(seed):
+        env = ReachEnv()
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(0)
+        out = [obs]
+        for _ in range(20):
+            out.append(env.step(rng.uniform(-1, 1, size=2))[0])
+        return np.array(out)
+
+    assert np.array_equal(run(7), run(7))
+    assert not np.array_equal(run(7), run(8))
+
+
+@pytest.mark.parametrize(
+    "action,match",
+    [
+        (np.array([np.nan, 0.0]), "NaN or inf"),
+        (np.array([np.inf, 0.0]), "NaN or inf"),
+        (np.zeros(3), r"shape \(3,\), expected \(2,\)"),
+        (np.zeros((1, 2)), r"shape \(1, 2\)"),
+        ("left", "must be numbers"),
+    ],
+)
+def test_bad_actions_raise_a_clear_error_and_leave_the_state_alone(action, match):
+    env = ReachEnv()
+    env.reset(seed=0)
+    q = env.q
+    with pytest.raises(ValueError, match=match):
+        env.step(action)
+    assert np.array_equal(env.q, q)
+    env.step(np.zeros(2))  # the episode goes on
+
+
+def test_bad_construction_and_reset_options():
+    with pytest.raises(ValueError, match="target_mode"):
+        ReachEnv(target_mode="moving")
+    with pytest.raises(ValueError, match="target_mode='fixed'"):
+        ReachEnv(target=(1.0, 1.0))
+    with pytest.raises(ValueError, match="out of reach|distance"):
+        ReachEnv(target_mode="fixed", target=(300.0, 0.0))
+    with pytest.raises(ValueError, match="render_mode"):
+        ReachEnv(render_mode="human")
+    with pytest.raises(ValueError, match="positive"):
+        ReachTask(delta_q=-0.1)
+    env = ReachEnv()
+    with pytest.raises(ValueError, match="unknown reset options"):
+        env.reset(options={"goal": (1, 1)})
+    with pytest.raises(ValueError, match="q"):
+        env.reset(options={"q": (np.nan, 0.0)})
+    with pytest.raises(RuntimeError, match="reset"):
+        ReachEnv().step(np.zeros(2))
+
+
+def test_render_gives_an_rgb_frame():
+    env = ReachEnv(render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
+    assert frame.std() > 0
+    assert ReachEnv().render() is None

@@ -1,0 +1,62 @@
+"""The repository itself: committed notebooks are clean, and pip and conda install the same things."""
+
+import json
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = sorted(p for d in ("book", "exercises", "solutions") for p in (ROOT / d).glob("**/*.ipynb"))
+
+
+def test_there_are_notebooks():
+    assert len(list((ROOT / "book").glob("*.ipynb"))) >= 3
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_notebook_is_committed_clean(path):
+    nb = json.loads(path.read_text())
+    assert nb["metadata"]["kernelspec"]["name"] == "python3"
+    for k, cell in enumerate(nb["cells"]):
+        if cell["cell_type"] == "code":
+            assert cell["outputs"] == [], f"{path.name} cell {k} holds outputs: clear them before committing"
+            assert cell["execution_count"] is None, f"{path.name} cell {k} has an execution count"
+
+
+def _requirement(text: str) -> tuple[str, str]:
+    """``(name, version spec)`` of a requirement, the name normalised as PyPI does."""
+    m = re.match(r"^([A-Za-z0-9_.\-]+)\s*(.*)$", text.strip())
+    return m.group(1).lower().replace("_", "-"), m.group(2).replace(" ", "")
+
+
+CONDA_ALIASES = {"pytorch": "torch"}  # conda-forge package name -> PyPI name
+CONDA_ONLY = {"python", "pip"}
+
+
+def _environment_yml_requirements() -> set[tuple[str, str]]:
+    found, in_deps = set(), False
+    for line in (ROOT / "environment.yml").read_text().splitlines():
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        if not line.startswith(" "):
+            in_deps = line.startswith("dependencies:")
+            continue
+        item = line.strip().removeprefix("- ").strip()
+        if in_deps and item != "pip:" and not item.startswith("-"):  # "--no-deps -e ." installs the project
+            name, spec = _requirement(item.replace("=", "==", 1) if re.match(r"^[\w.-]+=[\d]", item) else item)
+            if name not in CONDA_ONLY:
+                found.add((CONDA_ALIASES.get(name, name), spec))
+    return found
+
+
+def test_pyproject_and_environment_yml_list_the_same_dependencies():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    pip_reqs = {_requirement(r) for r in project["dependencies"]}
+    for extra in project["optional-dependencies"].values():
+        pip_reqs |= {_requirement(r) for r in extra}
+    conda_reqs = _environment_yml_requirements()
+    assert pip_reqs == conda_reqs, (
+        f"only in pyproject.toml: {sorted(pip_reqs - conda_reqs)}; only in environment.yml: {sorted(conda_reqs - pip_reqs)}"
+    )

@@ -1,0 +1,78 @@
+"""The vectorised arm equals N scalar arms with the same seeds, number for number."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+import twolink_edu  # noqa: F401
+from twolink_edu.control import IKController
+from twolink_edu.envs.kinematic import ReachEnv, ReachVectorEnv
+
+N = 6
+
+
+def scalar_reference(n, **kwargs):
+    return SyncVectorEnv([lambda: ReachEnv(**kwargs) for _ in range(n)], autoreset_mode=AutoresetMode.SAME_STEP)
+
+
+@pytest.mark.parametrize("target_mode", ["random", "fixed"])
+def test_vector_env_matches_scalar_envs_through_autoresets(target_mode):
+    vec, ref = ReachVectorEnv(N, target_mode=target_mode), scalar_reference(N, target_mode=target_mode)
+    obs_v, info_v = vec.reset(seed=3)
+    obs_r, info_r = ref.reset(seed=3)
+    assert np.array_equal(obs_v, obs_r)
+    policy = IKController()  # reaches and holds, so episodes end by success and autoreset
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(400):
+        a = np.clip(policy(obs_v) + rng.normal(0, 0.3, size=(N, 2)), -1, 1).astype(np.float32)
+        out_v, out_r = vec.step(a), ref.step(a)
+        for x, y in zip(out_v[:4], out_r[:4], strict=True):
+            assert np.array_equal(x, y)
+        info_v, info_r = out_v[4], out_r[4]
+        for key in ("distance", "inside", "hold", "is_success", "q", "target"):
+            assert np.array_equal(info_v[key], info_r[key]), key
+        if "final_obs" in info_r:
+            ends += int(info_r["_final_obs"].sum())
+            done = info_r["_final_obs"]
+            assert np.array_equal(info_v["_final_obs"], done)
+            assert np.array_equal(info_v["final_obs"][done], np.stack(info_r["final_obs"][done]))
+            assert np.array_equal(info_v["final_info"]["is_success"][done], info_r["final_info"]["is_success"][done])
+        obs_v = out_v[0]
+    assert ends >= N  # every arm went through at least one autoreset
+
+
+def test_vector_env_via_gym_make_vec_and_spaces():
+    vec = gym.make_vec("twolink_edu/Reach-v0", num_envs=4, vectorization_mode="vector_entry_point")
+    obs, _ = vec.reset(seed=0)
+    assert obs.shape == (4, 7) and obs in vec.observation_space
+    assert vec.action_space.shape == (4, 2)
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+
+
+def test_reset_mask_resets_only_the_masked_arms():
+    vec = ReachVectorEnv(3)
+    obs, _ = vec.reset(seed=0)
+    vec.step(np.ones((3, 2)))
+    moved, _, _, _, _ = vec.step(np.ones((3, 2)))
+    obs2, _ = vec.reset(options={"reset_mask": np.array([True, False, False])})
+    assert np.array_equal(obs2[1:], moved[1:])
+    assert not np.array_equal(obs2[0], moved[0])
+
+
+def test_vector_env_bad_input():
+    vec = ReachVectorEnv(3)
+    with pytest.raises(RuntimeError, match="reset"):
+        vec.step(np.zeros((3, 2)))
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match="for each arm"):
+        vec.step(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="NaN"):
+        vec.step(np.full((3, 2), np.nan))
+    with pytest.raises(ValueError, match="one seed per arm"):
+        vec.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match="reset_mask"):
+        vec.reset(options={"reset_mask": [1, 0, 1]})
+    with pytest.raises(ValueError, match="num_envs"):
+        ReachVectorEnv(0)
