@@ -1,4 +1,4 @@
-"""The traditional controller (SPEC §5) and the evaluation helper."""
+"""The traditional controller (chapter 02) and the evaluation helper."""
 
 import numpy as np
 import pytest
@@ -22,7 +22,7 @@ def test_decode_state_inverts_observe():
 def test_ik_controller_ceiling_on_the_evaluation_set():
     result = evaluate(IKController(), "twolink_edu/Reach-v0")
     assert result.success_rate >= 0.99
-    assert 45.0 < result.mean_return < 61.0  # SPEC §2: the best episode return is about 55-61
+    assert 45.0 < result.mean_return < 61.0  # the best episode return is about 55-61
     assert result.mean_steps_to_success >= 50
 
 

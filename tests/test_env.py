@@ -1,4 +1,4 @@
-"""The kinematic reaching environment (SPEC §3): API, state, reward and episode rules, bad input."""
+"""The kinematic reaching environment (chapter 02): API, state, reward and episode rules, bad input."""
 
 import gymnasium as gym
 import numpy as np
@@ -53,7 +53,7 @@ def test_action_moves_each_joint_by_a_times_delta():
 def test_approach_reward_is_minus_distance_over_200():
     env = ReachEnv()
     start_at(env, q_offset=(0.6, 0.0))
-    _, r0, *_ , info0 = env.step(np.zeros(2))
+    _, r0, *_, info0 = env.step(np.zeros(2))
     assert not info0["inside"]
     assert r0 == pytest.approx(-info0["distance"] / 200)  # Eq. 14 alone outside the target
     _, r1, *_, info1 = env.step(np.array([-1.0, 0.0]))  # turn towards the target

@@ -32,7 +32,9 @@ def trans(x, y, z):
     return T
 
 
-@pytest.mark.parametrize("theta,d,a,alpha", [(0.3, 0.0, 100.0, 0.0), (-2.0, 5.0, 40.0, np.pi / 2), (3.1, -1.0, 7.0, 1.0)])
+@pytest.mark.parametrize(
+    "theta,d,a,alpha", [(0.3, 0.0, 100.0, 0.0), (-2.0, 5.0, 40.0, np.pi / 2), (3.1, -1.0, 7.0, 1.0)]
+)
 def test_dh_transform_is_the_product_of_its_four_elementary_motions(theta, d, a, alpha):
     expected = rot_z(theta) @ trans(0, 0, d) @ trans(a, 0, 0) @ rot_x(alpha)
     np.testing.assert_allclose(dh_transform(theta, d, a, alpha), expected, atol=1e-12)

@@ -58,5 +58,6 @@ def test_pyproject_and_environment_yml_list_the_same_dependencies():
         pip_reqs |= {_requirement(r) for r in extra}
     conda_reqs = _environment_yml_requirements()
     assert pip_reqs == conda_reqs, (
-        f"only in pyproject.toml: {sorted(pip_reqs - conda_reqs)}; only in environment.yml: {sorted(conda_reqs - pip_reqs)}"
+        f"only in pyproject.toml: {sorted(pip_reqs - conda_reqs)}; "
+        f"only in environment.yml: {sorted(conda_reqs - pip_reqs)}"
     )

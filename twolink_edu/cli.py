@@ -42,7 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     rep = sub.add_parser("reproduce", help="draw the paper's figures into a folder (PNG and PDF)")
-    rep.add_argument("what", nargs="*", default=["all"], choices=["all", *FIGURES], help="figures to draw (default: all)")
+    rep.add_argument(
+        "what", nargs="*", default=["all"], choices=["all", *FIGURES], help="figures to draw (default: all)"
+    )
     rep.add_argument("--out", default="figures", help="output folder (default: figures/)")
     rep.add_argument("--quick", action="store_true", help="small budgets (as TWOLINK_EDU_QUICK=1)")
     rep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")

@@ -4,7 +4,7 @@ Each value carries a comment naming its source:
 
 * ``paper §6.2`` -- stated in the paper's experimental set-up;
 * ``lineage``   -- the public tutorial environment the paper's set-up comes from
-  (a pyglet two-link arm, ``arm_env.py``); see SPEC.md §1;
+  (a pyglet two-link arm, ``arm_env.py``); see the README, "Where the set-up comes from";
 * ``ours``      -- chosen by this project, with the reason.
 
 Quick mode
@@ -41,16 +41,16 @@ TARGET_SIZE: float = 20.0  # paper §6.2: "the side length of the target is 20"
 TARGET_RANGE: float = 100.0  # ours: target centre uniform in [-100, 100]^2, always inside the 200-reach disc
 FIXED_TARGET: tuple[float, float] = (100.0, 100.0)  # ours: default target of the "fixed" mode (reachable)
 
-# --- the reward and the episode (Eqs. 14-16, errata in SPEC §2) -------------------
+# --- the reward and the episode (Eqs. 14-16; errata in the README) -------------------
 REACH_SCALE: float = 200.0  # lineage: distances and coordinates are divided by the reach l1 + l2 = 200
 INSIDE_REWARD: float = 1.0  # lineage: +1 for every step the tip is inside the target
 SUCCESS_REWARD: float = 10.0  # paper Eq. 15: +10 once, when the hold completes
-HOLD_STEPS: int = 50  # paper §6.2 (as corrected, SPEC §2): 50 consecutive steps inside is a success
+HOLD_STEPS: int = 50  # paper §6.2 (as corrected, README errata): 50 consecutive steps inside is a success
 MAX_EPISODE_STEPS: int = 300  # paper §6.2: "the maximum number of steps per episode is set to 300"
 
 # --- evaluation ---------------------------------------------------------------------
 EVAL_EPISODES: int = 100  # ours: large enough that a success rate is known to about +-3 points
 EVAL_SEED: int = 10_000  # ours: evaluation seeds 10000, 10001, ... never used for training
 
-# --- the traditional controller (SPEC §5) -------------------------------------------
+# --- the traditional controller (chapter 02) -------------------------------------------
 IK_GAIN: float = 1.0  # ours: a = clip(K * (q* - q) / DELTA_Q); K = 1 moves at full speed until within one step

@@ -1,4 +1,4 @@
-"""Traditional control (SPEC §5): inverse kinematics plus a saturated joint-space P controller.
+"""Traditional control (chapter 02): inverse kinematics plus a saturated joint-space P controller.
 
 The paper says DDPG beats "traditional control" but shows no such controller; this is
 one.  It reads only the 7-value state, so it runs unchanged on every environment with

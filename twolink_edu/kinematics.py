@@ -11,7 +11,7 @@ Conventions (chapter 01)
 
 Table 1 of the paper gives ``alpha_1 = pi/2``; that turns the second joint axis
 perpendicular to the first and makes a spatial arm.  The planar arm the paper
-simulates needs ``alpha_1 = alpha_2 = 0`` (SPEC §2).  Both tables are here.
+simulates needs ``alpha_1 = alpha_2 = 0`` (README errata).  Both tables are here.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from twolink_edu.config import FIXED_TARGET
-from twolink_edu.envs.task import ACT_SIZE, OBS_SIZE, ReachTask
+from twolink_edu.envs.task import ACT_SIZE, ReachTask
 from twolink_edu.kinematics import forward_kinematics, wrap_angle
 
 TARGET_MODES = ("random", "fixed")
@@ -71,7 +71,12 @@ class KinematicArms:
         inside = self.task.is_inside(p_tip, self.g)
         obs = self.task.observe(p_elbow, p_tip, self.g, inside)
         distance = np.hypot(p_tip[:, 0] - self.g[:, 0], p_tip[:, 1] - self.g[:, 1])
-        info = {"distance": distance, "inside": inside, "hold": self.hold.copy(), "is_success": np.zeros(self.n, dtype=bool)}
+        info = {
+            "distance": distance,
+            "inside": inside,
+            "hold": self.hold.copy(),
+            "is_success": np.zeros(self.n, dtype=bool),
+        }
         return obs, self._with_pose(info)
 
     def step(self, a: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -4,7 +4,7 @@ One implementation of the rules, on arrays of any number of arms, shared by the
 kinematic arm (:mod:`twolink_edu.envs.kinematic`), its vectorised form and the physics
 arm.  What differs between those is only how a joint command moves the arm.
 
-The paper's Eqs. 14-15 and its termination rule are garbled; SPEC §2 gives the
+The paper's Eqs. 14-15 and its termination rule are garbled; the README's errata table gives the
 corrected rules used here:
 
 * ``r1 = -d / 200``, ``d`` the Euclidean distance from tip to target centre (Eq. 14);
@@ -137,7 +137,7 @@ class ReachTask:
     def reward(self, d: np.ndarray, inside: np.ndarray, success: np.ndarray) -> np.ndarray:
         """``R = r1 + r2`` (Eq. 16) with ``r1 = -d/200`` (Eq. 14) and the corrected Eq. 15."""
         r1 = -d / self.reach_scale  # Eq. 14 (corrected: Euclidean distance, scaled by the reach)
-        r2 = self.inside_reward * inside + self.success_reward * success  # Eq. 15 (corrected, SPEC §2)
+        r2 = self.inside_reward * inside + self.success_reward * success  # Eq. 15 (corrected, README errata)
         return r1 + r2  # Eq. 16
 
     def outcome(
