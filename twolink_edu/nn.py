@@ -1,0 +1,337 @@
+"""Neural networks from scratch (chapter 04): layers, an MLP, hand-written backpropagation.
+
+Design
+------
+* All parameters of a network live in **one flat array** ``net.theta``; every layer's
+  weights are *views* into it.  An optimiser step, the soft update of Eq. 6 and a
+  parameter perturbation (chapter 09) are then single vector operations on ``theta``.
+* ``forward(x)`` computes the output; ``forward(x, keep=True)`` also returns a *tape*, the
+  activations each layer needs for its backward pass.  ``backward(tape, dy)`` takes the
+  gradient of a scalar loss with respect to the output, ``dy = dL/dy``, and returns
+  ``(dL/dx, dL/dtheta)``, the latter flat like ``theta``.  Nothing is cached inside the
+  network, so two forward passes never overwrite each other's tape.
+* Batches are rows: ``x`` has shape ``(batch, n_in)``.
+* Random initialisation only from a ``numpy.random.Generator`` passed in.
+
+Layers
+------
+``Linear`` (``y = x W + b``), ``ReLU``, ``Tanh``, ``Softplus`` and ``LayerNorm`` (with
+learnable gain and bias).  ``MLP(sizes, ...)`` stacks them: each hidden layer is
+``Linear -> [LayerNorm] -> activation`` (the order of Plappert et al. 2018, chapter 09).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+ACTIVATIONS = ("relu", "tanh", "softplus")
+
+
+# --- layers ---------------------------------------------------------------------------
+class Layer:
+    """A differentiable function ``y = f(x; params)``.
+
+    ``shapes`` names the layer's parameters and their shapes; :class:`Network` places them
+    in its flat array and sets ``self.params`` to a dict of views.  ``perturb`` says
+    whether parameter-space noise may perturb them.
+    """
+
+    shapes: dict[str, tuple[int, ...]] = {}
+    perturb: bool = True
+
+    def __init__(self) -> None:
+        self.params: dict[str, np.ndarray] = {}
+
+    def init(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """Initial parameter values (a dict like ``shapes``)."""
+        return {}
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
+        """Output and what the backward pass needs."""
+        raise NotImplementedError
+
+    def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+        """``dL/dx`` from ``dL/dy``; writes ``dL/dparam`` into the views ``grads``."""
+        raise NotImplementedError
+
+
+class Linear(Layer):
+    """``y = x W + b`` with ``W`` of shape ``(n_in, n_out)``.
+
+    Initialised as PyTorch's ``nn.Linear``: ``W, b ~ U(-k, k)``, ``k = 1/sqrt(n_in)``, or
+    ``U(-init_scale, init_scale)`` when ``init_scale`` is given (DDPG's output layers).
+    """
+
+    def __init__(self, n_in: int, n_out: int, init_scale: float | None = None) -> None:
+        super().__init__()
+        self.n_in, self.n_out = n_in, n_out
+        self.shapes = {"W": (n_in, n_out), "b": (n_out,)}
+        self.init_scale = init_scale
+
+    def init(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        k = 1.0 / np.sqrt(self.n_in) if self.init_scale is None else self.init_scale
+        return {"W": rng.uniform(-k, k, size=self.shapes["W"]), "b": rng.uniform(-k, k, size=self.shapes["b"])}
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
+        return x @ self.params["W"] + self.params["b"], x
+
+    def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+        grads["W"][...] = x.T @ dy  # dL/dW = x^T dL/dy
+        grads["b"][...] = dy.sum(axis=0)  # dL/db = sum over the batch of dL/dy
+        return dy @ self.params["W"].T  # dL/dx = dL/dy W^T
+
+
+class ReLU(Layer):
+    """``y = max(x, 0)``; ``dy/dx = 1[x > 0]``."""
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
+        y = np.maximum(x, 0.0)
+        return y, y
+
+    def backward(self, y: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+        return dy * (y > 0.0)
+
+
+class Tanh(Layer):
+    """``y = tanh(x)``; ``dy/dx = 1 - y^2``."""
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
+        y = np.tanh(x)
+        return y, y
+
+    def backward(self, y: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+        return dy * (1.0 - y * y)
+
+
+def softplus(x: np.ndarray) -> np.ndarray:
+    """``log(1 + exp(x))``, computed without overflow: ``max(x, 0) + log1p(exp(-|x|))``."""
+    return np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x)))
+
+
+def sigmoid(x: np.ndarray) -> np.ndarray:
+    """``1 / (1 + exp(-x))``, the derivative of :func:`softplus`, without overflow."""
+    e = np.exp(-np.abs(x))
+    return np.where(x >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+
+
+class Softplus(Layer):
+    """``y = log(1 + exp(x))``, a smooth ReLU that is always positive; ``dy/dx = sigmoid(x)``."""
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
+        return softplus(x), x
+
+    def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+        return dy * sigmoid(x)
+
+
+class LayerNorm(Layer):
+    """Normalise each row to mean 0, variance 1, then scale and shift: ``y = gain * x_hat + bias``.
+
+    ``x_hat = (x - mean) / sqrt(var + eps)`` over the features of one sample.  Gain and bias
+    are learned but never perturbed by parameter noise (``perturb = False``): the
+    normalisation is what makes one noise scale ``sigma`` mean the same in every layer.
+    """
+
+    perturb = False
+
+    def __init__(self, n: int, eps: float = 1e-5) -> None:
+        super().__init__()
+        self.n, self.eps = n, eps
+        self.n_in = self.n_out = n
+        self.shapes = {"gain": (n,), "bias": (n,)}
+
+    def init(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        return {"gain": np.ones(self.n), "bias": np.zeros(self.n)}
+
+    def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
+        mean = x.mean(axis=-1, keepdims=True)
+        centred = x - mean
+        inv_std = 1.0 / np.sqrt((centred * centred).mean(axis=-1, keepdims=True) + self.eps)
+        x_hat = centred * inv_std
+        return self.params["gain"] * x_hat + self.params["bias"], (x_hat, inv_std)
+
+    def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+        x_hat, inv_std = saved
+        grads["gain"][...] = (dy * x_hat).sum(axis=0)
+        grads["bias"][...] = dy.sum(axis=0)
+        d_hat = dy * self.params["gain"]
+        # dL/dx = (d_hat - mean(d_hat) - x_hat * mean(d_hat * x_hat)) / std, per row
+        return inv_std * (
+            d_hat - d_hat.mean(axis=-1, keepdims=True) - x_hat * (d_hat * x_hat).mean(axis=-1, keepdims=True)
+        )
+
+
+def make_activation(name: str) -> Layer:
+    """A fresh activation layer by name: ``"relu"``, ``"tanh"`` or ``"softplus"``."""
+    layers = {"relu": ReLU, "tanh": Tanh, "softplus": Softplus}
+    if name not in layers:
+        raise ValueError(f"unknown activation {name!r}; choose one of {ACTIVATIONS}")
+    return layers[name]()
+
+
+# --- networks ------------------------------------------------------------------------
+class Network:
+    """A chain of layers whose parameters share one flat array ``theta``.
+
+    Parameters
+    ----------
+    layers : the layers, applied in order.
+    rng : generator for the initial weights.
+    dtype : float dtype of parameters and computation (float64 for gradient checks,
+        float32 for speed).
+    """
+
+    def __init__(self, layers: Sequence[Layer], rng: np.random.Generator, dtype: Any = np.float64) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), got {type(rng)}")
+        self.layers = list(layers)
+        if not any(hasattr(layer, "n_in") for layer in self.layers):
+            raise ValueError("a network needs at least one layer with a size (Linear or LayerNorm)")
+        self.dtype = np.dtype(dtype)
+        if self.dtype.kind != "f":
+            raise ValueError(f"dtype must be a float type, got {self.dtype}")
+        self.slices: list[dict[str, slice]] = []
+        offset = 0
+        for layer in self.layers:
+            spans = {}
+            for name, shape in layer.shapes.items():
+                size = int(np.prod(shape))
+                spans[name] = slice(offset, offset + size)
+                offset += size
+            self.slices.append(spans)
+        self.size = offset
+        theta = np.empty(offset, dtype=self.dtype)
+        for layer, spans in zip(self.layers, self.slices, strict=True):
+            for name, value in layer.init(rng).items():
+                theta[spans[name]] = value.ravel()
+        self.theta = theta
+        self.perturbable = np.zeros(offset, dtype=bool)
+        """Mask of the parameters parameter-space noise perturbs (all but LayerNorm's)."""
+        for layer, spans in zip(self.layers, self.slices, strict=True):
+            for span in spans.values():
+                self.perturbable[span] = layer.perturb
+
+    @property
+    def theta(self) -> np.ndarray:
+        """All parameters, flat.  Assigning an array re-points every layer's views to it."""
+        return self._theta
+
+    @theta.setter
+    def theta(self, value: np.ndarray) -> None:
+        if not isinstance(value, np.ndarray) or value.shape != (self.size,) or value.dtype != self.dtype:
+            raise ValueError(
+                f"theta must be a {self.dtype} array of shape ({self.size},), got "
+                f"{getattr(value, 'dtype', type(value).__name__)} {getattr(value, 'shape', '')}"
+            )
+        self._theta = value
+        for layer, spans in zip(self.layers, self.slices, strict=True):
+            layer.params = {name: value[span].reshape(layer.shapes[name]) for name, span in spans.items()}
+
+    def views(self, flat: np.ndarray) -> list[dict[str, np.ndarray]]:
+        """Per-layer views of a flat array laid out like ``theta`` (e.g. a gradient)."""
+        return [
+            {name: flat[span].reshape(layer.shapes[name]) for name, span in spans.items()}
+            for layer, spans in zip(self.layers, self.slices, strict=True)
+        ]
+
+    def _check_input(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=self.dtype)
+        n_in = self.n_in
+        if x.ndim != 2 or x.shape[1] != n_in:
+            raise ValueError(f"input must have shape (batch, {n_in}), got {x.shape}")
+        return x
+
+    @property
+    def n_in(self) -> int:
+        return next(layer.n_in for layer in self.layers if hasattr(layer, "n_in"))
+
+    @property
+    def n_out(self) -> int:
+        return next(layer.n_out for layer in reversed(self.layers) if hasattr(layer, "n_out"))
+
+    def forward(self, x: np.ndarray, keep: bool = False) -> np.ndarray | tuple[np.ndarray, list]:
+        """``y = f(x; theta)`` for a batch ``x`` of shape (batch, n_in).
+
+        With ``keep=True`` returns ``(y, tape)``; pass the tape to :meth:`backward`.
+        """
+        x = self._check_input(x)
+        tape = []
+        for layer in self.layers:
+            x, saved = layer.forward(x)
+            tape.append(saved)
+        return (x, tape) if keep else x
+
+    def backward(self, tape: list, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Backpropagation: from ``dL/dy`` to ``(dL/dx, dL/dtheta)`` (the chain rule, layer by layer)."""
+        if len(tape) != len(self.layers):
+            raise ValueError("the tape does not belong to this network: call forward(x, keep=True) first")
+        dtheta = np.zeros(self.size, dtype=self.dtype)
+        grads = self.views(dtheta)
+        d = np.asarray(dy, dtype=self.dtype)
+        for layer, saved, g in zip(reversed(self.layers), reversed(tape), reversed(grads), strict=True):
+            d = layer.backward(saved, d, g)
+        return d, dtheta
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return self.forward(x)
+
+    def copy(self) -> Network:
+        """An independent copy (same architecture, its own ``theta``): e.g. a target network."""
+        clone = copy.deepcopy(self)
+        clone.theta = self.theta.copy()  # re-point the clone's views at its own flat array
+        return clone
+
+
+class MLP(Network):
+    """A multilayer perceptron from a list of sizes, e.g. ``MLP([7, 200, 200, 2], rng=rng)``.
+
+    Each hidden layer is ``Linear -> [LayerNorm] -> activation``; the last is ``Linear``,
+    followed by ``output_activation`` if given (``"tanh"`` for a deterministic actor).
+
+    Parameters
+    ----------
+    sizes : input size, hidden sizes..., output size.
+    rng : generator for the initial weights.
+    activation : hidden activation, ``"relu"`` (default), ``"tanh"`` or ``"softplus"``.
+    output_activation : ``None`` (linear output) or an activation name.
+    layer_norm : LayerNorm after each hidden Linear (the paper's Fig. 7 networks).
+    final_init : if given, the last Linear is initialised ``U(-final_init, final_init)``.
+    dtype : float64 (default) or float32.
+    """
+
+    def __init__(
+        self,
+        sizes: Sequence[int],
+        rng: np.random.Generator,
+        activation: str = "relu",
+        output_activation: str | None = None,
+        layer_norm: bool = False,
+        final_init: float | None = None,
+        dtype: Any = np.float64,
+    ) -> None:
+        sizes = [int(s) for s in sizes]
+        if len(sizes) < 2 or min(sizes) < 1:
+            raise ValueError(f"sizes must list at least an input and an output size, all >= 1, got {sizes}")
+        self.sizes = sizes
+        layers: list[Layer] = []
+        for n_in, n_out in zip(sizes[:-2], sizes[1:-1], strict=True):
+            layers.append(Linear(n_in, n_out))
+            if layer_norm:
+                layers.append(LayerNorm(n_out))
+            layers.append(make_activation(activation))
+        layers.append(Linear(sizes[-2], sizes[-1], init_scale=final_init))
+        if output_activation is not None:
+            layers.append(make_activation(output_activation))
+        super().__init__(layers, rng, dtype)
+
+
+def soft_update(theta_target: np.ndarray, theta: np.ndarray, tau: float) -> None:
+    """Eq. 6: ``theta' <- tau * theta + (1 - tau) * theta'``, in place, one vector operation."""
+    if not 0.0 <= tau <= 1.0:
+        raise ValueError(f"tau must be in [0, 1], got {tau}")
+    theta_target *= 1.0 - tau  # Eq. 6
+    theta_target += tau * theta  # Eq. 6

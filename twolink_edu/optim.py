@@ -1,0 +1,126 @@
+"""Optimisers on flat parameter arrays (chapter 04): SGD, Adam, RMSProp.
+
+``opt.step(theta, grad)`` updates ``theta`` in place from the gradient of the loss being
+*minimised*.  An optimiser's state (moment estimates, step count) is one flat array
+``opt.state``; pass ``state=`` a buffer of :meth:`state_size` floats to keep it elsewhere,
+e.g. in shared memory, where the A3C workers of chapter 06 share one optimiser.
+
+The update rules follow PyTorch's ``torch.optim.SGD``, ``Adam`` and ``RMSprop`` with their
+default options, so the tests can compare them step for step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Optimizer:
+    """Common checks and the flat state; subclasses define ``n_slots`` and ``_update``."""
+
+    n_slots = 0  # per-parameter state arrays (moments); one more float holds the step count
+
+    def __init__(self, size: int, lr: float, state: np.ndarray | None = None) -> None:
+        if not (np.isfinite(lr) and lr > 0):
+            raise ValueError(f"learning rate must be a positive number, got {lr!r}")
+        if int(size) < 1:
+            raise ValueError(f"size must be >= 1, got {size!r}")
+        self.size, self.lr = int(size), float(lr)
+        n = self.state_size(self.size)
+        if state is None:
+            state = np.zeros(n)
+        elif not isinstance(state, np.ndarray) or state.shape != (n,) or state.dtype != np.float64:
+            raise ValueError(f"state must be a float64 array of shape ({n},) (see state_size), got {state!r:.80}")
+        self.state = state
+        self.slots = [state[k * self.size : (k + 1) * self.size] for k in range(self.n_slots)]
+
+    @classmethod
+    def state_size(cls, size: int) -> int:
+        """Floats of state for ``size`` parameters: the moment arrays and the step count."""
+        return cls.n_slots * int(size) + 1
+
+    @property
+    def t(self) -> int:
+        """Number of steps taken."""
+        return int(self.state[-1])
+
+    def step(self, theta: np.ndarray, grad: np.ndarray) -> None:
+        """One update of ``theta`` (in place) from ``grad = dL/dtheta``."""
+        if theta.shape != (self.size,) or grad.shape != (self.size,):
+            raise ValueError(f"theta and grad must have shape ({self.size},), got {theta.shape} and {grad.shape}")
+        if not np.all(np.isfinite(grad)):
+            raise ValueError("the gradient holds NaN or inf: the loss diverged; theta was left unchanged")
+        self.state[-1] += 1
+        self._update(theta, grad, self.t)
+
+    def _update(self, theta: np.ndarray, grad: np.ndarray, t: int) -> None:
+        raise NotImplementedError
+
+
+class SGD(Optimizer):
+    """Plain gradient descent: ``theta <- theta - lr * g``."""
+
+    def _update(self, theta: np.ndarray, grad: np.ndarray, t: int) -> None:
+        theta -= self.lr * grad
+
+
+class Adam(Optimizer):
+    """Adam (Kingma and Ba 2015), the optimiser of the paper's Eqs. 6 and 8.
+
+    ``m <- b1 m + (1 - b1) g``, ``v <- b2 v + (1 - b2) g^2``,
+    ``theta <- theta - lr * m_hat / (sqrt(v_hat) + eps)`` with the bias corrections
+    ``m_hat = m / (1 - b1^t)``, ``v_hat = v / (1 - b2^t)``.
+    """
+
+    n_slots = 2
+
+    def __init__(
+        self,
+        size: int,
+        lr: float = 1e-3,
+        betas: tuple[float, float] = (0.9, 0.999),
+        eps: float = 1e-8,
+        state: np.ndarray | None = None,
+    ) -> None:
+        super().__init__(size, lr, state)
+        if not all(0.0 <= b < 1.0 for b in betas):
+            raise ValueError(f"betas must be in [0, 1), got {betas}")
+        self.beta1, self.beta2 = betas
+        self.eps = eps
+
+    def _update(self, theta: np.ndarray, grad: np.ndarray, t: int) -> None:
+        m, v = self.slots
+        m *= self.beta1
+        m += (1.0 - self.beta1) * grad
+        v *= self.beta2
+        v += (1.0 - self.beta2) * grad * grad
+        m_hat_scale = 1.0 / (1.0 - self.beta1**t)
+        v_hat_sqrt_scale = 1.0 / np.sqrt(1.0 - self.beta2**t)
+        theta -= (self.lr * m_hat_scale) * m / (np.sqrt(v) * v_hat_sqrt_scale + self.eps)
+
+
+class RMSProp(Optimizer):
+    """RMSProp (Tieleman and Hinton 2012), the A3C lineage's optimiser.
+
+    ``v <- alpha v + (1 - alpha) g^2``, ``theta <- theta - lr * g / (sqrt(v) + eps)``.
+    (TensorFlow 1's version, used by the lineage, adds ``eps`` inside the root and starts
+    ``v`` at 1; this is PyTorch's.)
+    """
+
+    n_slots = 1
+
+    def __init__(
+        self, size: int, lr: float = 1e-2, alpha: float = 0.99, eps: float = 1e-8, state: np.ndarray | None = None
+    ) -> None:
+        super().__init__(size, lr, state)
+        if not 0.0 <= alpha < 1.0:
+            raise ValueError(f"alpha must be in [0, 1), got {alpha}")
+        self.alpha, self.eps = alpha, eps
+
+    def _update(self, theta: np.ndarray, grad: np.ndarray, t: int) -> None:
+        (v,) = self.slots
+        v *= self.alpha
+        v += (1.0 - self.alpha) * grad * grad
+        theta -= self.lr * grad / (np.sqrt(v) + self.eps)
+
+
+OPTIMIZERS = {"sgd": SGD, "adam": Adam, "rmsprop": RMSProp}
