@@ -80,8 +80,8 @@ class Linear(Layer):
         return x @ self.params["W"] + self.params["b"], x
 
     def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
-        grads["W"][...] = x.T @ dy  # dL/dW = x^T dL/dy
-        grads["b"][...] = dy.sum(axis=0)  # dL/db = sum over the batch of dL/dy
+        np.matmul(x.T, dy, out=grads["W"])  # dL/dW = x^T dL/dy
+        np.sum(dy, axis=0, out=grads["b"])  # dL/db = sum over the batch of dL/dy
         return dy @ self.params["W"].T  # dL/dx = dL/dy W^T
 
 
@@ -148,21 +148,23 @@ class LayerNorm(Layer):
         return {"gain": np.ones(self.n), "bias": np.zeros(self.n)}
 
     def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
-        mean = x.mean(axis=-1, keepdims=True)
-        centred = x - mean
-        inv_std = 1.0 / np.sqrt((centred * centred).mean(axis=-1, keepdims=True) + self.eps)
+        mean_of = 1.0 / self.n  # row means as sums times 1/n: np.add.reduce is the fastest NumPy reduction
+        centred = x - np.add.reduce(x, axis=-1, keepdims=True) * mean_of
+        var = np.add.reduce(centred * centred, axis=-1, keepdims=True) * mean_of
+        inv_std = 1.0 / np.sqrt(var + self.eps)
         x_hat = centred * inv_std
-        return self.params["gain"] * x_hat + self.params["bias"], (x_hat, inv_std)
+        return x_hat * self.params["gain"] + self.params["bias"], (x_hat, inv_std)
 
     def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
         x_hat, inv_std = saved
-        grads["gain"][...] = (dy * x_hat).sum(axis=0)
-        grads["bias"][...] = dy.sum(axis=0)
+        np.add.reduce(dy * x_hat, axis=0, out=grads["gain"])
+        np.add.reduce(dy, axis=0, out=grads["bias"])
         d_hat = dy * self.params["gain"]
+        mean_of = 1.0 / self.n
         # dL/dx = (d_hat - mean(d_hat) - x_hat * mean(d_hat * x_hat)) / std, per row
-        return inv_std * (
-            d_hat - d_hat.mean(axis=-1, keepdims=True) - x_hat * (d_hat * x_hat).mean(axis=-1, keepdims=True)
-        )
+        mean_d = np.add.reduce(d_hat, axis=-1, keepdims=True) * mean_of
+        mean_dx = np.add.reduce(d_hat * x_hat, axis=-1, keepdims=True) * mean_of
+        return inv_std * (d_hat - mean_d - x_hat * mean_dx)
 
 
 def make_activation(name: str) -> Layer:
@@ -191,6 +193,8 @@ class Network:
         self.layers = list(layers)
         if not any(hasattr(layer, "n_in") for layer in self.layers):
             raise ValueError("a network needs at least one layer with a size (Linear or LayerNorm)")
+        self.n_in: int = next(layer.n_in for layer in self.layers if hasattr(layer, "n_in"))
+        self.n_out: int = next(layer.n_out for layer in reversed(self.layers) if hasattr(layer, "n_out"))
         self.dtype = np.dtype(dtype)
         if self.dtype.kind != "f":
             raise ValueError(f"dtype must be a float type, got {self.dtype}")
@@ -240,18 +244,9 @@ class Network:
 
     def _check_input(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=self.dtype)
-        n_in = self.n_in
-        if x.ndim != 2 or x.shape[1] != n_in:
-            raise ValueError(f"input must have shape (batch, {n_in}), got {x.shape}")
+        if x.ndim != 2 or x.shape[1] != self.n_in:
+            raise ValueError(f"input must have shape (batch, {self.n_in}), got {x.shape}")
         return x
-
-    @property
-    def n_in(self) -> int:
-        return next(layer.n_in for layer in self.layers if hasattr(layer, "n_in"))
-
-    @property
-    def n_out(self) -> int:
-        return next(layer.n_out for layer in reversed(self.layers) if hasattr(layer, "n_out"))
 
     def forward(self, x: np.ndarray, keep: bool = False) -> np.ndarray | tuple[np.ndarray, list]:
         """``y = f(x; theta)`` for a batch ``x`` of shape (batch, n_in).

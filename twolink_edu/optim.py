@@ -3,7 +3,8 @@
 ``opt.step(theta, grad)`` updates ``theta`` in place from the gradient of the loss being
 *minimised*.  An optimiser's state (moment estimates, step count) is one flat array
 ``opt.state``; pass ``state=`` a buffer of :meth:`state_size` floats to keep it elsewhere,
-e.g. in shared memory, where the A3C workers of chapter 06 share one optimiser.
+e.g. in shared memory, where the A3C workers of chapter 06 share one optimiser.  Give
+``dtype=np.float32`` for float32 networks (the step count is then exact to 2**24 steps).
 
 The update rules follow PyTorch's ``torch.optim.SGD``, ``Adam`` and ``RMSprop`` with their
 default options, so the tests can compare them step for step.
@@ -19,19 +20,21 @@ class Optimizer:
 
     n_slots = 0  # per-parameter state arrays (moments); one more float holds the step count
 
-    def __init__(self, size: int, lr: float, state: np.ndarray | None = None) -> None:
+    def __init__(self, size: int, lr: float, state: np.ndarray | None = None, dtype=np.float64) -> None:
         if not (np.isfinite(lr) and lr > 0):
             raise ValueError(f"learning rate must be a positive number, got {lr!r}")
         if int(size) < 1:
             raise ValueError(f"size must be >= 1, got {size!r}")
         self.size, self.lr = int(size), float(lr)
         n = self.state_size(self.size)
+        self.dtype = np.dtype(dtype)
         if state is None:
-            state = np.zeros(n)
-        elif not isinstance(state, np.ndarray) or state.shape != (n,) or state.dtype != np.float64:
-            raise ValueError(f"state must be a float64 array of shape ({n},) (see state_size), got {state!r:.80}")
+            state = np.zeros(n, dtype=self.dtype)
+        elif not isinstance(state, np.ndarray) or state.shape != (n,) or state.dtype != self.dtype:
+            raise ValueError(f"state must be a {self.dtype} array of shape ({n},) (see state_size), got {state!r:.80}")
         self.state = state
         self.slots = [state[k * self.size : (k + 1) * self.size] for k in range(self.n_slots)]
+        self._scratch = np.empty(self.size, dtype=self.dtype)  # reused by every step: no allocations
 
     @classmethod
     def state_size(cls, size: int) -> int:
@@ -80,8 +83,9 @@ class Adam(Optimizer):
         betas: tuple[float, float] = (0.9, 0.999),
         eps: float = 1e-8,
         state: np.ndarray | None = None,
+        dtype=np.float64,
     ) -> None:
-        super().__init__(size, lr, state)
+        super().__init__(size, lr, state, dtype)
         if not all(0.0 <= b < 1.0 for b in betas):
             raise ValueError(f"betas must be in [0, 1), got {betas}")
         self.beta1, self.beta2 = betas
@@ -89,13 +93,20 @@ class Adam(Optimizer):
 
     def _update(self, theta: np.ndarray, grad: np.ndarray, t: int) -> None:
         m, v = self.slots
+        buf = self._scratch
         m *= self.beta1
-        m += (1.0 - self.beta1) * grad
+        np.multiply(grad, 1.0 - self.beta1, out=buf)
+        m += buf  # m <- b1 m + (1 - b1) g
         v *= self.beta2
-        v += (1.0 - self.beta2) * grad * grad
-        m_hat_scale = 1.0 / (1.0 - self.beta1**t)
-        v_hat_sqrt_scale = 1.0 / np.sqrt(1.0 - self.beta2**t)
-        theta -= (self.lr * m_hat_scale) * m / (np.sqrt(v) * v_hat_sqrt_scale + self.eps)
+        np.multiply(grad, grad, out=buf)
+        buf *= 1.0 - self.beta2
+        v += buf  # v <- b2 v + (1 - b2) g^2
+        np.sqrt(v, out=buf)
+        buf *= 1.0 / np.sqrt(1.0 - self.beta2**t)
+        buf += self.eps  # sqrt(v_hat) + eps
+        np.divide(m, buf, out=buf)
+        buf *= self.lr / (1.0 - self.beta1**t)  # lr m_hat / (sqrt(v_hat) + eps)
+        theta -= buf
 
 
 class RMSProp(Optimizer):
@@ -109,18 +120,31 @@ class RMSProp(Optimizer):
     n_slots = 1
 
     def __init__(
-        self, size: int, lr: float = 1e-2, alpha: float = 0.99, eps: float = 1e-8, state: np.ndarray | None = None
+        self,
+        size: int,
+        lr: float = 1e-2,
+        alpha: float = 0.99,
+        eps: float = 1e-8,
+        state: np.ndarray | None = None,
+        dtype=np.float64,
     ) -> None:
-        super().__init__(size, lr, state)
+        super().__init__(size, lr, state, dtype)
         if not 0.0 <= alpha < 1.0:
             raise ValueError(f"alpha must be in [0, 1), got {alpha}")
         self.alpha, self.eps = alpha, eps
 
     def _update(self, theta: np.ndarray, grad: np.ndarray, t: int) -> None:
         (v,) = self.slots
+        buf = self._scratch
         v *= self.alpha
-        v += (1.0 - self.alpha) * grad * grad
-        theta -= self.lr * grad / (np.sqrt(v) + self.eps)
+        np.multiply(grad, grad, out=buf)
+        buf *= 1.0 - self.alpha
+        v += buf  # v <- alpha v + (1 - alpha) g^2
+        np.sqrt(v, out=buf)
+        buf += self.eps
+        np.divide(grad, buf, out=buf)
+        buf *= self.lr
+        theta -= buf  # theta <- theta - lr g / (sqrt(v) + eps)
 
 
 OPTIMIZERS = {"sgd": SGD, "adam": Adam, "rmsprop": RMSProp}
