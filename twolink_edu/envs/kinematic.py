@@ -11,91 +11,34 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from twolink_edu.config import FIXED_TARGET
-from twolink_edu.envs.task import ACT_SIZE, ReachTask
+from twolink_edu.envs.base import ArmEnv, Arms, action_space, observation_space
+from twolink_edu.envs.task import ReachTask
 from twolink_edu.kinematics import forward_kinematics, wrap_angle
 
-TARGET_MODES = ("random", "fixed")
 
-
-def observation_space(task: ReachTask) -> gym.spaces.Box:
-    """The Box of the 7-value state: six coordinates scaled by the reach, and the inside flag."""
-    bound = 2.0 * task.reach / task.reach_scale  # |p - g| <= reach + |g| <= 2 reach
-    low = np.array([-bound] * 6 + [0.0], dtype=np.float32)
-    high = np.array([bound] * 6 + [1.0], dtype=np.float32)
-    return gym.spaces.Box(low, high, dtype=np.float32)
-
-
-def action_space() -> gym.spaces.Box:
-    """Joint rates in [-1, 1]^2 (multiplied by ``delta_q`` per step)."""
-    return gym.spaces.Box(-1.0, 1.0, shape=(ACT_SIZE,), dtype=np.float32)
-
-
-class KinematicArms:
-    """N kinematic arms with their targets, hold counters and step counters, as arrays.
-
-    The one implementation of the kinematic arm's dynamics; the Gymnasium classes below
-    only adapt it to the scalar and the vector API.
-    """
+class KinematicArms(Arms):
+    """N kinematic arms: the one implementation of the paper's dynamics, ``q <- wrap(q + a * delta_q)``."""
 
     def __init__(self, n: int, task: ReachTask, target_mode: str = "random", target: Any = None) -> None:
-        if target_mode not in TARGET_MODES:
-            raise ValueError(f"target_mode must be one of {TARGET_MODES}, got {target_mode!r}")
-        if target is not None and target_mode != "fixed":
-            raise ValueError("a target was given but target_mode is 'random': pass target_mode='fixed' to use it")
-        self.task = task
-        self.fixed_target = None
-        if target_mode == "fixed":
-            self.fixed_target = task.check_target(FIXED_TARGET if target is None else target)
-        self.n = n
+        super().__init__(n, task, target_mode, target)
         self.q = np.zeros((n, 2))
-        self.g = np.zeros((n, 2))
-        self.hold = np.zeros(n, dtype=np.int64)
-        self.t = np.zeros(n, dtype=np.int64)
 
-    def reset(self, i: int, rng: np.random.Generator, options: dict | None) -> None:
-        """Start a new episode for arm ``i``, drawing from ``rng``."""
-        self.g[i], self.q[i] = self.task.draw_start(rng, self.fixed_target, options)
-        self.hold[i] = 0
-        self.t[i] = 0
+    def place(self, i: int, q: np.ndarray) -> None:
+        self.q[i] = q
 
-    def observe(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Observation and info of every arm in its present pose (used after a reset)."""
-        p_elbow, p_tip = forward_kinematics(self.q, self.task.l1, self.task.l2)
-        inside = self.task.is_inside(p_tip, self.g)
-        obs = self.task.observe(p_elbow, p_tip, self.g, inside)
-        distance = np.hypot(p_tip[:, 0] - self.g[:, 0], p_tip[:, 1] - self.g[:, 1])
-        info = {
-            "distance": distance,
-            "inside": inside,
-            "hold": self.hold.copy(),
-            "is_success": np.zeros(self.n, dtype=bool),
-        }
-        return obs, self._with_pose(info)
-
-    def step(self, a: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Move every arm by the (checked, clipped) rates ``a`` of shape (n, 2)."""
+    def move(self, a: np.ndarray) -> None:
         self.q = wrap_angle(self.q + a * self.task.delta_q)
-        self.t += 1
-        p_elbow, p_tip = forward_kinematics(self.q, self.task.l1, self.task.l2)
-        obs, reward, terminated, truncated, self.hold, info = self.task.outcome(
-            p_elbow, p_tip, self.g, self.hold, self.t
-        )
-        return obs, reward, terminated, truncated, self._with_pose(info)
 
-    def _with_pose(self, info: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        info["q"] = self.q.copy()
-        info["target"] = self.g.copy()
-        return info
+    def positions(self) -> tuple[np.ndarray, np.ndarray]:
+        return forward_kinematics(self.q, self.task.l1, self.task.l2)
 
 
-class ReachEnv(gym.Env):
+class ReachEnv(ArmEnv):
     """Reach a square target with the tip of a planar two-link arm (``twolink_edu/Reach-v0``).
 
     Parameters
@@ -115,8 +58,6 @@ class ReachEnv(gym.Env):
     ``is_success``, ``q`` and ``target``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
-
     def __init__(
         self,
         render_mode: str | None = None,
@@ -124,52 +65,12 @@ class ReachEnv(gym.Env):
         target: Any = None,
         task: ReachTask | None = None,
     ) -> None:
-        if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.render_mode = render_mode
-        self.task = task or ReachTask()
-        self.arms = KinematicArms(1, self.task, target_mode, target)
-        self.observation_space = observation_space(self.task)
-        self.action_space = action_space()
-        self._needs_reset = True
+        super().__init__(KinematicArms(1, task or ReachTask(), target_mode, target), render_mode)
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        self.arms.reset(0, self.np_random, options)
-        self._needs_reset = False
-        obs, info = self.arms.observe()
-        return obs[0], _first(info)
-
-    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
-        if self._needs_reset:
-            raise RuntimeError("call reset() before step(), and again after an episode ends")
-        a = self.task.check_action(action)
-        obs, reward, terminated, truncated, info = self.arms.step(a[None])
-        terminated, truncated = bool(terminated[0]), bool(truncated[0])
-        self._needs_reset = terminated or truncated
-        return obs[0], float(reward[0]), terminated, truncated, _first(info)
-
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
+    def frame(self) -> np.ndarray:
         from twolink_edu.drawing import render_rgb
 
         return render_rgb(self.arms.q[0], self.arms.g[0], self.task)
-
-    @property
-    def q(self) -> np.ndarray:
-        """Present joint angles (a copy)."""
-        return self.arms.q[0].copy()
-
-    @property
-    def target(self) -> np.ndarray:
-        """Present target centre (a copy)."""
-        return self.arms.g[0].copy()
-
-
-def _first(info: dict[str, np.ndarray]) -> dict[str, Any]:
-    """The info of arm 0 as plain Python values (arrays for vectors)."""
-    return {k: (v[0].item() if v[0].ndim == 0 else v[0]) for k, v in info.items()}
 
 
 class ReachVectorEnv(VectorEnv):
