@@ -48,6 +48,13 @@ SUCCESS_REWARD: float = 10.0  # paper Eq. 15: +10 once, when the hold completes
 HOLD_STEPS: int = 50  # paper §6.2 (as corrected, README errata): 50 consecutive steps inside is a success
 MAX_EPISODE_STEPS: int = 300  # paper §6.2: "the maximum number of steps per episode is set to 300"
 
+# --- the physical arm (pymunk, chapter 03) ------------------------------------------
+LINK_MASS: float = 1.0  # ours: 1 per link (the paper's arm is kinematic: it has no masses)
+STEP_TIME: float = 0.05  # ours: one env step is 0.05 s of simulated time, so a full rate is 0.1 / 0.05 = 2 rad/s
+SUBSTEPS: int = 10  # ours: physics steps per env step; the one-sub-step lag is then 0.01 rad at full rate
+MAX_TORQUE: float = 1e9  # ours: "ample" -- the motors reach the commanded rate within a sub-step or two
+GRAVITY: float = 981.0  # ours: with gravity on, 9.81 m/s^2 if one unit is 1 cm (links of 1 m); off by default
+
 # --- evaluation ---------------------------------------------------------------------
 EVAL_EPISODES: int = 100  # ours: large enough that a success rate is known to about +-3 points
 EVAL_SEED: int = 10_000  # ours: evaluation seeds 10000, 10001, ... never used for training

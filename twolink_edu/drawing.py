@@ -98,6 +98,42 @@ def render_rgb(q: Sequence[float], g: Sequence[float], task: ReachTask | None = 
     return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
 
 
+def draw_space(ax: Axes, space, g: Sequence[float], task: ReachTask | None = None, *, title: str | None = None) -> None:
+    """Draw what is in a pymunk space -- its segment shapes where the bodies are now, its pivots -- and the target.
+
+    Drawn from the shapes themselves (not from joint angles), so it shows the physical arm as
+    simulated.  (``pymunk.matplotlib_util.DrawOptions`` does the same but is deprecated in pymunk 7.4.)
+    """
+    import pymunk
+
+    task = task or ReachTask()
+    draw_target(ax, g, task)
+    for shape in space.shapes:
+        if isinstance(shape, pymunk.Segment):
+            p0, p1 = (np.array(shape.body.local_to_world(p)) for p in (shape.a, shape.b))
+            ax.add_patch(Polygon(_link_polygon(p0, p1, 2 * shape.radius), closed=True, color=ARM_COLOR))
+    for joint in space.constraints:
+        if isinstance(joint, pymunk.PivotJoint):
+            ax.add_patch(Circle(joint.a.local_to_world(joint.anchor_a), LINK_WIDTH, color="black", zorder=3))
+    r = task.reach * 1.1
+    ax.set_xlim(-r, r)
+    ax.set_ylim(-r, r)
+    ax.set_aspect("equal")
+    if title:
+        ax.set_title(title)
+
+
+def render_space_rgb(space, g: Sequence[float], task: ReachTask | None = None, size: int = 400) -> np.ndarray:
+    """An RGB frame (``size`` x ``size`` x 3, uint8) of a pymunk space, for ``env.render()``."""
+    fig = Figure(figsize=(size / 100, size / 100), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0, 0, 1, 1))
+    draw_space(ax, space, g, task)
+    ax.set_axis_off()
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+
+
 def animate_episode(
     qs: np.ndarray,
     targets: np.ndarray,

@@ -1,11 +1,21 @@
-"""Environments: the kinematic arm of the paper (``Reach-v0``) and its vectorised form."""
+"""Environments: the paper's kinematic arm (``Reach-v0``, also vectorised) and a pymunk arm (``ReachPhysics-v0``)."""
 
 from twolink_edu.envs.kinematic import KinematicArms, ReachEnv, ReachVectorEnv
+from twolink_edu.envs.physics import PhysicsArms, ReachPhysicsEnv
 from twolink_edu.envs.task import ReachTask
 
-__all__ = ["KinematicArms", "ReachEnv", "ReachTask", "ReachVectorEnv", "register_envs"]
+__all__ = [
+    "KinematicArms",
+    "PhysicsArms",
+    "ReachEnv",
+    "ReachPhysicsEnv",
+    "ReachTask",
+    "ReachVectorEnv",
+    "register_envs",
+]
 
 REACH_ID = "twolink_edu/Reach-v0"
+REACH_PHYSICS_ID = "twolink_edu/ReachPhysics-v0"
 
 
 def register_envs() -> None:
@@ -18,3 +28,5 @@ def register_envs() -> None:
             entry_point="twolink_edu.envs.kinematic:ReachEnv",
             vector_entry_point="twolink_edu.envs.kinematic:ReachVectorEnv",
         )
+    if REACH_PHYSICS_ID not in gym.registry:
+        gym.register(id=REACH_PHYSICS_ID, entry_point="twolink_edu.envs.physics:ReachPhysicsEnv")
