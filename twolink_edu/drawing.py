@@ -195,3 +195,38 @@ def explorer(task: ReachTask | None = None):
         gx=widgets.FloatSlider(value=100.0, description="target x", **coord),
         gy=widgets.FloatSlider(value=100.0, description="target y", **coord),
     )
+
+
+def physics_explorer():
+    """An ipywidgets explorer for the physical arm: gravity, torque limit and start angles.
+
+    Each change runs one episode of the IK controller on ``ReachPhysics-v0`` with a fixed
+    target and draws the tip's path beside the final pose, drawn from the pymunk space.
+    """
+    import ipywidgets as widgets
+    import matplotlib.pyplot as plt
+
+    from twolink_edu.control import IKController, decode_state
+    from twolink_edu.envs.physics import ReachPhysicsEnv
+    from twolink_edu.evaluation import rollout
+
+    def show(gravity: float, log10_torque: float, q1: float, q2: float) -> None:
+        env = ReachPhysicsEnv(gravity=gravity, max_torque=10.0**log10_torque)
+        episode = rollout(env, IKController(env.task), options={"q": (q1, q2), "target": (60.0, 60.0)})
+        tips = np.array([decode_state(o, env.task)[1] for o in episode.obs])
+        fig, ax = plt.subplots(figsize=(4.5, 4.5))
+        outcome = "success" if episode.success else "no success"
+        draw_space(
+            ax, env.space, env.target, env.task, title=f"{episode.length} steps, {outcome}, return {episode.ret:.1f}"
+        )
+        ax.plot(*tips.T, color="crimson", lw=0.8)
+        plt.show()
+
+    angle = dict(min=-np.pi, max=np.pi, step=0.05)
+    return widgets.interactive(
+        show,
+        gravity=widgets.FloatSlider(value=981.0, min=0.0, max=2000.0, step=10.0, description="gravity"),
+        log10_torque=widgets.FloatSlider(value=5.5, min=4.0, max=7.0, step=0.05, description="log10 torque"),
+        q1=widgets.FloatSlider(value=-1.5, description="start q1", **angle),
+        q2=widgets.FloatSlider(value=0.5, description="start q2", **angle),
+    )
