@@ -1,8 +1,9 @@
-"""Environment steps per second: the scalar env, N scalar envs in a SyncVectorEnv, and the vectorised env.
+"""Env steps per second: the kinematic and the physics env, N scalar envs in a SyncVectorEnv, the vectorised env.
 
 Not a test: run it by hand, ``python benchmarks/env_speed.py``.  Each configuration is timed
 ``--repeats`` times, interleaved, and the median is printed; the ratio column compares the
-vectorised env with N scalar envs stepped by Gymnasium's ``SyncVectorEnv`` in the same run.
+physics env with the kinematic one, and the vectorised env with N scalar envs stepped by
+Gymnasium's ``SyncVectorEnv``, each pair timed in the same run.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from twolink_edu.envs.kinematic import ReachEnv, ReachVectorEnv
+from twolink_edu.envs.physics import ReachPhysicsEnv
 
 
 def steps_per_second(env, actions: np.ndarray, n_arms: int) -> float:
@@ -37,8 +39,13 @@ def main() -> None:
 
     rows = []
     scalar_actions = rng.uniform(-1, 1, size=(args.steps, 2)).astype(np.float32)
-    scalar = [steps_per_second(ReachEnv(), scalar_actions, 1) for _ in range(args.repeats)]
-    rows.append(("ReachEnv (scalar)", 1, np.median(scalar), None))
+    kinematic, physics = [], []
+    for _ in range(args.repeats):  # interleaved
+        kinematic.append(steps_per_second(ReachEnv(), scalar_actions, 1))
+        physics.append(steps_per_second(ReachPhysicsEnv(), scalar_actions, 1))
+    rows.append(("ReachEnv (scalar)", 1, np.median(kinematic), None))
+    ratio = np.median(np.array(physics) / np.array(kinematic))
+    rows.append(("ReachPhysicsEnv (10 sub-st.)", 1, np.median(physics), f"{ratio:.2f}x of ReachEnv"))
     for n in (1, 64, 1024):
         actions = rng.uniform(-1, 1, size=(args.steps, n, 2)).astype(np.float32)
         sync_env = SyncVectorEnv([ReachEnv for _ in range(n)], autoreset_mode=AutoresetMode.SAME_STEP)
@@ -48,17 +55,16 @@ def main() -> None:
             sync.append(steps_per_second(sync_env, actions, n))
             vec.append(steps_per_second(vec_env, actions, n))
         rows.append(("SyncVectorEnv of ReachEnv", n, np.median(sync), None))
-        rows.append(("ReachVectorEnv", n, np.median(vec), np.median(np.array(vec) / np.array(sync))))
+        rows.append(("ReachVectorEnv", n, np.median(vec), f"{np.median(np.array(vec) / np.array(sync)):.1f}x"))
 
     print(
         f"arm-steps per second, median of {args.repeats} runs of {args.steps} env steps "
         f"(OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, numpy {np.__version__})"
     )
-    print(f"| {'environment':26s} | {'N':>5s} | {'arm-steps/s':>12s} | {'vs SyncVectorEnv':>16s} |")
-    print(f"|{'-' * 28}|{'-' * 7}|{'-' * 14}|{'-' * 18}|")
+    print(f"| {'environment':28s} | {'N':>5s} | {'arm-steps/s':>12s} | {'ratio':>18s} |")
+    print(f"|{'-' * 30}|{'-' * 7}|{'-' * 14}|{'-' * 20}|")
     for name, n, rate, ratio in rows:
-        ratio_text = "" if ratio is None else f"{ratio:.1f}x"
-        print(f"| {name:26s} | {n:5d} | {rate:12,.0f} | {ratio_text:>16s} |")
+        print(f"| {name:28s} | {n:5d} | {rate:12,.0f} | {ratio or '':>18s} |")
 
 
 if __name__ == "__main__":
