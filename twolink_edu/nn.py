@@ -54,8 +54,8 @@ class Layer:
         """Output and what the backward pass needs."""
         raise NotImplementedError
 
-    def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
-        """``dL/dx`` from ``dL/dy``; writes ``dL/dparam`` into the views ``grads``."""
+    def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
+        """``dL/dx`` from ``dL/dy``; writes ``dL/dparam`` into the views ``grads`` (skipped if ``None``)."""
         raise NotImplementedError
 
 
@@ -79,9 +79,10 @@ class Linear(Layer):
     def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
         return x @ self.params["W"] + self.params["b"], x
 
-    def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
-        np.matmul(x.T, dy, out=grads["W"])  # dL/dW = x^T dL/dy
-        np.sum(dy, axis=0, out=grads["b"])  # dL/db = sum over the batch of dL/dy
+    def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
+        if grads is not None:
+            np.matmul(x.T, dy, out=grads["W"])  # dL/dW = x^T dL/dy
+            np.sum(dy, axis=0, out=grads["b"])  # dL/db = sum over the batch of dL/dy
         return dy @ self.params["W"].T  # dL/dx = dL/dy W^T
 
 
@@ -92,7 +93,7 @@ class ReLU(Layer):
         y = np.maximum(x, 0.0)
         return y, y
 
-    def backward(self, y: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+    def backward(self, y: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
         return dy * (y > 0.0)
 
 
@@ -103,7 +104,7 @@ class Tanh(Layer):
         y = np.tanh(x)
         return y, y
 
-    def backward(self, y: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+    def backward(self, y: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
         return dy * (1.0 - y * y)
 
 
@@ -124,7 +125,7 @@ class Softplus(Layer):
     def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
         return softplus(x), x
 
-    def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+    def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
         return dy * sigmoid(x)
 
 
@@ -155,10 +156,11 @@ class LayerNorm(Layer):
         x_hat = centred * inv_std
         return x_hat * self.params["gain"] + self.params["bias"], (x_hat, inv_std)
 
-    def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray]) -> np.ndarray:
+    def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
         x_hat, inv_std = saved
-        np.add.reduce(dy * x_hat, axis=0, out=grads["gain"])
-        np.add.reduce(dy, axis=0, out=grads["bias"])
+        if grads is not None:
+            np.add.reduce(dy * x_hat, axis=0, out=grads["gain"])
+            np.add.reduce(dy, axis=0, out=grads["bias"])
         d_hat = dy * self.params["gain"]
         mean_of = 1.0 / self.n
         # dL/dx = (d_hat - mean(d_hat) - x_hat * mean(d_hat * x_hat)) / std, per row
@@ -260,12 +262,30 @@ class Network:
             tape.append(saved)
         return (x, tape) if keep else x
 
-    def backward(self, tape: list, dy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Backpropagation: from ``dL/dy`` to ``(dL/dx, dL/dtheta)`` (the chain rule, layer by layer)."""
+    def backward(
+        self, tape: list, dy: np.ndarray, out: np.ndarray | None = None, params: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Backpropagation: from ``dL/dy`` to ``(dL/dx, dL/dtheta)`` (the chain rule, layer by layer).
+
+        ``dL/dtheta`` is flat like ``theta``, written into ``out`` if given (a reusable buffer;
+        every entry is overwritten).  ``params=False`` skips the parameter gradients and returns
+        ``(dL/dx, None)`` -- all DDPG's actor update needs from the critic is ``dQ/da``.
+        """
         if len(tape) != len(self.layers):
             raise ValueError("the tape does not belong to this network: call forward(x, keep=True) first")
-        dtheta = np.zeros(self.size, dtype=self.dtype)
-        grads = self.views(dtheta)
+        dtheta = None
+        if params:
+            dtheta = np.empty(self.size, dtype=self.dtype) if out is None else out
+            if dtheta.shape != (self.size,) or dtheta.dtype != self.dtype:
+                raise ValueError(f"out must be a {self.dtype} array of shape ({self.size},)")
+        if not params:
+            grads = [None] * len(self.layers)
+        elif out is not None and out is getattr(self, "_out", None):
+            grads = self._out_views  # the same buffer as last time: reuse its views
+        else:
+            grads = self.views(dtheta)
+            if out is not None:
+                self._out, self._out_views = out, grads
         d = np.asarray(dy, dtype=self.dtype)
         for layer, saved, g in zip(reversed(self.layers), reversed(tape), reversed(grads), strict=True):
             d = layer.backward(saved, d, g)

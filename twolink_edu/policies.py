@@ -52,9 +52,9 @@ class DeterministicActor:
         a = self.bounds.centre + self.bounds.half * y
         return (a, tape) if keep else a
 
-    def backward(self, tape: list, da: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(dL/ds, dL/dtheta_mu)`` from ``dL/da``."""
-        return self.net.backward(tape, da * self.bounds.half)
+    def backward(self, tape: list, da: np.ndarray, out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(dL/ds, dL/dtheta_mu)`` from ``dL/da`` (``out``: a reusable gradient buffer)."""
+        return self.net.backward(tape, da * self.bounds.half, out=out)
 
 
 def gaussian_log_prob(a: np.ndarray, mu: np.ndarray, std: np.ndarray) -> np.ndarray:
@@ -103,15 +103,17 @@ class GaussianPolicy:
         std = self.bounds.half * (softplus(z_std) + self.min_std)
         return (mu, std, (tape, z)) if keep else (mu, std)
 
-    def backward(self, tape, d_mu: np.ndarray, d_std: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(dL/ds, dL/dtheta)`` from ``dL/dmu`` and ``dL/dstd``."""
+    def backward(
+        self, tape, d_mu: np.ndarray, d_std: np.ndarray, out: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(dL/ds, dL/dtheta)`` from ``dL/dmu`` and ``dL/dstd`` (``out``: a reusable gradient buffer)."""
         net_tape, z = tape
         z_mu, z_std = z[:, : self.k], z[:, self.k :]
         t = np.tanh(z_mu)
         dz = np.concatenate(
             [d_mu * self.bounds.half * (1.0 - t * t), d_std * self.bounds.half * sigmoid(z_std)], axis=-1
         )
-        return self.net.backward(net_tape, dz)
+        return self.net.backward(net_tape, dz, out=out)
 
     def sample(self, s: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """``a ~ pi(.|s)`` for a batch of states (not clipped: the environment clips)."""

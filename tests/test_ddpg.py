@@ -1,0 +1,229 @@
+"""DDPG (chapter 05) and parameter noise (chapter 09): each equation, checkpoints, determinism, learning."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import twolink_edu  # noqa: F401
+from twolink_edu.algos import ddpg
+from twolink_edu.algos.common import TrainingDiverged
+from twolink_edu.evaluation import RandomPolicy, evaluate
+from twolink_edu.gradcheck import relative_error
+from twolink_edu.noise import AdaptiveParamNoise, GaussianNoise, OUNoise, policy_distance
+from twolink_edu.torch_twin import flat_grad, torch_twin
+
+SMALL = dict(hidden_sizes=(16, 16), learning_starts=20, batch_size=8, max_episode_steps=40, dtype="float64")
+
+
+def agent_with_data(cfg=None, n=64, seed=0):
+    env = gym.make("twolink_edu/Reach-v0")
+    agent = ddpg.DDPG(7, env.action_space, cfg or ddpg.Config(**SMALL), seed=seed)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    for _ in range(n):
+        a = rng.uniform(-1, 1, size=2)
+        next_obs, r, terminated, truncated, _ = env.step(a)
+        agent.replay.add(obs, a, r, next_obs, terminated or rng.random() < 0.2)  # some terminal transitions
+        obs = env.reset()[0] if terminated or truncated else next_obs
+    return agent
+
+
+def test_bellman_target_eq4():
+    agent = agent_with_data()
+    batch = agent.replay.sample(32, np.random.default_rng(1))
+    y = agent.bellman_target(batch)
+    for i in range(32):
+        a_next = agent.actor_target.forward(batch["next_obs"][i : i + 1])  # bounds are [-1, 1]
+        q_next = agent.critic_target.forward(np.concatenate([batch["next_obs"][i : i + 1], a_next], axis=1))[0, 0]
+        expected = batch["rew"][i] + 0.9 * (0.0 if batch["terminated"][i] else q_next)
+        assert y[i, 0] == pytest.approx(expected, rel=1e-12)
+    assert batch["terminated"].any() and not batch["terminated"].all()
+
+
+def test_critic_and_actor_gradients_match_pytorch():
+    agent = agent_with_data()
+    batch = agent.replay.sample(16, np.random.default_rng(2))
+    y = agent.bellman_target(batch)
+    loss, grad_q = agent.critic_gradient(batch, y)
+    grad_q = grad_q.copy()
+    grad_mu = agent.actor_gradient(batch["obs"]).copy()
+
+    critic_t, actor_t = torch_twin(agent.critic), torch_twin(agent.actor.net)
+    s, a = torch.from_numpy(batch["obs"]), torch.from_numpy(batch["act"])
+    loss_t = ((torch.from_numpy(y) - critic_t(torch.cat([s, a], 1))) ** 2).mean()
+    loss_t.backward()
+    assert loss == pytest.approx(loss_t.item(), rel=1e-12)
+    assert relative_error(grad_q, flat_grad(critic_t)) < 1e-12
+    critic_t.zero_grad()
+    (-critic_t(torch.cat([s, actor_t(s)], 1)).mean()).backward()  # Eq. 5 as the gradient of -J
+    assert relative_error(grad_mu, flat_grad(actor_t)) < 1e-12
+
+
+def test_learn_step_does_adam_then_soft_updates_eq6():
+    agent = agent_with_data()
+    target_before = agent.critic_target.theta.copy()
+    actor_target_before = agent.actor_target.theta.copy()
+    agent.learn()
+    tau = agent.cfg.tau
+    np.testing.assert_allclose(agent.critic_target.theta, tau * agent.critic.theta + (1 - tau) * target_before)
+    np.testing.assert_allclose(agent.actor_target.theta, tau * agent.actor.net.theta + (1 - tau) * actor_target_before)
+
+
+def test_gaussian_noise_statistics_and_decay():
+    noise = GaussianNoise(2.0, 0.1, 0.9)
+    x = np.array([noise.sample(2, np.random.default_rng(i)) for i in range(4000)])
+    assert x.std() == pytest.approx(2.0, rel=0.05) and abs(x.mean()) < 0.1
+    for _ in range(100):
+        noise.decay_step()
+    assert noise.sigma == 0.1  # floored
+
+
+def test_ou_noise_is_correlated_mean_reverting_and_resets():
+    ou = OUNoise(1, theta=0.15, sigma=0.2, dt=1e-2)
+    rng = np.random.default_rng(0)
+    x = np.array([ou.sample(1, rng)[0] for _ in range(200_000)])
+    stationary_std = 0.2 / np.sqrt(2 * 0.15)  # the OU process's stationary std, sigma / sqrt(2 theta)
+    assert x[50_000:].std() == pytest.approx(stationary_std, rel=0.15)
+    assert np.corrcoef(x[:-1], x[1:])[0, 1] > 0.99  # consecutive samples nearly equal
+    ou.reset()
+    assert np.all(ou.x == 0.0)
+
+
+def test_sigma_adaptation_rule():
+    noise = AdaptiveParamNoise(sigma_init=0.1, alpha=1.01)
+    noise.adapt(distance=0.05, delta=0.1)
+    assert noise.sigma == pytest.approx(0.101)
+    noise.adapt(distance=0.2, delta=0.1)
+    assert noise.sigma == pytest.approx(0.1)
+    noise.adapt(distance=0.1, delta=0.1)  # d <= delta: perturb more
+    assert noise.sigma == pytest.approx(0.101)
+
+
+def test_eq13_distance_of_gaussian_action_noise_is_its_sigma():
+    """The delta = sigma argument: Gaussian action noise of std sigma has d(pi, pi~) = sigma."""
+    rng = np.random.default_rng(0)
+    u = rng.uniform(-1, 1, size=(20_000, 2))
+    assert policy_distance(u, u + 0.3 * rng.standard_normal(u.shape)) == pytest.approx(0.3, rel=0.02)
+
+
+def test_parameter_noise_perturbs_weights_not_layernorm_nor_targets():
+    cfg = ddpg.Config(**{**SMALL, "noise": "param", "layer_norm": True})
+    agent = agent_with_data(cfg)
+    targets_before = agent.actor_target.theta.copy(), agent.critic_target.theta.copy()
+    agent.begin_episode()
+    mask = agent.actor.net.perturbable
+    diff = agent.perturbed.theta - agent.actor.net.theta
+    assert np.all(diff[~mask] == 0.0) and np.all(diff[mask] != 0.0)  # LayerNorm gains and biases untouched
+    assert np.std(diff[mask]) == pytest.approx(cfg.param_sigma_init, rel=0.1)
+    assert np.array_equal(agent.actor_target.theta, targets_before[0])
+    assert np.array_equal(agent.critic_target.theta, targets_before[1])
+    perturbed_before = agent.perturbed.theta.copy()
+    agent.learn()
+    assert np.array_equal(agent.perturbed.theta, perturbed_before)  # only the unperturbed actor is trained
+    s = agent.replay.obs[:1]
+    a = agent.explore(s[0])
+    np.testing.assert_allclose(a, np.clip(agent.perturbed.forward(s)[0], -1, 1))  # the perturbed actor acts
+
+
+def test_parameter_noise_run_records_perturbed_actions_and_adapts_sigma():
+    cfg = ddpg.Config(**{**SMALL, "noise": "param", "param_adapt_every": 10, "param_delta": 0.2})
+    agent = ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=3)
+    sigmas = agent.history["sigma"]
+    assert not np.allclose(sigmas, cfg.param_sigma_init)  # it adapted
+    ratios = sigmas / cfg.param_sigma_init
+    steps_taken = np.round(np.log(ratios) / np.log(1.01))
+    np.testing.assert_allclose(ratios, 1.01**steps_taken, rtol=1e-9)  # only ever multiplied or divided by alpha
+
+
+def test_resume_gives_the_same_numbers_as_an_uninterrupted_run(tmp_path):
+    for noise in ("gaussian", "param", "ou"):
+        cfg = ddpg.Config(**{**SMALL, "noise": noise, "checkpoint_every": 2})
+        whole = ddpg.train("twolink_edu/Reach-v0", cfg, seed=4, episodes=6)
+        path = tmp_path / f"{noise}.npz"
+        ddpg.train("twolink_edu/Reach-v0", cfg, seed=4, episodes=3, checkpoint=path)  # "interrupted" after 3
+        resumed = ddpg.train("twolink_edu/Reach-v0", cfg, seed=4, episodes=6, checkpoint=path)
+        for key in ("return", "length", "success", "steps", "sigma", "critic_loss"):
+            np.testing.assert_array_equal(resumed.history[key], whole.history[key], err_msg=f"{noise}: {key}")
+        assert np.array_equal(resumed.actor.net.theta, whole.actor.net.theta)
+
+
+def test_same_seed_same_numbers():
+    cfg = ddpg.Config(**SMALL)
+    a = ddpg.train("twolink_edu/Reach-v0", cfg, seed=1, episodes=3)
+    b = ddpg.train("twolink_edu/Reach-v0", cfg, seed=1, episodes=3)
+    c = ddpg.train("twolink_edu/Reach-v0", cfg, seed=2, episodes=3)
+    assert np.array_equal(a.history["return"], b.history["return"])
+    assert np.array_equal(a.critic.theta, b.critic.theta)
+    assert not np.array_equal(a.history["return"], c.history["return"])
+
+
+def test_total_steps_budget_and_bad_budgets():
+    agent = ddpg.train("twolink_edu/Reach-v0", ddpg.Config(**SMALL), seed=0, total_steps=100)
+    assert agent.history["steps"][-1] >= 100 and agent.history["steps"][-2] < 100
+    with pytest.raises(ValueError, match="exactly one budget"):
+        ddpg.train("twolink_edu/Reach-v0", ddpg.Config(**SMALL), episodes=2, total_steps=10)
+    with pytest.raises(ValueError, match="budget"):
+        ddpg.train("twolink_edu/Reach-v0", ddpg.Config(**SMALL), episodes=0)
+
+
+def test_bad_configs_are_named():
+    with pytest.raises(ValueError, match="gamma"):
+        ddpg.Config(gamma=1.5)
+    with pytest.raises(ValueError, match="noise"):
+        ddpg.Config(noise="pink")
+    with pytest.raises(ValueError, match="batch_size"):
+        ddpg.Config(batch_size=0)
+    with pytest.raises(ValueError, match="lr_actor"):
+        ddpg.Config(lr_actor=float("nan"))
+
+
+def test_checkpoint_errors(tmp_path):
+    cfg = ddpg.Config(**SMALL)
+    path = tmp_path / "run.npz"
+    ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=1, checkpoint=path)
+    with pytest.raises(ValueError, match="another seed or config"):
+        ddpg.train("twolink_edu/Reach-v0", cfg, seed=1, episodes=2, checkpoint=path)
+    path.write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="damaged"):
+        ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=2, checkpoint=path)
+    assert path.read_bytes() == b"not a checkpoint"  # left as it was
+
+
+class NaNRewardEnv(gym.Env):
+    """A Box env whose reward turns NaN after 30 steps: training must stop with a clear error."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+    action_space = gym.spaces.Box(-2.0, 2.0, shape=(1,), dtype=np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(3, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.zeros(3, dtype=np.float32), (np.nan if self.t > 30 else 0.0), False, self.t >= 40, {}
+
+
+def test_divergence_is_reported_with_episode_and_step():
+    with pytest.raises(TrainingDiverged, match=r"episode 0, step \d+"):
+        ddpg.train(NaNRewardEnv, ddpg.Config(**SMALL), seed=0, episodes=2)
+
+
+def test_other_box_envs_and_action_bounds():
+    agent = ddpg.train("Pendulum-v1", ddpg.Config(**SMALL), seed=0, episodes=2)
+    a = agent.act(np.zeros(3))
+    assert a.shape == (1,) and -2.0 <= a[0] <= 2.0
+    with pytest.raises(ValueError, match="Box action space"):
+        ddpg.train("CartPole-v1", ddpg.Config(**SMALL), seed=0, episodes=1)
+
+
+def test_ddpg_learns_to_reach_on_a_small_budget():
+    """Learning test: 30 episodes of DDPG with the paper's Fig. 6 defaults beat random actions by far."""
+    agent = ddpg.train("twolink_edu/Reach-v0", ddpg.Config(), seed=0, episodes=30)
+    env = gym.make("twolink_edu/Reach-v0")
+    learned = evaluate(agent.act, env, episodes=20)
+    random = evaluate(RandomPolicy(env.action_space, seed=0), env, episodes=20)
+    assert learned.success_rate >= 0.15 and random.success_rate == 0.0
+    assert learned.mean_return > random.mean_return + 150

@@ -1,0 +1,142 @@
+"""What every learner shares: the training history, checkpoints, progress bars, environment checks.
+
+* :class:`History` -- per-episode records (return, length, success, wall time, ...) as arrays.
+* :func:`save_checkpoint` / :func:`load_checkpoint` -- one ``.npz`` file of arrays plus JSON
+  metadata, written to a temporary file and renamed, so an interrupted write never leaves a
+  half-written checkpoint; a corrupt file gives a clear error.
+* :func:`progress_bar` -- tqdm (notebook-aware) over episodes, or nothing.
+* :func:`box_spaces` -- the learners accept any Gymnasium env with Box observations and actions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+
+class TrainingDiverged(FloatingPointError):
+    """A loss or a parameter became NaN or infinite."""
+
+
+class History:
+    """Per-episode training records: ``history["return"]`` is an array over the episodes."""
+
+    def __init__(self, fields: tuple[str, ...]) -> None:
+        self.fields = fields
+        self._data: dict[str, list[float]] = {f: [] for f in fields}
+
+    def append(self, **values: float) -> None:
+        if set(values) != set(self.fields):
+            raise ValueError(f"history needs exactly the fields {self.fields}, got {sorted(values)}")
+        for k, v in values.items():
+            self._data[k].append(float(v))
+
+    def __getitem__(self, field: str) -> np.ndarray:
+        return np.asarray(self._data[field])
+
+    def __len__(self) -> int:
+        return len(self._data[self.fields[0]])
+
+    def keys(self) -> tuple[str, ...]:
+        return self.fields
+
+    def moving_mean(self, field: str = "return", window: int = 100) -> np.ndarray:
+        """The mean of the last ``window`` episodes at each episode (the paper's 100-episode smoothing)."""
+        x = self[field]
+        c = np.cumsum(np.insert(x, 0, 0.0))
+        n = np.minimum(np.arange(1, len(x) + 1), window)
+        return (c[1:] - c[np.arange(1, len(x) + 1) - n]) / n
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {f"history_{k}": self[k] for k in self.fields}
+
+    def load(self, state: dict[str, np.ndarray]) -> None:
+        self._data = {k: list(np.asarray(state[f"history_{k}"], dtype=float)) for k in self.fields}
+
+
+def box_spaces(env: gym.Env) -> tuple[int, gym.spaces.Box]:
+    """Observation size and action space of an env with flat Box spaces, or a clear error."""
+    obs_space, act_space = env.observation_space, env.action_space
+    if not isinstance(obs_space, gym.spaces.Box) or len(obs_space.shape) != 1:
+        raise ValueError(f"the learners need a flat Box observation space, got {obs_space}")
+    if not isinstance(act_space, gym.spaces.Box) or len(act_space.shape) != 1:
+        raise ValueError(f"the learners need a flat Box action space (continuous actions), got {act_space}")
+    if not (np.all(np.isfinite(act_space.low)) and np.all(np.isfinite(act_space.high))):
+        raise ValueError(f"the action space must be bounded (actions are scaled to its bounds), got {act_space}")
+    return int(obs_space.shape[0]), act_space
+
+
+def check_finite(name: str, value: float | np.ndarray) -> None:
+    """Raise :class:`TrainingDiverged` if ``value`` is NaN or infinite (before it reaches the weights)."""
+    if not np.all(np.isfinite(value)):
+        raise TrainingDiverged(f"{name} is not finite")
+
+
+def diverged_at(err: TrainingDiverged, episode: int, step: int) -> TrainingDiverged:
+    """The same error, saying where it happened and what to try."""
+    return TrainingDiverged(
+        f"training diverged in episode {episode}, step {step}: {err}; "
+        "try smaller learning rates, or check the environment's rewards and observations"
+    )
+
+
+def progress_bar(total: int | None, enabled: bool, desc: str):
+    """A tqdm progress bar over episodes (notebook-aware), or a silent stand-in."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="ep", disable=not enabled, leave=False)
+
+
+def budget(episodes: int | None, total_steps: int | None) -> tuple[int | None, int | None]:
+    """Check that exactly one of ``episodes`` and ``total_steps`` is a positive whole number."""
+    if (episodes is None) == (total_steps is None):
+        raise ValueError("give exactly one budget: episodes=N or total_steps=N")
+    value = episodes if episodes is not None else total_steps
+    if not (isinstance(value, (int, np.integer)) and value >= 1):
+        raise ValueError(f"the budget must be a whole number >= 1, got {value!r}")
+    return episodes, total_steps
+
+
+def rng_state(rng: np.random.Generator) -> dict:
+    return rng.bit_generator.state
+
+
+def set_rng_state(rng: np.random.Generator, state: dict) -> None:
+    rng.bit_generator.state = state
+
+
+# --- checkpoints ---------------------------------------------------------------------
+def save_checkpoint(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+    """Write arrays and JSON-able metadata to ``path`` (``.npz``) atomically: temp file, then rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def load_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a checkpoint written by :func:`save_checkpoint`; a clear error if it is damaged."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        meta = json.loads(str(arrays.pop("__meta__")))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
+        raise ValueError(
+            f"checkpoint {path} cannot be read ({type(err).__name__}: {err}); "
+            "it may be damaged: delete it to start the run over"
+        ) from err
+    return arrays, meta

@@ -1,0 +1,109 @@
+"""Exploration noise for DDPG (chapters 05 and 09): in the action space, and in the parameter space.
+
+Action noise (Eq. 1, ``a_t = mu(s_t) + N_t``), in units of the action box's half-width:
+
+* :class:`GaussianNoise` -- independent ``N(0, sigma^2)`` each step, ``sigma`` decaying with
+  every learning step from ``sigma_start`` to ``sigma_end`` (the lineage's schedule);
+* :class:`OUNoise` -- the Ornstein-Uhlenbeck process of the original DDPG paper, temporally
+  correlated, reset at each episode.
+
+Parameter noise (paper §4, Plappert et al. 2018), :class:`AdaptiveParamNoise`: perturb the
+actor's weights, ``theta~ = theta + N(0, sigma^2 I)`` (LayerNorm gains and biases excluded),
+act with the perturbed actor for a whole episode, and adapt ``sigma`` so that the perturbed
+policy's actions differ from the unperturbed ones by about ``delta`` (Eq. 13).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class GaussianNoise:
+    """``N(0, sigma^2)`` per action dimension; ``sigma <- max(sigma_end, sigma * decay)`` per learning step."""
+
+    def __init__(self, sigma_start: float, sigma_end: float, decay: float) -> None:
+        if not (0 <= sigma_end <= sigma_start and 0 < decay <= 1):
+            raise ValueError(
+                f"need 0 <= sigma_end <= sigma_start and 0 < decay <= 1, got {sigma_start}, {sigma_end}, {decay}"
+            )
+        self.sigma, self.sigma_end, self.decay = float(sigma_start), float(sigma_end), float(decay)
+
+    def reset(self) -> None:
+        """Nothing to reset between episodes: the draws are independent."""
+
+    def sample(self, act_dim: int, rng: np.random.Generator) -> np.ndarray:
+        return self.sigma * rng.standard_normal(act_dim)
+
+    def decay_step(self) -> None:
+        self.sigma = max(self.sigma_end, self.sigma * self.decay)
+
+    def state(self) -> dict[str, float]:
+        return {"sigma": self.sigma}
+
+    def load(self, state: dict) -> None:
+        self.sigma = float(state["sigma"])
+
+
+class OUNoise:
+    """Ornstein-Uhlenbeck noise: ``x <- x - theta x dt + sigma sqrt(dt) N(0, 1)``, ``x = 0`` at each episode start."""
+
+    def __init__(self, act_dim: int, theta: float = 0.15, sigma: float = 0.2, dt: float = 1e-2) -> None:
+        if not (theta >= 0 and sigma >= 0 and dt > 0):
+            raise ValueError(f"OU noise needs theta >= 0, sigma >= 0, dt > 0, got {theta}, {sigma}, {dt}")
+        self.theta, self.sigma, self.dt = theta, sigma, dt
+        self.x = np.zeros(act_dim)
+
+    def reset(self) -> None:
+        self.x[:] = 0.0
+
+    def sample(self, act_dim: int, rng: np.random.Generator) -> np.ndarray:
+        self.x += -self.theta * self.x * self.dt + self.sigma * np.sqrt(self.dt) * rng.standard_normal(act_dim)
+        return self.x.copy()
+
+    def decay_step(self) -> None:
+        """OU noise does not decay."""
+
+    def state(self) -> dict:
+        return {"x": self.x.tolist()}
+
+    def load(self, state: dict) -> None:
+        self.x[:] = state["x"]
+
+
+def policy_distance(u: np.ndarray, u_tilde: np.ndarray) -> float:
+    """Eq. 13 (corrected): ``d(pi, pi~) = sqrt(mean over the batch and the action dims of (pi(s) - pi~(s))^2)``.
+
+    The paper prints the square outside the expectation (a typo): the mean of the squared
+    difference, under the root, is what makes ``d`` comparable with an action-noise ``sigma``.
+    """
+    return float(np.sqrt(np.mean((u - u_tilde) ** 2)))  # Eq. 13
+
+
+class AdaptiveParamNoise:
+    """The adaptive scale ``sigma`` of parameter-space noise, and the perturbation itself.
+
+    ``adapt(d, delta)``: if ``d <= delta`` then ``sigma <- alpha sigma`` (perturb more), else
+    ``sigma <- sigma / alpha`` (paper §4, ``alpha = 1.01``).  ``delta = sigma`` of the action
+    noise the parameter noise replaces makes the two explore equally in the action space:
+    for Gaussian action noise, ``E[(pi~ - pi)^2] = sigma^2``.
+    """
+
+    def __init__(self, sigma_init: float = 0.1, alpha: float = 1.01) -> None:
+        if not (sigma_init > 0 and alpha > 1):
+            raise ValueError(f"parameter noise needs sigma_init > 0 and alpha > 1, got {sigma_init}, {alpha}")
+        self.sigma, self.alpha = float(sigma_init), float(alpha)
+
+    def perturb(self, theta: np.ndarray, mask: np.ndarray, rng: np.random.Generator, out: np.ndarray) -> None:
+        """``out = theta + N(0, sigma^2)`` where ``mask`` (the perturbable weights), ``theta`` elsewhere."""
+        out[...] = theta
+        out[mask] += (self.sigma * rng.standard_normal(int(mask.sum()))).astype(out.dtype)
+
+    def adapt(self, distance: float, delta: float) -> None:
+        """One adaptation of ``sigma`` from the measured distance ``d(pi, pi~)``."""
+        self.sigma = self.sigma * self.alpha if distance <= delta else self.sigma / self.alpha
+
+    def state(self) -> dict[str, float]:
+        return {"sigma": self.sigma}
+
+    def load(self, state: dict) -> None:
+        self.sigma = float(state["sigma"])
