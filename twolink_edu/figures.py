@@ -130,6 +130,101 @@ def figure_5(seed: int = 3) -> Figure:
     return fig
 
 
+def _box(ax, xy, text, color="#dbe9f6", w=2.2, h=0.9) -> np.ndarray:
+    from matplotlib.patches import FancyBboxPatch
+
+    x, y = xy
+    ax.add_patch(FancyBboxPatch((x - w / 2, y - h / 2), w, h, boxstyle="round,pad=0.08", fc=color, ec="0.3"))
+    ax.text(x, y, text, ha="center", va="center", fontsize=9)
+    return np.array(xy, dtype=float)
+
+
+def _arrow(ax, a, b, text="", color="0.2", offset=(0.0, 0.15)) -> None:
+    ax.annotate("", b, a, arrowprops=dict(arrowstyle="->", color=color, lw=1.3, shrinkA=28, shrinkB=28))
+    if text:
+        m = (np.asarray(a) + np.asarray(b)) / 2 + np.asarray(offset)
+        ax.text(*m, text, ha="center", va="center", fontsize=8, color=color)
+
+
+def figure_1() -> Figure:
+    """Fig. 1: the flow of DDPG -- actor, critic, their target copies, replay memory and the environment."""
+    fig = _figure((8.5, 4.6))
+    ax = fig.add_subplot()
+    ax.set_axis_off()
+    ax.set_xlim(0, 10)
+    ax.set_ylim(0, 5.6)
+    env = _box(ax, (1.3, 4.6), "environment\n(two-link arm)", "#e8f4e8")
+    replay = _box(ax, (1.3, 1.0), "replay memory\n(s, a, r, s′, done)", "#fdf0e0")
+    actor = _box(ax, (5.0, 4.6), "actor $\\mu(s\\,|\\,\\theta^\\mu)$\nonline")
+    actor_t = _box(ax, (8.6, 4.6), "actor $\\mu'(s\\,|\\,\\theta^{\\mu'})$\ntarget", "#eeeeee")
+    critic = _box(ax, (5.0, 1.0), "critic $Q(s, a\\,|\\,\\theta^Q)$\nonline")
+    critic_t = _box(ax, (8.6, 1.0), "critic $Q'(s, a\\,|\\,\\theta^{Q'})$\ntarget", "#eeeeee")
+    _arrow(ax, actor, env, "(1) a = μ(s) + N  (Eq. 1)")
+    _arrow(ax, env, replay, "(2)-(3) store\ntransition", offset=(-0.75, 0.0))
+    _arrow(ax, replay, critic, "(5) minibatch of N", offset=(0.0, -0.3))
+    _arrow(ax, actor_t, critic_t, "μ′(s′)", offset=(0.45, 0.0))
+    _arrow(ax, critic_t, critic, "(5) y = r + γQ′  (Eq. 4)", offset=(0.0, -0.3))
+    _arrow(ax, critic, actor, "(7) $\\nabla_a Q$ (Eq. 5)", offset=(0.8, 0.0))
+    ax.annotate(
+        "", actor_t - [0, 0.5], actor + [0.9, -0.5], arrowprops=dict(arrowstyle="->", ls="--", color="tab:blue")
+    )
+    ax.annotate(
+        "", critic_t + [0, 0.5], critic + [0.9, 0.5], arrowprops=dict(arrowstyle="->", ls="--", color="tab:blue")
+    )
+    ax.text(
+        7.0, 3.3, "(9) soft update, Eq. 6\nθ′ ← τθ + (1 − τ)θ′", ha="center", va="center", fontsize=8, color="tab:blue"
+    )
+    ax.text(3.1, 2.0, "(6), (8) Adam steps\non $\\theta^Q$ and $\\theta^\\mu$", ha="center", va="center", fontsize=8)
+    ax.set_title("Fig. 1: the DDPG algorithm (step numbers as in paper §3.1)")
+    return fig
+
+
+def figure_2(agent=None, sigma: float = 0.3, episodes: int = 15, runs: int = 6, seed: int = 0) -> Figure:
+    """Fig. 2: action-space noise (left) vs parameter-space noise (right), from real policies.
+
+    The same actor and start; left, Gaussian noise of std ``sigma`` on every action; right,
+    ``runs`` perturbed actors whose ``sigma_theta`` was adapted so that their actions differ
+    from the actor's by ``d = sigma`` (Eq. 13, the paper's delta = sigma).  Without an
+    ``agent``, a DDPG agent is trained for ``episodes`` episodes first.
+    """
+    from twolink_edu.algos import ddpg
+    from twolink_edu.noise import AdaptiveParamNoise, policy_distance
+
+    if agent is None:
+        agent = ddpg.train("twolink_edu/Reach-v0", ddpg.Config(), seed=seed, episodes=episodes)
+    env = ReachEnv()
+    start = {"q": (2.0, -1.0), "target": (70.0, -40.0)}
+    rng = np.random.default_rng(seed)
+    states = np.array([env.reset(seed=i)[0] for i in range(256)])
+    net = agent.actor.net
+    # find sigma_theta with d(pi, pi~) = sigma by the adaptation rule itself, run to convergence
+    noise, probe = AdaptiveParamNoise(0.05, alpha=1.05), net.copy()
+    for _ in range(300):
+        noise.perturb(net.theta, net.perturbable, rng, probe.theta)
+        noise.adapt(policy_distance(net.forward(states), probe.forward(states)), sigma)
+    fig = _figure((9.0, 4.4))
+    for k, title in enumerate(
+        (f"action noise, σ = {sigma}", f"parameter noise, σ_θ = {noise.sigma:.3f} (d ≈ {sigma})")
+    ):
+        ax = fig.add_subplot(1, 2, k + 1)
+        draw_scene(ax, start["q"], start["target"], env.task, title=title)
+        for _run in range(runs):
+            obs, _ = env.reset(seed=0, options=start)
+            if k == 1:
+                noise.perturb(net.theta, net.perturbable, rng, probe.theta)
+            tips = [decode_state(obs, env.task)[1]]
+            for _ in range(60):
+                if k == 0:
+                    a = agent.act(obs) + sigma * rng.standard_normal(2)
+                else:
+                    a = probe.forward(obs[None])[0]
+                obs, _, terminated, truncated, _ = env.step(np.clip(a, -1, 1))
+                tips.append(decode_state(obs, env.task)[1])
+            ax.plot(*np.array(tips).T, lw=1, alpha=0.8)
+    fig.suptitle("Fig. 2: exploring with noise on the actions (left) or on the actor's weights (right)")
+    return fig
+
+
 def _arms_compared() -> dict[str, Callable[[], ArmEnv]]:
     return {
         "kinematic (Reach-v0)": ReachEnv,
@@ -200,6 +295,8 @@ def torque_threshold(torques: np.ndarray | None = None) -> Figure:
 
 
 FIGURES: dict[str, Callable[[], Figure]] = {
+    "fig1": figure_1,
+    "fig2": figure_2,
     "table1": table_1,
     "fig4": figure_4,
     "fig4_alpha3d": alpha_erratum_3d,
