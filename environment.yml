@@ -15,6 +15,7 @@ dependencies:
   - ipywidgets>=8.0
   - jupyterlab>=4.0
   - tqdm>=4.66
+  - threadpoolctl>=3.1
   - pytorch>=2.2
   - pytest>=8.0
   - pytest-timeout>=2.3

@@ -87,6 +87,18 @@ def diverged_at(err: TrainingDiverged, episode: int, step: int) -> TrainingDiver
     )
 
 
+def single_blas_thread():
+    """A context in which NumPy's BLAS uses one thread.
+
+    The learners' matrices are small (batch 16-128, layers of 64-200): threading them costs
+    more than it gains, and with several processes on few cores OpenBLAS's spinning threads
+    slow everything down by an order of magnitude (measured: 1000 -> 120 steps/s).
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")  # call .restore_original_limits() when done
+
+
 def progress_bar(total: int | None, enabled: bool, desc: str):
     """A tqdm progress bar over episodes (notebook-aware), or a silent stand-in."""
     from tqdm.auto import tqdm
@@ -140,3 +152,21 @@ def load_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
             "it may be damaged: delete it to start the run over"
         ) from err
     return arrays, meta
+
+
+def describe_config(cfg: Any) -> list[tuple[str, Any, str]]:
+    """``(field, value, docstring)`` for each field of a learner's ``Config`` dataclass, in order.
+
+    The docstring under each field names its source (paper §6.2, lineage, ours, or a reference).
+    """
+    import ast
+    import dataclasses
+    import inspect
+    import textwrap
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(type(cfg))))
+    docs, body = {}, tree.body[0].body
+    for node, nxt in zip(body, body[1:], strict=False):
+        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+            docs[node.target.id] = " ".join(str(nxt.value.value).split())
+    return [(f.name, getattr(cfg, f.name), docs.get(f.name, "")) for f in dataclasses.fields(cfg)]

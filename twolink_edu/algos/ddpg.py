@@ -35,6 +35,7 @@ from twolink_edu.algos.common import (
     rng_state,
     save_checkpoint,
     set_rng_state,
+    single_blas_thread,
 )
 from twolink_edu.evaluation import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
@@ -44,7 +45,7 @@ from twolink_edu.policies import ActionBounds, DeterministicActor
 from twolink_edu.replay import ReplayBuffer
 
 NOISE_TYPES = ("gaussian", "ou", "param", "none")
-HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "sigma", "critic_loss")
+HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "sigma", "distance", "delta", "critic_loss")
 
 
 @dataclass(frozen=True)
@@ -181,6 +182,7 @@ class DDPG:
         self.probe = self.actor.net.copy()  # a fresh perturbation, to measure d(pi, pi~)
         self.grad_actor, self.grad_critic = np.empty_like(self.actor.net.theta), np.empty_like(self.critic.theta)
         self.learn_steps = 0
+        self.last_distance = float("nan")  # the last d(pi, pi~) measured (parameter noise)
         self.history = History(HISTORY_FIELDS)
 
     # --- acting --------------------------------------------------------------------------
@@ -268,6 +270,7 @@ class DDPG:
         self.param_noise.perturb(self.actor.net.theta, self.actor.net.perturbable, self.rng_noise, self.probe.theta)
         d = policy_distance(self.actor.net.forward(obs), self.probe.forward(obs))  # half-range units: tanh outputs
         self.param_noise.adapt(d, self.delta)
+        self.last_distance = d
         return d
 
     # --- checkpoints ------------------------------------------------------------------------
@@ -285,6 +288,7 @@ class DDPG:
         }
         meta = {
             "learn_steps": self.learn_steps,
+            "last_distance": self.last_distance,
             "rng_noise": rng_state(self.rng_noise),
             "rng_replay": rng_state(self.rng_replay),
             "schedule": self.schedule.state(),
@@ -309,6 +313,7 @@ class DDPG:
         self.replay.load(arrays)
         self.history.load(arrays)
         self.learn_steps = int(meta["learn_steps"])
+        self.last_distance = float(meta["last_distance"])
         set_rng_state(self.rng_noise, meta["rng_noise"])
         set_rng_state(self.rng_replay, meta["rng_replay"])
         self.schedule.load(meta["schedule"])
@@ -363,6 +368,7 @@ def train(
     start = time.perf_counter()
     bar = progress_bar(episodes, progress, f"DDPG ({cfg.noise} noise)")
     bar.update(episode)
+    blas = single_blas_thread()  # takes effect now; restored below
     try:
         while (episodes is None or episode < episodes) and (total_steps is None or steps < total_steps):
             obs, _ = env.reset(seed=seed if episode == 0 else None)
@@ -387,6 +393,8 @@ def train(
                     break
             agent.history.append(
                 **{"return": ret, "length": t + 1, "success": success, "steps": steps, "sigma": agent.sigma},
+                distance=agent.last_distance,
+                delta=agent.delta if agent.param_noise is not None else float("nan"),
                 wall_time=wall_before + time.perf_counter() - start,
                 critic_loss=loss,
             )
@@ -398,6 +406,7 @@ def train(
                 save()
     finally:
         bar.close()
+        blas.restore_original_limits()
     if checkpoint is not None:
         save()
     return agent
