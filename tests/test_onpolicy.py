@@ -1,0 +1,177 @@
+"""A3C and PPO/DPPO (chapters 06-07): returns and advantages, the losses against PyTorch, real processes, learning."""
+
+import multiprocessing as mp
+import os
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import twolink_edu  # noqa: F401
+from twolink_edu.algos import a3c, ppo
+from twolink_edu.algos.onpolicy import ActorCritic, gae, n_step_returns, policy_loss_grad, value_loss_grad
+from twolink_edu.algos.parallel import WorkerFailed
+from twolink_edu.envs.kinematic import ReachEnv
+from twolink_edu.evaluation import RandomPolicy, evaluate
+from twolink_edu.gradcheck import relative_error
+from twolink_edu.torch_twin import flat_grad, torch_twin
+
+TINY = dict(hidden_sizes=(16,), dtype="float64")
+
+
+def test_n_step_returns_eq7_with_termination_and_truncation():
+    g = 0.9
+    rew = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
+    terminated = np.array([False, True, False, False, False])
+    done = np.array([False, True, False, True, False])  # step 3 is a truncation
+    v_next = np.array([10.0, 20.0, 30.0, 40.0, 50.0])  # V(s_{t+1})
+    R = n_step_returns(rew, terminated, done, v_next, g)
+    assert R[4] == pytest.approx(5 + g * 50)  # bootstrap from the state after the segment
+    assert R[3] == pytest.approx(4 + g * 40)  # truncated: bootstrap from V(s_4)
+    assert R[2] == pytest.approx(3 + g * R[3])
+    assert R[1] == pytest.approx(2.0)  # terminated: nothing follows
+    assert R[0] == pytest.approx(1 + g * 2)
+
+
+def test_gae_limits():
+    rng = np.random.default_rng(0)
+    rew, v, v_next = rng.normal(size=6), rng.normal(size=6), rng.normal(size=6)
+    terminated = np.array([False, False, True, False, False, False])
+    done = np.array([False, False, True, False, True, False])
+    v_next_consistent = np.append(v[1:], v_next[-1])  # V(s_{t+1}) = V of the next row, within an episode
+    v_next_consistent[done] = v_next[done]
+    A1 = gae(rew, terminated, done, v, v_next_consistent, 0.9, 1.0)
+    np.testing.assert_allclose(A1, n_step_returns(rew, terminated, done, v_next_consistent, 0.9) - v)
+    A0 = gae(rew, terminated, done, v, v_next, 0.9, 0.0)
+    np.testing.assert_allclose(A0, rew + 0.9 * (1 - terminated) * v_next - v)  # the TD error
+
+
+def test_clipped_surrogate_and_its_gradient_match_pytorch():
+    rng = np.random.default_rng(1)
+    logp_old = rng.normal(size=200)
+    logp = logp_old + rng.normal(0, 0.3, size=200)  # ratios on both sides of the clip range
+    A = rng.normal(size=200)
+    loss, grad = ppo.clipped_surrogate(logp, logp_old, A, 0.2)
+    logp_t = torch.tensor(logp, requires_grad=True)
+    r = torch.exp(logp_t - torch.from_numpy(logp_old))
+    At = torch.from_numpy(A)
+    loss_t = -torch.min(r * At, torch.clamp(r, 0.8, 1.2) * At).mean()
+    loss_t.backward()
+    assert loss == pytest.approx(loss_t.item(), rel=1e-12)
+    np.testing.assert_allclose(grad, logp_t.grad.numpy(), rtol=1e-10, atol=1e-15)
+    ratio = np.exp(logp - logp_old)
+    assert np.all(grad[(A > 0) & (ratio > 1.2)] == 0) and np.all(grad[(A < 0) & (ratio < 0.8)] == 0)
+
+
+def test_a3c_policy_and_value_gradients_match_pytorch():
+    env = ReachEnv()
+    ac = ActorCritic(7, env.action_space, (32, 32), np.random.default_rng(0), np.float64)
+    rng = np.random.default_rng(1)
+    obs, act, A, R = rng.normal(size=(10, 7)), rng.normal(size=(10, 2)), rng.normal(size=10), rng.normal(size=10)
+    beta = 0.01
+    g_pi = policy_loss_grad(ac, obs, act, -A / 10, beta)  # Eqs. 8-9
+    loss_v, g_v = value_loss_grad(ac, obs, R)  # Eq. 10
+
+    pi_t, v_t = torch_twin(ac.pi), torch_twin(ac.value)
+    s = torch.from_numpy(obs)
+    z = pi_t(s)
+    mu = torch.tanh(z[:, :2])
+    std = torch.nn.functional.softplus(z[:, 2:]) + ac.policy.min_std
+    dist = torch.distributions.Normal(mu, std)
+    (
+        -(dist.log_prob(torch.from_numpy(act)).sum(-1) * torch.from_numpy(A)).mean()
+        - beta * dist.entropy().sum(-1).mean()
+    ).backward()
+    assert relative_error(g_pi, flat_grad(pi_t)) < 1e-10
+    loss_t = ((torch.from_numpy(R) - v_t(s)[:, 0]) ** 2).mean()
+    loss_t.backward()
+    assert loss_v == pytest.approx(loss_t.item(), rel=1e-12)
+    assert relative_error(g_v, flat_grad(v_t)) < 1e-10
+
+
+def test_a3c_workers_are_separate_processes_that_all_update_and_then_exit():
+    agent = a3c.train("twolink_edu/Reach-v0", a3c.Config(**TINY, workers=2), seed=0, episodes=6)
+    pids = {s["pid"] for s in agent.worker_stats}
+    assert len(agent.worker_stats) == 2 and len(pids) == 2 and os.getpid() not in pids
+    assert all(s["updates"] > 0 for s in agent.worker_stats)
+    assert set(agent.history["worker"]) <= {0.0, 1.0}
+    assert mp.active_children() == []
+
+
+def test_dppo_workers_are_separate_processes_and_match_single_process_ppo():
+    cfg = ppo.Config(**TINY, workers=2, rollout_steps=64, epochs=2)
+    parallel = ppo.train("twolink_edu/Reach-v0", cfg, seed=0, total_steps=256)
+    single = ppo.train(
+        "twolink_edu/Reach-v0",
+        ppo.Config(**TINY, workers=2, rollout_steps=64, epochs=2, parallel=False),
+        seed=0,
+        total_steps=256,
+    )
+    pids = {s["pid"] for s in parallel.worker_stats}
+    assert len(pids) == 2 and os.getpid() not in pids and all(s["rollouts"] > 0 for s in parallel.worker_stats)
+    np.testing.assert_array_equal(parallel.ac.pi.theta, single.ac.pi.theta)  # synchronous: the same numbers
+    assert mp.active_children() == []
+
+
+def test_single_process_modes_are_deterministic_by_seed():
+    for module, cfg in (
+        (a3c, a3c.Config(**TINY, workers=2, parallel=False)),
+        (ppo, ppo.Config(**TINY, workers=2, parallel=False, rollout_steps=64)),
+    ):
+        a = module.train("twolink_edu/Reach-v0", cfg, seed=3, episodes=3)
+        b = module.train("twolink_edu/Reach-v0", cfg, seed=3, episodes=3)
+        c = module.train("twolink_edu/Reach-v0", cfg, seed=4, episodes=3)
+        assert np.array_equal(a.history["return"], b.history["return"]) and np.array_equal(a.ac.pi.theta, b.ac.pi.theta)
+        assert not np.array_equal(a.ac.pi.theta, c.ac.pi.theta)
+
+
+class BrokenEnv(ReachEnv):
+    """Fails on its 20th step: a worker must report it, and no process may be left behind."""
+
+    def step(self, action):
+        self.count = getattr(self, "count", 0) + 1
+        if self.count >= 20:
+            raise RuntimeError("the arm fell off")
+        return super().step(action)
+
+
+@pytest.mark.parametrize("module", [a3c, ppo])
+def test_a_failing_worker_is_named_and_nothing_is_left_running(module):
+    with pytest.raises(WorkerFailed, match=r"worker \d failed(.|\n)*the arm fell off"):
+        module.train(BrokenEnv, module.Config(**TINY, workers=2), seed=0, episodes=50)
+    assert mp.active_children() == []
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="env id or a picklable factory"):
+        a3c.train(ReachEnv(), a3c.Config(**TINY), episodes=1)
+    with pytest.raises(ValueError, match="n_steps"):
+        a3c.Config(n_steps=0)
+    with pytest.raises(ValueError, match="clip_eps"):
+        ppo.Config(clip_eps=0.0)
+    with pytest.raises(ValueError, match="optimizer"):
+        a3c.Config(optimizer="lbfgs")
+    with pytest.raises(ValueError, match="Box action space"):
+        ppo.train("CartPole-v1", ppo.Config(**TINY, parallel=False), episodes=1)
+
+
+def evaluate_against_random(agent, episodes=20):
+    env = gym.make("twolink_edu/Reach-v0")
+    return evaluate(agent.act, env, episodes=episodes), evaluate(
+        RandomPolicy(env.action_space, seed=0), env, episodes=episodes
+    )
+
+
+def test_a3c_learns_on_a_small_budget():
+    """Learning test: 100 episodes of single-process A3C (2 workers) beat random actions clearly."""
+    agent = a3c.train("twolink_edu/Reach-v0", a3c.Config(workers=2, parallel=False), seed=0, episodes=100)
+    learned, random = evaluate_against_random(agent)
+    assert learned.mean_return > random.mean_return + 100
+
+
+def test_ppo_learns_on_a_small_budget():
+    """Learning test: about 60 episodes of single-process PPO (2 workers) beat random actions clearly."""
+    agent = ppo.train("twolink_edu/Reach-v0", ppo.Config(workers=2, parallel=False), seed=0, episodes=60)
+    learned, random = evaluate_against_random(agent)
+    assert learned.mean_return > random.mean_return + 100

@@ -1,0 +1,261 @@
+"""A3C (paper §3.2, Eqs. 7-10): asynchronous advantage actor-critic with worker processes, in NumPy.
+
+Layout: the ``Config``; the worker -- pull the global parameters, run ``n`` steps, push
+gradients; then ``train``, which runs the workers in parallel processes or, for tests and
+teaching, interleaved in one process.
+
+One worker step, on its own environment with its local copy ``theta', omega'`` of the global
+parameters ``theta`` (policy) and ``omega`` (value):
+
+* n-step targets (Eq. 7):   ``R_t = r_t + gamma r_{t+1} + ... + gamma^n V(s_{t+n})``, advantage ``A_t = R_t - V(s_t)``
+* policy gradient (Eqs. 8-9): ``d theta = sum_t grad log pi(a_t|s_t) A_t + beta grad H(pi(.|s_t))``
+* value gradient (Eq. 10):  ``d omega = sum_t grad (R_t - V(s_t))^2``
+* push: an optimiser step on the *global* parameters with the local gradients (the optimiser's
+  statistics are global and shared too), then pull the new global parameters.
+
+The global parameters and optimiser statistics live in shared memory; the workers update them
+without locks (as in the A3C paper).  The paper's "threads" are processes here: Python threads
+would take turns on one core.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from twolink_edu.algos.common import (
+    History,
+    TrainingDiverged,
+    box_spaces,
+    budget,
+    check_finite,
+    diverged_at,
+    progress_bar,
+    single_blas_thread,
+)
+from twolink_edu.algos.onpolicy import (
+    ActorCritic,
+    EpisodeState,
+    collect,
+    n_step_returns,
+    policy_loss_grad,
+    value_loss_grad,
+)
+from twolink_edu.algos.parallel import SharedArrays, WorkerPool
+from twolink_edu.evaluation import EnvSpec, make_env
+from twolink_edu.optim import OPTIMIZERS
+
+HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker")
+
+
+@dataclass(frozen=True)
+class Config:
+    """A3C hyperparameters; defaults are the paper's shared values (§6.2) where it gives them."""
+
+    gamma: float = 0.9
+    """Discount factor (paper §6.2)."""
+    lr_actor: float = 1e-4
+    """Learning rate of the policy (paper §6.2)."""
+    lr_critic: float = 2e-4
+    """Learning rate of the value network (paper §6.2)."""
+    hidden_sizes: tuple[int, ...] = (200, 200)
+    """Hidden layers of policy and value networks (paper §6.2: two layers of 200, shared by all learners)."""
+    n_steps: int = 5
+    """Steps per worker update, the n of Eq. 7 (lineage)."""
+    entropy_beta: float = 0.01
+    """Weight c of the entropy bonus, Eqs. 8-9 (lineage)."""
+    optimizer: str = "adam"
+    """"adam" (the paper's optimiser) or "rmsprop" (the lineage's for A3C)."""
+    workers: int = 0
+    """Worker processes; 0 = one per CPU core (paper: "each core of the server is a thread")."""
+    parallel: bool = True
+    """Worker processes (True) or all workers interleaved in one process, deterministic (False)."""
+    max_episode_steps: int = 300
+    """Cap on episode length (paper §6.2)."""
+    min_std: float = 1e-4
+    """Floor of the policy's standard deviation, in half-range units (lineage)."""
+    dtype: str = "float32"
+    """Network precision (ours: float32 for speed)."""
+
+    def __post_init__(self) -> None:
+        for name in ("lr_actor", "lr_critic"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"Config.{name} must be a positive number, got {getattr(self, name)!r}")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ValueError(f"Config.gamma must be in [0, 1], got {self.gamma!r}")
+        for name in ("n_steps", "max_episode_steps"):
+            if not (isinstance(getattr(self, name), (int, np.integer)) and getattr(self, name) >= 1):
+                raise ValueError(f"Config.{name} must be a whole number >= 1, got {getattr(self, name)!r}")
+        if not (isinstance(self.workers, (int, np.integer)) and self.workers >= 0):
+            raise ValueError(f"Config.workers must be a whole number >= 0 (0: one per core), got {self.workers!r}")
+        if self.optimizer not in OPTIMIZERS or self.optimizer == "sgd":
+            raise ValueError(f"Config.optimizer must be 'adam' or 'rmsprop', got {self.optimizer!r}")
+        if not self.entropy_beta >= 0:
+            raise ValueError(f"Config.entropy_beta must be >= 0, got {self.entropy_beta!r}")
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"Config.dtype must be 'float32' or 'float64', got {self.dtype!r}")
+        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
+
+    @property
+    def n_workers(self) -> int:
+        return self.workers or os.cpu_count() or 1
+
+
+def build(obs_dim: int, action_space, cfg: Config, rng: np.random.Generator) -> ActorCritic:
+    """The actor-critic networks of A3C (also PPO's)."""
+    return ActorCritic(obs_dim, action_space, cfg.hidden_sizes, rng, np.dtype(cfg.dtype), min_std=cfg.min_std)
+
+
+def shared_sizes(ac: ActorCritic, cfg: Config) -> dict[str, int]:
+    opt = OPTIMIZERS[cfg.optimizer]
+    return {
+        "pi": ac.pi.size,
+        "v": ac.value.size,
+        "opt_pi": opt.state_size(ac.pi.size),
+        "opt_v": opt.state_size(ac.value.size),
+    }
+
+
+class Worker:
+    """One A3C worker: its environment, its local networks, and the global ones it updates."""
+
+    def __init__(
+        self, wid: int, env: EnvSpec, cfg: Config, seed: np.random.SeedSequence, arrays: dict[str, np.ndarray]
+    ):
+        self.wid, self.cfg = wid, cfg
+        env = make_env(env)
+        obs_dim, action_space = box_spaces(env)
+        self.rng = np.random.default_rng(seed)
+        self.local = build(obs_dim, action_space, cfg, self.rng)  # weights are overwritten by the first pull
+        self.global_pi, self.global_v = arrays["pi"], arrays["v"]
+        opt, dtype = OPTIMIZERS[cfg.optimizer], np.dtype(cfg.dtype)
+        self.opt_pi = opt(self.local.pi.size, lr=cfg.lr_actor, state=arrays["opt_pi"], dtype=dtype)
+        self.opt_v = opt(self.local.value.size, lr=cfg.lr_critic, state=arrays["opt_v"], dtype=dtype)
+        self.state = EpisodeState(env, int(self.rng.integers(2**31)), cfg.max_episode_steps)
+        self.grad_pi, self.grad_v = np.empty_like(self.local.pi.theta), np.empty_like(self.local.value.theta)
+        self.updates = 0
+
+    def work(self) -> list[dict]:
+        """Pull, run up to ``n_steps`` (or to the end of the episode), push; returns finished episodes."""
+        self.local.pi.theta[:] = self.global_pi  # pull
+        self.local.value.theta[:] = self.global_v
+        ro = collect(self.state, self.local, self.cfg.n_steps, self.rng, stop_at_episode_end=True)
+        v = self.local.value.forward(ro.obs)[:, 0]
+        v_next = self.local.value.forward(ro.next_obs)[:, 0]
+        R = n_step_returns(ro.rew, ro.terminated, ro.done, v_next, self.cfg.gamma)  # Eq. 7
+        advantage = R - v  # Eq. 7
+        n = len(R)
+        g_pi = policy_loss_grad(
+            self.local, ro.obs, ro.act, -advantage / n, self.cfg.entropy_beta, out=self.grad_pi
+        )  # Eqs. 8-9
+        loss_v, g_v = value_loss_grad(self.local, ro.obs, R, out=self.grad_v)  # Eq. 10
+        check_finite("the value loss", loss_v)
+        check_finite("the policy gradient", g_pi)
+        self.opt_pi.step(self.global_pi, g_pi)  # push into the global parameters
+        self.opt_v.step(self.global_v, g_v)
+        self.updates += 1
+        return [{**e, "worker": self.wid} for e in ro.episodes]
+
+
+def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, *, messages, stop) -> None:
+    """A worker process: work until told to stop, reporting every finished episode."""
+    limits = single_blas_thread()
+    worker = Worker(wid, env, cfg, seed, shared.arrays())
+    while not stop.is_set():
+        for episode in worker.work():
+            messages.put(("episode", wid, episode))
+    messages.put(("stats", wid, {"pid": os.getpid(), "updates": worker.updates}))
+    limits.restore_original_limits()
+
+
+class A3C:
+    """The trained agent: the global actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
+
+    def __init__(self, ac: ActorCritic, cfg: Config, history: History, worker_stats: list[dict]) -> None:
+        self.ac, self.cfg, self.history, self.worker_stats = ac, cfg, history, worker_stats
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.ac.act(obs)
+
+
+def train(
+    env: EnvSpec,
+    cfg: Config | None = None,
+    seed: int = 0,
+    episodes: int | None = None,
+    total_steps: int | None = None,
+    progress: bool = False,
+) -> A3C:
+    """Train A3C on ``env`` for ``episodes`` (counted over all workers) or ``total_steps``.
+
+    With ``cfg.parallel`` the workers are processes (``env`` must then be an id or a picklable
+    factory) and the run is not repeatable step for step; with ``parallel=False`` they take
+    turns in this process and the same seed gives the same numbers.  Episodes that finish
+    after the budget is reached (while the workers stop) are not recorded.
+    """
+    cfg = cfg or Config()
+    episodes, total_steps = budget(episodes, total_steps)
+    if cfg.parallel and not isinstance(env, str) and not callable(env):
+        raise ValueError("parallel A3C needs an env id or a picklable factory, not an env instance (or parallel=False)")
+    probe_env = make_env(env)
+    obs_dim, action_space = box_spaces(probe_env)
+    init_seed, *worker_seeds = np.random.SeedSequence(seed).spawn(1 + cfg.n_workers)
+    ac = build(obs_dim, action_space, cfg, np.random.default_rng(init_seed))
+    history = History(HISTORY_FIELDS)
+    shared = SharedArrays(shared_sizes(ac, cfg), dtype=np.dtype(cfg.dtype)) if cfg.parallel else None
+    arrays = (
+        shared.arrays()
+        if shared
+        else {k: np.zeros(n, dtype=np.dtype(cfg.dtype)) for k, n in shared_sizes(ac, cfg).items()}
+    )
+    arrays["pi"][:], arrays["v"][:] = ac.pi.theta, ac.value.theta
+    start, steps = time.perf_counter(), 0
+    bar = progress_bar(episodes, progress, f"A3C ({cfg.n_workers} workers)")
+
+    def record(e: dict) -> bool:
+        """Record one finished episode; True once the budget is reached."""
+        nonlocal steps
+        steps += e["length"]
+        history.append(**e, steps=steps, wall_time=time.perf_counter() - start)
+        bar.update(1)
+        bar.set_postfix(ret=f"{e['return']:.1f}", success=f"{history['success'][-100:].mean():.0%}")
+        return (episodes is not None and len(history) >= episodes) or (total_steps is not None and steps >= total_steps)
+
+    stats: list[dict] = []
+    limits = single_blas_thread()
+    try:
+        if cfg.parallel:
+            with WorkerPool(_process, [(env, cfg, s, shared) for s in worker_seeds]) as pool:
+                done = False
+                for kind, wid, payload in pool.messages():
+                    if kind == "episode" and not done:
+                        done = record(payload)
+                        if done:
+                            pool.stop()
+                    elif kind == "stats":
+                        stats.append({"worker": wid, **payload})
+        else:
+            workers = [Worker(i, env if i else probe_env, cfg, s, arrays) for i, s in enumerate(worker_seeds)]
+            done = False
+            while not done:
+                for w in workers:
+                    try:
+                        finished = w.work()
+                    except TrainingDiverged as err:
+                        raise diverged_at(err, len(history), w.state.length) from None
+                    for e in finished:
+                        done = done or record(e)
+                    if done:
+                        break
+            stats = [{"worker": w.wid, "pid": os.getpid(), "updates": w.updates} for w in workers]
+    finally:
+        bar.close()
+        limits.restore_original_limits()
+    ac.pi.theta[:], ac.value.theta[:] = arrays["pi"], arrays["v"]
+    return A3C(ac, cfg, history, sorted(stats, key=lambda s: s["worker"]))
+
+
+__all__ = ["A3C", "Config", "Worker", "train"]

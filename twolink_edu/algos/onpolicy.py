@@ -1,0 +1,194 @@
+"""What A3C and PPO/DPPO share (chapters 06-07): a Gaussian actor with a value critic, rollouts, returns.
+
+* :class:`ActorCritic` -- the policy ``pi(a|s)`` (a :class:`~twolink_edu.policies.GaussianPolicy`)
+  and the state value ``V(s)`` (an MLP), each with its own flat parameter vector.
+* :class:`Rollout` / :func:`collect` -- up to ``n`` steps of one environment with the current
+  policy, continuing an episode across calls; finished episodes are reported.
+* :func:`n_step_returns` -- the targets of Eq. 7; :func:`gae` -- generalised advantage estimation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+
+from twolink_edu.nn import MLP
+from twolink_edu.policies import (
+    ActionBounds,
+    GaussianPolicy,
+    gaussian_entropy_grad,
+    gaussian_log_prob,
+    gaussian_log_prob_grad,
+)
+
+
+class ActorCritic:
+    """``pi(a|s) = N(mu(s), std(s)^2)`` and ``V(s)``, two MLPs with hidden layers ``hidden``."""
+
+    def __init__(
+        self,
+        obs_dim: int,
+        action_space,
+        hidden: tuple[int, ...],
+        rng: np.random.Generator,
+        dtype,
+        min_std: float = 1e-4,
+    ) -> None:
+        self.bounds = ActionBounds.of(action_space)
+        k = len(self.bounds.low)
+        net = MLP([obs_dim, *hidden, 2 * k], rng, final_init=3e-3, dtype=dtype)
+        self.policy = GaussianPolicy(net, self.bounds, min_std=min_std)
+        self.value = MLP([obs_dim, *hidden, 1], rng, final_init=3e-3, dtype=dtype)
+
+    @property
+    def pi(self) -> MLP:
+        return self.policy.net
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """The deterministic action used for evaluation: the policy's mean, for one state or a batch."""
+        obs = np.asarray(obs)
+        a = self.policy.mean_action(np.atleast_2d(obs))
+        return a[0] if obs.ndim == 1 else a
+
+
+@dataclass
+class Rollout:
+    """Transitions of one environment: ``obs``, ``act`` (as sampled), ``logp``, ``rew``, ``next_obs``
+    (the true next state, before any reset), ``terminated`` and ``done`` (terminated or truncated)
+    per step, and the records of the episodes that ended."""
+
+    obs: np.ndarray
+    act: np.ndarray
+    logp: np.ndarray
+    rew: np.ndarray
+    next_obs: np.ndarray
+    terminated: np.ndarray
+    done: np.ndarray
+    episodes: list[dict] = field(default_factory=list)
+
+
+class EpisodeState:
+    """An environment between :func:`collect` calls: its current observation and running episode."""
+
+    def __init__(self, env: gym.Env, seed: int, max_episode_steps: int) -> None:
+        self.env, self.max_steps = env, max_episode_steps
+        self.obs, _ = env.reset(seed=seed)
+        self.ret, self.length = 0.0, 0
+
+
+def collect(
+    state: EpisodeState, ac: ActorCritic, n: int, rng: np.random.Generator, stop_at_episode_end: bool = False
+) -> Rollout:
+    """Up to ``n`` steps with ``a ~ pi(.|s)`` (fewer if ``stop_at_episode_end`` and an episode ends).
+
+    Actions are sampled unclipped (their log-probability is of the sampled value) and clipped
+    to the action bounds for the environment.  An episode that ends is reset and its record
+    (return, length, success) appended to ``episodes``.
+    """
+    steps: dict[str, list] = {k: [] for k in ("obs", "act", "logp", "rew", "next_obs", "terminated", "done")}
+    episodes = []
+    for _ in range(n):
+        s = np.asarray(state.obs)
+        mu, std = ac.policy.forward(s[None])
+        a = mu[0] + std[0] * rng.standard_normal(mu.shape[1])
+        env_action = np.clip(a, ac.bounds.low, ac.bounds.high).astype(np.float32)
+        next_obs, r, terminated, truncated, info = state.env.step(env_action)
+        state.ret += float(r)
+        state.length += 1
+        truncated = truncated or state.length >= state.max_steps
+        for key, value in (
+            ("obs", s),
+            ("act", a),
+            ("logp", gaussian_log_prob(a[None], mu, std)[0]),
+            ("rew", float(r)),
+            ("next_obs", np.asarray(next_obs)),
+            ("terminated", bool(terminated)),
+            ("done", bool(terminated or truncated)),
+        ):
+            steps[key].append(value)
+        if terminated or truncated:
+            success = bool(info.get("is_success", False))
+            episodes.append({"return": state.ret, "length": state.length, "success": success})
+            state.obs, _ = state.env.reset()
+            state.ret, state.length = 0.0, 0
+            if stop_at_episode_end:
+                break
+        else:
+            state.obs = next_obs
+    return Rollout(**{k: np.array(v) for k, v in steps.items()}, episodes=episodes)
+
+
+def n_step_returns(
+    rew: np.ndarray, terminated: np.ndarray, done: np.ndarray, v_next: np.ndarray, gamma: float
+) -> np.ndarray:
+    """Eq. 7's targets: ``R_t = r_t + gamma r_{t+1} + ... + gamma^{n-1} r_{t+n-1} + gamma^n V(s_{t+n})``.
+
+    Computed backwards, ``R_t = r_t + gamma R_{t+1}``, restarting at each episode end:
+    ``R_t = r_t`` where the episode terminated (success: nothing follows) and
+    ``R_t = r_t + gamma V(s_{t+1})`` where it was truncated.  ``v_next[t] = V(s_{t+1})``.
+    """
+    R = np.zeros(len(rew))
+    running = v_next[-1]  # bootstrap from the state after the segment (overridden if it ended there)
+    for t in reversed(range(len(rew))):
+        if done[t]:
+            running = 0.0 if terminated[t] else v_next[t]
+        running = rew[t] + gamma * running  # Eq. 7
+        R[t] = running
+    return R
+
+
+def gae(
+    rew: np.ndarray,
+    terminated: np.ndarray,
+    done: np.ndarray,
+    v: np.ndarray,
+    v_next: np.ndarray,
+    gamma: float,
+    lam: float,
+) -> np.ndarray:
+    """Generalised advantage estimation, ``A_t = sum_k (gamma lam)^k delta_{t+k}``.
+
+    ``delta_t = r_t + gamma V(s_{t+1}) - V(s_t)`` is the one-step TD error.
+    ``lam = 1`` gives the Monte-Carlo advantage ``R_t - V(s_t)`` (Eq. 7 with ``n`` = the rest of
+    the segment); ``lam = 0`` the one-step TD error.  ``V(s_{t+1})`` is 0 after a termination.
+    """
+    not_term = 1.0 - terminated.astype(float)
+    delta = rew + gamma * not_term * v_next - v
+    A = np.zeros(len(rew))
+    running = 0.0
+    for t in reversed(range(len(rew))):
+        running = delta[t] + gamma * lam * (0.0 if done[t] else running)
+        A[t] = running
+    return A
+
+
+def value_loss_grad(
+    ac: ActorCritic, obs: np.ndarray, R: np.ndarray, out: np.ndarray | None = None
+) -> tuple[float, np.ndarray]:
+    """Eq. 10: the critic's loss ``mean (R_t - V(s_t))^2`` and its gradient with respect to the value network."""
+    v, tape = ac.value.forward(obs, keep=True)
+    err = v[:, 0] - R
+    _, grad = ac.value.backward(tape, (2.0 * err / len(err))[:, None], out=out)
+    return float(np.mean(err**2)), grad
+
+
+def policy_loss_grad(
+    ac: ActorCritic,
+    obs: np.ndarray,
+    act: np.ndarray,
+    dloss_dlogp: np.ndarray,
+    beta: float,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Gradient of ``loss(log pi(a|s)) - beta * mean H(pi(.|s))`` with respect to the policy network.
+
+    ``dloss_dlogp[t]`` is the loss's derivative with respect to ``log pi(a_t|s_t)``: ``-A_t / n``
+    for the policy gradient of Eqs. 8-9, the clipped version for PPO's Eq. 12.
+    """
+    mu, std, tape = ac.policy.forward(obs, keep=True)
+    dlogp_dmu, dlogp_dstd = gaussian_log_prob_grad(act, mu, std)
+    d_mu = dloss_dlogp[:, None] * dlogp_dmu
+    d_std = dloss_dlogp[:, None] * dlogp_dstd - (beta / len(obs)) * gaussian_entropy_grad(std)  # entropy bonus
+    return ac.policy.backward(tape, d_mu, d_std, out=out)[1]
