@@ -225,6 +225,54 @@ def figure_2(agent=None, sigma: float = 0.3, episodes: int = 15, runs: int = 6, 
     return fig
 
 
+def parallel_designs(n_workers: int = 3) -> Figure:
+    """Chapters 06-07: how A3C and DPPO use their workers -- asynchronous pushes vs synchronous rounds."""
+    fig = _figure((10.0, 4.2))
+    for k, (name, learner, up, down, note) in enumerate(
+        (
+            (
+                "A3C: asynchronous",
+                "global θ, ω\n+ optimiser state\n(shared memory)",
+                "push gradients\n(any time)",
+                "pull θ, ω",
+                "each worker: n steps, then its own update",
+            ),
+            (
+                "DPPO: synchronous",
+                "learner\nθ, ω, Adam",
+                "rollouts of\nT steps",
+                "new θ\n(shared memory)",
+                "all workers collect, then one PPO update",
+            ),
+        )
+    ):
+        ax = fig.add_subplot(1, 2, k + 1)
+        ax.set_axis_off()
+        ax.set_xlim(0, 10)
+        ax.set_ylim(0, 6)
+        top = _box(ax, (5.0, 4.9), learner, "#dbe9f6", w=3.2, h=1.3)
+        for j in range(n_workers):
+            x = 1.7 + j * 3.3
+            worker = _box(ax, (x, 1.2), f"worker {j}\n(process, own env,\nlocal copy)", "#e8f4e8", w=2.6, h=1.3)
+            ax.annotate(
+                "",
+                top + [(-1.0 + j) * 0.9, -0.7],
+                worker + [0.35, 0.7],
+                arrowprops=dict(arrowstyle="->", color="tab:red", lw=1.2),
+            )
+            ax.annotate(
+                "",
+                worker + [-0.35, 0.7],
+                top + [(-1.0 + j) * 0.9 - 0.3, -0.7],
+                arrowprops=dict(arrowstyle="->", color="tab:blue", lw=1.2),
+            )
+        ax.text(8.6, 3.2, up, color="tab:red", fontsize=8, ha="center")
+        ax.text(1.3, 3.2, down, color="tab:blue", fontsize=8, ha="center")
+        ax.text(5.0, 0.05, note, fontsize=8, ha="center", style="italic")
+        ax.set_title(name)
+    return fig
+
+
 def _arms_compared() -> dict[str, Callable[[], ArmEnv]]:
     return {
         "kinematic (Reach-v0)": ReachEnv,
@@ -303,6 +351,7 @@ FIGURES: dict[str, Callable[[], Figure]] = {
     "fig5": figure_5,
     "ch03_physics": physics_comparison,
     "ch03_torque": torque_threshold,
+    "ch06_parallel": parallel_designs,
 }
 """Everything ``twolink-edu reproduce`` can draw, by name (Figs. 6 and 7 come with the experiments)."""
 
