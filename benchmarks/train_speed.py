@@ -1,8 +1,9 @@
 """Training speed of the learners: env steps per second with a learning step at every env step.
 
 Not a test: run it by hand, ``python benchmarks/train_speed.py``, on an otherwise idle machine.
-Each configuration trains ``--steps`` env steps (learning from step 200 on) ``--repeats`` times,
-interleaved; the table shows the median.  One BLAS thread (the learners set it themselves).
+Each configuration trains ``--steps`` env steps (DDPG learning from step 200 on) ``--repeats``
+times, interleaved; the table shows the median.  One BLAS thread per process (the learners set
+it themselves).  A3C and DPPO rows include starting their worker processes.
 """
 
 from __future__ import annotations
@@ -17,25 +18,27 @@ import time
 import numpy as np
 
 import twolink_edu  # noqa: F401
-from twolink_edu.algos import ddpg
+from twolink_edu.algos import a3c, ddpg, ppo
 
 CONFIGS = {
-    "DDPG, Fig. 6 set-up (2x200, batch 16), Gaussian noise": ddpg.Config(learning_starts=200),
-    "DDPG, Fig. 7 set-up (128-128-64-64 LN, batch 128), action noise": ddpg.Config.fig7(learning_starts=200),
-    "DDPG, Fig. 7 set-up, parameter noise": ddpg.Config.fig7(learning_starts=200, noise="param"),
+    "DDPG, Fig. 6 set-up (2x200, batch 16), Gaussian noise": (ddpg, ddpg.Config(learning_starts=200)),
+    "DDPG, Fig. 7 set-up (128-128-64-64 LN, batch 128), action noise": (ddpg, ddpg.Config.fig7(learning_starts=200)),
+    "DDPG, Fig. 7 set-up, parameter noise": (ddpg, ddpg.Config.fig7(learning_starts=200, noise="param")),
+    **{f"A3C, {n} worker process(es)": (a3c, a3c.Config(workers=n)) for n in (1, 2, 4)},
+    **{f"DPPO, {n} worker process(es)": (ppo, ppo.Config(workers=n)) for n in (1, 2, 4)},
 }
 
 
-def main() -> None:
+def main() -> None:  # the guard below matters: worker processes are spawned
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     rates: dict[str, list[float]] = {name: [] for name in CONFIGS}
     for _ in range(args.repeats):
-        for name, cfg in CONFIGS.items():
-            start = time.perf_counter()
-            agent = ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, total_steps=args.steps)
+        for name, (learner, cfg) in CONFIGS.items():
+            start = time.perf_counter()  # includes starting the worker processes
+            agent = learner.train("twolink_edu/Reach-v0", cfg, seed=0, total_steps=args.steps)
             rates[name].append(agent.history["steps"][-1] / (time.perf_counter() - start))
     runs = f"median of {args.repeats} runs of {args.steps} steps"
     print(f"env steps per second while learning, {runs} (numpy {np.__version__})")
