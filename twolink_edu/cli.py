@@ -10,13 +10,31 @@ from twolink_edu import config
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from tqdm.auto import tqdm
 
-    from twolink_edu.figures import FIGURES, save_figure
+    from twolink_edu import experiments
+    from twolink_edu.figures import EXPERIMENT_FIGURES, FIGURES, save_figure
 
-    names = list(FIGURES) if "all" in args.what else args.what
+    names = [*FIGURES, *EXPERIMENT_FIGURES] if "all" in args.what else list(dict.fromkeys(args.what))
+    seeds, episodes = (2, 20) if args.quick else (args.seeds, args.episodes)
+    results = Path(args.results) if args.results else (Path(args.out) / "quick-results" if args.quick else None)
+    trained = [n for n in names if n in EXPERIMENT_FIGURES]
+    if trained:
+        experiments.reproduce(
+            trained,
+            seeds=seeds,
+            episodes=episodes,
+            out_dir=results or experiments.RESULTS_DIR,
+            resume=args.resume or args.quick,
+            jobs=args.jobs,
+            progress=args.progress,
+            eval_episodes=10 if args.quick else 100,
+        )
     for name in tqdm(names, desc="figures", unit="fig", disable=not args.progress):
-        for path in save_figure(FIGURES[name](), name, args.out):
+        fig = EXPERIMENT_FIGURES[name](results_dir=results) if name in EXPERIMENT_FIGURES else FIGURES[name]()
+        for path in save_figure(fig, name, args.out):
             print(path)
     return 0
 
@@ -36,18 +54,35 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from twolink_edu.figures import FIGURES
+    from twolink_edu.figures import EXPERIMENT_FIGURES, FIGURES
 
     parser = argparse.ArgumentParser(prog="twolink-edu", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    rep = sub.add_parser("reproduce", help="draw the paper's figures into a folder (PNG and PDF)")
-    rep.add_argument(
-        "what", nargs="*", default=["all"], choices=["all", *FIGURES], help="figures to draw (default: all)"
+    rep = sub.add_parser(
+        "reproduce",
+        help="train what the figures need (Figs. 6, 7), store the runs, and draw every figure (PNG and PDF)",
     )
-    rep.add_argument("--out", default="figures", help="output folder (default: figures/)")
-    rep.add_argument("--quick", action="store_true", help="small budgets (as TWOLINK_EDU_QUICK=1)")
-    rep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    rep.add_argument(
+        "what",
+        nargs="*",
+        default=["all"],
+        choices=["all", *FIGURES, *EXPERIMENT_FIGURES],
+        metavar="FIG",
+        help=f"figures to draw (default: all): {', '.join([*FIGURES, *EXPERIMENT_FIGURES])}",
+    )
+    rep.add_argument("--out", default="figures", help="output folder for the figures (default: figures/)")
+    rep.add_argument("--seeds", type=int, default=5, help="seeds per curve for Figs. 6 and 7 (default 5)")
+    rep.add_argument("--episodes", type=int, default=2000, help="episodes per run (default 2000, the paper's)")
+    rep.add_argument("--results", help="folder of the stored runs (default: book/results/)")
+    rep.add_argument("--resume", action="store_true", help="keep finished runs and continue interrupted ones")
+    rep.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (default 1)")
+    rep.add_argument(
+        "--quick",
+        action="store_true",
+        help="2 seeds x 20 episodes, stored under <out>/quick-results (as TWOLINK_EDU_QUICK=1)",
+    )
+    rep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
     rep.set_defaults(func=_reproduce)
 
     ev = sub.add_parser("evaluate", help="a baseline policy on the fixed evaluation set")

@@ -23,7 +23,7 @@ from twolink_edu.envs.base import ArmEnv
 from twolink_edu.envs.kinematic import ReachEnv
 from twolink_edu.envs.physics import ReachPhysicsEnv
 from twolink_edu.envs.task import ReachTask
-from twolink_edu.evaluation import rollout
+from twolink_edu.evaluation import evaluate, rollout
 from twolink_edu.kinematics import TABLE_1_PAPER, TABLE_1_PLANAR, dh_chain, forward_kinematics
 
 
@@ -273,6 +273,49 @@ def parallel_designs(n_workers: int = 3) -> Figure:
     return fig
 
 
+def figure_3() -> Figure:
+    """Fig. 3: the system -- a learner and the simulated arm exchanging actions, states and rewards."""
+    fig = _figure((7.5, 3.2))
+    ax = fig.add_subplot()
+    ax.set_axis_off()
+    ax.set_xlim(0, 10)
+    ax.set_ylim(0, 4)
+    learner = _box(ax, (2.2, 2.0), "deep RL algorithm\n(DDPG / A3C / DPPO)\nneural networks θ", "#dbe9f6", w=3.2, h=1.6)
+    env = _box(
+        ax, (7.8, 2.0), "simulation\ntwo-link arm + target\n(Reach-v0 or ReachPhysics-v0)", "#e8f4e8", w=3.4, h=1.6
+    )
+    ax.annotate("", env + [-1.7, 0.45], learner + [1.6, 0.45], arrowprops=dict(arrowstyle="->", lw=1.4))
+    ax.text(5.0, 2.75, "action a (joint rates)", ha="center", fontsize=9)
+    ax.annotate("", learner + [1.6, -0.45], env + [-1.7, -0.45], arrowprops=dict(arrowstyle="->", lw=1.4))
+    ax.text(5.0, 1.05, "state s (7 values), reward r (Eqs. 14-16)", ha="center", fontsize=9)
+    ax.text(
+        2.2, 0.35, "updates θ from experience; the reward changes as it learns", ha="center", fontsize=8, style="italic"
+    )
+    ax.set_title("Fig. 3: structure of the manipulator control system")
+    return fig
+
+
+def _experiment_figure(figure: str, title: str, results_dir: Path | None, x: str) -> Figure:
+    from twolink_edu.experiments import RESULTS_DIR, stored_runs
+    from twolink_edu.plots import band_curves
+
+    runs = stored_runs(figure, results_dir or RESULTS_DIR)
+    histories = {curve: [r.history for r in rs] for curve, rs in runs.items()}
+    episodes = min(len(h) for hs in histories.values() for h in hs)
+    ik = evaluate(IKController(), "twolink_edu/Reach-v0").mean_return
+    return band_curves(histories, window=min(100, max(1, episodes // 5)), x=x, ceiling=ik, title=title)
+
+
+def figure_6(results_dir: Path | None = None, x: str = "episode") -> Figure:
+    """Fig. 6: DDPG, A3C and DPPO, from the stored runs (seed mean and bootstrap 95% band)."""
+    return _experiment_figure("fig6", "Fig. 6: DDPG, A3C and DPPO on the reaching task", results_dir, x)
+
+
+def figure_7(results_dir: Path | None = None, x: str = "episode") -> Figure:
+    """Fig. 7: DDPG with action noise and with parameter noise, from the stored runs."""
+    return _experiment_figure("fig7", "Fig. 7: DDPG with action noise and with parameter noise", results_dir, x)
+
+
 def _arms_compared() -> dict[str, Callable[[], ArmEnv]]:
     return {
         "kinematic (Reach-v0)": ReachEnv,
@@ -345,6 +388,7 @@ def torque_threshold(torques: np.ndarray | None = None) -> Figure:
 FIGURES: dict[str, Callable[[], Figure]] = {
     "fig1": figure_1,
     "fig2": figure_2,
+    "fig3": figure_3,
     "table1": table_1,
     "fig4": figure_4,
     "fig4_alpha3d": alpha_erratum_3d,
@@ -353,7 +397,10 @@ FIGURES: dict[str, Callable[[], Figure]] = {
     "ch03_torque": torque_threshold,
     "ch06_parallel": parallel_designs,
 }
-"""Everything ``twolink-edu reproduce`` can draw, by name (Figs. 6 and 7 come with the experiments)."""
+"""Everything ``twolink-edu reproduce`` draws without training, by name."""
+
+EXPERIMENT_FIGURES: dict[str, Callable[..., Figure]] = {"fig6": figure_6, "fig7": figure_7}
+"""The figures drawn from stored experiment runs (``figure(results_dir=...)``)."""
 
 
 def save_figure(fig: Figure, name: str, out_dir: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:

@@ -44,3 +44,60 @@ def learning_curves(
     if title:
         fig.suptitle(title)
     return fig
+
+
+def seed_band(
+    histories: list[History], field: str = "return", window: int = 100, n_boot: int = 1000, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over seeds of the ``window``-episode moving mean, and a bootstrap 95% band of that mean.
+
+    At each episode the seeds' smoothed values are resampled with replacement ``n_boot`` times;
+    the band is the 2.5th to 97.5th percentile of the resampled means.  Runs are cut to the
+    shortest one.
+    """
+    if not histories:
+        raise ValueError("no runs to summarise")
+    n = min(len(h) for h in histories)
+    curves = np.array([h.moving_mean(field, window)[:n] for h in histories])  # (seeds, episodes)
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, len(curves), size=(n_boot, len(curves)))
+    boot_means = curves[picks].mean(axis=1)  # (n_boot, episodes)
+    lo, hi = np.percentile(boot_means, [2.5, 97.5], axis=0)
+    return curves.mean(axis=0), lo, hi
+
+
+def band_curves(
+    runs: Mapping[str, list[History]],
+    window: int = 100,
+    x: str = "episode",
+    ceiling: float | None = None,
+    title: str = "",
+) -> Figure:
+    """Return and success rate per curve: the seed mean of the moving mean, with its bootstrap 95% band.
+
+    ``x="episode"`` or ``x="wall_time"`` (the seeds' mean wall-clock time at each episode).
+    """
+    if x not in ("episode", "wall_time"):
+        raise ValueError(f"x must be 'episode' or 'wall_time', got {x!r}")
+    fig = Figure(figsize=(10.0, 3.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_r, ax_s = fig.subplots(1, 2)
+    for k, (name, histories) in enumerate(runs.items()):
+        n = min(len(h) for h in histories)
+        xs = np.arange(1, n + 1) if x == "episode" else np.mean([h["wall_time"][:n] for h in histories], axis=0)
+        for ax, field, scale in ((ax_r, "return", 1.0), (ax_s, "success", 100.0)):
+            mean, lo, hi = seed_band(histories, field, window)
+            ax.plot(xs, scale * mean, color=f"C{k}", lw=1.6, label=f"{name} ({len(histories)} seeds)")
+            ax.fill_between(xs, scale * lo, scale * hi, color=f"C{k}", alpha=0.2, lw=0)
+    if ceiling is not None:
+        ax_r.axhline(ceiling, color="k", ls="--", lw=1, label="IK controller")
+    xlabel = "episode" if x == "episode" else "wall-clock seconds"
+    ax_r.set_xlabel(xlabel)
+    ax_s.set_xlabel(xlabel)
+    ax_r.set_ylabel(f"return ({window}-episode mean)")
+    ax_s.set_ylabel(f"success rate, % ({window}-episode mean)")
+    ax_s.set_ylim(-2, 102)
+    ax_r.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    return fig

@@ -1,0 +1,127 @@
+"""The experiments of Figs. 6 and 7: stored runs with provenance, resume, damaged files, the band plots."""
+
+import json
+
+import numpy as np
+import pytest
+
+from twolink_edu import experiments
+from twolink_edu.algos import a3c, ddpg
+from twolink_edu.algos.common import History
+from twolink_edu.cli import main
+from twolink_edu.experiments import Curve
+from twolink_edu.plots import seed_band
+
+TINY = {
+    "fig6": {
+        "DDPG": Curve(ddpg, ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)),
+        "A3C": Curve(a3c, a3c.Config(hidden_sizes=(16,), workers=2, max_episode_steps=40)),
+    },
+    "fig7": {"parameter noise": Curve(ddpg, ddpg.Config(hidden_sizes=(16,), noise="param", max_episode_steps=40))},
+}
+
+
+@pytest.fixture
+def tiny(monkeypatch):
+    for figure, curves in TINY.items():
+        monkeypatch.setitem(experiments.EXPERIMENTS, figure, curves)
+
+
+def test_a_stored_run_has_its_history_and_provenance(tiny, tmp_path):
+    path = experiments.run("fig6", "DDPG", seed=1, episodes=3, out_dir=tmp_path, eval_episodes=2)
+    stored = experiments.load(path)
+    assert len(stored.history) == 3 and stored.meta["seed"] == 1
+    prov = stored.meta["provenance"]
+    assert {"twolink_edu", "git_commit", "git_dirty", "numpy", "python"} <= set(prov)
+    assert stored.meta["config"]["hidden_sizes"] == [16]
+    assert stored.meta["wall_time_s"] > 0 and 0.0 <= stored.meta["evaluation"]["success_rate"] <= 1.0
+    json.loads(path.read_text())  # strict JSON (no NaN)
+    assert "NaN" not in path.read_text()
+    assert not list(tmp_path.glob(".*.tmp")) and not list((tmp_path / ".checkpoints").glob("*.npz"))
+
+
+def test_stored_runs_repeat_the_training_numbers(tiny, tmp_path):
+    """The first episodes of a stored run are what training with its seed and config gives again."""
+    stored = experiments.load(experiments.run("fig6", "DDPG", seed=0, episodes=3, out_dir=tmp_path, eval_episodes=1))
+    again = ddpg.train(experiments.ENV_ID, TINY["fig6"]["DDPG"].cfg, seed=0, episodes=2)
+    np.testing.assert_array_equal(stored.history["return"][:2], again.history["return"])
+
+
+def test_damaged_and_foreign_files_give_clear_errors(tiny, tmp_path):
+    path = experiments.run("fig6", "DDPG", seed=0, episodes=2, out_dir=tmp_path, eval_episodes=1)
+    path.with_suffix(".npz").write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="cannot be read.*--resume"):
+        experiments.load(path)
+    foreign = tmp_path / "other.json"
+    foreign.write_text(json.dumps({"schema": "someone-else/1"}))
+    with pytest.raises(ValueError, match="schema"):
+        experiments.load(foreign)
+
+
+def test_reproduce_refuses_to_overwrite_and_resumes(tiny, tmp_path):
+    runs = experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False, eval_episodes=1)
+    assert [len(v) for v in runs["fig7"].values()] == [2]
+    with pytest.raises(ValueError, match="--resume"):
+        experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False)
+    first = (tmp_path / "fig7_parameter-noise_seed0.json").read_text()
+    (tmp_path / "fig7_parameter-noise_seed1.npz").write_bytes(b"damaged")
+    experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, resume=True, progress=False, eval_episodes=1)
+    assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first  # kept
+    experiments.load(tmp_path / "fig7_parameter-noise_seed1.json")  # redone
+    with pytest.raises(ValueError, match="unknown experiment"):
+        experiments.reproduce(["fig9"], out_dir=tmp_path)
+
+
+def test_cli_reproduce_trains_stores_and_draws(tiny, tmp_path):
+    out = tmp_path / "figs"
+    assert (
+        main(
+            [
+                "reproduce",
+                "fig6",
+                "--seeds",
+                "1",
+                "--episodes",
+                "2",
+                "--results",
+                str(tmp_path / "r"),
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    assert (out / "fig6.png").stat().st_size > 1000
+    assert sorted(p.name for p in (tmp_path / "r").glob("*.json")) == ["fig6_a3c_seed0.json", "fig6_ddpg_seed0.json"]
+    assert (
+        main(
+            [
+                "reproduce",
+                "fig7",
+                "--results",
+                str(tmp_path / "empty"),
+                "--out",
+                str(out),
+                "--no-progress",
+                "--episodes",
+                "0",
+            ]
+        )
+        == 2
+    )
+
+
+def test_seed_band():
+    rng = np.random.default_rng(0)
+    histories = []
+    for _ in range(5):
+        h = History(("return", "success"))
+        for x in rng.normal(size=50):
+            h.append(**{"return": x, "success": 0.0})
+        histories.append(h)
+    mean, lo, hi = seed_band(histories, window=10)
+    assert mean.shape == (50,) and np.all(lo <= mean + 1e-12) and np.all(mean <= hi + 1e-12)
+    same = [histories[0]] * 3
+    mean, lo, hi = seed_band(same, window=10)
+    np.testing.assert_allclose(lo, hi)
