@@ -227,3 +227,24 @@ def test_ddpg_learns_to_reach_on_a_small_budget():
     random = evaluate(RandomPolicy(env.action_space, seed=0), env, episodes=20)
     assert learned.success_rate >= 0.15 and random.success_rate == 0.0
     assert learned.mean_return > random.mean_return + 150
+
+
+def test_the_pytorch_port_gives_the_same_numbers():
+    """Appendix A1: the same weights and batches give the same DDPG updates in NumPy and in PyTorch."""
+    from twolink_edu.torch_ddpg import TorchDDPG
+    from twolink_edu.torch_twin import flat_params
+
+    for cfg in (ddpg.Config(**SMALL), ddpg.Config.fig7(**{**SMALL, "batch_size": 8})):
+        agent = agent_with_data(cfg)
+        port = TorchDDPG(agent)
+        rng = np.random.default_rng(7)
+        for _ in range(5):
+            batch = agent.replay.sample(8, rng)
+            assert agent.learn(batch) == pytest.approx(port.learn(batch), rel=1e-10)
+        for ours, theirs in (
+            (agent.actor.net, port.actor),
+            (agent.critic, port.critic),
+            (agent.actor_target, port.actor_target),
+            (agent.critic_target, port.critic_target),
+        ):
+            assert relative_error(ours.theta, flat_params(theirs)) < 1e-10

@@ -116,6 +116,7 @@ def run(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     name = run_name(figure, curve, seed)
+    commit, dirty = git_commit(), git_dirty()  # the code as it is when the run starts
     start = time.perf_counter()
     if spec.learner is ddpg:
         checkpoint = out_dir / ".checkpoints" / f"{name}_{episodes}.npz"
@@ -143,8 +144,8 @@ def run(
         "wall_time_s": wall,
         "provenance": {
             "twolink_edu": __import__("twolink_edu").__version__,
-            "git_commit": git_commit(),
-            "git_dirty": git_dirty(),
+            "git_commit": commit,
+            "git_dirty": dirty,
             "numpy": np.__version__,
             "python": platform.python_version(),
             "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",

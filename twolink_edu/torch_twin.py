@@ -38,12 +38,18 @@ def torch_twin(net: nn.Network):
     return torch.nn.Sequential(*modules)
 
 
-def flat_grad(module) -> np.ndarray:
-    """The ``.grad`` of every parameter of a twin, flat in the order of ``net.theta``."""
+def flat_params(module, grad: bool = False) -> np.ndarray:
+    """A twin's parameters (or, with ``grad=True``, their ``.grad``), flat in the order of ``net.theta``."""
     parts = []
     for m in module:
-        if m.__class__.__name__ == "Linear":
-            parts += [m.weight.grad.T, m.bias.grad]
-        elif m.__class__.__name__ == "LayerNorm":
-            parts += [m.weight.grad, m.bias.grad]
-    return np.concatenate([p.detach().cpu().numpy().reshape(-1) for p in parts])
+        kind = m.__class__.__name__
+        if kind in ("Linear", "LayerNorm"):
+            for p, transpose in ((m.weight, kind == "Linear"), (m.bias, False)):  # torch keeps W as (out, in)
+                value = (p.grad if grad else p).detach().cpu().numpy()
+                parts.append((value.T if transpose else value).reshape(-1))
+    return np.concatenate(parts)
+
+
+def flat_grad(module) -> np.ndarray:
+    """The ``.grad`` of every parameter of a twin, flat in the order of ``net.theta``."""
+    return flat_params(module, grad=True)

@@ -250,9 +250,10 @@ class DDPG:
         dq_da = dx[:, self.obs_dim :]  # the action part of the critic's input gradient  # Eq. 5
         return self.actor.backward(tape_mu, dq_da, out=self.grad_actor)[1]  # Eq. 5: chain rule into theta_mu
 
-    def learn(self) -> float:
-        """One DDPG update from a replay minibatch; returns the critic loss."""
-        batch = self.replay.sample(self.cfg.batch_size, self.rng_replay)
+    def learn(self, batch: dict[str, np.ndarray] | None = None) -> float:
+        """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss."""
+        if batch is None:
+            batch = self.replay.sample(self.cfg.batch_size, self.rng_replay)
         y = self.bellman_target(batch)
         loss, grad_q = self.critic_gradient(batch, y)
         check_finite("the critic loss", loss)
