@@ -13,16 +13,21 @@ parameters ``theta`` (policy) and ``omega`` (value):
 * push: an optimiser step on the *global* parameters with the local gradients (the optimiser's
   statistics are global and shared too), then pull the new global parameters.
 
-The global parameters and optimiser statistics live in shared memory; the workers update them
-without locks (as in the A3C paper).  The paper's "threads" are processes here: Python threads
-would take turns on one core.
+The global parameters and optimiser statistics live in shared memory.  The A3C paper updates
+them without locks; we hold a lock for the push (one optimiser step, ~0.1 ms): two Adam steps
+interleaved element by element can combine one worker's momentum with a variance that does
+not yet hold its gradient, a step of ``m / eps`` -- observed here as NaN within a few hundred
+updates.  Pulls and everything else run without it.  The paper's "threads" are processes:
+Python threads would take turns on one core.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +49,7 @@ from twolink_edu.algos.onpolicy import (
     policy_loss_grad,
     value_loss_grad,
 )
-from twolink_edu.algos.parallel import SharedArrays, WorkerPool
+from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
 from twolink_edu.evaluation import EnvSpec, make_env
 from twolink_edu.optim import OPTIMIZERS
 
@@ -123,9 +128,16 @@ class Worker:
     """One A3C worker: its environment, its local networks, and the global ones it updates."""
 
     def __init__(
-        self, wid: int, env: EnvSpec, cfg: Config, seed: np.random.SeedSequence, arrays: dict[str, np.ndarray]
-    ):
+        self,
+        wid: int,
+        env: EnvSpec,
+        cfg: Config,
+        seed: np.random.SeedSequence,
+        arrays: dict[str, np.ndarray],
+        lock: Any = None,
+    ) -> None:
         self.wid, self.cfg = wid, cfg
+        self.lock = lock if lock is not None else contextlib.nullcontext()  # held while pushing
         env = make_env(env)
         obs_dim, action_space = box_spaces(env)
         self.rng = np.random.default_rng(seed)
@@ -154,16 +166,17 @@ class Worker:
         loss_v, g_v = value_loss_grad(self.local, ro.obs, R, out=self.grad_v)  # Eq. 10
         check_finite("the value loss", loss_v)
         check_finite("the policy gradient", g_pi)
-        self.opt_pi.step(self.global_pi, g_pi)  # push into the global parameters
-        self.opt_v.step(self.global_v, g_v)
+        with self.lock:  # push into the global parameters
+            self.opt_pi.step(self.global_pi, g_pi)
+            self.opt_v.step(self.global_v, g_v)
         self.updates += 1
         return [{**e, "worker": self.wid} for e in ro.episodes]
 
 
-def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, *, messages, stop) -> None:
+def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, lock, *, messages, stop) -> None:
     """A worker process: work until told to stop, reporting every finished episode."""
     limits = single_blas_thread()
-    worker = Worker(wid, env, cfg, seed, shared.arrays())
+    worker = Worker(wid, env, cfg, seed, shared.arrays(), lock)
     while not stop.is_set():
         for episode in worker.work():
             messages.put(("episode", wid, episode))
@@ -228,7 +241,8 @@ def train(
     limits = single_blas_thread()
     try:
         if cfg.parallel:
-            with WorkerPool(_process, [(env, cfg, s, shared) for s in worker_seeds]) as pool:
+            lock = CTX.Lock()
+            with WorkerPool(_process, [(env, cfg, s, shared, lock) for s in worker_seeds]) as pool:
                 done = False
                 for kind, wid, payload in pool.messages():
                     if kind == "episode" and not done:
