@@ -125,3 +125,17 @@ def test_seed_band():
     same = [histories[0]] * 3
     mean, lo, hi = seed_band(same, window=10)
     np.testing.assert_allclose(lo, hi)
+
+
+@pytest.mark.parametrize("path", sorted(experiments.RESULTS_DIR.glob("*_seed*.json")), ids=lambda p: p.stem)
+def test_committed_runs_repeat_their_first_episodes(path):
+    """A committed run is what its stored config and seed give again: its first five episodes, re-run now."""
+    stored = experiments.load(path)
+    meta = stored.meta
+    spec = experiments.EXPERIMENTS[meta["figure"]][meta["curve"]]
+    assert experiments._jsonable(spec.cfg) == meta["config"], "the experiment's config changed since this run"
+    if meta["learner"] == "a3c":
+        pytest.skip("asynchronous A3C runs are not repeatable step for step (DDPG and synchronous DPPO are)")
+    again = spec.learner.train(experiments.ENV_ID, spec.cfg, seed=meta["seed"], episodes=5)
+    np.testing.assert_allclose(again.history["return"][:5], stored.history["return"][:5], rtol=1e-6)
+    np.testing.assert_array_equal(again.history["length"][:5], stored.history["length"][:5])
