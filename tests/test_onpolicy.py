@@ -120,6 +120,7 @@ def test_single_process_modes_are_deterministic_by_seed():
         (ppo, ppo.Config(**TINY, workers=2, parallel=False, rollout_steps=64)),
     ):
         a = module.train("twolink_edu/Reach-v0", cfg, seed=3, episodes=3)
+        assert len(a.history) == 3  # the budget is exact
         b = module.train("twolink_edu/Reach-v0", cfg, seed=3, episodes=3)
         c = module.train("twolink_edu/Reach-v0", cfg, seed=4, episodes=3)
         assert np.array_equal(a.history["return"], b.history["return"]) and np.array_equal(a.ac.pi.theta, b.ac.pi.theta)

@@ -225,7 +225,8 @@ def train(
     """Train PPO (``parallel=False``) or DPPO (``parallel=True``, worker processes) on ``env``.
 
     The budget counts finished episodes (or env steps) over all workers; training stops after the
-    update in which it is reached.  ``parallel=False`` is deterministic by seed.
+    update in which it is reached, and episodes beyond an episode budget are not recorded.
+    ``parallel=False`` is deterministic by seed.
     """
     cfg = cfg or Config()
     episodes, total_steps = budget(episodes, total_steps)
@@ -245,8 +246,9 @@ def train(
         nonlocal steps
         for wid, ro in enumerate(rollouts):
             for e in ro.episodes:
-                history.append(**e, worker=wid, steps=steps + e["length"], wall_time=time.perf_counter() - start)
-                bar.update(1)
+                if episodes is None or len(history) < episodes:  # the budget is exact
+                    history.append(**e, worker=wid, steps=steps + e["length"], wall_time=time.perf_counter() - start)
+                    bar.update(1)
             steps += len(ro.rew)
         if len(history):
             bar.set_postfix(ret=f"{history['return'][-1]:.1f}", success=f"{history['success'][-100:].mean():.0%}")
