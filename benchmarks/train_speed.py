@@ -33,10 +33,12 @@ def main() -> None:  # the guard below matters: worker processes are spawned
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--only", default="", help="run only the rows whose name contains this text")
     args = parser.parse_args()
-    rates: dict[str, list[float]] = {name: [] for name in CONFIGS}
+    configs = {name: c for name, c in CONFIGS.items() if args.only in name}
+    rates: dict[str, list[float]] = {name: [] for name in configs}
     for _ in range(args.repeats):
-        for name, (learner, cfg) in CONFIGS.items():
+        for name, (learner, cfg) in configs.items():
             start = time.perf_counter()  # includes starting the worker processes
             agent = learner.train("twolink_edu/Reach-v0", cfg, seed=0, total_steps=args.steps)
             rates[name].append(agent.history["steps"][-1] / (time.perf_counter() - start))
