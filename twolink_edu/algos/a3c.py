@@ -36,6 +36,7 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     budget,
+    check_config,
     check_finite,
     diverged_at,
     progress_bar,
@@ -86,23 +87,17 @@ class Config:
     """Network precision (ours: float32 for speed)."""
 
     def __post_init__(self) -> None:
-        for name in ("lr_actor", "lr_critic"):
-            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"Config.{name} must be a positive number, got {getattr(self, name)!r}")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"Config.gamma must be in [0, 1], got {self.gamma!r}")
-        for name in ("n_steps", "max_episode_steps"):
-            if not (isinstance(getattr(self, name), (int, np.integer)) and getattr(self, name) >= 1):
-                raise ValueError(f"Config.{name} must be a whole number >= 1, got {getattr(self, name)!r}")
-        if not (isinstance(self.workers, (int, np.integer)) and self.workers >= 0):
-            raise ValueError(f"Config.workers must be a whole number >= 0 (0: one per core), got {self.workers!r}")
+        check_config(
+            self,
+            positive=("lr_actor", "lr_critic"),
+            unit=("gamma",),
+            whole=("n_steps", "max_episode_steps"),
+            nonnegative_whole=("workers",),
+        )
         if self.optimizer not in OPTIMIZERS or self.optimizer == "sgd":
             raise ValueError(f"Config.optimizer must be 'adam' or 'rmsprop', got {self.optimizer!r}")
         if not self.entropy_beta >= 0:
             raise ValueError(f"Config.entropy_beta must be >= 0, got {self.entropy_beta!r}")
-        if self.dtype not in ("float32", "float64"):
-            raise ValueError(f"Config.dtype must be 'float32' or 'float64', got {self.dtype!r}")
-        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
 
     @property
     def n_workers(self) -> int:

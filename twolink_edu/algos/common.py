@@ -170,3 +170,39 @@ def describe_config(cfg: Any) -> list[tuple[str, Any, str]]:
         if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
             docs[node.target.id] = " ".join(str(nxt.value.value).split())
     return [(f.name, getattr(cfg, f.name), docs.get(f.name, "")) for f in dataclasses.fields(cfg)]
+
+
+def check_config(
+    cfg: Any,
+    positive: tuple[str, ...] = (),
+    unit: tuple[str, ...] = (),
+    whole: tuple[str, ...] = (),
+    nonnegative_whole: tuple[str, ...] = (),
+) -> None:
+    """Validate a learner's ``Config`` fields by kind, naming the first bad field and what it must be.
+
+    ``positive``: finite numbers > 0; ``unit``: numbers in [0, 1]; ``whole``: whole numbers >= 1;
+    ``nonnegative_whole``: whole numbers >= 0.  Also checks ``dtype`` and normalises ``hidden_sizes``.
+    """
+    name = type(cfg).__name__
+
+    def fail(field: str, what: str) -> None:
+        raise ValueError(f"{name}.{field} must be {what}, got {getattr(cfg, field)!r}")
+
+    for f in positive:
+        v = getattr(cfg, f)
+        if not (isinstance(v, (int, float, np.number)) and np.isfinite(v) and v > 0):
+            fail(f, "a positive number")
+    for f in unit:
+        v = getattr(cfg, f)
+        if not (isinstance(v, (int, float, np.number)) and 0.0 <= v <= 1.0):
+            fail(f, "in [0, 1]")
+    for f, minimum in [(f, 1) for f in whole] + [(f, 0) for f in nonnegative_whole]:
+        v = getattr(cfg, f)
+        if not (isinstance(v, (int, np.integer)) and v >= minimum):
+            fail(f, f"a whole number >= {minimum}")
+    if not all(isinstance(h, (int, np.integer)) and h >= 1 for h in cfg.hidden_sizes):
+        fail("hidden_sizes", "whole numbers >= 1")
+    if cfg.dtype not in ("float32", "float64"):
+        fail("dtype", "'float32' or 'float64'")
+    object.__setattr__(cfg, "hidden_sizes", tuple(int(h) for h in cfg.hidden_sizes))

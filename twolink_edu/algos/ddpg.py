@@ -28,6 +28,7 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     budget,
+    check_config,
     check_finite,
     diverged_at,
     load_checkpoint,
@@ -105,28 +106,17 @@ class Config:
         return cls(**{"batch_size": 128, "hidden_sizes": (128, 128, 64, 64), "layer_norm": True, **overrides})
 
     def __post_init__(self) -> None:
-        positive = ("lr_actor", "lr_critic", "sigma_decay", "param_sigma_init", "final_init")
-        for name in positive:
-            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"Config.{name} must be a positive number, got {getattr(self, name)!r}")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"Config.gamma must be in [0, 1], got {self.gamma!r}")
-        if not 0.0 < self.tau <= 1.0:
-            raise ValueError(f"Config.tau must be in (0, 1], got {self.tau!r}")
-        for name in ("batch_size", "replay_size", "max_episode_steps", "param_adapt_every", "checkpoint_every"):
-            if not (isinstance(getattr(self, name), (int, np.integer)) and getattr(self, name) >= 1):
-                raise ValueError(f"Config.{name} must be a whole number >= 1, got {getattr(self, name)!r}")
-        if not (isinstance(self.learning_starts, (int, np.integer)) and self.learning_starts >= 0):
-            raise ValueError(f"Config.learning_starts must be a whole number >= 0, got {self.learning_starts!r}")
+        check_config(
+            self,
+            positive=("lr_actor", "lr_critic", "sigma_decay", "param_sigma_init", "final_init", "tau"),
+            unit=("gamma", "tau"),
+            whole=("batch_size", "replay_size", "max_episode_steps", "param_adapt_every", "checkpoint_every"),
+            nonnegative_whole=("learning_starts",),
+        )
         if self.noise not in NOISE_TYPES:
             raise ValueError(f"Config.noise must be one of {NOISE_TYPES}, got {self.noise!r}")
-        if not all(isinstance(h, (int, np.integer)) and h >= 1 for h in self.hidden_sizes):
-            raise ValueError(f"Config.hidden_sizes must be whole numbers >= 1, got {self.hidden_sizes!r}")
-        if self.dtype not in ("float32", "float64"):
-            raise ValueError(f"Config.dtype must be 'float32' or 'float64', got {self.dtype!r}")
         if self.param_delta is not None and not self.param_delta > 0:
             raise ValueError(f"Config.param_delta must be None or > 0, got {self.param_delta!r}")
-        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
 
     def as_dict(self) -> dict[str, Any]:
         """The config as JSON-able values (recorded with results and checkpoints)."""

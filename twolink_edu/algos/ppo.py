@@ -30,6 +30,7 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     budget,
+    check_config,
     check_finite,
     diverged_at,
     progress_bar,
@@ -90,20 +91,13 @@ class Config:
     """Network precision (ours: float32 for speed)."""
 
     def __post_init__(self) -> None:
-        for name in ("lr_actor", "lr_critic", "clip_eps"):
-            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"Config.{name} must be a positive number, got {getattr(self, name)!r}")
-        for name in ("gamma", "gae_lambda"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ValueError(f"Config.{name} must be in [0, 1], got {getattr(self, name)!r}")
-        for name in ("minibatch_size", "rollout_steps", "epochs", "max_episode_steps"):
-            if not (isinstance(getattr(self, name), (int, np.integer)) and getattr(self, name) >= 1):
-                raise ValueError(f"Config.{name} must be a whole number >= 1, got {getattr(self, name)!r}")
-        if not (isinstance(self.workers, (int, np.integer)) and self.workers >= 0):
-            raise ValueError(f"Config.workers must be a whole number >= 0 (0: one per core), got {self.workers!r}")
-        if self.dtype not in ("float32", "float64"):
-            raise ValueError(f"Config.dtype must be 'float32' or 'float64', got {self.dtype!r}")
-        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
+        check_config(
+            self,
+            positive=("lr_actor", "lr_critic", "clip_eps"),
+            unit=("gamma", "gae_lambda"),
+            whole=("minibatch_size", "rollout_steps", "epochs", "max_episode_steps"),
+            nonnegative_whole=("workers",),
+        )
 
     @property
     def n_workers(self) -> int:
