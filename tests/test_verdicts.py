@@ -1,5 +1,7 @@
 """Chapter 10's measurements: episodes to success, bands, and the claim verdicts."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -49,11 +51,17 @@ def test_verdicts_follow_their_criteria():
         "fig6/A3C": summary(wall_time_s=200.0, eval_success=0.5),
         "fig6/DPPO": summary(to_90=(900.0, 800.0, 1000.0)),
     }
-    result = {claim.text: verdict for claim, _, verdict in verdicts(s, ik_return=52.9)}
+    ik = SimpleNamespace(success_rate=1.0, mean_return=52.9)
+    result = {claim.text: verdict for claim, _, verdict in verdicts(s, ik)}
     assert result["DDPG converges after about 150 episodes."] == "holds"
     assert result['DDPG\'s reward is "stable at about 75".'] == "does not hold"
     assert result["A3C trains fastest in wall-clock time."] == "holds"
     assert result["DDPG beats traditional control."] == "does not hold"
+    better_return = {**s, "fig6/DDPG": summary(eval_return=55.0)}  # more return, less success: the loophole
+    assert (
+        dict((c.text, v) for c, _, v in verdicts(better_return, ik))["DDPG beats traditional control."]
+        == "does not hold"
+    )
     claim_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
     assert result[claim_7] == "not measured"
     assert len(result) == len(CLAIMS)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -99,7 +100,7 @@ class Claim:
 
     text: str
     needs: tuple[str, ...]  # the curves it compares, as "fig6/DDPG"
-    measure: Callable[[Mapping[str, CurveSummary], float], tuple[str, bool]]  # -> (numbers, holds)
+    measure: Callable[[Mapping[str, CurveSummary], Any], tuple[str, bool]]  # (summaries, IK result) -> (numbers, holds)
     criterion: str
 
 
@@ -171,21 +172,27 @@ CLAIMS: tuple[Claim, ...] = (
         "DDPG beats traditional control.",
         ("fig6/DDPG",),
         lambda s, ik: (
-            f"evaluation return DDPG {s['fig6/DDPG'].eval_return:.2f} vs IK controller {ik:.2f}",
-            s["fig6/DDPG"].eval_return > ik,
+            f"evaluation success / return: DDPG {100 * s['fig6/DDPG'].eval_success:.0f}% / "
+            f"{s['fig6/DDPG'].eval_return:.2f}, "
+            f"IK controller {100 * ik.success_rate:.0f}% / {ik.mean_return:.2f}",
+            s["fig6/DDPG"].eval_success >= ik.success_rate and s["fig6/DDPG"].eval_return > ik.mean_return,
         ),
-        "DDPG's mean evaluation return exceeds the IK controller's (chapter 02)",
+        "DDPG succeeds at least as often as the IK controller on the evaluation set and earns more "
+        "(a higher return alone can come from the reward's loophole)",
     ),
 )
 
 
-def verdicts(summaries: Mapping[str, CurveSummary], ik_return: float) -> list[tuple[Claim, str, str]]:
-    """``(claim, numbers, verdict)`` for every claim, from summaries keyed "fig6/DDPG" etc."""
+def verdicts(summaries: Mapping[str, CurveSummary], ik: Any) -> list[tuple[Claim, str, str]]:
+    """``(claim, numbers, verdict)`` for every claim, from summaries keyed "fig6/DDPG" etc.
+
+    ``ik`` is the IK controller's :class:`~twolink_edu.evaluation.EvalResult` on the evaluation set.
+    """
     out = []
     for claim in CLAIMS:
         if not all(k in summaries for k in claim.needs):
             out.append((claim, "-", "not measured"))
             continue
-        numbers, holds = claim.measure(summaries, ik_return)
+        numbers, holds = claim.measure(summaries, ik)
         out.append((claim, numbers, "holds" if holds else "does not hold"))
     return out
