@@ -176,3 +176,45 @@ def test_ppo_learns_on_a_small_budget():
     agent = ppo.train("twolink_edu/Reach-v0", ppo.Config(workers=2, parallel=False), seed=0, episodes=60)
     learned, random = evaluate_against_random(agent)
     assert learned.mean_return > random.mean_return + 100
+
+
+CTRL_C_SCRIPT = """
+import sys
+import twolink_edu
+from twolink_edu.algos import a3c
+from twolink_edu.algos.parallel import WorkerPool
+
+enter = WorkerPool.__enter__
+
+def announce(self):
+    pool = enter(self)
+    print("PIDS", *[p.pid for p in self.processes], flush=True)
+    return pool
+
+WorkerPool.__enter__ = announce
+if __name__ == "__main__":
+    a3c.train("twolink_edu/Reach-v0", a3c.Config(hidden_sizes=(16,), workers=2), seed=0, episodes=10**6)
+"""
+
+
+def test_ctrl_c_stops_every_worker(tmp_path):
+    """Ctrl-C in the learner: the run stops with KeyboardInterrupt and no worker process survives it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = tmp_path / "run.py"
+    script.write_text(CTRL_C_SCRIPT)
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    assert line.startswith("PIDS"), proc.stderr.read()
+    pids = [int(p) for p in line.split()[1:]]
+    time.sleep(3.0)  # let the workers get going
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert "KeyboardInterrupt" in err
+    time.sleep(0.5)
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
