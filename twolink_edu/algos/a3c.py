@@ -105,7 +105,7 @@ class Config:
 
 
 def build(obs_dim: int, action_space, cfg: Config, rng: np.random.Generator) -> ActorCritic:
-    """The actor-critic networks of A3C (also PPO's)."""
+    """The actor-critic networks an A3C config describes."""
     return ActorCritic(obs_dim, action_space, cfg.hidden_sizes, rng, np.dtype(cfg.dtype), min_std=cfg.min_std)
 
 
@@ -256,7 +256,8 @@ def train(
                     except TrainingDiverged as err:
                         raise diverged_at(err, len(history), w.state.length) from None
                     for e in finished:
-                        done = done or record(e)
+                        if not done:  # the budget is exact
+                            done = record(e)
                     if done:
                         break
             stats = [{"worker": w.wid, "pid": os.getpid(), "updates": w.updates} for w in workers]
