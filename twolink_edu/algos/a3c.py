@@ -33,6 +33,7 @@ import numpy as np
 
 from twolink_edu.algos.common import (
     History,
+    OnPolicySettings,
     TrainingDiverged,
     box_spaces,
     budget,
@@ -58,33 +59,15 @@ HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker")
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(OnPolicySettings):
     """A3C hyperparameters; defaults are the paper's shared values (§6.2) where it gives them."""
 
-    gamma: float = 0.9
-    """Discount factor (paper §6.2)."""
-    lr_actor: float = 1e-4
-    """Learning rate of the policy (paper §6.2)."""
-    lr_critic: float = 2e-4
-    """Learning rate of the value network (paper §6.2)."""
-    hidden_sizes: tuple[int, ...] = (200, 200)
-    """Hidden layers of policy and value networks (paper §6.2: two layers of 200, shared by all learners)."""
     n_steps: int = 5
     """Steps per worker update, the n of Eq. 7 (lineage)."""
     entropy_beta: float = 0.01
     """Weight c of the entropy bonus, Eqs. 8-9 (lineage)."""
     optimizer: str = "adam"
     """"adam" (the paper's optimiser) or "rmsprop" (the lineage's for A3C)."""
-    workers: int = 0
-    """Worker processes; 0 = one per CPU core (paper: "each core of the server is a thread")."""
-    parallel: bool = True
-    """Worker processes (True) or all workers interleaved in one process, deterministic (False)."""
-    max_episode_steps: int = 300
-    """Cap on episode length (paper §6.2)."""
-    min_std: float = 1e-4
-    """Floor of the policy's standard deviation, in half-range units (lineage)."""
-    dtype: str = "float32"
-    """Network precision (ours: float32 for speed)."""
 
     def __post_init__(self) -> None:
         check_config(
@@ -98,10 +81,6 @@ class Config:
             raise ValueError(f"Config.optimizer must be 'adam' or 'rmsprop', got {self.optimizer!r}")
         if not self.entropy_beta >= 0:
             raise ValueError(f"Config.entropy_beta must be >= 0, got {self.entropy_beta!r}")
-
-    @property
-    def n_workers(self) -> int:
-        return self.workers or os.cpu_count() or 1
 
 
 def build(obs_dim: int, action_space, cfg: Config, rng: np.random.Generator) -> ActorCritic:

@@ -14,11 +14,46 @@ import json
 import os
 import tempfile
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+
+@dataclass(frozen=True)
+class SharedSettings:
+    """The values the paper gives for all three learners (§6.2); every learner's ``Config`` extends these."""
+
+    gamma: float = 0.9
+    """Discount factor (paper §6.2)."""
+    lr_actor: float = 1e-4
+    """Adam learning rate of the actor / policy (paper §6.2)."""
+    lr_critic: float = 2e-4
+    """Adam learning rate of the critic / value network (paper §6.2)."""
+    hidden_sizes: tuple[int, ...] = (200, 200)
+    """Hidden layers (paper §6.2: two fully connected layers of 200, for all learners)."""
+    max_episode_steps: int = 300
+    """Cap on episode length (paper §6.2)."""
+    dtype: str = "float32"
+    """Network precision (ours: float32 for speed; the tests use float64)."""
+
+
+@dataclass(frozen=True)
+class OnPolicySettings(SharedSettings):
+    """What A3C and PPO/DPPO add: their worker processes and the Gaussian policy's floor."""
+
+    workers: int = 0
+    """Worker processes; 0 = one per CPU core (paper: "each core of the server is a thread")."""
+    parallel: bool = True
+    """Worker processes (True) or the same workers taking turns in one process, deterministic (False)."""
+    min_std: float = 1e-4
+    """Floor of the policy's standard deviation, in half-range units (lineage)."""
+
+    @property
+    def n_workers(self) -> int:
+        return self.workers or os.cpu_count() or 1
 
 
 class TrainingDiverged(FloatingPointError):
@@ -164,11 +199,14 @@ def describe_config(cfg: Any) -> list[tuple[str, Any, str]]:
     import inspect
     import textwrap
 
-    tree = ast.parse(textwrap.dedent(inspect.getsource(type(cfg))))
-    docs, body = {}, tree.body[0].body
-    for node, nxt in zip(body, body[1:], strict=False):
-        if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
-            docs[node.target.id] = " ".join(str(nxt.value.value).split())
+    docs: dict[str, str] = {}
+    for klass in reversed(type(cfg).__mro__):  # base classes first; a subclass's docstring wins
+        if not dataclasses.is_dataclass(klass):
+            continue
+        body = ast.parse(textwrap.dedent(inspect.getsource(klass))).body[0].body
+        for node, nxt in zip(body, body[1:], strict=False):
+            if isinstance(node, ast.AnnAssign) and isinstance(nxt, ast.Expr) and isinstance(nxt.value, ast.Constant):
+                docs[node.target.id] = " ".join(str(nxt.value.value).split())
     return [(f.name, getattr(cfg, f.name), docs.get(f.name, "")) for f in dataclasses.fields(cfg)]
 
 

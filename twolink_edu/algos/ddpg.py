@@ -25,6 +25,7 @@ import numpy as np
 
 from twolink_edu.algos.common import (
     History,
+    SharedSettings,
     TrainingDiverged,
     box_spaces,
     budget,
@@ -50,19 +51,11 @@ HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "sigma", 
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(SharedSettings):
     """DDPG hyperparameters. Defaults: the paper's Fig. 6 runs (§6.2); ``Config.fig7()`` the Fig. 7 runs."""
 
-    gamma: float = 0.9
-    """Discount factor (paper §6.2)."""
-    lr_actor: float = 1e-4
-    """Adam learning rate of the actor (paper §6.2)."""
-    lr_critic: float = 2e-4
-    """Adam learning rate of the critic (paper §6.2)."""
     batch_size: int = 16
     """Minibatch size (paper §6.2, Fig. 6 runs)."""
-    hidden_sizes: tuple[int, ...] = (200, 200)
-    """Hidden layers of actor and critic (paper §6.2: two layers of 200)."""
     layer_norm: bool = False
     """LayerNorm after each hidden layer (paper §4 for parameter noise; on in the Fig. 7 preset)."""
     tau: float = 0.01
@@ -71,8 +64,6 @@ class Config:
     """Replay capacity (ours: the last 100 full-length episodes)."""
     learning_starts: int = 1_000
     """Env steps collected before the first learning step (ours: a few episodes' worth)."""
-    max_episode_steps: int = 300
-    """Cap on episode length (paper §6.2; the reaching env truncates at 300 itself)."""
     noise: str = "gaussian"
     """Exploration: "gaussian" or "ou" action noise (Eq. 1), "param" (parameter noise, §4), or "none"."""
     sigma_start: float = 2.0
@@ -95,8 +86,6 @@ class Config:
     """Target distance delta of Eq. 13; None: the std the Gaussian schedule would have now (paper: delta = sigma)."""
     final_init: float = 3e-3
     """Output layers initialised U(-final_init, final_init) (Lillicrap et al. 2016)."""
-    dtype: str = "float32"
-    """Network precision (ours: float32 for speed; the tests use float64)."""
     checkpoint_every: int = 50
     """Episodes between checkpoints when ``train`` is given a checkpoint path (ours)."""
 

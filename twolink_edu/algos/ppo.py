@@ -27,6 +27,7 @@ import numpy as np
 
 from twolink_edu.algos.common import (
     History,
+    OnPolicySettings,
     TrainingDiverged,
     box_spaces,
     budget,
@@ -54,17 +55,9 @@ HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker")
 
 
 @dataclass(frozen=True)
-class Config:
+class Config(OnPolicySettings):
     """PPO / DPPO hyperparameters; defaults are the paper's shared values (§6.2) where it gives them."""
 
-    gamma: float = 0.9
-    """Discount factor (paper §6.2)."""
-    lr_actor: float = 1e-4
-    """Adam learning rate of the policy (paper §6.2)."""
-    lr_critic: float = 2e-4
-    """Adam learning rate of the value network (paper §6.2)."""
-    hidden_sizes: tuple[int, ...] = (200, 200)
-    """Hidden layers (paper §6.2: two layers of 200, shared by all learners)."""
     minibatch_size: int = 16
     """Minibatch of each gradient step (the paper's BATCH_SIZE 16)."""
     rollout_steps: int = 256
@@ -79,16 +72,6 @@ class Config:
     """Weight of an entropy bonus (lineage: none)."""
     normalize_advantages: bool = True
     """Standardise the advantages of each update (ours: common practice)."""
-    workers: int = 0
-    """Rollout workers; 0 = one per CPU core (paper: one per core)."""
-    parallel: bool = True
-    """Worker processes (DPPO) or workers in turn in one process (deterministic)."""
-    max_episode_steps: int = 300
-    """Cap on episode length (paper §6.2)."""
-    min_std: float = 1e-4
-    """Floor of the policy's standard deviation, in half-range units (lineage)."""
-    dtype: str = "float32"
-    """Network precision (ours: float32 for speed)."""
 
     def __post_init__(self) -> None:
         check_config(
@@ -98,10 +81,6 @@ class Config:
             whole=("minibatch_size", "rollout_steps", "epochs", "max_episode_steps"),
             nonnegative_whole=("workers",),
         )
-
-    @property
-    def n_workers(self) -> int:
-        return self.workers or os.cpu_count() or 1
 
 
 def clipped_surrogate(logp: np.ndarray, logp_old: np.ndarray, A: np.ndarray, eps: float) -> tuple[float, np.ndarray]:
