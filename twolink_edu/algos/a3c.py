@@ -46,6 +46,7 @@ from twolink_edu.algos.common import (
 from twolink_edu.algos.onpolicy import (
     ActorCritic,
     EpisodeState,
+    OnPolicyAgent,
     collect,
     n_step_returns,
     policy_loss_grad,
@@ -83,11 +84,6 @@ class Config(OnPolicySettings):
             raise ValueError(f"Config.entropy_beta must be >= 0, got {self.entropy_beta!r}")
 
 
-def build(obs_dim: int, action_space, cfg: Config, rng: np.random.Generator) -> ActorCritic:
-    """The actor-critic networks an A3C config describes."""
-    return ActorCritic(obs_dim, action_space, cfg.hidden_sizes, rng, np.dtype(cfg.dtype), min_std=cfg.min_std)
-
-
 def shared_sizes(ac: ActorCritic, cfg: Config) -> dict[str, int]:
     opt = OPTIMIZERS[cfg.optimizer]
     return {
@@ -115,7 +111,9 @@ class Worker:
         env = make_env(env)
         obs_dim, action_space = box_spaces(env)
         self.rng = np.random.default_rng(seed)
-        self.local = build(obs_dim, action_space, cfg, self.rng)  # weights are overwritten by the first pull
+        self.local = ActorCritic.for_config(
+            obs_dim, action_space, cfg, self.rng
+        )  # weights are overwritten by the first pull
         self.global_pi, self.global_v = arrays["pi"], arrays["v"]
         opt, dtype = OPTIMIZERS[cfg.optimizer], np.dtype(cfg.dtype)
         self.opt_pi = opt(self.local.pi.size, lr=cfg.lr_actor, state=arrays["opt_pi"], dtype=dtype)
@@ -158,14 +156,8 @@ def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, lo
     limits.restore_original_limits()
 
 
-class A3C:
-    """The trained agent: the global actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
-
-    def __init__(self, ac: ActorCritic, cfg: Config, history: History, worker_stats: list[dict]) -> None:
-        self.ac, self.cfg, self.history, self.worker_stats = ac, cfg, history, worker_stats
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.ac.act(obs)
+class A3C(OnPolicyAgent):
+    """A trained A3C agent: the global actor-critic, ``act(obs)``, ``history``, ``worker_stats``."""
 
 
 def train(
@@ -190,7 +182,7 @@ def train(
     probe_env = make_env(env)
     obs_dim, action_space = box_spaces(probe_env)
     init_seed, *worker_seeds = np.random.SeedSequence(seed).spawn(1 + cfg.n_workers)
-    ac = build(obs_dim, action_space, cfg, np.random.default_rng(init_seed))
+    ac = ActorCritic.for_config(obs_dim, action_space, cfg, np.random.default_rng(init_seed))
     history = History(HISTORY_FIELDS)
     shared = SharedArrays(shared_sizes(ac, cfg), dtype=np.dtype(cfg.dtype)) if cfg.parallel else None
     arrays = (

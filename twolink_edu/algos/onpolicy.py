@@ -42,6 +42,11 @@ class ActorCritic:
         self.policy = GaussianPolicy(net, self.bounds, min_std=min_std)
         self.value = MLP([obs_dim, *hidden, 1], rng, final_init=3e-3, dtype=dtype)
 
+    @classmethod
+    def for_config(cls, obs_dim: int, action_space, cfg, rng: np.random.Generator) -> ActorCritic:
+        """The networks an A3C or PPO ``Config`` describes (hidden sizes, precision, std floor)."""
+        return cls(obs_dim, action_space, cfg.hidden_sizes, rng, np.dtype(cfg.dtype), min_std=cfg.min_std)
+
     @property
     def pi(self) -> MLP:
         return self.policy.net
@@ -51,6 +56,16 @@ class ActorCritic:
         obs = np.asarray(obs)
         a = self.policy.mean_action(np.atleast_2d(obs))
         return a[0] if obs.ndim == 1 else a
+
+
+class OnPolicyAgent:
+    """A trained A3C or PPO agent: the actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
+
+    def __init__(self, ac: ActorCritic, cfg, history, worker_stats: list[dict]) -> None:
+        self.ac, self.cfg, self.history, self.worker_stats = ac, cfg, history, worker_stats
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.ac.act(obs)
 
 
 @dataclass

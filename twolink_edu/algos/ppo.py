@@ -40,6 +40,7 @@ from twolink_edu.algos.common import (
 from twolink_edu.algos.onpolicy import (
     ActorCritic,
     EpisodeState,
+    OnPolicyAgent,
     Rollout,
     collect,
     gae,
@@ -154,7 +155,7 @@ class RolloutWorker:
         env = make_env(env)
         obs_dim, action_space = box_spaces(env)
         self.rng = np.random.default_rng(seed)
-        self.local = ActorCritic(obs_dim, action_space, cfg.hidden_sizes, self.rng, np.dtype(cfg.dtype), cfg.min_std)
+        self.local = ActorCritic.for_config(obs_dim, action_space, cfg, self.rng)
         self.state = EpisodeState(env, int(self.rng.integers(2**31)), cfg.max_episode_steps)
 
     def rollout(self, theta_pi: np.ndarray) -> Rollout:
@@ -177,14 +178,8 @@ def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, ro
     limits.restore_original_limits()
 
 
-class PPO:
-    """The trained agent: ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
-
-    def __init__(self, ac: ActorCritic, cfg: Config, history: History, worker_stats: list[dict]) -> None:
-        self.ac, self.cfg, self.history, self.worker_stats = ac, cfg, history, worker_stats
-
-    def act(self, obs: np.ndarray) -> np.ndarray:
-        return self.ac.act(obs)
+class PPO(OnPolicyAgent):
+    """A trained PPO or DPPO agent: the actor-critic, ``act(obs)``, ``history``, ``worker_stats``."""
 
 
 def train(
@@ -208,7 +203,7 @@ def train(
     obs_dim, action_space = box_spaces(make_env(env))
     init_seed, learn_seed, *worker_seeds = np.random.SeedSequence(seed).spawn(2 + cfg.n_workers)
     dtype = np.dtype(cfg.dtype)
-    ac = ActorCritic(obs_dim, action_space, cfg.hidden_sizes, np.random.default_rng(init_seed), dtype, cfg.min_std)
+    ac = ActorCritic.for_config(obs_dim, action_space, cfg, np.random.default_rng(init_seed))
     learner = Learner(ac, cfg, np.random.default_rng(learn_seed))
     history = History(HISTORY_FIELDS)
     start, steps = time.perf_counter(), 0
