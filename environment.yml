@@ -23,5 +23,5 @@ dependencies:
   - nbformat>=5.9
   - ruff>=0.6
   - pip:
-      - otter-grader>=6.0
+      - otter-grader>=7.0,<8
       - --no-deps -e .

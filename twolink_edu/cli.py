@@ -1,4 +1,4 @@
-"""The command line: ``twolink-edu reproduce`` and ``twolink-edu evaluate`` (also ``python -m twolink_edu``)."""
+"""The command line: ``twolink-edu reproduce|evaluate|grade|exercises`` (also ``python -m twolink_edu``)."""
 
 from __future__ import annotations
 
@@ -53,6 +53,31 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _grade(args: argparse.Namespace) -> int:
+    from twolink_edu.grading.grade import grade
+
+    report = grade(args.notebook, tests_dir=args.tests, cell_timeout=args.cell_timeout, timeout=args.timeout)
+    print(report.text(verbose=not args.quiet))
+    return 0
+
+
+def _exercises(args: argparse.Namespace) -> int:
+    from twolink_edu.grading import assign
+
+    if args.check:
+        problems = assign.stale()
+        for p in problems:
+            print(p)
+        if problems:
+            print("exercises/ is stale: run `twolink-edu exercises` and commit the result", file=sys.stderr)
+            return 1
+        print("exercises/ is up to date with solutions/")
+        return 0
+    for path in assign.build():
+        print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from twolink_edu.figures import EXPERIMENT_FIGURES, FIGURES
 
@@ -91,6 +116,18 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--episodes", type=int, default=config.EVAL_EPISODES, help="evaluation episodes")
     ev.add_argument("--seed", type=int, default=config.EVAL_SEED, help="seed of the first evaluation episode")
     ev.set_defaults(func=_evaluate)
+
+    gr = sub.add_parser("grade", help="grade one exercise notebook (otter-grader), question by question")
+    gr.add_argument("notebook", help="the exercise notebook, e.g. exercises/05_ddpg/05_ddpg.ipynb")
+    gr.add_argument("--tests", help="folder of the tests (default: the exercise's tests in exercises/)")
+    gr.add_argument("--cell-timeout", type=float, default=60.0, help="seconds per cell (default 60)")
+    gr.add_argument("--timeout", type=float, default=600.0, help="seconds for the whole grading (default 600)")
+    gr.add_argument("--quiet", action="store_true", help="scores only, without the reasons tests failed")
+    gr.set_defaults(func=_grade)
+
+    ex = sub.add_parser("exercises", help="make exercises/ from the masters in solutions/ (otter assign)")
+    ex.add_argument("--check", action="store_true", help="only check that exercises/ is up to date")
+    ex.set_defaults(func=_exercises)
     return parser
 
 

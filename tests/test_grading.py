@@ -1,0 +1,163 @@
+"""The graded exercises: exercises/ is current, solutions score full marks, unmodified exercises zero,
+and broken submissions get a clear per-question report without hanging the grader or touching the file."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from twolink_edu.grading import assign, checks
+from twolink_edu.grading.grade import EXERCISES_DIR, GradingError, grade
+
+MASTERS = assign.masters()
+
+
+@pytest.fixture(scope="module")
+def solved(tmp_path_factory) -> dict[str, Path]:
+    """The solved student notebook of every master (otter's autograder version), by exercise name."""
+    out = tmp_path_factory.mktemp("assign")
+    return {m.stem: assign.assign(m, out / m.stem)["autograder"] / m.name for m in MASTERS}
+
+
+def _grade_all(paths: list[Path], **kw):
+    with ThreadPoolExecutor(2) as pool:  # each grading is a child process with its own kernel
+        return list(pool.map(lambda p: grade(p, **kw), paths))
+
+
+def test_exercise_set_is_big_enough():
+    counts = {m.stem: len(list((EXERCISES_DIR / m.stem / "tests").glob("q*.py"))) for m in MASTERS}
+    chapters = {name[:2] for name in counts}
+    assert {f"{i:02d}" for i in range(1, 10)} <= chapters, f"chapters without exercises: {counts}"
+    assert sum(counts.values()) >= 25, counts
+
+
+def test_exercises_are_up_to_date():
+    problems = assign.stale()
+    assert not problems, "exercises/ is stale, run `twolink-edu exercises`:\n" + "\n".join(problems)
+
+
+def test_solutions_score_full_marks(solved):
+    names = sorted(solved)
+    reports = _grade_all([solved[n] for n in names], tests_dir=None)
+    for name, report in zip(names, reports, strict=True):
+        assert not report.cell_errors and not report.problem, report.text()
+        assert report.possible > 0 and report.score == report.possible, report.text()
+
+
+def test_unmodified_exercises_score_zero():
+    paths = [EXERCISES_DIR / m.stem / m.name for m in MASTERS]
+    for report in _grade_all(paths):
+        assert not report.cell_errors and not report.problem, report.text()  # they run without errors
+        assert report.questions and all(q.score == 0 for q in report.questions), report.text()
+        assert all("not written yet" in " ".join(q.failures) for q in report.questions), report.text()
+
+
+# --- broken submissions ------------------------------------------------------------------
+def _edit(nb_path: Path, out: Path, replace: dict[str, str]) -> Path:
+    """A copy of ``nb_path`` whose code cells starting with a key are replaced by its value."""
+    nb = nbformat.read(nb_path, as_version=4)
+    for cell in nb.cells:
+        for start, source in replace.items():
+            if cell.cell_type == "code" and cell.source.startswith(start):
+                cell.source = source
+    nbformat.write(nb, out)
+    return out
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_broken_submission_gets_a_report_per_question(solved, tmp_path):
+    """Syntax error, exception, endless loop, renamed function; the fifth question still passes."""
+    nb = _edit(
+        solved["02_reaching_mdp"],
+        tmp_path / "02_reaching_mdp.ipynb",
+        {
+            "def distance_reward": "def distance_reward(p_tip, g)\n    return 0.0\n",  # syntax error
+            "def is_inside": "def is_inside(p_tip, g, size=20.0):\n    return p_tip[7] > 0\n",  # IndexError
+            "def step_reward": "def step_reward(d, inside, success):\n    while True:\n        pass\n",
+            "def episode_end": "def end_of_episode(inside, hold_steps=50, max_steps=300):\n    return 1, True, False\n",
+        },
+    )
+    before = _digest(nb)
+    start = time.perf_counter()
+    report = grade(nb, tests_dir=EXERCISES_DIR / "02_reaching_mdp" / "tests")
+    took = time.perf_counter() - start
+    assert _digest(nb) == before, "the grader changed the student's notebook"
+    by_name = {q.name: q for q in report.questions}
+    assert [q.score for q in report.questions] == [0, 0, 0, 0], report.text()
+    text = report.text()
+    assert "SyntaxError" in text  # listed as a cell error
+    assert "`distance_reward` is not defined" in " ".join(by_name["q1"].failures)
+    assert "IndexError" in " ".join(by_name["q2"].failures)
+    assert "did not finish within" in " ".join(by_name["q3"].failures)
+    assert "`episode_end` is not defined" in " ".join(by_name["q4"].failures)
+    assert took < 4 * checks.TIME_LIMIT + 60, f"grading took {took:.0f} s"
+
+
+def test_wrong_shapes_are_named(solved, tmp_path):
+    nb = _edit(
+        solved["01_two_link_arm"],
+        tmp_path / "01_two_link_arm.ipynb",
+        {"def tip_position": "def tip_position(q1, q2, l1=100.0, l2=100.0):\n    return np.zeros((1, 2))\n"},
+    )
+    report = grade(nb)  # the tests are found from the notebook's assignment name
+    q2 = next(q for q in report.questions if q.name == "q2")
+    assert q2.score == 0 and "has shape (1, 2), expected (2,)" in " ".join(q2.failures), report.text()
+    assert all(q.score == q.possible for q in report.questions if q.name != "q2"), report.text()
+
+
+def test_endless_top_level_loop_is_interrupted(solved, tmp_path):
+    nb = _edit(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", {"import numpy": "import numpy as np\nwhile True:\n    pass\n"})
+    report = grade(nb, cell_timeout=5)
+    assert any("ran too long and was interrupted" in e for e in report.cell_errors), report.text()
+    assert report.questions and report.score == report.possible, report.text()  # the cells after it ran on
+
+
+def test_a_loop_that_ignores_interrupts_hits_the_total_limit(solved, tmp_path):
+    stubborn = "import numpy as np\nimport time\nwhile True:\n    try:\n        time.sleep(0.1)\n    except KeyboardInterrupt:\n        pass\n"
+    nb = _edit(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", {"import numpy": stubborn})
+    start = time.perf_counter()
+    report = grade(nb, cell_timeout=3, timeout=20)
+    assert time.perf_counter() - start < 60
+    assert report.problem and "longer than 20 s" in report.problem, report.text()
+    assert report.questions and all(q.score == 0 for q in report.questions)
+    leftover = subprocess.run(["pgrep", "-f", "twolink_edu.grading.grade"], capture_output=True, text=True).stdout
+    assert not leftover.strip(), f"grading processes left running: {leftover}"
+
+
+def test_unreadable_notebooks_get_a_clear_error(tmp_path):
+    bad = tmp_path / "01_two_link_arm.ipynb"
+    bad.write_text('{"cells": [')
+    with pytest.raises(GradingError, match="not a readable notebook"):
+        grade(bad)
+    with pytest.raises(GradingError, match="no such file"):
+        grade(tmp_path / "missing.ipynb")
+    stray = tmp_path / "stray.ipynb"
+    nbformat.write(nbformat.v4.new_notebook(), stray)
+    with pytest.raises(GradingError, match="no tests found"):
+        grade(stray)
+
+
+def test_grade_command_line(tmp_path):
+    src = EXERCISES_DIR / "01_two_link_arm" / "01_two_link_arm.ipynb"
+    copy = tmp_path / src.name
+    shutil.copyfile(src, copy)
+    out = subprocess.run(
+        [sys.executable, "-m", "twolink_edu.cli", "grade", str(copy), "--quiet"], capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr
+    assert "q1: 0 /" in out.stdout and "Total: 0 /" in out.stdout
+    missing = subprocess.run(
+        [sys.executable, "-m", "twolink_edu.cli", "grade", str(tmp_path / "nope.ipynb")], capture_output=True, text=True
+    )
+    assert missing.returncode == 2 and "no such file" in missing.stderr

@@ -1,0 +1,1 @@
+"""Graded exercises: the checks their tests use, making exercises/ from solutions/, and grading a notebook."""

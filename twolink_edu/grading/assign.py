@@ -1,0 +1,101 @@
+"""Make the student exercises from the masters: ``twolink-edu exercises`` (``--check`` to test they are current).
+
+A master, ``solutions/NN_topic.ipynb``, is an otter-grader notebook (format v1): an
+``ASSIGNMENT CONFIG`` cell, then questions with their solution and tests.  ``otter assign`` makes
+of it the student notebook (solutions replaced by ``...``, tests by ``grader.check("qN")``) and
+the test files; they are written to ``exercises/NN_topic/`` with their outputs cleared and their
+cell ids numbered, so that the same master always gives the same files.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import shutil
+import tempfile
+from pathlib import Path
+
+from twolink_edu.grading.grade import EXERCISES_DIR, SOLUTIONS_DIR
+
+
+def masters(solutions: Path = SOLUTIONS_DIR) -> list[Path]:
+    """The master notebooks, in chapter order."""
+    return sorted(p for p in solutions.glob("*.ipynb") if not p.name.startswith("."))
+
+
+def _normalise(path: Path) -> None:
+    import nbformat
+
+    nb = nbformat.read(path, as_version=4)
+    for i, cell in enumerate(nb.cells):
+        cell["id"] = f"cell-{i:02d}"
+        if cell.cell_type == "code":
+            cell.outputs, cell.execution_count = [], None
+        cell.metadata.pop("execution", None)
+    nbformat.write(nb, path)
+
+
+def _files(folder: Path) -> dict[Path, bytes]:
+    """The files under ``folder`` by relative path, leaving out hidden ones and caches (Jupyter's checkpoints)."""
+    if not folder.is_dir():
+        return {}
+    return {
+        p.relative_to(folder): p.read_bytes()
+        for p in folder.rglob("*")
+        if p.is_file() and not any(part.startswith((".", "__pycache__")) for part in p.relative_to(folder).parts)
+    }
+
+
+def assign(master: Path, out_dir: Path) -> dict[str, Path]:
+    """Run ``otter assign`` on one master into ``out_dir``: returns the student and autograder folders."""
+    from otter.assign import main as otter_assign
+
+    with contextlib.redirect_stdout(io.StringIO()) as log:
+        try:
+            otter_assign(str(master), str(out_dir), no_pdfs=True, no_run_tests=True)
+        except Exception as err:
+            raise ValueError(f"otter assign failed on {master.name}: {err}\n{log.getvalue()}") from err
+    folders = {"student": out_dir / "student", "autograder": out_dir / "autograder"}
+    for nb in out_dir.glob("*/*.ipynb"):
+        _normalise(nb)
+    return folders
+
+
+def build(solutions: Path = SOLUTIONS_DIR, exercises: Path = EXERCISES_DIR) -> list[Path]:
+    """(Re)write ``exercises/`` from the masters; returns the exercise notebooks written."""
+    written = []
+    exercises.mkdir(exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:
+        for master in masters(solutions):
+            folders = assign(master, Path(tmp) / master.stem)
+            target = exercises / master.stem
+            staging = exercises / f".{master.stem}.new"
+            shutil.rmtree(staging, ignore_errors=True)
+            shutil.copytree(folders["student"], staging)
+            shutil.rmtree(target, ignore_errors=True)
+            staging.rename(target)  # the folder is replaced whole, never left half-written
+            written.append(target / master.name)
+    return written
+
+
+def stale(solutions: Path = SOLUTIONS_DIR, exercises: Path = EXERCISES_DIR) -> list[str]:
+    """What differs between ``exercises/`` and what the masters give now (empty: up to date)."""
+    problems = []
+    with tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:
+        for master in masters(solutions):
+            student = assign(master, Path(tmp) / master.stem)["student"]
+            target = exercises / master.stem
+            want, have = _files(student), _files(target)
+            for rel in sorted(set(want) | set(have)):
+                if rel not in have:
+                    problems.append(f"exercises/{master.stem}/{rel} is missing")
+                elif rel not in want:
+                    problems.append(f"exercises/{master.stem}/{rel} is not made from any master")
+                elif want[rel] != have[rel]:
+                    problems.append(f"exercises/{master.stem}/{rel} differs from what {master.name} gives")
+    known = {m.stem for m in masters(solutions)}
+    if exercises.is_dir():
+        for folder in sorted(p for p in exercises.iterdir() if p.is_dir() and not p.name.startswith(".")):
+            if folder.name not in known:
+                problems.append(f"exercises/{folder.name}/ has no master in solutions/")
+    return problems

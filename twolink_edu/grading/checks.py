@@ -1,0 +1,134 @@
+"""What the exercise tests use to check a student's answer, with messages a student can act on.
+
+The tests in ``exercises/*/tests/`` call a student's function through :func:`call`, which
+
+* says clearly when the name is missing (the cell was not run, or the function was renamed),
+* stops it after a time limit (an endless loop fails that one test, it does not hang the grader),
+* reports an exception the function raised, naming the function and the input,
+* says "not done yet" when the function still returns ``None`` or ``...`` (the unfilled template),
+
+and compares results with :func:`close`, which checks the shape before the values.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+
+TIME_LIMIT = 10.0
+"""Seconds one call of a student's function may take before the test fails."""
+
+
+class TimeLimitExceeded(Exception):
+    """A student's function ran longer than its time limit (an ``Exception``, so the grader catches it)."""
+
+
+@contextmanager
+def time_limit(seconds: float = TIME_LIMIT, what: str = "the code") -> Iterator[None]:
+    """Raise :class:`TimeLimitExceeded` in the block after ``seconds`` (SIGALRM; main thread on POSIX only)."""
+    usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+    if not usable:  # e.g. Windows: no limit, the grader's cell timeout still applies
+        yield
+        return
+
+    def expire(signum, frame):
+        raise TimeLimitExceeded(
+            f"{what} did not finish within {seconds:g} s: is there a loop that never ends?"
+        )
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _show(args: tuple, kwargs: dict) -> str:
+    parts = [np.array2string(np.asarray(a), precision=4) if isinstance(a, np.ndarray) else repr(a) for a in args]
+    parts += [f"{k}={v!r}" for k, v in kwargs.items()]
+    text = ", ".join(parts)
+    return text if len(text) < 200 else text[:197] + "..."
+
+
+def call(f: Any, name: str, *args: Any, seconds: float = TIME_LIMIT, **kwargs: Any) -> Any:
+    """``f(*args, **kwargs)`` for a student's function ``f`` called ``name``, with clear failures."""
+    if f is None:
+        raise AssertionError(
+            f"`{name}` is not defined: run the cell that defines it, and keep its name `{name}` "
+            "(a syntax error in that cell also leaves it undefined)"
+        )
+    if not callable(f):
+        raise AssertionError(f"`{name}` should be a function, but it is a {type(f).__name__}")
+    shown = f"{name}({_show(args, kwargs)})"
+    try:
+        with time_limit(seconds, shown):
+            out = f(*args, **kwargs)
+    except TimeLimitExceeded:
+        raise
+    except Exception as err:
+        raise AssertionError(f"{shown} raised {type(err).__name__}: {err}") from err
+    if out is None or out is Ellipsis:
+        raise AssertionError(f"{shown} returned {out!r}: the function is not written yet (replace the `...`)")
+    return out
+
+
+def raises(exc: type[BaseException], f: Any, name: str, *args: Any, **kwargs: Any) -> None:
+    """Check that the student's ``f(*args)`` raises ``exc`` (for inputs that must be refused)."""
+    if f is None or not callable(f):
+        call(f, name)  # the clear "not defined" / "not a function" message
+    shown = f"{name}({_show(args, kwargs)})"
+    try:
+        with time_limit(TIME_LIMIT, shown):
+            out = f(*args, **kwargs)
+    except exc:
+        return
+    except TimeLimitExceeded:
+        raise
+    except Exception as err:
+        raise AssertionError(f"{shown} should raise {exc.__name__}, but raised {type(err).__name__}: {err}") from err
+    raise AssertionError(f"{shown} should raise {exc.__name__}, but returned {out!r}")
+
+
+def close(got: Any, want: Any, what: str, rtol: float = 1e-6, atol: float = 1e-8) -> None:
+    """Check ``got`` against ``want``: first its shape, then every value (NaN counts as wrong)."""
+    want = np.asarray(want, dtype=float)
+    try:
+        got_a = np.asarray(got, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise AssertionError(f"{what} should be numbers of shape {want.shape}, got {got!r}") from err
+    if got_a.shape != want.shape:
+        raise AssertionError(f"{what} has shape {got_a.shape}, expected {want.shape}")
+    if not np.all(np.isfinite(got_a) | ~np.isfinite(want)):
+        raise AssertionError(f"{what} holds NaN or inf: {np.array2string(got_a, precision=4)}")
+    if not np.allclose(got_a, want, rtol=rtol, atol=atol, equal_nan=True):
+        err = np.abs(got_a - want)
+        i = np.unravel_index(int(np.argmax(np.where(np.isfinite(err), err, 0.0))), err.shape) if err.ndim else ()
+        raise AssertionError(
+            f"{what} is wrong: expected {np.array2string(want, precision=5)}, got "
+            f"{np.array2string(got_a, precision=5)} (largest error {float(err[i]):.3g} at index {tuple(int(k) for k in i)})"
+        )
+
+
+def same(got: Any, want: Any, what: str) -> None:
+    """Check an exact answer (a bool, an int, a string)."""
+    if isinstance(want, bool):
+        if not isinstance(got, (bool, np.bool_)):
+            raise AssertionError(f"{what} should be True or False, got {got!r}")
+        got = bool(got)
+    elif isinstance(want, int):
+        if not isinstance(got, (int, np.integer)) or isinstance(got, bool):
+            if isinstance(got, float) and math.isfinite(got) and got == int(got):
+                got = int(got)
+            else:
+                raise AssertionError(f"{what} should be a whole number, got {got!r}")
+    if got != want:
+        raise AssertionError(f"{what} is wrong: expected {want!r}, got {got!r}")
+
