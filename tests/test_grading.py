@@ -45,9 +45,7 @@ def test_exercises_are_up_to_date():
 
 
 def test_solutions_score_full_marks(solved):
-    names = sorted(solved)
-    reports = _grade_all([solved[n] for n in names], tests_dir=None)
-    for name, report in zip(names, reports, strict=True):
+    for report in _grade_all([solved[n] for n in sorted(solved)]):
         assert not report.cell_errors and not report.problem, report.text()
         assert report.possible > 0 and report.score == report.possible, report.text()
 
@@ -117,14 +115,21 @@ def test_wrong_shapes_are_named(solved, tmp_path):
 
 
 def test_endless_top_level_loop_is_interrupted(solved, tmp_path):
-    nb = _edit(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", {"import numpy": "import numpy as np\nwhile True:\n    pass\n"})
+    nb = _edit(
+        solved["03_physical_arm"],
+        tmp_path / "03_physical_arm.ipynb",
+        {"import numpy": "import numpy as np\nwhile True:\n    pass\n"},
+    )
     report = grade(nb, cell_timeout=5)
     assert any("ran too long and was interrupted" in e for e in report.cell_errors), report.text()
     assert report.questions and report.score == report.possible, report.text()  # the cells after it ran on
 
 
 def test_a_loop_that_ignores_interrupts_hits_the_total_limit(solved, tmp_path):
-    stubborn = "import numpy as np\nimport time\nwhile True:\n    try:\n        time.sleep(0.1)\n    except KeyboardInterrupt:\n        pass\n"
+    stubborn = (
+        "import numpy as np\nimport time\nwhile True:\n    try:\n        time.sleep(0.1)\n"
+        "    except KeyboardInterrupt:\n        pass\n"
+    )
     nb = _edit(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", {"import numpy": stubborn})
     start = time.perf_counter()
     report = grade(nb, cell_timeout=3, timeout=20)

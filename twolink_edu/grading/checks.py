@@ -38,9 +38,7 @@ def time_limit(seconds: float = TIME_LIMIT, what: str = "the code") -> Iterator[
         return
 
     def expire(signum, frame):
-        raise TimeLimitExceeded(
-            f"{what} did not finish within {seconds:g} s: is there a loop that never ends?"
-        )
+        raise TimeLimitExceeded(f"{what} did not finish within {seconds:g} s: is there a loop that never ends?")
 
     previous = signal.signal(signal.SIGALRM, expire)
     signal.setitimer(signal.ITIMER_REAL, seconds)
@@ -111,9 +109,10 @@ def close(got: Any, want: Any, what: str, rtol: float = 1e-6, atol: float = 1e-8
     if not np.allclose(got_a, want, rtol=rtol, atol=atol, equal_nan=True):
         err = np.abs(got_a - want)
         i = np.unravel_index(int(np.argmax(np.where(np.isfinite(err), err, 0.0))), err.shape) if err.ndim else ()
+        where = tuple(int(k) for k in i)
         raise AssertionError(
             f"{what} is wrong: expected {np.array2string(want, precision=5)}, got "
-            f"{np.array2string(got_a, precision=5)} (largest error {float(err[i]):.3g} at index {tuple(int(k) for k in i)})"
+            f"{np.array2string(got_a, precision=5)} (largest error {float(err[i]):.3g} at index {where})"
         )
 
 
@@ -131,4 +130,3 @@ def same(got: Any, want: Any, what: str) -> None:
                 raise AssertionError(f"{what} should be a whole number, got {got!r}")
     if got != want:
         raise AssertionError(f"{what} is wrong: expected {want!r}, got {got!r}")
-

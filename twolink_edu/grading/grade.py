@@ -130,7 +130,9 @@ def grade(
         results = _read_results(work / RESULTS)
     if results is None:
         problem = problem or "grading stopped before the tests ran"
-        return Report(str(path), [QuestionResult(n, 0.0, _possible(tests / f"{n}.py"), [problem]) for n in names], [], problem)
+        return Report(
+            str(path), [QuestionResult(n, 0.0, _possible(tests / f"{n}.py"), [problem]) for n in names], [], problem
+        )
     questions = [QuestionResult(**q) for q in results["questions"]]
     graded = {q.name for q in questions}
     for n in names:  # a question whose tests could not even be loaded still appears, with 0
@@ -242,8 +244,10 @@ def _execute(work: Path, submission: str, cell_timeout: float) -> None:
     for i, cell in enumerate(executed.cells[n_added:-1], start=1):
         for out in cell.get("outputs", []):
             if out.get("output_type") == "error":
-                what = "ran too long and was interrupted" if out.get("ename") == "KeyboardInterrupt" else (
-                    f"raised {out.get('ename')}: {out.get('evalue')}"
+                what = (
+                    "ran too long and was interrupted"
+                    if out.get("ename") == "KeyboardInterrupt"
+                    else (f"raised {out.get('ename')}: {out.get('evalue')}")
                 )
                 first = (cell.source.strip().splitlines() or [""])[0][:60]
                 cell_errors.append(f"cell {i} ({first!r}) {what}")

@@ -7,7 +7,6 @@ points = 3
 
 @test_case(points=None, hidden=False)
 def test_planar_row(dh_transform):
-    import numpy as np
     from twolink_edu.grading import checks as c
     from twolink_edu.kinematics import dh_transform as ref
     T = c.call(dh_transform, 'dh_transform', 0.3, 0.0, 100.0, 0.0)

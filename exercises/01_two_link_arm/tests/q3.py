@@ -27,7 +27,6 @@ def test_elbow_down_branch(elbow_down_ik):
 
 @test_case(points=None, hidden=False)
 def test_rim_and_out_of_reach(elbow_down_ik):
-    import numpy as np
     from twolink_edu.grading import checks as c
     q = c.call(elbow_down_ik, 'elbow_down_ik', 200.0, 0.0)
     c.close(q, [0.0, 0.0], 'elbow_down_ik(200, 0), the stretched arm', atol=1e-06)

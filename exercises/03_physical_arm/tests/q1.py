@@ -7,16 +7,14 @@ points = 2
 
 @test_case(points=None, hidden=False)
 def test_values(motor_rate):
-    import numpy as np
     from twolink_edu.grading import checks as c
     c.close(c.call(motor_rate, 'motor_rate', 1.0), -2.0, 'motor_rate(1.0)')
     c.close(c.call(motor_rate, 'motor_rate', -0.25, delta_q=0.2, step_time=0.1), 0.5, 'motor_rate(-0.25, 0.2, 0.1)')
 
 @test_case(points=None, hidden=False)
 def test_drives_a_pymunk_joint(motor_rate):
-    import numpy as np
-    from twolink_edu.grading import checks as c
     import pymunk
+    from twolink_edu.grading import checks as c
     space = pymunk.Space()
     body = pymunk.Body(1.0, 100.0)
     space.add(body, pymunk.PivotJoint(space.static_body, body, (0, 0)))

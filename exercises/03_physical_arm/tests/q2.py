@@ -7,7 +7,6 @@ points = 3
 
 @test_case(points=None, hidden=False)
 def test_relative(joint_angles):
-    import numpy as np
     from twolink_edu.grading import checks as c
     c.close(c.call(joint_angles, 'joint_angles', 0.5, 1.25), [0.5, 0.75], 'joint_angles(0.5, 1.25)')
 
