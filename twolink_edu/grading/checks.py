@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-TIME_LIMIT = 10.0
+TIME_LIMIT = 5.0
 """Seconds one call of a student's function may take before the test fails."""
 
 
