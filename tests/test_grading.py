@@ -12,6 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import nbformat
+import numpy as np
 import pytest
 
 from twolink_edu.grading import assign, checks
@@ -166,3 +167,38 @@ def test_grade_command_line(tmp_path):
         [sys.executable, "-m", "twolink_edu.cli", "grade", str(tmp_path / "nope.ipynb")], capture_output=True, text=True
     )
     assert missing.returncode == 2 and "no such file" in missing.stderr
+
+
+# --- the checks the exercise tests use (no kernel) ------------------------------------------
+def test_checks_messages():
+    with pytest.raises(AssertionError, match="`f` is not defined"):
+        checks.call(None, "f")
+    with pytest.raises(AssertionError, match="should be a function, but it is a int"):
+        checks.call(3, "f")
+    with pytest.raises(AssertionError, match=r"f\(1\) raised ZeroDivisionError"):
+        checks.call(lambda x: x / 0, "f", 1)
+    with pytest.raises(AssertionError, match="not written yet"):
+        checks.call(lambda: ..., "f")
+    with pytest.raises(AssertionError, match=r"has shape \(1, 2\), expected \(2,\)"):
+        checks.close([[1.0, 2.0]], [1.0, 2.0], "x")
+    with pytest.raises(AssertionError, match="holds NaN"):
+        checks.close([np.nan], [1.0], "x")
+    with pytest.raises(AssertionError, match="largest error 0.5 at index \\(1,\\)"):
+        checks.close([1.0, 2.5], [1.0, 2.0], "x")
+    checks.close([np.nan, 1.0], [np.nan, 1.0], "x")  # an expected NaN ("never") is matched
+    with pytest.raises(AssertionError, match="should be True or False"):
+        checks.same(1, True, "b")
+    checks.same(np.bool_(True), True, "b")
+    checks.same(3.0, 3, "n")
+    with pytest.raises(AssertionError, match="should raise ValueError, but returned 1"):
+        checks.raises(ValueError, lambda: 1, "f")
+    with pytest.raises(AssertionError, match="not written yet"):
+        checks.raises(ValueError, lambda: None, "f")
+    checks.raises(ValueError, lambda: int("x"), "f")
+
+
+def test_time_limit_stops_an_endless_call():
+    start = time.perf_counter()
+    with pytest.raises(checks.TimeLimitExceeded, match="did not finish within 0.2 s"):
+        checks.call(lambda: [None for _ in iter(int, 1)], "f", seconds=0.2)
+    assert time.perf_counter() - start < 2

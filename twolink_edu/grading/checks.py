@@ -56,8 +56,8 @@ def _show(args: tuple, kwargs: dict) -> str:
     return text if len(text) < 200 else text[:197] + "..."
 
 
-def call(f: Any, name: str, *args: Any, seconds: float = TIME_LIMIT, **kwargs: Any) -> Any:
-    """``f(*args, **kwargs)`` for a student's function ``f`` called ``name``, with clear failures."""
+def _run(f: Any, name: str, args: tuple, kwargs: dict, seconds: float) -> tuple[str, Any, Exception | None]:
+    """``(the call as text, its result, the exception it raised or None)``; a missing name or a hang raise."""
     if f is None:
         raise AssertionError(
             f"`{name}` is not defined: run the cell that defines it, and keep its name `{name}` "
@@ -68,30 +68,35 @@ def call(f: Any, name: str, *args: Any, seconds: float = TIME_LIMIT, **kwargs: A
     shown = f"{name}({_show(args, kwargs)})"
     try:
         with time_limit(seconds, shown):
-            out = f(*args, **kwargs)
+            return shown, f(*args, **kwargs), None
     except TimeLimitExceeded:
         raise
     except Exception as err:
-        raise AssertionError(f"{shown} raised {type(err).__name__}: {err}") from err
+        return shown, None, err
+
+
+def _unwritten(shown: str, out: Any) -> None:
     if out is None or out is Ellipsis:
         raise AssertionError(f"{shown} returned {out!r}: the function is not written yet (replace the `...`)")
+
+
+def call(f: Any, name: str, *args: Any, seconds: float = TIME_LIMIT, **kwargs: Any) -> Any:
+    """``f(*args, **kwargs)`` for a student's function ``f`` called ``name``, with clear failures."""
+    shown, out, err = _run(f, name, args, kwargs, seconds)
+    if err is not None:
+        raise AssertionError(f"{shown} raised {type(err).__name__}: {err}") from err
+    _unwritten(shown, out)
     return out
 
 
-def raises(exc: type[BaseException], f: Any, name: str, *args: Any, **kwargs: Any) -> None:
+def raises(exc: type[Exception], f: Any, name: str, *args: Any, **kwargs: Any) -> None:
     """Check that the student's ``f(*args)`` raises ``exc`` (for inputs that must be refused)."""
-    if f is None or not callable(f):
-        call(f, name)  # the clear "not defined" / "not a function" message
-    shown = f"{name}({_show(args, kwargs)})"
-    try:
-        with time_limit(TIME_LIMIT, shown):
-            out = f(*args, **kwargs)
-    except exc:
+    shown, out, err = _run(f, name, args, kwargs, TIME_LIMIT)
+    if isinstance(err, exc):
         return
-    except TimeLimitExceeded:
-        raise
-    except Exception as err:
+    if err is not None:
         raise AssertionError(f"{shown} should raise {exc.__name__}, but raised {type(err).__name__}: {err}") from err
+    _unwritten(shown, out)
     raise AssertionError(f"{shown} should raise {exc.__name__}, but returned {out!r}")
 
 
