@@ -141,6 +141,17 @@ def test_a_loop_that_ignores_interrupts_hits_the_total_limit(solved, tmp_path):
     assert not leftover.strip(), f"grading processes left running: {leftover}"
 
 
+def test_a_dying_kernel_is_reported(solved, tmp_path):
+    nb = _edit(
+        solved["09_parameter_noise"],
+        tmp_path / "09_parameter_noise.ipynb",
+        {"import numpy": "import os\nos._exit(3)\n"},
+    )
+    report = grade(nb, cell_timeout=10, timeout=120)
+    assert report.problem and "kernel" in report.problem, report.text()
+    assert report.questions and all(q.score == 0 for q in report.questions), report.text()
+
+
 def test_unreadable_notebooks_get_a_clear_error(tmp_path):
     bad = tmp_path / "01_two_link_arm.ipynb"
     bad.write_text('{"cells": [')

@@ -117,7 +117,9 @@ def grade(
     path = Path(notebook)
     nb = read_notebook(path)
     tests = Path(tests_dir) if tests_dir else find_tests(nb, path)
-    names = sorted(p.stem for p in tests.glob("*.py") if p.name != "__init__.py")
+    if not tests.is_dir():
+        raise GradingError(f"{tests}: no such folder of tests")
+    names = sorted((p.stem for p in tests.glob("*.py") if p.name != "__init__.py"), key=_question_order)
     if not names:
         raise GradingError(f"{tests} holds no test files")
     with tempfile.TemporaryDirectory(prefix="twolink-grade-") as work_dir:
@@ -138,8 +140,12 @@ def grade(
     for n in names:  # a question whose tests could not even be loaded still appears, with 0
         if n not in graded:
             questions.append(QuestionResult(n, 0.0, _possible(tests / f"{n}.py"), ["its tests did not run"]))
-    questions.sort(key=lambda q: q.name)
+    questions.sort(key=lambda q: _question_order(q.name))
     return Report(str(path), questions, results["cell_errors"], problem or results.get("problem"))
+
+
+def _question_order(name: str) -> tuple[int, str]:
+    return len(name), name  # q2 before q10
 
 
 def _init_cell_names(nb) -> list[str]:
@@ -212,23 +218,23 @@ def _execute(work: Path, submission: str, cell_timeout: float) -> None:
     nb = nbformat.read(work / submission, as_version=4)
     pickle_path = work / "results.pkl"
     c = Config()
+    c.GradingPreprocessor.cwd = str(work)
+    c.GradingPreprocessor.test_dir = str(work / "tests")
+    c.GradingPreprocessor.tests_glob = sorted(str(p) for p in (work / "tests").glob("*.py"))
+    c.GradingPreprocessor.results_path = str(pickle_path)
+    c.GradingPreprocessor.force_python3_kernel = True
+    c.GradingPreprocessor.seed = None  # the traits' defaults (0, "") would prepend "= 0" to every cell
+    c.GradingPreprocessor.seed_variable = None
+    c.GradingPreprocessor.otter_log = None
+    c.GradingPreprocessor.variables = None
+    c.ExecutePreprocessor.allow_errors = True
+    c.ExecutePreprocessor.timeout = int(cell_timeout)
+    c.ExecutePreprocessor.interrupt_on_timeout = True
     (host, port), stop_server = start_server()
+    c.GradingPreprocessor.logging_server_host = host
+    c.GradingPreprocessor.logging_server_port = port
+    gp = GradingPreprocessor(config=c)
     try:
-        c.GradingPreprocessor.cwd = str(work)
-        c.GradingPreprocessor.test_dir = str(work / "tests")
-        c.GradingPreprocessor.tests_glob = sorted(str(p) for p in (work / "tests").glob("*.py"))
-        c.GradingPreprocessor.results_path = str(pickle_path)
-        c.GradingPreprocessor.logging_server_host = host
-        c.GradingPreprocessor.logging_server_port = port
-        c.GradingPreprocessor.force_python3_kernel = True
-        c.GradingPreprocessor.seed = None  # the traits' defaults (0, "") would prepend "= 0" to every cell
-        c.GradingPreprocessor.seed_variable = None
-        c.GradingPreprocessor.otter_log = None
-        c.GradingPreprocessor.variables = None
-        c.ExecutePreprocessor.allow_errors = True
-        c.ExecutePreprocessor.timeout = int(cell_timeout)
-        c.ExecutePreprocessor.interrupt_on_timeout = True
-        gp = GradingPreprocessor(config=c)
         nb, _ = gp.preprocess(nb)
         n_added = 2  # otter puts its init cell and the sys.path cell first
         try:
