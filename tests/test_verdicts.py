@@ -65,3 +65,24 @@ def test_verdicts_follow_their_criteria():
     claim_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
     assert result[claim_7] == "not measured"
     assert len(result) == len(CLAIMS)
+
+
+def test_parameter_noise_claim():
+    ik = SimpleNamespace(success_rate=1.0, mean_return=52.9)
+    claim_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
+
+    def verdict(param, action):
+        out = {c.text: (n, v) for c, n, v in verdicts({"fig7/parameter noise": param, "fig7/action noise": action}, ik)}
+        return out[claim_7]
+
+    faster = verdict(summary(to_90=(100.0, 90.0, 110.0)), summary(to_90=(300.0, 250.0, 350.0)))
+    assert faster[1] == "holds"
+    overlapping = verdict(summary(to_90=(200.0, 150.0, 260.0)), summary(to_90=(300.0, 250.0, 350.0)))
+    assert overlapping[1] == "does not hold"
+    fewer_seeds = verdict(summary(to_90=(100.0, 90.0, 110.0), reached_90=2), summary(to_90=(300.0, 250.0, 350.0)))
+    assert fewer_seeds[1] == "does not hold"  # fast in the seeds that got there, but most never did
+    never = verdict(summary(to_90=(np.nan,) * 3, reached_90=0), summary())
+    assert never == (
+        "episodes to 90% success: parameter noise never (0/5 seeds), action noise 150 (5/5 seeds)",
+        "does not hold",
+    )

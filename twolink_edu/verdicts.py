@@ -108,11 +108,17 @@ def _to90(s: CurveSummary) -> float:
     return s.to_90[0]
 
 
+def _to90_text(s: CurveSummary) -> str:
+    """Episodes to 90% success as read: the mean over the seeds that got there, and how many did."""
+    m = _to90(s)
+    return f"{m:.0f} ({s.reached_90}/{s.seeds} seeds)" if np.isfinite(m) else f"never (0/{s.seeds} seeds)"
+
+
 CLAIMS: tuple[Claim, ...] = (
     Claim(
         "DDPG converges after about 150 episodes.",
         ("fig6/DDPG",),
-        lambda s, ik: (f"90% success after {_to90(s['fig6/DDPG']):.0f} episodes", 75 <= _to90(s["fig6/DDPG"]) <= 300),
+        lambda s, ik: (f"90% success after {_to90_text(s['fig6/DDPG'])} episodes", 75 <= _to90(s["fig6/DDPG"]) <= 300),
         "the seed mean of episodes to 90% success lies within a factor 2 of 150 (75-300)",
     ),
     Claim(
@@ -146,7 +152,10 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(
         "DPPO changes abruptly after about 500 episodes.",
         ("fig6/DPPO",),
-        lambda s, ik: (f"90% success after {_to90(s['fig6/DPPO']):.0f} episodes", 250 <= _to90(s["fig6/DPPO"]) <= 1000),
+        lambda s, ik: (
+            f"90% success after {_to90_text(s['fig6/DPPO'])} episodes",
+            250 <= _to90(s["fig6/DPPO"]) <= 1000,
+        ),
         "DPPO's episodes to 90% success lie within a factor 2 of 500 (250-1000)",
     ),
     Claim(
@@ -162,11 +171,13 @@ CLAIMS: tuple[Claim, ...] = (
         "After about 400 episodes, parameter noise converges much faster than action noise.",
         ("fig7/action noise", "fig7/parameter noise"),
         lambda s, ik: (
-            f"90% success: parameter noise {_to90(s['fig7/parameter noise']):.0f}, action noise "
-            f"{_to90(s['fig7/action noise']):.0f} episodes",
-            s["fig7/parameter noise"].to_90[2] < s["fig7/action noise"].to_90[1],
+            f"episodes to 90% success: parameter noise {_to90_text(s['fig7/parameter noise'])}, "
+            f"action noise {_to90_text(s['fig7/action noise'])}",
+            s["fig7/parameter noise"].to_90[2] < s["fig7/action noise"].to_90[1]
+            and s["fig7/parameter noise"].reached_90 >= s["fig7/action noise"].reached_90,
         ),
-        "parameter noise reaches 90% success in fewer episodes, with non-overlapping 95% bands",
+        "parameter noise reaches 90% success in fewer episodes, with non-overlapping 95% bands, "
+        "and in at least as many seeds",
     ),
     Claim(
         "DDPG beats traditional control.",
