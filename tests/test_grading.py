@@ -213,3 +213,20 @@ def test_time_limit_stops_an_endless_call():
     with pytest.raises(checks.TimeLimitExceeded, match="did not finish within 0.2 s"):
         checks.call(lambda: [None for _ in iter(int, 1)], "f", seconds=0.2)
     assert time.perf_counter() - start < 2
+
+
+def test_building_exercises_keeps_someones_work(tmp_path):
+    solutions, exercises = tmp_path / "solutions", tmp_path / "exercises"
+    solutions.mkdir()
+    shutil.copyfile(MASTERS[0], solutions / MASTERS[0].name)
+    (made,) = assign.build(solutions, exercises)
+    assert not assign.stale(solutions, exercises)
+    nb = nbformat.read(made, as_version=4)
+    nb.cells[0].outputs = [nbformat.v4.new_output("stream", text="a student's run")]
+    nbformat.write(nb, made)
+    before = _digest(made)
+    with pytest.raises(ValueError, match="someone's work"):
+        assign.build(solutions, exercises)
+    assert _digest(made) == before
+    assign.build(solutions, exercises, force=True)
+    assert not assign.stale(solutions, exercises)

@@ -73,7 +73,7 @@ def _exercises(args: argparse.Namespace) -> int:
             return 1
         print("exercises/ is up to date with solutions/")
         return 0
-    for path in assign.build():
+    for path in assign.build(force=args.force):
         print(path)
     return 0
 
@@ -127,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ex = sub.add_parser("exercises", help="make exercises/ from the masters in solutions/ (otter assign)")
     ex.add_argument("--check", action="store_true", help="only check that exercises/ is up to date")
+    ex.add_argument("--force", action="store_true", help="overwrite exercise notebooks that have been run")
     ex.set_defaults(func=_exercises)
     return parser
 

@@ -61,8 +61,28 @@ def assign(master: Path, out_dir: Path) -> dict[str, Path]:
     return folders
 
 
-def build(solutions: Path = SOLUTIONS_DIR, exercises: Path = EXERCISES_DIR) -> list[Path]:
-    """(Re)write ``exercises/`` from the masters; returns the exercise notebooks written."""
+def _worked_on(notebook: Path) -> bool:
+    """Whether a notebook has been run (outputs or execution counts): made ones have neither."""
+    import nbformat
+
+    try:
+        nb = nbformat.read(notebook, as_version=4)
+    except Exception:
+        return True  # unreadable: not ours to overwrite silently
+    return any(c.cell_type == "code" and (c.get("outputs") or c.get("execution_count")) for c in nb.cells)
+
+
+def build(solutions: Path = SOLUTIONS_DIR, exercises: Path = EXERCISES_DIR, force: bool = False) -> list[Path]:
+    """(Re)write ``exercises/`` from the masters; returns the exercise notebooks written.
+
+    An exercise notebook that has been run (someone's work) is not overwritten unless ``force``.
+    """
+    worked = [p for m in masters(solutions) if (p := exercises / m.stem / m.name).is_file() and _worked_on(p)]
+    if worked and not force:
+        raise ValueError(
+            f"{', '.join(str(p) for p in worked)} {'has' if len(worked) == 1 else 'have'} outputs: it looks like "
+            "someone's work. Copy it elsewhere (or clear its outputs), or pass --force to overwrite it"
+        )
     written = []
     exercises.mkdir(exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:
