@@ -32,12 +32,17 @@ def learning_curves(
         ax_r.plot(episodes, history["return"], color=color, alpha=0.15, lw=0.6)
         ax_r.plot(episodes, history.moving_mean("return", window), color=color, lw=1.8, label=name)
         ax_s.plot(episodes, 100 * history.moving_mean("success", window), color=color, lw=1.8, label=name)
+    return _finish(fig, ax_r, ax_s, window, "episode", title, ceiling, floor)
+
+
+def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None) -> Figure:
+    """Reference lines, axis labels, legend and title shared by the two-panel (return, success) figures."""
     for value, name, style in ((ceiling, "IK controller", "--"), (floor, "random actions", ":")):
         if value is not None:
             ax_r.axhline(value, color="k", ls=style, lw=1, label=name)
-    ax_r.set_xlabel("episode")
+    for ax in (ax_r, ax_s):
+        ax.set_xlabel(xlabel)
     ax_r.set_ylabel(f"return ({window}-episode mean)")
-    ax_s.set_xlabel("episode")
     ax_s.set_ylabel(f"success rate, % ({window}-episode mean)")
     ax_s.set_ylim(-2, 102)
     ax_r.legend(fontsize=8)
@@ -89,15 +94,4 @@ def band_curves(
             mean, lo, hi = seed_band(histories, field, window)
             ax.plot(xs, scale * mean, color=f"C{k}", lw=1.6, label=f"{name} ({len(histories)} seeds)")
             ax.fill_between(xs, scale * lo, scale * hi, color=f"C{k}", alpha=0.2, lw=0)
-    if ceiling is not None:
-        ax_r.axhline(ceiling, color="k", ls="--", lw=1, label="IK controller")
-    xlabel = "episode" if x == "episode" else "wall-clock seconds"
-    ax_r.set_xlabel(xlabel)
-    ax_s.set_xlabel(xlabel)
-    ax_r.set_ylabel(f"return ({window}-episode mean)")
-    ax_s.set_ylabel(f"success rate, % ({window}-episode mean)")
-    ax_s.set_ylim(-2, 102)
-    ax_r.legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
-    return fig
+    return _finish(fig, ax_r, ax_s, window, "episode" if x == "episode" else "wall-clock seconds", title, ceiling)
