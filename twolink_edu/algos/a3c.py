@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -145,10 +146,22 @@ class Worker:
         return [{**e, "worker": self.wid} for e in ro.episodes]
 
 
-def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, lock, *, messages, stop) -> None:
-    """A worker process: work until told to stop, reporting every finished episode."""
+def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, lock, ready, *, messages, stop) -> None:
+    """A worker process: wait until every worker is built (``ready``), then work until told to stop.
+
+    The common start keeps a worker that is slow to start (spawn, imports, a busy machine) from
+    finding the episode budget already spent by the others.
+    """
     limits = single_blas_thread()
-    worker = Worker(wid, env, cfg, seed, shared.arrays(), lock)
+    try:
+        worker = Worker(wid, env, cfg, seed, shared.arrays(), lock)
+    except BaseException:
+        ready.abort()  # the others stop waiting; the pool reports this worker's error
+        raise
+    try:
+        ready.wait()
+    except threading.BrokenBarrierError:
+        return
     while not stop.is_set():
         for episode in worker.work():
             messages.put(("episode", wid, episode))
@@ -207,8 +220,8 @@ def train(
     limits = single_blas_thread()
     try:
         if cfg.parallel:
-            lock = CTX.Lock()
-            with WorkerPool(_process, [(env, cfg, s, shared, lock) for s in worker_seeds]) as pool:
+            lock, ready = CTX.Lock(), CTX.Barrier(cfg.n_workers)
+            with WorkerPool(_process, [(env, cfg, s, shared, lock, ready) for s in worker_seeds]) as pool:
                 done = False
                 for kind, wid, payload in pool.messages():
                     if kind == "episode" and not done:
