@@ -16,6 +16,7 @@ dependencies:
   - jupyterlab>=4.0
   - tqdm>=4.66
   - threadpoolctl>=3.1
+  - psutil>=5.9
   - pytorch>=2.2
   - pytest>=8.0
   - pytest-timeout>=2.3

@@ -33,6 +33,51 @@ def test_errors_are_messages_not_tracebacks(tmp_path, capsys):
 def test_python_dash_m_runs():
     out = subprocess.run([sys.executable, "-m", "twolink_edu", "--help"], capture_output=True, text=True, check=True)
     assert "reproduce" in out.stdout and "evaluate" in out.stdout
+    assert "``" not in out.stdout and ":func:" not in out.stdout  # plain text, not the module's docstring markup
+
+
+def test_version(capsys):
+    import twolink_edu
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == f"twolink-edu {twolink_edu.__version__}"
+
+
+@pytest.mark.parametrize("extra", [[], ["--resume"], ["--no-progress"]])
+def test_reproduce_without_a_figure_name_means_all(monkeypatch, tmp_path, extra):
+    """The argparse default of a `nargs="*"` positional must not be checked against the figure names."""
+    from twolink_edu import cli
+
+    drawn = []
+    monkeypatch.setattr(cli, "_reproduce", lambda args: drawn.append(args.what) or 0)
+    assert main(["reproduce", *extra]) == 0 and drawn == [[]]
+    args = cli.build_parser().parse_args(["reproduce", "fig4", "fig6"])
+    assert args.what == ["fig4", "fig6"]
+
+
+@pytest.mark.parametrize(
+    "env_id,message",
+    [("twolink_edu/NoSuch-v0", "unknown environment"), ("CartPole-v1", "unknown environment")],
+)
+def test_evaluate_refuses_other_environments_in_one_line(capsys, env_id, message):
+    assert main(["evaluate", "--env", env_id, "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0] and "twolink_edu/Reach-v0" in err[0], err
+
+
+def test_evaluate_the_physical_arm(capsys):
+    assert main(["evaluate", "--env", "twolink_edu/ReachPhysics-v0", "--episodes", "2"]) == 0
+    assert "success 100.0%" in capsys.readouterr().out
+
+
+def test_exercises_outside_a_course_checkout(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    for argv in (["exercises", "--check"], ["exercises"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "no master notebooks" in err and "course checkout" in err
+    assert list(tmp_path.iterdir()) == []  # no exercises/ made
 
 
 @pytest.mark.parametrize("value,expected", [("1", True), ("0", False), ("", False), ("yes", True)])

@@ -28,7 +28,46 @@ def test_registered_with_gym_make():
     obs, info = env.reset(seed=0)
     assert obs.shape == (7,) and obs.dtype == np.float32
     assert {"distance", "inside", "hold", "is_success", "q", "target"} <= set(info)
-    assert env.spec.max_episode_steps is None  # the env truncates at 300 itself (no TimeLimit wrapper)
+    assert env.spec.max_episode_steps == 300  # the paper's cap, owned by Gymnasium's TimeLimit wrapper
+
+
+@pytest.mark.parametrize("env_id", ["twolink_edu/Reach-v0", "twolink_edu/ReachPhysics-v0"])
+@pytest.mark.parametrize("limit", [None, 40, 500])
+def test_make_honours_max_episode_steps(env_id, limit):
+    env = gym.make(env_id) if limit is None else gym.make(env_id, max_episode_steps=limit)
+    env.reset(seed=0, options={"q": (0.0, 0.0), "target": (-150.0, 0.0)})  # far away: no success by standing still
+    for t in range(1, 600):
+        *_, terminated, truncated, _ = env.step(np.zeros(2))
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and t == (limit or 300)
+
+
+def test_a_directly_made_env_still_truncates_at_300():
+    env = ReachEnv()
+    env.reset(seed=0, options={"q": (0.0, 0.0), "target": (-150.0, 0.0)})
+    for t in range(1, 400):
+        *_, terminated, truncated, _ = env.step(np.zeros(2))
+        if terminated or truncated:
+            break
+    assert truncated and t == 300
+
+
+def test_human_rendering_needs_no_extra_dependency():
+    env = gym.make("twolink_edu/Reach-v0", render_mode="human")
+    assert env.unwrapped.render_mode == "human"  # natively: no HumanRendering wrapper (which needs pygame)
+    env.reset(seed=0)
+    env.step(np.zeros(2))
+    assert env.render() is None and env.unwrapped._window is not None
+    env.close()
+    assert env.unwrapped._window is None
+
+
+def test_complex_actions_are_refused():
+    env = ReachEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="real numbers"):
+        env.step(np.array([1 + 1j, 0.0]))
 
 
 def test_state_components_follow_the_lineage_definition():
@@ -161,7 +200,7 @@ def test_bad_construction_and_reset_options():
     with pytest.raises(ValueError, match="out of reach|distance"):
         ReachEnv(target_mode="fixed", target=(300.0, 0.0))
     with pytest.raises(ValueError, match="render_mode"):
-        ReachEnv(render_mode="human")
+        ReachEnv(render_mode="ansi")
     with pytest.raises(ValueError, match="positive"):
         ReachTask(delta_q=-0.1)
     env = ReachEnv()

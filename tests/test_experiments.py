@@ -127,15 +127,95 @@ def test_seed_band():
     np.testing.assert_allclose(lo, hi)
 
 
-@pytest.mark.parametrize("path", sorted(experiments.RESULTS_DIR.glob("*_seed*.json")), ids=lambda p: p.stem)
-def test_committed_runs_repeat_their_first_episodes(path):
-    """A committed run is what its stored config and seed give again: its first five episodes, re-run now."""
-    stored = experiments.load(path)
-    meta = stored.meta
-    spec = experiments.EXPERIMENTS[meta["figure"]][meta["curve"]]
-    assert experiments._jsonable(spec.cfg) == meta["config"], "the experiment's config changed since this run"
-    if meta["learner"] == "a3c":
-        pytest.skip("asynchronous A3C runs are not repeatable step for step (DDPG and synchronous DPPO are)")
-    again = spec.learner.train(experiments.ENV_ID, spec.cfg, seed=meta["seed"], episodes=5)
-    np.testing.assert_allclose(again.history["return"][:5], stored.history["return"][:5], rtol=1e-6)
-    np.testing.assert_array_equal(again.history["length"][:5], stored.history["length"][:5])
+# --- a damaged store: one clear line naming the file, exit code 2 in the CLI ---------------------------
+def _damage_npz_truncated(run):
+    npz = run.with_suffix(".npz")
+    npz.write_bytes(npz.read_bytes()[:100])
+
+
+def _damage_npz_empty(run):
+    run.with_suffix(".npz").write_bytes(b"")
+
+
+def _damage_npz_missing(run):
+    run.with_suffix(".npz").unlink()
+
+
+def _damage_json_list(run):
+    run.write_text("[1, 2, 3]")
+
+
+def _damage_json_truncated(run):
+    run.write_text(run.read_text()[:50])
+
+
+def _damage_json_without(key):
+    def damage(run):
+        meta = json.loads(run.read_text())
+        del meta[key]
+        run.write_text(json.dumps(meta))
+
+    damage.__name__ = f"_damage_json_without_{key}"
+    return damage
+
+
+def _damage_npz_without_success(run):
+    npz = run.with_suffix(".npz")
+    with np.load(npz) as data:
+        arrays = {k: data[k] for k in data.files if k != "success"}
+    np.savez(npz, **arrays)
+
+
+def _damage_npz_wrong_length(run):
+    npz = run.with_suffix(".npz")
+    with np.load(npz) as data:
+        arrays = {k: data[k][:-1] for k in data.files}
+    np.savez(npz, **arrays)
+
+
+DAMAGES = [
+    (_damage_npz_truncated, "damaged"),
+    (_damage_npz_empty, "damaged"),
+    (_damage_npz_missing, "missing"),
+    (_damage_json_list, "JSON list"),
+    (_damage_json_truncated, "not valid JSON"),
+    (_damage_json_without("config"), "'config'"),
+    (_damage_json_without("evaluation"), "'evaluation'"),
+    (_damage_npz_without_success, "lacks 'success'"),
+    (_damage_npz_wrong_length, "shape"),
+]
+
+
+@pytest.fixture
+def shipped_copy(tmp_path, monkeypatch):
+    """A copy of the shipped Fig. 6 runs standing in for the package's own store."""
+    store = tmp_path / "shipped"
+    store.mkdir()
+    for p in experiments.RESULTS_DIR.glob("fig6_*"):
+        (store / p.name).write_bytes(p.read_bytes())
+    monkeypatch.setattr(experiments, "RESULTS_DIR", store)
+    return store
+
+
+@pytest.mark.parametrize("damage,what", DAMAGES, ids=lambda d: getattr(d, "__name__", str(d)).removeprefix("_damage_"))
+def test_a_damaged_store_gives_one_clear_line(shipped_copy, tmp_path, capsys, damage, what):
+    run = shipped_copy / "fig6_ddpg_seed2.json"
+    damage(run)
+    with pytest.raises(experiments.DamagedRun, match=what) as err:
+        experiments.load(run)
+    assert str(run) in str(err.value) and "reproduce fig6" in str(err.value) and "\n" not in str(err.value)
+    before = sorted(p.name for p in shipped_copy.iterdir())
+    assert main(["reproduce", "fig6", "--out", str(tmp_path / "figs"), "--no-progress"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("twolink-edu: error: stored run") and str(run) in lines[0], lines
+    assert sorted(p.name for p in shipped_copy.iterdir()) == before  # nothing trained, nothing written
+    assert not (tmp_path / "figs" / "fig6.png").exists()
+
+
+def test_the_shipped_runs_are_drawn_without_training(shipped_copy, tmp_path, capsys):
+    before = {p.name: p.stat().st_mtime_ns for p in shipped_copy.iterdir()}
+    assert main(["reproduce", "fig6", "--out", str(tmp_path / "figs"), "--no-progress"]) == 0
+    assert (tmp_path / "figs" / "fig6.png").stat().st_size > 1000
+    assert {p.name: p.stat().st_mtime_ns for p in shipped_copy.iterdir()} == before
+    assert main(["reproduce", "fig6", "--seeds", "6", "--out", str(tmp_path / "figs"), "--no-progress"]) == 2
+    assert "--results DIR" in capsys.readouterr().err

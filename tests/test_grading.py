@@ -13,12 +13,21 @@ from pathlib import Path
 
 import nbformat
 import numpy as np
+import psutil
 import pytest
 
 from twolink_edu.grading import assign, checks
-from twolink_edu.grading.grade import EXERCISES_DIR, GradingError, grade
+from twolink_edu.grading.grade import GradingError, grade
 
-MASTERS = assign.masters()
+ROOT = Path(__file__).resolve().parents[1]  # the course checkout: solutions/ and exercises/
+SOLUTIONS_DIR, EXERCISES_DIR = ROOT / "solutions", ROOT / "exercises"
+MASTERS = assign.masters(SOLUTIONS_DIR)
+
+
+@pytest.fixture(autouse=True)
+def in_the_checkout(monkeypatch):
+    """`twolink-edu grade` finds an exercise's tests under ./exercises, as a student or instructor runs it."""
+    monkeypatch.chdir(ROOT)
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +50,7 @@ def test_exercise_set_is_big_enough():
 
 
 def test_exercises_are_up_to_date():
-    problems = assign.stale()
+    problems = assign.stale(SOLUTIONS_DIR, EXERCISES_DIR)
     assert not problems, "exercises/ is stale, run `twolink-edu exercises`:\n" + "\n".join(problems)
 
 
@@ -139,6 +148,32 @@ def test_a_loop_that_ignores_interrupts_hits_the_total_limit(solved, tmp_path):
     assert report.questions and all(q.score == 0 for q in report.questions)
     leftover = subprocess.run(["pgrep", "-f", "twolink_edu.grading.grade"], capture_output=True, text=True).stdout
     assert not leftover.strip(), f"grading processes left running: {leftover}"
+    assert not _grading_processes(), f"processes of the grading left running: {_grading_processes()}"
+
+
+def _grading_processes() -> list[str]:
+    """Processes running in a grading folder (the child, its kernel and whatever they started), any parent."""
+    found = []
+    for p in psutil.process_iter(["pid", "cwd", "cmdline"]):
+        if "twolink-grade-" in (p.info["cwd"] or "") and p.info["pid"] != psutil.Process().pid:
+            found.append(f"{p.info['pid']}: {' '.join(p.info['cmdline'] or [])[:80]}")
+    return found
+
+
+def test_a_child_that_detaches_itself_is_stopped_with_the_grading(solved, tmp_path):
+    """A process the student's code starts in a new session, whose parent then exits, is still stopped."""
+    marker = f"twolink-detached-{tmp_path.name}"
+    detach = (
+        "import subprocess, time\n"
+        f"subprocess.Popen(['setsid', 'sh', '-c', 'exec -a {marker} sleep 600 & exit'], start_new_session=True)\n"
+        "while True:\n    time.sleep(0.1)\n"
+    )
+    nb = _edit(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", {"import numpy": detach})
+    report = grade(nb, cell_timeout=600, timeout=15)
+    assert report.problem and "longer than 15 s" in report.problem, report.text()
+    left = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True).stdout
+    assert not left.strip(), f"a detached child of the student's code survived grading: {left}"
+    assert not _grading_processes(), _grading_processes()
 
 
 def test_a_dying_kernel_is_reported(solved, tmp_path):

@@ -76,3 +76,42 @@ def test_vector_env_bad_input():
         vec.reset(options={"reset_mask": [1, 0, 1]})
     with pytest.raises(ValueError, match="num_envs"):
         ReachVectorEnv(0)
+
+
+def test_next_step_autoreset_matches_sync_vector_env():
+    vec = ReachVectorEnv(N, autoreset_mode=AutoresetMode.NEXT_STEP)
+    ref = SyncVectorEnv([lambda: ReachEnv() for _ in range(N)], autoreset_mode=AutoresetMode.NEXT_STEP)
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    obs_v, _ = vec.reset(seed=1)
+    obs_r, _ = ref.reset(seed=1)
+    policy, rng, ends = IKController(), np.random.default_rng(0), 0
+    for _ in range(700):
+        a = np.clip(policy(obs_v) + rng.normal(0, 0.3, size=(N, 2)), -1, 1).astype(np.float32)
+        out_v, out_r = vec.step(a), ref.step(a)
+        for x, y in zip(out_v[:4], out_r[:4], strict=True):
+            assert np.array_equal(x, y)
+        obs_v = out_v[0]
+        ends += int(out_r[2].sum() + out_r[3].sum())
+    assert ends >= N  # episodes ended, and the next step reset them as SyncVectorEnv does
+
+
+def test_make_vec_takes_render_mode_and_the_registered_limit():
+    vec = gym.make_vec("twolink_edu/Reach-v0", num_envs=3, vectorization_mode="vector_entry_point", render_mode="rgb_array")
+    vec.reset(seed=0)
+    frames = vec.render()
+    assert len(frames) == 3 and frames[0].shape == (400, 400, 3)
+    assert vec.unwrapped.task.max_episode_steps == 300
+    short = gym.make_vec("twolink_edu/Reach-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=7)
+    short.reset(seed=0)
+    for _ in range(7):
+        *_, truncated, _ = short.step(np.zeros((2, 2), dtype=np.float32))
+    assert truncated.all()
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        ReachVectorEnv(2, autoreset_mode="sometimes")
+
+
+def test_the_physical_arm_says_it_has_no_native_vector_form():
+    with pytest.raises(ValueError, match="no native vector form.*sync"):
+        gym.make_vec("twolink_edu/ReachPhysics-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    vec = gym.make_vec("twolink_edu/ReachPhysics-v0", num_envs=2, vectorization_mode="sync")
+    assert vec.reset(seed=0)[0].shape == (2, 7)

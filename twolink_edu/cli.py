@@ -5,36 +5,87 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
-from twolink_edu import config
+from twolink_edu import __version__, config
+
+DESCRIPTION = """\
+The two-link arm of the book, its learners and its figures, from the command line.
+
+  twolink-edu reproduce                   every figure, Figs. 6 and 7 from the runs shipped with the package
+  twolink-edu reproduce --quick           the whole pipeline on small budgets (trains 2 seeds x 20 episodes)
+  twolink-edu reproduce fig6 fig7 --results runs --resume
+                                          train the paper's runs anew into runs/ (hours), then draw
+  twolink-edu evaluate --policy ik        a baseline on the fixed evaluation set
+  twolink-edu grade NOTEBOOK              grade an exercise notebook
+  twolink-edu exercises [--check]         (instructors) make exercises/ from solutions/, in a course checkout
+"""
+QUICK_SEEDS, QUICK_EPISODES, QUICK_EVAL_EPISODES = 2, 20, 10
+QUICK_MARK = f"QUICK RUN ({QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes): a check of the pipeline, not a result"
+
+
+def _figure_names() -> tuple[list[str], list[str]]:
+    from twolink_edu.figures import EXPERIMENT_FIGURES, FIGURES
+
+    return list(FIGURES), list(EXPERIMENT_FIGURES)
+
+
+def _figure_name(value: str) -> str:
+    drawn, trained = _figure_names()
+    if value not in ["all", *drawn, *trained]:
+        raise argparse.ArgumentTypeError(f"unknown figure {value!r}; choose from all, {', '.join(drawn + trained)}")
+    return value
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from tqdm.auto import tqdm
 
     from twolink_edu import experiments
     from twolink_edu.figures import EXPERIMENT_FIGURES, FIGURES, save_figure
 
-    names = [*FIGURES, *EXPERIMENT_FIGURES] if "all" in args.what else list(dict.fromkeys(args.what))
-    seeds, episodes = (2, 20) if args.quick else (args.seeds, args.episodes)
-    results = Path(args.results) if args.results else (Path(args.out) / "quick-results" if args.quick else None)
+    what = args.what or ["all"]
+    names = [*FIGURES, *EXPERIMENT_FIGURES] if "all" in what else list(dict.fromkeys(what))
+    seeds, episodes = (QUICK_SEEDS, QUICK_EPISODES) if args.quick else (args.seeds, args.episodes)
+    if seeds < 1 or episodes < 1 or args.jobs < 1:
+        raise ValueError(f"--seeds, --episodes and --jobs must be >= 1, got {seeds}, {episodes}, {args.jobs}")
+    out = Path(args.out or ("figures/quick" if args.quick else "figures"))
+    if args.results:
+        results = Path(args.results)
+    elif args.quick:
+        results = out / "results"
+    else:
+        results = None  # the runs shipped with the package, read-only
     trained = [n for n in names if n in EXPERIMENT_FIGURES]
-    if trained:
+    if trained and results is None:
+        for figure in trained:
+            experiments.stored_runs(figure, experiments.RESULTS_DIR)  # a damaged shipped run: say which, stop
+        missing = experiments.pending(trained, seeds, episodes, experiments.RESULTS_DIR, resume=True)
+        if missing:
+            figure, curve, seed = missing[0]
+            raise ValueError(
+                f"the runs shipped with twolink-edu do not include {len(missing)} of the runs asked for "
+                f"(e.g. {figure} {curve} seed {seed} with {episodes} episodes): pass --results DIR to train "
+                "them into a folder of yours (the shipped runs are read-only)"
+            )
+    elif trained:
         experiments.reproduce(
             trained,
             seeds=seeds,
             episodes=episodes,
-            out_dir=results or experiments.RESULTS_DIR,
+            out_dir=results,
             resume=args.resume or args.quick,
             jobs=args.jobs,
             progress=args.progress,
-            eval_episodes=10 if args.quick else 100,
+            eval_episodes=QUICK_EVAL_EPISODES if args.quick else 100,
         )
     for name in tqdm(names, desc="figures", unit="fig", disable=not args.progress):
-        fig = EXPERIMENT_FIGURES[name](results_dir=results) if name in EXPERIMENT_FIGURES else FIGURES[name]()
-        for path in save_figure(fig, name, args.out):
+        if name in EXPERIMENT_FIGURES:
+            fig = EXPERIMENT_FIGURES[name](results_dir=results or experiments.RESULTS_DIR)
+            if args.quick:  # never to be mistaken for the committed full-scale result
+                fig.suptitle(f"{QUICK_MARK}\n{fig.get_suptitle()}", color="firebrick")
+        else:
+            fig = FIGURES[name]()
+        for path in save_figure(fig, name, out):
             print(path)
     return 0
 
@@ -44,9 +95,15 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     import twolink_edu  # noqa: F401  (registers the environments)
     from twolink_edu.control import IKController
+    from twolink_edu.envs.base import ArmEnv
     from twolink_edu.evaluation import RandomPolicy, evaluate
 
+    ours = [k for k in gym.registry if k.startswith("twolink_edu/")]
+    if args.env not in ours:
+        raise ValueError(f"unknown environment {args.env!r}: twolink-edu evaluates its own arms, {', '.join(ours)}")
     env = gym.make(args.env)
+    if not isinstance(env.unwrapped, ArmEnv):
+        raise ValueError(f"{args.env} is not one of twolink-edu's arms: choose from {', '.join(ours)}")
     policy = IKController(env.unwrapped.task) if args.policy == "ik" else RandomPolicy(env.action_space, seed=0)
     result = evaluate(policy, env, episodes=args.episodes, seed=args.seed)
     print(f"{args.policy:6s} on {args.env}: {result.summary()}")
@@ -64,48 +121,55 @@ def _grade(args: argparse.Namespace) -> int:
 def _exercises(args: argparse.Namespace) -> int:
     from twolink_edu.grading import assign
 
+    solutions, exercises = assign.course_folders(args.root)
     if args.check:
-        problems = assign.stale()
+        problems = assign.stale(solutions, exercises)
         for p in problems:
             print(p)
         if problems:
-            print("exercises/ is stale: run `twolink-edu exercises` and commit the result", file=sys.stderr)
+            print(f"{exercises} is stale: run `twolink-edu exercises` and commit the result", file=sys.stderr)
             return 1
-        print("exercises/ is up to date with solutions/")
+        print(f"{exercises} is up to date with {solutions}")
         return 0
-    for path in assign.build(force=args.force):
+    for path in assign.build(solutions, exercises, force=args.force):
         print(path)
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from twolink_edu.figures import EXPERIMENT_FIGURES, FIGURES
-
-    parser = argparse.ArgumentParser(prog="twolink-edu", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    drawn, trained = _figure_names()
+    parser = argparse.ArgumentParser(
+        prog="twolink-edu", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--version", action="version", version=f"twolink-edu {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     rep = sub.add_parser(
         "reproduce",
-        help="train what the figures need (Figs. 6, 7), store the runs, and draw every figure (PNG and PDF)",
+        help="draw every figure (PNG and PDF); Figs. 6 and 7 from stored runs, training what is missing",
+        description="Draw the book's figures. Figs. 6 and 7 come from stored runs: by default the full-scale runs "
+        "shipped with the package; with --results DIR, the runs in DIR, training the missing ones first.",
     )
     rep.add_argument(
         "what",
         nargs="*",
-        default=["all"],
-        choices=["all", *FIGURES, *EXPERIMENT_FIGURES],
+        type=_figure_name,
         metavar="FIG",
-        help=f"figures to draw (default: all): {', '.join([*FIGURES, *EXPERIMENT_FIGURES])}",
+        help=f"figures to draw (default: all): {', '.join(drawn + trained)}",
     )
-    rep.add_argument("--out", default="figures", help="output folder for the figures (default: figures/)")
+    rep.add_argument("--out", help="output folder for the figures (default: figures/, or figures/quick/ with --quick)")
     rep.add_argument("--seeds", type=int, default=5, help="seeds per curve for Figs. 6 and 7 (default 5)")
     rep.add_argument("--episodes", type=int, default=2000, help="episodes per run (default 2000, the paper's)")
-    rep.add_argument("--results", help="folder of the stored runs (default: book/results/)")
-    rep.add_argument("--resume", action="store_true", help="keep finished runs and continue interrupted ones")
+    rep.add_argument(
+        "--results",
+        help="folder of stored runs to read and train into (default: the runs shipped with the package, read-only)",
+    )
+    rep.add_argument("--resume", action="store_true", help="keep finished runs in --results and continue interrupted ones")
     rep.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (default 1)")
     rep.add_argument(
         "--quick",
         action="store_true",
-        help="2 seeds x 20 episodes, stored under <out>/quick-results (as TWOLINK_EDU_QUICK=1)",
+        help=f"{QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes, runs stored under <out>/results, figures marked as quick",
     )
     rep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
     rep.set_defaults(func=_reproduce)
@@ -119,13 +183,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     gr = sub.add_parser("grade", help="grade one exercise notebook (otter-grader), question by question")
     gr.add_argument("notebook", help="the exercise notebook, e.g. exercises/05_ddpg/05_ddpg.ipynb")
-    gr.add_argument("--tests", help="folder of the tests (default: the exercise's tests in exercises/)")
+    gr.add_argument("--tests", help="folder of the tests (default: the exercise's tests in ./exercises/)")
     gr.add_argument("--cell-timeout", type=float, default=60.0, help="seconds per cell (default 60)")
     gr.add_argument("--timeout", type=float, default=600.0, help="seconds for the whole grading (default 600)")
     gr.add_argument("--quiet", action="store_true", help="scores only, without the reasons tests failed")
     gr.set_defaults(func=_grade)
 
     ex = sub.add_parser("exercises", help="make exercises/ from the masters in solutions/ (otter assign)")
+    ex.add_argument("--root", help="the course checkout holding solutions/ and exercises/ (default: this folder)")
     ex.add_argument("--check", action="store_true", help="only check that exercises/ is up to date")
     ex.add_argument("--force", action="store_true", help="overwrite exercise notebooks that have been run")
     ex.set_defaults(func=_exercises)
@@ -133,14 +198,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    import gymnasium as gym
+
+    from twolink_edu.algos.common import TrainingDiverged
+    from twolink_edu.algos.parallel import WorkerFailed
+
     args = build_parser().parse_args(argv)
     if getattr(args, "quick", False):
         config.QUICK = True
     try:
         return args.func(args)
-    except (ValueError, OSError) as err:
-        print(f"twolink-edu: error: {err}", file=sys.stderr)
+    except (ValueError, OSError, TrainingDiverged, WorkerFailed, gym.error.Error) as err:
+        message = " ".join(str(err).split()) or type(err).__name__
+        print(f"twolink-edu: error: {message}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("twolink-edu: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -8,6 +8,9 @@
   evaluation set), both written atomically.  DDPG runs keep a checkpoint while they train, so an
   interrupted run resumes where it stopped.
 * :func:`load` -- read a stored run back, with a clear error for a damaged or foreign file.
+
+The committed full-scale runs ship inside the package (:data:`RESULTS_DIR`, read-only); new
+runs go to a folder the caller names.
 """
 
 from __future__ import annotations
@@ -16,9 +19,10 @@ import json
 import os
 import platform
 import subprocess
-import tempfile
 import time
+import zipfile
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -27,10 +31,14 @@ import numpy as np
 from twolink_edu.algos import a3c, ddpg, ppo
 from twolink_edu.algos.common import History
 from twolink_edu.evaluation import evaluate
+from twolink_edu.files import atomic_write
 
 ENV_ID = "twolink_edu/Reach-v0"
-RESULTS_DIR = Path(__file__).resolve().parents[1] / "book" / "results"
+RESULTS_DIR = Path(str(resources.files("twolink_edu") / "results"))
+"""The runs shipped with the package (the committed full-scale runs): read them, never write into them."""
 SCHEMA = "twolink-edu/run/1"
+REQUIRED_META = {"figure": str, "curve": str, "learner": str, "seed": int, "episodes": int, "config": dict}
+REQUIRED_HISTORY = ("return", "length", "success")
 
 
 @dataclass(frozen=True)
@@ -56,6 +64,7 @@ EXPERIMENTS: dict[str, dict[str, Curve]] = {
 
 
 def run_name(figure: str, curve: str, seed: int) -> str:
+    """The file stem of a run, e.g. ``fig7_parameter-noise_seed3``."""
     return f"{figure}_{curve.replace(' ', '-').lower()}_seed{seed}"
 
 
@@ -85,19 +94,51 @@ def git_dirty() -> bool | None:
     return bool(out.stdout.strip()) if out.returncode == 0 else None
 
 
+def platform_fingerprint() -> dict[str, Any]:
+    """What decides a run's floating-point rounding: the CPU, the BLAS library and its kernel, NumPy's SIMD paths.
+
+    Two machines with the same fingerprint give the same numbers bit for bit; between different
+    ones the numbers agree to rounding at first and drift apart over training (see the README).
+    """
+    from threadpoolctl import threadpool_info
+
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:  # NumPy < 2
+        from numpy.core._multiarray_umath import __cpu_features__ as features
+    blas = [
+        f"{lib.get('internal_api')} {lib.get('version')} {lib.get('architecture')}"
+        for lib in threadpool_info()
+        if lib.get("user_api") == "blas"
+    ]
+    return {
+        "cpu": _cpu_model(),
+        "blas": blas,
+        "numpy_simd": sorted(k for k, on in features.items() if on),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+    }
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def _none_if_nan(x: float) -> float | None:
     return None if not np.isfinite(x) else float(x)
 
 
-def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+def _check_experiment(figure: str, curve: str) -> Curve:
+    if figure not in EXPERIMENTS or curve not in EXPERIMENTS[figure]:
+        known = {f: list(c) for f, c in EXPERIMENTS.items()}
+        raise ValueError(f"unknown experiment {figure!r} / {curve!r}; known: {known}")
+    return EXPERIMENTS[figure][curve]
 
 
 def run(
@@ -105,14 +146,12 @@ def run(
     curve: str,
     seed: int,
     episodes: int = 2000,
-    out_dir: str | Path = RESULTS_DIR,
+    *,
+    out_dir: str | Path,
     eval_episodes: int = 100,
 ) -> Path:
-    """Train one curve of one figure for one seed and store the result; returns the ``.json`` path."""
-    if figure not in EXPERIMENTS or curve not in EXPERIMENTS[figure]:
-        known = {f: list(c) for f, c in EXPERIMENTS.items()}
-        raise ValueError(f"unknown experiment {figure!r} / {curve!r}; known: {known}")
-    spec = EXPERIMENTS[figure][curve]
+    """Train one curve of one figure for one seed and store the result in ``out_dir``; returns the ``.json`` path."""
+    spec = _check_experiment(figure, curve)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     name = run_name(figure, curve, seed)
@@ -149,11 +188,12 @@ def run(
             "numpy": np.__version__,
             "python": platform.python_version(),
             "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
+            "platform": platform_fingerprint(),
             "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         },
     }
-    _atomic_write(out_dir / f"{name}.npz", lambda f: np.savez_compressed(f, **arrays))
-    _atomic_write(out_dir / f"{name}.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
+    atomic_write(out_dir / f"{name}.npz", lambda f: np.savez_compressed(f, **arrays))
+    atomic_write(out_dir / f"{name}.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
     if spec.learner is ddpg and checkpoint.exists():
         checkpoint.unlink()
     return out_dir / f"{name}.json"
@@ -172,59 +212,75 @@ class StoredRun:
 
     meta: dict
     history: History
+    path: Path | None = None
+
+
+class DamagedRun(ValueError):
+    """A stored run that cannot be read: damaged, incomplete, or not a twolink-edu run."""
 
 
 def load(json_path: str | Path) -> StoredRun:
-    """Read a stored run (``.json`` + ``.npz``); a clear error if either is damaged or not ours."""
+    """Read a stored run (``.json`` + ``.npz``); a :class:`DamagedRun` error if either is damaged or not ours."""
     json_path = Path(json_path)
     try:
-        meta = json.loads(json_path.read_text())
-        if meta.get("schema") != SCHEMA:
-            raise ValueError(f"schema is {meta.get('schema')!r}, expected {SCHEMA!r}")
-        with np.load(json_path.with_suffix(".npz"), allow_pickle=False) as data:
+        meta = _read_meta(json_path)
+        arrays = _read_history(json_path.with_suffix(".npz"), meta["episodes"])
+    except DamagedRun as err:
+        raise DamagedRun(
+            f"stored run {json_path} cannot be read: {err}; restore the file (git checkout, or reinstall "
+            f"twolink-edu for the shipped runs) or train it again with `twolink-edu reproduce "
+            f"{json_path.stem.split('_', 1)[0]} --results {json_path.parent} --resume`, which replaces damaged runs"
+        ) from None
+    history = History(tuple(arrays))
+    history.load({f"history_{k}": v for k, v in arrays.items()})
+    return StoredRun(meta, history, json_path)
+
+
+def _read_meta(path: Path) -> dict:
+    try:
+        meta = json.loads(path.read_text())
+    except OSError as err:
+        raise DamagedRun(f"{type(err).__name__}: {err.strerror or err}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise DamagedRun(f"its metadata is not valid JSON ({' '.join(str(err).split())})") from None
+    if not isinstance(meta, dict):
+        raise DamagedRun(f"its metadata is a JSON {type(meta).__name__}, not an object")
+    if meta.get("schema") != SCHEMA:
+        raise DamagedRun(f"schema is {meta.get('schema')!r}, expected {SCHEMA!r}")
+    for key, kind in REQUIRED_META.items():
+        if not isinstance(meta.get(key), kind) or isinstance(meta.get(key), bool):
+            raise DamagedRun(f"its metadata lacks {key!r} (a {kind.__name__})")
+    if meta["episodes"] < 1:
+        raise DamagedRun(f"its metadata says {meta['episodes']} episodes")
+    evaluation = meta.get("evaluation")
+    if not (isinstance(evaluation, dict) and all(k in evaluation for k in ("success_rate", "mean_return"))):
+        raise DamagedRun("its metadata lacks 'evaluation' (success_rate and mean_return)")
+    return meta
+
+
+def _read_history(path: Path, episodes: int) -> dict[str, np.ndarray]:
+    try:
+        with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
-        history = History(tuple(arrays))
-        history.load({f"history_{k}": v for k, v in arrays.items()})
-        if len(history) != meta["episodes"]:
-            raise ValueError(f"it holds {len(history)} episodes, its metadata says {meta['episodes']}")
-    except (OSError, ValueError, KeyError, TypeError, json.JSONDecodeError) as err:
-        raise ValueError(
-            f"stored run {json_path} cannot be read ({type(err).__name__}: {err}); "
-            "rerun it with `twolink-edu reproduce --resume`, which replaces damaged runs"
-        ) from err
-    return StoredRun(meta, history)
+    except FileNotFoundError:
+        raise DamagedRun(f"its history {path.name} is missing") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise DamagedRun(f"its history {path.name} is damaged ({' '.join(str(err).split()) or type(err).__name__})") from None
+    for key in REQUIRED_HISTORY:
+        if key not in arrays:
+            raise DamagedRun(f"its history {path.name} lacks {key!r}")
+    for key, a in arrays.items():
+        if a.shape != (episodes,) or not np.issubdtype(a.dtype, np.number):
+            raise DamagedRun(f"its history {path.name} has {key!r} of shape {a.shape}, expected ({episodes},) numbers")
+    return arrays
 
 
-def _run_task(task: tuple[str, str, int, int, str, int]) -> str:
-    figure, curve, seed, episodes, out_dir, eval_episodes = task
-    return str(run(figure, curve, seed, episodes, out_dir, eval_episodes))
+def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, resume: bool) -> list[tuple]:
+    """The runs of ``figures`` (seeds ``0 .. seeds-1``) that ``out_dir`` lacks: ``(figure, curve, seed)`` each.
 
-
-def reproduce(
-    figures: list[str],
-    seeds: int = 5,
-    episodes: int = 2000,
-    out_dir: str | Path = RESULTS_DIR,
-    resume: bool = False,
-    jobs: int = 1,
-    progress: bool = True,
-    eval_episodes: int = 100,
-) -> dict[str, dict[str, list[StoredRun]]]:
-    """Run every curve of ``figures`` for seeds ``0 .. seeds-1``; returns the stored runs by figure and curve.
-
-    With ``resume``, finished runs with the same budget and config are kept and interrupted DDPG
-    runs continue from their checkpoints; damaged runs are redone.  Without it, an existing
-    result is an error (nothing is overwritten silently).  ``jobs`` runs in parallel processes
-    (A3C and DPPO start two worker processes each on top).
+    A stored run counts when it has the same budget and config and can be read; with ``resume``
+    a damaged or different one is to be redone, without it an existing file is an error.
     """
-    from concurrent.futures import ProcessPoolExecutor
-
-    from tqdm.auto import tqdm
-
-    from twolink_edu.algos.parallel import CTX
-
-    if seeds < 1 or episodes < 1 or jobs < 1:
-        raise ValueError(f"seeds, episodes and jobs must be >= 1, got {seeds}, {episodes}, {jobs}")
     out_dir = Path(out_dir)
     todo = []
     for figure in figures:
@@ -240,9 +296,45 @@ def reproduce(
                         stored = load(path)
                         if stored.meta["episodes"] == episodes and stored.meta["config"] == _jsonable(spec.cfg):
                             continue
-                    except ValueError:
+                    except DamagedRun:
                         pass  # damaged: redo it
-                todo.append((figure, curve, seed, episodes, str(out_dir), eval_episodes))
+                todo.append((figure, curve, seed))
+    return todo
+
+
+def _run_task(task: tuple[str, str, int, int, str, int]) -> str:
+    figure, curve, seed, episodes, out_dir, eval_episodes = task
+    return str(run(figure, curve, seed, episodes, out_dir=out_dir, eval_episodes=eval_episodes))
+
+
+def reproduce(
+    figures: list[str],
+    seeds: int = 5,
+    episodes: int = 2000,
+    *,
+    out_dir: str | Path,
+    resume: bool = False,
+    jobs: int = 1,
+    progress: bool = True,
+    eval_episodes: int = 100,
+) -> dict[str, dict[str, list[StoredRun]]]:
+    """Run every curve of ``figures`` for seeds ``0 .. seeds-1`` into ``out_dir``; returns the stored runs.
+
+    With ``resume``, finished runs with the same budget and config are kept and interrupted DDPG
+    runs continue from their checkpoints; damaged runs are redone.  Without it, an existing
+    result is an error (nothing is overwritten silently).  ``jobs`` runs in parallel processes
+    (A3C and DPPO start two worker processes each on top); none outlives this process.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    from tqdm.auto import tqdm
+
+    from twolink_edu.algos.parallel import CTX, die_with_parent
+
+    if seeds < 1 or episodes < 1 or jobs < 1:
+        raise ValueError(f"seeds, episodes and jobs must be >= 1, got {seeds}, {episodes}, {jobs}")
+    out_dir = Path(out_dir)
+    todo = [(*t, episodes, str(out_dir), eval_episodes) for t in pending(figures, seeds, episodes, out_dir, resume)]
     bar = tqdm(total=len(todo), desc="runs", unit="run", disable=not progress)
     try:
         if jobs == 1:
@@ -250,8 +342,10 @@ def reproduce(
                 bar.set_postfix_str(f"{task[0]} {task[1]} seed {task[2]}")
                 _run_task(task)
                 bar.update(1)
-        else:
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=CTX) as pool:
+        elif todo:
+            with ProcessPoolExecutor(
+                max_workers=jobs, mp_context=CTX, initializer=die_with_parent, initargs=(os.getpid(),)
+            ) as pool:
                 for _ in pool.map(_run_task, todo):
                     bar.update(1)
     finally:
@@ -261,13 +355,19 @@ def reproduce(
 
 def stored_runs(figure: str, out_dir: str | Path = RESULTS_DIR) -> dict[str, list[StoredRun]]:
     """Every stored run of a figure, by curve (seeds in order); a clear error if there are none."""
+    if figure not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {figure!r}; known: {list(EXPERIMENTS)}")
     out_dir = Path(out_dir)
     runs: dict[str, list[StoredRun]] = {}
     for curve in EXPERIMENTS[figure]:
         prefix = run_name(figure, curve, 0).rsplit("_seed", 1)[0]
-        paths = sorted(out_dir.glob(f"{prefix}_seed*.json"), key=lambda p: int(p.stem.rsplit("seed", 1)[1]))
+        paths = [p for p in out_dir.glob(f"{prefix}_seed*.json") if p.stem.rsplit("_seed", 1)[1].isdigit()]
+        paths.sort(key=lambda p: int(p.stem.rsplit("_seed", 1)[1]))
         if paths:
             runs[curve] = [load(p) for p in paths]
     if not runs:
-        raise ValueError(f"no stored runs of {figure} in {out_dir}: run `twolink-edu reproduce {figure}` first")
+        raise ValueError(
+            f"no stored runs of {figure} in {out_dir}: train them with "
+            f"`twolink-edu reproduce {figure} --results {out_dir}`"
+        )
     return runs

@@ -405,18 +405,9 @@ EXPERIMENT_FIGURES: dict[str, Callable[..., Figure]] = {"fig6": figure_6, "fig7"
 
 def save_figure(fig: Figure, name: str, out_dir: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
     """Write ``fig`` as ``out_dir/name.<fmt>`` for each format, atomically (temp file, then rename)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for fmt in formats:
-        final = out_dir / f"{name}.{fmt}"
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=f".{fmt}", dir=out_dir)
-        os.close(fd)
-        try:
-            fig.savefig(tmp, format=fmt, dpi=150)
-            os.replace(tmp, final)
-        finally:
-            if os.path.exists(tmp):
-                os.remove(tmp)
-        written.append(final)
-    return written
+    from twolink_edu.files import atomic_write
+
+    return [
+        atomic_write(Path(out_dir) / f"{name}.{fmt}", lambda f, fmt=fmt: fig.savefig(f, format=fmt, dpi=150))
+        for fmt in formats
+    ]

@@ -74,15 +74,15 @@ class Config(OnPolicySettings):
     def __post_init__(self) -> None:
         check_config(
             self,
-            positive=("lr_actor", "lr_critic"),
+            positive=("lr_actor", "lr_critic", "min_std"),
+            nonnegative=("entropy_beta",),
             unit=("gamma",),
             whole=("n_steps", "max_episode_steps"),
             nonnegative_whole=("workers",),
+            flags=("parallel",),
         )
         if self.optimizer not in OPTIMIZERS or self.optimizer == "sgd":
             raise ValueError(f"Config.optimizer must be 'adam' or 'rmsprop', got {self.optimizer!r}")
-        if not self.entropy_beta >= 0:
-            raise ValueError(f"Config.entropy_beta must be >= 0, got {self.entropy_beta!r}")
 
 
 def shared_sizes(ac: ActorCritic, cfg: Config) -> dict[str, int]:

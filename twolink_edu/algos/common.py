@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +19,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from twolink_edu.files import atomic_write
 
 
 @dataclass(frozen=True)
@@ -162,16 +163,22 @@ def set_rng_state(rng: np.random.Generator, state: dict) -> None:
 # --- checkpoints ---------------------------------------------------------------------
 def save_checkpoint(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
     """Write arrays and JSON-able metadata to ``path`` (``.npz``) atomically: temp file, then rename."""
+    atomic_write(path, lambda f: np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays))
+
+
+def check_writable(path: str | Path) -> None:
+    """A clear error now, before any training, if a file cannot be written at ``path``."""
+    import tempfile
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path.parent):
+            pass
+    except OSError as err:
+        raise ValueError(
+            f"cannot write {path} ({err.strerror or err}): choose a checkpoint path in a folder you can write to"
+        ) from None
 
 
 def load_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -216,31 +223,44 @@ def check_config(
     unit: tuple[str, ...] = (),
     whole: tuple[str, ...] = (),
     nonnegative_whole: tuple[str, ...] = (),
+    nonnegative: tuple[str, ...] = (),
+    fraction: tuple[str, ...] = (),
+    flags: tuple[str, ...] = (),
 ) -> None:
     """Validate a learner's ``Config`` fields by kind, naming the first bad field and what it must be.
 
-    ``positive``: finite numbers > 0; ``unit``: numbers in [0, 1]; ``whole``: whole numbers >= 1;
-    ``nonnegative_whole``: whole numbers >= 0.  Also checks ``dtype`` and normalises ``hidden_sizes``.
+    ``positive``: finite numbers > 0; ``nonnegative``: finite numbers >= 0; ``unit``: numbers in
+    [0, 1]; ``fraction``: numbers in (0, 1]; ``whole``: whole numbers >= 1; ``nonnegative_whole``:
+    whole numbers >= 0; ``flags``: True or False.  Also checks ``dtype`` and ``hidden_sizes``
+    (a non-empty sequence of whole numbers >= 1, stored as a tuple).  A bool is not a number here.
     """
     name = type(cfg).__name__
 
     def fail(field: str, what: str) -> None:
         raise ValueError(f"{name}.{field} must be {what}, got {getattr(cfg, field)!r}")
 
-    for f in positive:
-        v = getattr(cfg, f)
-        if not (isinstance(v, (int, float, np.number)) and np.isfinite(v) and v > 0):
-            fail(f, "a positive number")
-    for f in unit:
-        v = getattr(cfg, f)
-        if not (isinstance(v, (int, float, np.number)) and 0.0 <= v <= 1.0):
-            fail(f, "in [0, 1]")
-    for f, minimum in [(f, 1) for f in whole] + [(f, 0) for f in nonnegative_whole]:
-        v = getattr(cfg, f)
-        if not (isinstance(v, (int, np.integer)) and v >= minimum):
-            fail(f, f"a whole number >= {minimum}")
-    if not all(isinstance(h, (int, np.integer)) and h >= 1 for h in cfg.hidden_sizes):
-        fail("hidden_sizes", "whole numbers >= 1")
+    def number(v: Any) -> bool:
+        return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and np.isfinite(v)
+
+    def integer(v: Any) -> bool:
+        return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
+
+    kinds = [
+        (positive, lambda v: number(v) and v > 0, "a positive number"),
+        (nonnegative, lambda v: number(v) and v >= 0, "a number >= 0"),
+        (unit, lambda v: number(v) and 0.0 <= v <= 1.0, "in [0, 1]"),
+        (fraction, lambda v: number(v) and 0.0 < v <= 1.0, "in (0, 1]"),
+        (whole, lambda v: integer(v) and v >= 1, "a whole number >= 1"),
+        (nonnegative_whole, lambda v: integer(v) and v >= 0, "a whole number >= 0"),
+        (flags, lambda v: isinstance(v, (bool, np.bool_)), "True or False"),
+    ]
+    for fields, ok, what in kinds:
+        for f in fields:
+            if not ok(getattr(cfg, f)):
+                fail(f, what)
+    h = cfg.hidden_sizes
+    if not (isinstance(h, (tuple, list)) and len(h) >= 1 and all(integer(x) and x >= 1 for x in h)):
+        fail("hidden_sizes", "a non-empty tuple of whole numbers >= 1, e.g. (200, 200)")
     if cfg.dtype not in ("float32", "float64"):
         fail("dtype", "'float32' or 'float64'")
-    object.__setattr__(cfg, "hidden_sizes", tuple(int(h) for h in cfg.hidden_sizes))
+    object.__setattr__(cfg, "hidden_sizes", tuple(int(x) for x in h))

@@ -29,6 +29,7 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     budget,
+    check_writable,
     check_config,
     check_finite,
     diverged_at,
@@ -97,14 +98,23 @@ class Config(SharedSettings):
     def __post_init__(self) -> None:
         check_config(
             self,
-            positive=("lr_actor", "lr_critic", "sigma_decay", "param_sigma_init", "final_init", "tau"),
+            positive=("lr_actor", "lr_critic", "param_sigma_init", "final_init", "tau"),
+            nonnegative=("sigma_start", "sigma_end", "ou_theta", "ou_sigma"),
             unit=("gamma", "tau"),
+            fraction=("sigma_decay",),
             whole=("batch_size", "replay_size", "max_episode_steps", "param_adapt_every", "checkpoint_every"),
             nonnegative_whole=("learning_starts",),
+            flags=("layer_norm",),
         )
+        if self.sigma_end > self.sigma_start:
+            raise ValueError(f"Config.sigma_end ({self.sigma_end}) must be <= sigma_start ({self.sigma_start})")
+        if not self.param_alpha > 1:
+            raise ValueError(f"Config.param_alpha must be > 1 (sigma is multiplied or divided by it), got {self.param_alpha!r}")
         if self.noise not in NOISE_TYPES:
             raise ValueError(f"Config.noise must be one of {NOISE_TYPES}, got {self.noise!r}")
-        if self.param_delta is not None and not self.param_delta > 0:
+        if self.param_delta is not None and not (
+            isinstance(self.param_delta, (int, float)) and not isinstance(self.param_delta, bool) and self.param_delta > 0
+        ):
             raise ValueError(f"Config.param_delta must be None or > 0, got {self.param_delta!r}")
 
     def as_dict(self) -> dict[str, Any]:
@@ -324,6 +334,8 @@ def train(
     """
     cfg = cfg or Config()
     episodes, total_steps = budget(episodes, total_steps)
+    if checkpoint is not None:
+        check_writable(checkpoint)
     env = make_env(env)
     obs_dim, action_space = box_spaces(env)
     agent = DDPG(obs_dim, action_space, cfg, seed)

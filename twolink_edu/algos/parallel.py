@@ -6,12 +6,20 @@
   every operating system), passes their messages to the learner, and guarantees that no worker
   outlives it: on an error in any worker (reported with the worker's number and traceback),
   on Ctrl-C, or at the end, every worker is stopped and joined.
+* :func:`die_with_parent` -- what makes a worker exit by itself when its parent dies, even by
+  ``SIGKILL`` (which runs no clean-up): the kernel's parent-death signal on Linux, and a
+  watchdog thread that notices the parent is gone on any system.
 """
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
+import os
 import queue
+import signal
+import sys
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator
@@ -39,8 +47,38 @@ class SharedArrays:
         return {name: np.frombuffer(raw, dtype=self.dtype) for name, raw in self.raw.items()}
 
 
-def _run_worker(target: Callable, wid: int, args: tuple, messages, stop) -> None:
+PARENT_POLL_SECONDS = 0.5
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Make this (child) process exit when the process ``parent_pid`` that started it dies.
+
+    On Linux the kernel sends ``SIGKILL`` the moment the parent exits (``prctl(PR_SET_PDEATHSIG)``);
+    everywhere a daemon thread checks every half second that the parent is still ours
+    (an orphan is adopted by another process, so ``os.getppid()`` changes) and exits if not.
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # the watchdog below still works
+    if os.getppid() != parent_pid:  # the parent died before the line above took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_POLL_SECONDS)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+
+
+def _run_worker(target: Callable, wid: int, args: tuple, messages, stop, parent_pid: int) -> None:
     """Body of a worker process: run ``target``, report an exception instead of dying silently."""
+    die_with_parent(parent_pid)
     try:
         target(wid, *args, messages=messages, stop=stop)
     except BaseException:  # noqa: BLE001  (everything, even KeyboardInterrupt, is reported)
@@ -64,7 +102,9 @@ class WorkerPool:
         self.queue = CTX.Queue()
         self.stop_event = CTX.Event()
         self.processes = [
-            CTX.Process(target=_run_worker, args=(target, wid, a, self.queue, self.stop_event), daemon=True)
+            CTX.Process(
+                target=_run_worker, args=(target, wid, a, self.queue, self.stop_event, os.getpid()), daemon=True
+            )
             for wid, a in enumerate(args)
         ]
         self.exited: set[int] = set()

@@ -77,10 +77,12 @@ class Config(OnPolicySettings):
     def __post_init__(self) -> None:
         check_config(
             self,
-            positive=("lr_actor", "lr_critic", "clip_eps"),
+            positive=("lr_actor", "lr_critic", "clip_eps", "min_std"),
+            nonnegative=("entropy_beta",),
             unit=("gamma", "gae_lambda"),
             whole=("minibatch_size", "rollout_steps", "epochs", "max_episode_steps"),
             nonnegative_whole=("workers",),
+            flags=("parallel", "normalize_advantages"),
         )
 
 

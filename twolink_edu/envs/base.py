@@ -110,7 +110,7 @@ class ArmEnv(gym.Env):
     ``is_success``, ``q`` and ``target``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
     def __init__(self, arms: Arms, render_mode: str | None = None) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -121,12 +121,15 @@ class ArmEnv(gym.Env):
         self.observation_space = observation_space(self.task)
         self.action_space = action_space()
         self._needs_reset = True
+        self._window = None  # the matplotlib image of render_mode="human"
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         self.arms.reset(0, self.np_random, options)
         self._needs_reset = False
         obs, info = self.arms.observe()
+        if self.render_mode == "human":
+            self._show()
         return obs[0], _first(info)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
@@ -136,12 +139,42 @@ class ArmEnv(gym.Env):
         obs, reward, terminated, truncated, info = self.arms.step(a[None])
         terminated, truncated = bool(terminated[0]), bool(truncated[0])
         self._needs_reset = terminated or truncated
+        if self.render_mode == "human":
+            self._show()
         return obs[0], float(reward[0]), terminated, truncated, _first(info)
 
     def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        return self.frame()
+        """``rgb_array``: the frame; ``human``: draw it in a matplotlib window (done at every step too)."""
+        if self.render_mode == "rgb_array":
+            return self.frame()
+        if self.render_mode == "human":
+            self._show()
+        return None
+
+    def _show(self) -> None:
+        """Draw the present frame in a matplotlib figure, shown where the backend has windows."""
+        import matplotlib.pyplot as plt
+
+        frame = self.frame()
+        if self._window is None or not plt.fignum_exists(self._window.figure.number):
+            fig, ax = plt.subplots(figsize=(4, 4))
+            ax.set_axis_off()
+            self._window = ax.imshow(frame)
+        else:
+            self._window.set_data(frame)
+        fig = self._window.figure
+        if fig.canvas.manager is not None and type(fig.canvas).__name__ != "FigureCanvasAgg":
+            plt.pause(1.0 / self.metadata["render_fps"])  # an interactive backend: show it and let it draw
+        else:
+            fig.canvas.draw_idle()
+
+    def close(self) -> None:
+        if self._window is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._window.figure)
+            self._window = None
+        super().close()
 
     def frame(self) -> np.ndarray:
         """An RGB image of the present scene (subclasses)."""

@@ -9,6 +9,7 @@ same numbers.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -76,24 +77,50 @@ class ReachEnv(ArmEnv):
 class ReachVectorEnv(VectorEnv):
     """``num_envs`` kinematic arms stepped as arrays (Gymnasium ``VectorEnv`` conventions).
 
-    Autoreset mode is ``SAME_STEP``: an arm whose episode ends is reset within the same
-    ``step``; the observation returned is the new episode's first one and the last one of
-    the old episode is in ``info["final_obs"]`` (a float array of shape ``(num_envs, 7)``,
-    valid where ``info["_final_obs"]``), its info in ``info["final_info"]``.
+    ``autoreset_mode`` is ``AutoresetMode.SAME_STEP`` (the default) or ``NEXT_STEP``.
+    ``SAME_STEP``: an arm whose episode ends is reset within the same ``step``; the observation
+    returned is the new episode's first one and the last one of the old episode is in
+    ``info["final_obs"]`` (a float array of shape ``(num_envs, 7)``, valid where
+    ``info["_final_obs"]``), its info in ``info["final_info"]``.  ``NEXT_STEP`` (Gymnasium's
+    default for ``SyncVectorEnv``): the step that ends an episode returns its last observation,
+    and the next ``step`` resets that arm (ignoring its action) with reward 0.
     ``reset(seed=s)`` seeds arm ``i`` with ``s + i``, as ``SyncVectorEnv`` does, so arm
     ``i`` repeats a scalar :class:`ReachEnv` reset with seed ``s + i`` number for number.
-    ``options={"reset_mask": mask}`` resets only the masked arms.
+    ``options={"reset_mask": mask}`` resets only the masked arms.  ``max_episode_steps``
+    (``gym.make_vec`` passes the registered 300) replaces the task's limit; ``render_mode``
+    ``"rgb_array"`` makes ``render()`` return one frame per arm.
     """
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.SAME_STEP}
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.SAME_STEP}
+    AUTORESET_MODES = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
 
     def __init__(
-        self, num_envs: int, target_mode: str = "random", target: Any = None, task: ReachTask | None = None
+        self,
+        num_envs: int,
+        target_mode: str = "random",
+        target: Any = None,
+        task: ReachTask | None = None,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
     ) -> None:
-        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+        if isinstance(num_envs, bool) or not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        try:
+            autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            autoreset_mode = None
+        if autoreset_mode not in self.AUTORESET_MODES:
+            raise ValueError(f"autoreset_mode must be one of {[m.value for m in self.AUTORESET_MODES]}")
         self.num_envs = int(num_envs)
         self.task = task or ReachTask()
+        if max_episode_steps is not None:
+            self.task = replace(self.task, max_episode_steps=max_episode_steps)
+        self.render_mode = render_mode
+        self.autoreset_mode = autoreset_mode
+        self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode}
         self.arms = KinematicArms(self.num_envs, self.task, target_mode, target)
         self.single_observation_space = observation_space(self.task)
         self.single_action_space = action_space()
@@ -101,6 +128,7 @@ class ReachVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._needs_reset = True
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: arms to reset at the next step
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict | None = None
@@ -118,6 +146,7 @@ class ReachVectorEnv(VectorEnv):
                 self.rngs[i] = seeding.np_random(seeds[i])[0]
             self.arms.reset(i, self.rngs[i], options)
         self._needs_reset = False
+        self._ended[mask] = False
         obs, info = self.arms.observe()
         return obs, _with_masks(info)
 
@@ -128,18 +157,37 @@ class ReachVectorEnv(VectorEnv):
         obs, reward, terminated, truncated, info = self.arms.step(a)
         done = terminated | truncated
         info = _with_masks({k: v.copy() for k, v in info.items()})  # own arrays: resets below must not touch results
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            restart = self._ended
+            self._ended = done & ~restart
+            if np.any(restart):  # these arms ended last step: this step only starts their new episode
+                self._restart(restart, obs, info)
+                reward[restart], terminated[restart], truncated[restart] = 0.0, False, False
+            return obs, reward, terminated, truncated, info
         if np.any(done):
             info["final_obs"] = obs.copy()
             info["_final_obs"] = done.copy()
             info["final_info"] = _with_masks({k: v.copy() for k, v in info.items() if not k.startswith("_")}, done)
             info["_final_info"] = done.copy()
-            for i in np.flatnonzero(done):
-                self.arms.reset(i, self.rngs[i], None)
-            new_obs, new_info = self.arms.observe()
-            obs[done] = new_obs[done]
-            for key, value in new_info.items():
-                info[key][done] = value[done]  # the reset arms report their new episode, as SyncVectorEnv does
+            self._restart(done, obs, info)
         return obs, reward, terminated, truncated, info
+
+    def _restart(self, mask: np.ndarray, obs: np.ndarray, info: dict[str, np.ndarray]) -> None:
+        """Reset the masked arms from their own generators; write their first observation and info in place."""
+        for i in np.flatnonzero(mask):
+            self.arms.reset(i, self.rngs[i], None)
+        new_obs, new_info = self.arms.observe()
+        obs[mask] = new_obs[mask]
+        for key, value in new_info.items():
+            info[key][mask] = value[mask]  # the reset arms report their new episode, as SyncVectorEnv does
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One RGB frame per arm (``render_mode="rgb_array"``), else None."""
+        if self.render_mode != "rgb_array":
+            return None
+        from twolink_edu.drawing import render_rgb
+
+        return tuple(render_rgb(self.arms.q[i], self.arms.g[i], self.task) for i in range(self.num_envs))
 
 
 def _seeds(seed: int | list[int | None] | None, n: int) -> list[int | None]:

@@ -42,16 +42,19 @@ class ReachTask:
     inside_reward: float = config.INSIDE_REWARD
     success_reward: float = config.SUCCESS_REWARD
     hold_steps: int = config.HOLD_STEPS
-    max_episode_steps: int = config.MAX_EPISODE_STEPS
+    max_episode_steps: int | None = config.MAX_EPISODE_STEPS
+    """Truncate after this many steps; None: never here (``gym.make``'s ``TimeLimit`` wrapper truncates)."""
 
     def __post_init__(self) -> None:
         for name in ("l1", "l2", "delta_q", "target_size", "target_range", "reach_scale"):
             value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
+            if isinstance(value, bool) or not (isinstance(value, (int, float, np.number)) and np.isfinite(value) and value > 0):
                 raise ValueError(f"ReachTask.{name} must be a positive finite number, got {value!r}")
         for name in ("hold_steps", "max_episode_steps"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, np.integer)) and value >= 1):
+            if name == "max_episode_steps" and value is None:
+                continue
+            if isinstance(value, bool) or not (isinstance(value, (int, np.integer)) and value >= 1):
                 raise ValueError(f"ReachTask.{name} must be a whole number >= 1, got {value!r}")
 
     @property
@@ -74,7 +77,9 @@ class ReachTask:
         return g
 
     def check_action(self, a: Any, n: int | None = None) -> np.ndarray:
-        """Validate and clip actions: shape ``(2,)`` (or ``(n, 2)``), finite; clipped to [-1, 1]."""
+        """Validate and clip actions: shape ``(2,)`` (or ``(n, 2)``), finite reals; clipped to [-1, 1]."""
+        if np.iscomplexobj(a):
+            raise ValueError(f"an action must be real numbers, got complex values {np.asarray(a).tolist()}")
         try:
             a = np.asarray(a, dtype=float)
         except (TypeError, ValueError) as err:
@@ -153,7 +158,8 @@ class ReachTask:
         hold = np.where(inside, hold + 1, 0)
         success = hold >= self.hold_steps
         reward = self.reward(d, inside, success)
-        truncated = (t >= self.max_episode_steps) & ~success
+        limit = np.inf if self.max_episode_steps is None else self.max_episode_steps
+        truncated = (t >= limit) & ~success
         obs = self.observe(p_elbow, p_tip, g, inside)
         info = {"distance": d, "inside": inside, "hold": hold, "is_success": success}
         return obs, reward, success, truncated, hold, info

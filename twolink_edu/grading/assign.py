@@ -15,10 +15,25 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from twolink_edu.grading.grade import EXERCISES_DIR, SOLUTIONS_DIR
 
 
-def masters(solutions: Path = SOLUTIONS_DIR) -> list[Path]:
+def course_folders(root: str | Path | None = None) -> tuple[Path, Path]:
+    """``(solutions, exercises)`` of the course checkout at ``root`` (default: the current folder).
+
+    A clear error if ``root`` holds no ``solutions/`` with master notebooks: the commands that
+    make or check exercises work on a course checkout, never on the installed package.
+    """
+    root = Path.cwd() if root is None else Path(root)
+    solutions = root / "solutions"
+    if not masters(solutions):
+        raise ValueError(
+            f"no master notebooks in {solutions}: run this from the root of a course checkout "
+            "(the folder that holds solutions/ and exercises/), or pass --root DIR"
+        )
+    return solutions, root / "exercises"
+
+
+def masters(solutions: Path) -> list[Path]:
     """The master notebooks, in chapter order."""
     return sorted(p for p in solutions.glob("*.ipynb") if not p.name.startswith("."))
 
@@ -72,7 +87,7 @@ def _worked_on(notebook: Path) -> bool:
     return any(c.cell_type == "code" and (c.get("outputs") or c.get("execution_count")) for c in nb.cells)
 
 
-def build(solutions: Path = SOLUTIONS_DIR, exercises: Path = EXERCISES_DIR, force: bool = False) -> list[Path]:
+def build(solutions: Path, exercises: Path, force: bool = False) -> list[Path]:
     """(Re)write ``exercises/`` from the masters; returns the exercise notebooks written.
 
     An exercise notebook that has been run (someone's work) is not overwritten unless ``force``.
@@ -98,7 +113,7 @@ def build(solutions: Path = SOLUTIONS_DIR, exercises: Path = EXERCISES_DIR, forc
     return written
 
 
-def stale(solutions: Path = SOLUTIONS_DIR, exercises: Path = EXERCISES_DIR) -> list[str]:
+def stale(solutions: Path, exercises: Path) -> list[str]:
     """What differs between ``exercises/`` and what the masters give now (empty: up to date)."""
     problems = []
     with tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:

@@ -13,6 +13,7 @@ otter's grading preprocessor and the tests of the exercise (``exercises/<name>/t
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -23,9 +24,6 @@ import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-EXERCISES_DIR = ROOT / "exercises"
-SOLUTIONS_DIR = ROOT / "solutions"
 RESULTS = "results.json"
 
 
@@ -95,9 +93,9 @@ def read_notebook(path: Path):
 
 
 def find_tests(nb, path: Path) -> Path:
-    """The tests of the exercise: ``exercises/<assignment name>/tests``, else a ``tests/`` beside the notebook."""
+    """The tests of the exercise: ``exercises/<assignment name>/tests`` under the current folder, else beside it."""
     name = nb.metadata.get("otter", {}).get("assignment_name")
-    candidates = ([EXERCISES_DIR / name / "tests"] if name else []) + [path.parent / "tests"]
+    candidates = ([Path.cwd() / "exercises" / name / "tests"] if name else []) + [path.parent / "tests"]
     for tests in candidates:
         if tests.is_dir() and any(tests.glob("*.py")):
             return tests
@@ -187,6 +185,12 @@ def _run_child(work: Path, submission: str, cell_timeout: float, timeout: float)
     except subprocess.TimeoutExpired:
         _stop(proc)
         return f"grading took longer than {timeout:g} s and was stopped: look for a loop that never ends"
+    except BaseException:  # Ctrl-C, say: nothing of the grading may outlive it
+        _stop(proc)
+        raise
+    finally:
+        if proc.poll() is None:
+            _stop(proc)
     if proc.returncode != 0:
         tail = out.decode(errors="replace").strip().splitlines()[-5:]
         return f"the grading process failed (exit code {proc.returncode}): " + " | ".join(tail)
@@ -194,16 +198,44 @@ def _run_child(work: Path, submission: str, cell_timeout: float, timeout: float)
 
 
 def _stop(proc: subprocess.Popen) -> None:
-    for sig in (signal.SIGTERM, signal.SIGKILL):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            return
-        try:
-            proc.wait(timeout=10)
-            return
-        except subprocess.TimeoutExpired:
-            continue
+    """Stop the grading child and everything under it (its kernel runs in a session of its own).
+
+    The child is a subreaper (see :func:`_adopt_orphans`), so processes started under it stay
+    its descendants even when their parent exits; they are listed before any is signalled.
+    """
+    import psutil
+
+    try:
+        tree = [psutil.Process(proc.pid), *psutil.Process(proc.pid).children(recursive=True)]
+    except psutil.NoSuchProcess:
+        tree = []
+    for p in tree:
+        with contextlib.suppress(psutil.Error):
+            p.terminate()
+    _, alive = psutil.wait_procs(tree, timeout=5)
+    for p in alive:
+        with contextlib.suppress(psutil.Error):
+            p.kill()
+    psutil.wait_procs(alive, timeout=10)
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+
+
+PR_SET_CHILD_SUBREAPER = 36
+
+
+def _adopt_orphans() -> None:
+    """Make this process a subreaper (Linux): orphaned descendants are re-parented to it, not to init.
+
+    Then the kernel and anything it starts remain under the grading child, where :func:`_stop`
+    finds them.  Elsewhere this does nothing; the process-tree kill still reaches live children.
+    """
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
 
 
 # --- the child process -----------------------------------------------------------------
@@ -215,6 +247,7 @@ def _execute(work: Path, submission: str, cell_timeout: float) -> None:
     from otter.execute.preprocessor import GradingPreprocessor
     from traitlets.config import Config
 
+    _adopt_orphans()
     nb = nbformat.read(work / submission, as_version=4)
     pickle_path = work / "results.pkl"
     c = Config()

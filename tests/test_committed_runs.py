@@ -1,0 +1,125 @@
+"""The committed runs are what their stored config and seed give again, on any machine.
+
+What "the same numbers" can mean depends on the machine (the README says the same):
+
+* On a machine with the platform fingerprint the run recorded (CPU, BLAS library and kernel,
+  NumPy's SIMD paths; ``experiments.platform_fingerprint``), a re-run repeats it bit for bit:
+  its first five episodes are compared to 1e-6.
+* On any other machine, float results differ in the last bits (another BLAS kernel sums a
+  matrix product in another order), and the difference grows chaotically once the networks
+  learn: measured against the committed runs with OpenBLAS's Haswell, Sandybridge and Nehalem
+  kernels and NumPy without AVX-512/AVX2, a return of episode 5 differed by up to 61 %.
+  What holds everywhere is the start: the episodes before learning begins agree to 5e-7
+  (compared to 1e-5), and the first episode that learns agrees to 8e-5 in its return and 3e-3
+  in its last critic loss (compared to 1e-3 and 5e-2).  Those are still sharp: a change of the
+  initialisation, the noise, the environment or the update moves them by far more.
+* Beyond that, runs agree only statistically, over seeds (chapters 08-10).
+
+A3C's workers update asynchronously, in an order the operating system decides: its runs
+cannot be repeated step for step anywhere, and are only read here.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twolink_edu import experiments
+
+RUNS = sorted(experiments.RESULTS_DIR.glob("*_seed*.json"))
+SAME_PLATFORM_EPISODES = 5
+PPO_EPISODES = 3
+# The tolerances of the cross-machine check (see the module docstring for what was measured).
+RTOL_BEFORE_LEARNING = 1e-5
+RTOL_FIRST_LEARNING_RETURN = 1e-3
+RTOL_FIRST_LEARNING_LOSS = 5e-2
+RTOL_PPO = 1e-4
+FORCE_PORTABLE = "TWOLINK_EDU_PORTABLE_REPLAY"  # set: use the cross-machine check even on the same platform
+
+
+def test_the_committed_runs_ship_with_the_package():
+    assert len(RUNS) == 25, [p.name for p in RUNS]
+
+
+def _close(name: str, again: np.ndarray, stored: np.ndarray, rtol: float) -> None:
+    np.testing.assert_allclose(again, stored, rtol=rtol, err_msg=f"{name} differs from the committed run")
+
+
+def _same(name: str, again: np.ndarray, stored: np.ndarray) -> None:
+    np.testing.assert_array_equal(again, stored, err_msg=f"{name} differs from the committed run")
+
+
+@pytest.mark.parametrize("path", RUNS, ids=lambda p: p.stem)
+def test_committed_runs_repeat_their_first_episodes(path):
+    stored = experiments.load(path)
+    meta, h = stored.meta, stored.history
+    spec = experiments.EXPERIMENTS[meta["figure"]][meta["curve"]]
+    assert experiments._jsonable(spec.cfg) == meta["config"], "the experiment's config changed since this run"
+    if meta["learner"] == "a3c":
+        pytest.skip("asynchronous A3C runs are not repeatable step for step (DDPG and synchronous DPPO are)")
+    recorded = meta["provenance"].get("platform")
+    same_platform = recorded == experiments.platform_fingerprint() and not os.environ.get(FORCE_PORTABLE)
+
+    if same_platform:
+        again = spec.learner.train(experiments.ENV_ID, spec.cfg, seed=meta["seed"], episodes=SAME_PLATFORM_EPISODES)
+        n = SAME_PLATFORM_EPISODES
+        _close("the returns", again.history["return"], h["return"][:n], 1e-6)
+        _same("the lengths", again.history["length"], h["length"][:n])
+    elif meta["learner"] == "ddpg":
+        before = int(np.sum(h["steps"] <= spec.cfg.learning_starts))  # episodes that end before learning starts
+        again = spec.learner.train(experiments.ENV_ID, spec.cfg, seed=meta["seed"], episodes=before + 1)
+        a = again.history
+        _close("a return before learning", a["return"][:before], h["return"][:before], RTOL_BEFORE_LEARNING)
+        _same("the lengths", a["length"], h["length"][: before + 1])
+        _same("the successes", a["success"], h["success"][: before + 1])
+        _close("the first learning episode's return", a["return"][before], h["return"][before], RTOL_FIRST_LEARNING_RETURN)
+        _close(
+            "the first learning episode's critic loss",
+            a["critic_loss"][before],
+            h["critic_loss"][before],
+            RTOL_FIRST_LEARNING_LOSS,
+        )
+    else:  # PPO / DPPO: synchronous rounds
+        again = spec.learner.train(experiments.ENV_ID, spec.cfg, seed=meta["seed"], episodes=PPO_EPISODES)
+        _close("the returns", again.history["return"], h["return"][:PPO_EPISODES], RTOL_PPO)
+        _same("the lengths", again.history["length"], h["length"][:PPO_EPISODES])
+
+
+OTHER_MACHINE = {
+    # OpenBLAS's SSE-only kernel and NumPy's baseline (SSE4.2) loops instead of AVX2/AVX-512: as different
+    # from a modern x86-64 server as an x86-64 machine gets, without another machine.
+    "OPENBLAS_CORETYPE": "Nehalem",
+    "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR",
+    FORCE_PORTABLE: "1",
+}
+HARDEST = ["fig6_ddpg_seed3", "fig7_parameter-noise_seed2", "fig7_action-noise_seed4", "fig6_dppo_seed3"]
+"""The runs whose early numbers moved most between kernels (fig6_ddpg_seed3 failed the old bit-for-bit test)."""
+
+
+@pytest.mark.skipif(
+    os.environ.get(FORCE_PORTABLE) is not None or not __import__("platform").machine().lower() in ("x86_64", "amd64"),
+    reason="emulates another x86-64 machine by switching kernels (needs x86-64; not inside itself)",
+)
+def test_the_cross_machine_check_holds_with_other_floating_point_kernels():
+    """The portable check passes when OpenBLAS and NumPy take other code paths, as on another CPU."""
+    env = {**os.environ, **OTHER_MACHINE}
+    probe = "from threadpoolctl import threadpool_info; print([i.get('architecture') for i in threadpool_info()])"
+    kernels = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True).stdout
+    if "Nehalem" not in kernels:
+        pytest.skip(f"NumPy's BLAS is not an OpenBLAS that can switch kernels (it reports {kernels.strip()})")
+    selection = " or ".join(HARDEST)
+    out = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", __file__, "-k", selection],
+        cwd=Path(__file__).parents[1],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
+    assert f"{len(HARDEST)} passed" in out.stdout, out.stdout[-2000:]

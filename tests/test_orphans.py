@@ -1,0 +1,67 @@
+"""No process we start outlives its parent, even when the parent is killed with SIGKILL (no clean-up runs)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import psutil
+import pytest
+
+TRAIN = textwrap.dedent(
+    """
+    import sys
+    from twolink_edu.algos import a3c, ppo
+
+    if __name__ == "__main__":
+        learner = {"a3c": a3c, "ppo": ppo}[sys.argv[1]]
+        cfg = learner.Config(workers=2, hidden_sizes=(16,))
+        learner.train("twolink_edu/Reach-v0", cfg, seed=0, total_steps=10**9)
+    """
+)
+GRACE_SECONDS = 10
+
+
+def _kill_and_check(cmd: list[str], n_children: int, cwd) -> None:
+    parent = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    children: list[psutil.Process] = []
+    try:
+        deadline = time.monotonic() + 120
+        while True:
+            children = psutil.Process(parent.pid).children(recursive=True)
+            if len(children) >= n_children:
+                break
+            assert parent.poll() is None, f"{cmd} exited early with {parent.returncode}"
+            assert time.monotonic() < deadline, f"{cmd} started only {len(children)} processes"
+            time.sleep(0.2)
+        time.sleep(2.0)  # let the workers get into their loops
+        children = psutil.Process(parent.pid).children(recursive=True)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+        gone, alive = psutil.wait_procs(children, timeout=GRACE_SECONDS)
+        assert not alive, f"still running {GRACE_SECONDS} s after their parent was killed: {alive}"
+    finally:  # whatever a failure left is not the next test's problem
+        for p in [*children, *psutil.Process().children(recursive=True)]:
+            if p.is_running() and (p in children or p.pid == parent.pid):
+                p.kill()
+
+
+@pytest.mark.parametrize("learner", ["a3c", "ppo"])
+def test_workers_die_with_a_killed_trainer(tmp_path, learner):
+    script = tmp_path / "train.py"
+    script.write_text(TRAIN)
+    # the parent starts a resource tracker and two workers
+    _kill_and_check([sys.executable, str(script), learner], n_children=3, cwd=tmp_path)
+
+
+def test_reproduce_leaves_nothing_running_when_killed(tmp_path):
+    cmd = [
+        sys.executable, "-m", "twolink_edu", "reproduce", "fig6", "--results", str(tmp_path / "runs"),
+        "--out", str(tmp_path / "figs"), "--seeds", "1", "--jobs", "2", "--no-progress",
+    ]  # fmt: skip
+    # two pool workers (DDPG, and A3C with its two workers) and resource trackers
+    _kill_and_check(cmd, n_children=5, cwd=tmp_path)
