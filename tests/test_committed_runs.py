@@ -8,11 +8,12 @@ What "the same numbers" can mean depends on the machine (the README says the sam
 * On any other machine, float results differ in the last bits (another BLAS kernel sums a
   matrix product in another order), and the difference grows chaotically once the networks
   learn: measured against the committed runs with OpenBLAS's Haswell, Sandybridge and Nehalem
-  kernels and NumPy without AVX-512/AVX2, a return of episode 5 differed by up to 61 %.
-  What holds everywhere is the start: the episodes before learning begins agree to 5e-7
-  (compared to 1e-5), and the first episode that learns agrees to 8e-5 in its return and 3e-3
-  in its last critic loss (compared to 1e-3 and 5e-2).  Those are still sharp: a change of the
-  initialisation, the noise, the environment or the update moves them by far more.
+  kernels and NumPy without AVX-512/AVX2, a return of episode 5 differed by up to 106 %.
+  What holds everywhere is the start: DDPG's episodes before learning begins agree to 7e-7
+  (compared to 1e-5), and the first episode that learns agrees to 8e-5 in its return and 3.2e-3
+  in its last critic loss (compared to 1e-3 and 5e-2); DPPO's first three episodes agree to
+  2.1e-6 (compared to 1e-4).  Those are still sharp: a change of the initialisation, the noise,
+  the environment or the update moves them by far more.
 * Beyond that, runs agree only statistically, over seeds (chapters 08-10).
 
 A3C's workers update asynchronously, in an order the operating system decides: its runs
@@ -77,7 +78,9 @@ def test_committed_runs_repeat_their_first_episodes(path):
         _close("a return before learning", a["return"][:before], h["return"][:before], RTOL_BEFORE_LEARNING)
         _same("the lengths", a["length"], h["length"][: before + 1])
         _same("the successes", a["success"], h["success"][: before + 1])
-        _close("the first learning episode's return", a["return"][before], h["return"][before], RTOL_FIRST_LEARNING_RETURN)
+        _close(
+            "the first learning episode's return", a["return"][before], h["return"][before], RTOL_FIRST_LEARNING_RETURN
+        )
         _close(
             "the first learning episode's critic loss",
             a["critic_loss"][before],
@@ -102,13 +105,13 @@ HARDEST = ["fig6_ddpg_seed3", "fig7_parameter-noise_seed2", "fig7_action-noise_s
 
 
 @pytest.mark.skipif(
-    os.environ.get(FORCE_PORTABLE) is not None or not __import__("platform").machine().lower() in ("x86_64", "amd64"),
+    os.environ.get(FORCE_PORTABLE) is not None or __import__("platform").machine().lower() not in ("x86_64", "amd64"),
     reason="emulates another x86-64 machine by switching kernels (needs x86-64; not inside itself)",
 )
 def test_the_cross_machine_check_holds_with_other_floating_point_kernels():
     """The portable check passes when OpenBLAS and NumPy take other code paths, as on another CPU."""
     env = {**os.environ, **OTHER_MACHINE}
-    probe = "from threadpoolctl import threadpool_info; print([i.get('architecture') for i in threadpool_info()])"
+    probe = "import numpy, threadpoolctl; print([i.get('architecture') for i in threadpoolctl.threadpool_info()])"
     kernels = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True).stdout
     if "Nehalem" not in kernels:
         pytest.skip(f"NumPy's BLAS is not an OpenBLAS that can switch kernels (it reports {kernels.strip()})")

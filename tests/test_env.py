@@ -36,21 +36,21 @@ def test_registered_with_gym_make():
 def test_make_honours_max_episode_steps(env_id, limit):
     env = gym.make(env_id) if limit is None else gym.make(env_id, max_episode_steps=limit)
     env.reset(seed=0, options={"q": (0.0, 0.0), "target": (-150.0, 0.0)})  # far away: no success by standing still
-    for t in range(1, 600):
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated) and steps < 600:
         *_, terminated, truncated, _ = env.step(np.zeros(2))
-        if terminated or truncated:
-            break
-    assert truncated and not terminated and t == (limit or 300)
+        steps += 1
+    assert truncated and not terminated and steps == (limit or 300)
 
 
 def test_a_directly_made_env_still_truncates_at_300():
     env = ReachEnv()
     env.reset(seed=0, options={"q": (0.0, 0.0), "target": (-150.0, 0.0)})
-    for t in range(1, 400):
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated) and steps < 400:
         *_, terminated, truncated, _ = env.step(np.zeros(2))
-        if terminated or truncated:
-            break
-    assert truncated and t == 300
+        steps += 1
+    assert truncated and steps == 300
 
 
 def test_human_rendering_needs_no_extra_dependency():

@@ -96,12 +96,16 @@ def test_next_step_autoreset_matches_sync_vector_env():
 
 
 def test_make_vec_takes_render_mode_and_the_registered_limit():
-    vec = gym.make_vec("twolink_edu/Reach-v0", num_envs=3, vectorization_mode="vector_entry_point", render_mode="rgb_array")
+    vec = gym.make_vec(
+        "twolink_edu/Reach-v0", num_envs=3, vectorization_mode="vector_entry_point", render_mode="rgb_array"
+    )
     vec.reset(seed=0)
     frames = vec.render()
     assert len(frames) == 3 and frames[0].shape == (400, 400, 3)
     assert vec.unwrapped.task.max_episode_steps == 300
-    short = gym.make_vec("twolink_edu/Reach-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=7)
+    short = gym.make_vec(
+        "twolink_edu/Reach-v0", num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=7
+    )
     short.reset(seed=0)
     for _ in range(7):
         *_, truncated, _ = short.step(np.zeros((2, 2), dtype=np.float32))

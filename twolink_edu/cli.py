@@ -164,12 +164,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--results",
         help="folder of stored runs to read and train into (default: the runs shipped with the package, read-only)",
     )
-    rep.add_argument("--resume", action="store_true", help="keep finished runs in --results and continue interrupted ones")
+    rep.add_argument(
+        "--resume", action="store_true", help="keep finished runs in --results and continue interrupted ones"
+    )
     rep.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (default 1)")
     rep.add_argument(
         "--quick",
         action="store_true",
-        help=f"{QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes, runs stored under <out>/results, figures marked as quick",
+        help=f"{QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes into <out>/results, the figures marked as quick runs",
     )
     rep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
     rep.set_defaults(func=_reproduce)

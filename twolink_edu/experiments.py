@@ -265,7 +265,9 @@ def _read_history(path: Path, episodes: int) -> dict[str, np.ndarray]:
     except FileNotFoundError:
         raise DamagedRun(f"its history {path.name} is missing") from None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        raise DamagedRun(f"its history {path.name} is damaged ({' '.join(str(err).split()) or type(err).__name__})") from None
+        raise DamagedRun(
+            f"its history {path.name} is damaged ({' '.join(str(err).split()) or type(err).__name__})"
+        ) from None
     for key in REQUIRED_HISTORY:
         if key not in arrays:
             raise DamagedRun(f"its history {path.name} lacks {key!r}")

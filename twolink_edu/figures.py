@@ -7,8 +7,6 @@ writes PNG and PDF files.  Every function returns a new :class:`matplotlib.figur
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 

@@ -29,9 +29,9 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     budget,
-    check_writable,
     check_config,
     check_finite,
+    check_writable,
     diverged_at,
     load_checkpoint,
     progress_bar,
@@ -109,11 +109,15 @@ class Config(SharedSettings):
         if self.sigma_end > self.sigma_start:
             raise ValueError(f"Config.sigma_end ({self.sigma_end}) must be <= sigma_start ({self.sigma_start})")
         if not self.param_alpha > 1:
-            raise ValueError(f"Config.param_alpha must be > 1 (sigma is multiplied or divided by it), got {self.param_alpha!r}")
+            raise ValueError(
+                f"Config.param_alpha must be > 1 (sigma is multiplied or divided by it), got {self.param_alpha!r}"
+            )
         if self.noise not in NOISE_TYPES:
             raise ValueError(f"Config.noise must be one of {NOISE_TYPES}, got {self.noise!r}")
         if self.param_delta is not None and not (
-            isinstance(self.param_delta, (int, float)) and not isinstance(self.param_delta, bool) and self.param_delta > 0
+            isinstance(self.param_delta, (int, float))
+            and not isinstance(self.param_delta, bool)
+            and self.param_delta > 0
         ):
             raise ValueError(f"Config.param_delta must be None or > 0, got {self.param_delta!r}")
 

@@ -34,12 +34,12 @@ def _without_own_limit(kwargs: dict[str, Any]) -> dict[str, Any]:
 
 
 def make_reach(**kwargs: Any) -> ReachEnv:
-    """``gym.make``'s entry point of ``Reach-v0``: a :class:`ReachEnv` whose truncation ``TimeLimit`` owns."""
+    """``gym.make``'s entry point of ``Reach-v0``: a :class:`ReachEnv`; ``TimeLimit`` truncates."""
     return ReachEnv(**_without_own_limit(kwargs))
 
 
 def make_reach_physics(**kwargs: Any) -> ReachPhysicsEnv:
-    """``gym.make``'s entry point of ``ReachPhysics-v0``: a :class:`ReachPhysicsEnv` whose truncation ``TimeLimit`` owns."""
+    """``gym.make``'s entry point of ``ReachPhysics-v0``: a :class:`ReachPhysicsEnv`; ``TimeLimit`` truncates."""
     return ReachPhysicsEnv(**_without_own_limit(kwargs))
 
 

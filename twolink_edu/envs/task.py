@@ -48,7 +48,9 @@ class ReachTask:
     def __post_init__(self) -> None:
         for name in ("l1", "l2", "delta_q", "target_size", "target_range", "reach_scale"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not (isinstance(value, (int, float, np.number)) and np.isfinite(value) and value > 0):
+            if isinstance(value, bool) or not (
+                isinstance(value, (int, float, np.number)) and np.isfinite(value) and value > 0
+            ):
                 raise ValueError(f"ReachTask.{name} must be a positive finite number, got {value!r}")
         for name in ("hold_steps", "max_episode_steps"):
             value = getattr(self, name)

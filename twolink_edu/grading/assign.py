@@ -16,7 +16,6 @@ import tempfile
 from pathlib import Path
 
 
-
 def course_folders(root: str | Path | None = None) -> tuple[Path, Path]:
     """``(solutions, exercises)`` of the course checkout at ``root`` (default: the current folder).
 

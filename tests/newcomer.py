@@ -1,0 +1,48 @@
+"""Helpers for the tests that try the project as a newcomer would: a fresh venv, and a shell in it."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def make_venv(where: Path) -> Path:
+    """A new venv whose own site-packages comes first, then this environment's packages as plain paths.
+
+    Nothing of this environment's own install of twolink-edu is active in it (the ``.pth`` files that
+    make an editable install are not processed on paths added this way), so what the venv runs is
+    what was installed into it; the other dependencies come from here, so no download is needed.
+    """
+    subprocess.run([sys.executable, "-m", "venv", str(where)], check=True)
+    site = subprocess.run(
+        [str(bin_dir(where) / "python"), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    ours = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
+    (Path(site) / "outer-environment.pth").write_text("\n".join(sorted(ours)) + "\n")
+    return where
+
+
+def bin_dir(venv: Path) -> Path:
+    return venv / ("Scripts" if os.name == "nt" else "bin")
+
+
+def venv_env(venv: Path, **extra: str) -> dict[str, str]:
+    """The environment of a shell in ``venv``: its bin first on PATH, headless matplotlib, no quick flag."""
+    env = {k: v for k, v in os.environ.items() if k not in ("TWOLINK_EDU_QUICK", "PYTHONPATH")}
+    env.update(
+        PATH=f"{bin_dir(venv)}{os.pathsep}{env.get('PATH', '')}",
+        VIRTUAL_ENV=str(venv),
+        MPLBACKEND="Agg",
+        PIP_DISABLE_PIP_VERSION_CHECK="1",
+        BROWSER="true",
+    )
+    env.update(extra)
+    return env

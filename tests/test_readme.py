@@ -1,0 +1,138 @@
+"""Every command the README shows runs, as written, on a fresh copy of the checkout in a fresh venv.
+
+The commands are read from the README's ``bash`` blocks, so a command added there is tried here.
+Three kinds need a rule, each stated in the README: the test command (``pytest``) is the one
+CI runs, so it is checked to be CI's command rather than run inside itself; ``jupyter lab DIR``
+starts a server, which must answer and list ``DIR``, and is then stopped; a command marked
+"full scale" runs with ``--seeds 1 --episodes 3``, as the README says it can.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import subprocess
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+from newcomer import ROOT, make_venv, venv_env
+
+FULL_SCALE_MARK = "full scale"
+SMALL_BUDGET = "--seeds 1 --episodes 3"
+README = (ROOT / "README.md").read_text()
+
+
+def readme_commands(text: str = README) -> list[tuple[str, str]]:
+    """``(command, comment)`` of each line of the ``bash`` blocks of ``text``, in order."""
+    commands = []
+    for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
+        for line in block.splitlines():
+            command, _, comment = line.partition(" #")
+            if line.lstrip().startswith("#"):
+                continue
+            if command.strip():
+                commands.append((command.strip(), comment.strip()))
+    return commands
+
+
+def test_the_readme_shows_the_four_quick_start_commands():
+    quick = re.search(r"## Quick start\n(.*?)\n## ", README, flags=re.S).group(1)
+    first = [c for c, _ in readme_commands(quick)]
+    assert len(first) == 4, first
+    assert first[0].startswith("pip install") and first[1] == "pytest", first
+    assert first[2] == "jupyter lab book/" and first[3].startswith("twolink-edu reproduce"), first
+
+
+def test_the_readme_test_command_is_the_one_ci_runs():
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert ci[-1].strip() == "python3 -m pytest", "CI must end by running the README's test command, `pytest`"
+    assert ("pytest", readme_commands()[1][1]) == readme_commands()[1]
+
+
+@pytest.fixture(scope="module")
+def newcomer(fresh_checkout, tmp_path_factory):
+    """The fresh copy and a fresh venv in which the README's install command has been run, as written."""
+    venv = make_venv(tmp_path_factory.mktemp("venv") / "venv")
+    install = readme_commands()[0][0]
+    out = _shell(install, fresh_checkout, venv, timeout=900)
+    assert out.returncode == 0, f"`{install}` failed:\n{out.stdout[-3000:]}"
+    where = _shell('python -c "import twolink_edu; print(twolink_edu.__file__)"', fresh_checkout, venv)
+    assert str(fresh_checkout) in where.stdout, f"the venv imports twolink_edu from {where.stdout}"
+    return fresh_checkout, venv
+
+
+def _shell(command: str, cwd: Path, venv: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        ["bash", "-c", command],
+        cwd=cwd,
+        env=venv_env(venv),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        stdin=subprocess.DEVNULL,
+    )
+
+
+def _jupyter_lab_answers(command: str, cwd: Path, venv: Path, folder: str) -> None:
+    runtime, config = cwd.parent / "jupyter-runtime", cwd.parent / "jupyter-config"
+    config.mkdir(exist_ok=True)
+    if hasattr(os, "geteuid") and os.geteuid() == 0:  # CI machines run as root, which Jupyter refuses by default
+        (config / "jupyter_server_config.json").write_text(json.dumps({"ServerApp": {"allow_root": True}}))
+    env = venv_env(venv, JUPYTER_RUNTIME_DIR=str(runtime), JUPYTER_CONFIG_DIR=str(config))
+    server = subprocess.Popen(
+        ["bash", "-c", f"exec {command}"],  # as written; BROWSER=true stands in for the browser it opens
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        deadline, info = time.monotonic() + 120, None
+        while info is None:
+            assert server.poll() is None, f"`{command}` exited with {server.returncode}"
+            assert time.monotonic() < deadline, f"`{command}` did not start a server within 120 s"
+            found = sorted(runtime.glob("jpserver-*.json"))
+            info = json.loads(found[0].read_text()) if found else None
+            time.sleep(0.5)
+        token = info["token"]
+        with urllib.request.urlopen(f"{info['url']}lab?token={token}", timeout=30) as page:
+            assert page.status == 200
+        with urllib.request.urlopen(f"{info['url']}api/contents/?token={token}", timeout=30) as listing:
+            names = {item["name"] for item in json.loads(listing.read())["content"]}
+        expected = {p.name for p in (cwd / folder).iterdir() if not p.name.startswith(".")}
+        assert names and names == expected, f"`{command}` serves {sorted(names)}, not {folder}/"
+    finally:
+        if server.poll() is None:
+            os.killpg(server.pid, signal.SIGTERM)
+            try:
+                server.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(server.pid, signal.SIGKILL)
+                server.wait()
+
+
+def test_every_readme_command_runs_as_written(newcomer):
+    checkout, venv = newcomer
+    ran = []
+    for command, comment in readme_commands()[1:]:
+        if command == "pytest":
+            continue  # the test command: CI runs it (see the test above)
+        if command.startswith("jupyter lab "):
+            folder = command.split()[-1].strip("/")
+            _jupyter_lab_answers(command, checkout, venv, folder)
+            ran.append(command)
+            continue
+        if FULL_SCALE_MARK in comment:
+            command = f"{command} {SMALL_BUDGET}"
+        out = _shell(command, checkout, venv, timeout=900)
+        assert out.returncode == 0, (
+            f"`{command}` exited with {out.returncode}:\n{out.stdout[-2000:]}{out.stderr[-3000:]}"
+        )
+        ran.append(command)
+    assert any(c.startswith("twolink-edu reproduce --quick") for c in ran), ran
+    assert (checkout / "figures" / "quick" / "fig6.png").is_file() and (checkout / "figures" / "fig7.png").is_file()
