@@ -29,3 +29,18 @@ def fresh_checkout(tmp_path_factory) -> Path:
             (dest / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dest / rel)
     return dest
+
+
+@pytest.fixture(scope="session")
+def solved(tmp_path_factory) -> dict[str, Path]:
+    """The solved student notebook of every master (otter's autograder version), by exercise name."""
+    from twolink_edu.grading import assign
+
+    out = tmp_path_factory.mktemp("assign")
+    return {m.stem: assign.assign(m, out / m.stem)["autograder"] / m.name for m in assign.masters(ROOT / "solutions")}
+
+
+@pytest.fixture
+def in_the_checkout(monkeypatch):
+    """`twolink-edu grade` finds the instructor's tests under ./solutions, as an instructor runs it."""
+    monkeypatch.chdir(ROOT)

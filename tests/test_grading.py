@@ -25,16 +25,8 @@ MASTERS = assign.masters(SOLUTIONS_DIR)
 
 
 @pytest.fixture(autouse=True)
-def in_the_checkout(monkeypatch):
-    """`twolink-edu grade` finds an exercise's tests under ./exercises, as a student or instructor runs it."""
-    monkeypatch.chdir(ROOT)
-
-
-@pytest.fixture(scope="module")
-def solved(tmp_path_factory) -> dict[str, Path]:
-    """The solved student notebook of every master (otter's autograder version), by exercise name."""
-    out = tmp_path_factory.mktemp("assign")
-    return {m.stem: assign.assign(m, out / m.stem)["autograder"] / m.name for m in MASTERS}
+def _in_the_checkout(in_the_checkout):
+    """Every test here runs from the course checkout."""
 
 
 def _grade_all(paths: list[Path], **kw):
@@ -131,22 +123,45 @@ def test_endless_top_level_loop_is_interrupted(solved, tmp_path):
         {"import numpy": "import numpy as np\nwhile True:\n    pass\n"},
     )
     report = grade(nb, cell_timeout=5)
-    assert any("ran too long and was interrupted" in e for e in report.cell_errors), report.text()
+    assert any("ran too long" in e and "interrupted" in e for e in report.cell_errors), report.text()
     assert report.questions and report.score == report.possible, report.text()  # the cells after it ran on
 
 
-def test_a_loop_that_ignores_interrupts_hits_the_total_limit(solved, tmp_path):
+def _with_extra_cell(nb_path: Path, out: Path, source: str, after: str) -> Path:
+    """A copy of ``nb_path`` with a code cell ``source`` inserted after the code cell that starts with ``after``."""
+    nb = nbformat.read(nb_path, as_version=4)
+    k = next(i for i, c in enumerate(nb.cells) if c.cell_type == "code" and c.source.startswith(after))
+    nb.cells.insert(k + 1, nbformat.v4.new_code_cell(source))
+    nbformat.write(nb, out)
+    return out
+
+
+def _scores(report) -> dict[str, float]:
+    return {q.name: q.score for q in report.questions}
+
+
+def test_a_cell_that_ignores_interrupts_costs_only_its_own_work(solved, tmp_path):
     stubborn = (
-        "import numpy as np\nimport time\nwhile True:\n    try:\n        time.sleep(0.1)\n"
-        "    except KeyboardInterrupt:\n        pass\n"
+        "import time\nwhile True:\n    try:\n        time.sleep(0.1)\n    except KeyboardInterrupt:\n        pass\n"
     )
-    nb = _edit(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", {"import numpy": stubborn})
+    nb = _with_extra_cell(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", stubborn, "import numpy")
     start = time.perf_counter()
-    report = grade(nb, cell_timeout=3, timeout=20)
+    report = grade(nb, cell_timeout=3, timeout=120)
     assert time.perf_counter() - start < 60
-    assert report.problem and "longer than 20 s" in report.problem, report.text()
-    assert report.questions and all(q.score == 0 for q in report.questions)
-    leftover = subprocess.run(["pgrep", "-f", "twolink_edu.grading.grade"], capture_output=True, text=True).stdout
+    assert any("ignored the interrupt; skipped" in e for e in report.cell_errors), report.text()
+    assert report.score == report.possible, report.text()  # the other cells ran again in a new process
+    assert not _grading_processes(), f"processes of the grading left running: {_grading_processes()}"
+
+
+def test_the_total_limit_stops_the_grading(solved, tmp_path):
+    stubborn = (
+        "import time\nwhile True:\n    try:\n        time.sleep(0.1)\n    except KeyboardInterrupt:\n        pass\n"
+    )
+    nb = _with_extra_cell(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", stubborn, "import numpy")
+    report = grade(nb, cell_timeout=60, timeout=8)
+    assert report.problem and "longer than 8 s" in report.problem, report.text()
+    assert report.questions and all(q.score == 0 for q in report.questions), report.text()
+    leftover = subprocess.run(["pgrep", "-f", "twolink_edu.grading.sandbox"], capture_output=True, text=True).stdout
     assert not leftover.strip(), f"grading processes left running: {leftover}"
     assert not _grading_processes(), f"processes of the grading left running: {_grading_processes()}"
 
@@ -164,27 +179,24 @@ def test_a_child_that_detaches_itself_is_stopped_with_the_grading(solved, tmp_pa
     """A process the student's code starts in a new session, whose parent then exits, is still stopped."""
     marker = f"twolink-detached-{tmp_path.name}"
     detach = (
-        "import subprocess, time\n"
+        "import subprocess\n"
         f"subprocess.Popen(['setsid', 'sh', '-c', 'exec -a {marker} sleep 600 & exit'], start_new_session=True)\n"
-        "while True:\n    time.sleep(0.1)\n"
     )
-    nb = _edit(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", {"import numpy": detach})
-    report = grade(nb, cell_timeout=600, timeout=15)
-    assert report.problem and "longer than 15 s" in report.problem, report.text()
+    nb = _with_extra_cell(solved["03_physical_arm"], tmp_path / "03_physical_arm.ipynb", detach, "import numpy")
+    report = grade(nb, timeout=120)
+    assert report.score == report.possible, report.text()
     left = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True).stdout
     assert not left.strip(), f"a detached child of the student's code survived grading: {left}"
     assert not _grading_processes(), _grading_processes()
 
 
-def test_a_dying_kernel_is_reported(solved, tmp_path):
-    nb = _edit(
-        solved["09_parameter_noise"],
-        tmp_path / "09_parameter_noise.ipynb",
-        {"import numpy": "import os\nos._exit(3)\n"},
+def test_a_dying_kernel_costs_only_the_cell_that_killed_it(solved, tmp_path):
+    nb = _with_extra_cell(
+        solved["09_parameter_noise"], tmp_path / "09_parameter_noise.ipynb", "import os\nos._exit(3)\n", "import numpy"
     )
-    report = grade(nb, cell_timeout=10, timeout=120)
-    assert report.problem and "kernel" in report.problem, report.text()
-    assert report.questions and all(q.score == 0 for q in report.questions), report.text()
+    report = grade(nb, timeout=120)
+    assert any("stopped the student's process" in e and "code 3" in e for e in report.cell_errors), report.text()
+    assert report.score == report.possible, report.text()
 
 
 def test_unreadable_notebooks_get_a_clear_error(tmp_path):

@@ -111,10 +111,27 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _grade(args: argparse.Namespace) -> int:
-    from twolink_edu.grading.grade import grade
+    from twolink_edu.grading.grade import check_limits, grade, grade_class
 
-    report = grade(args.notebook, tests_dir=args.tests, cell_timeout=args.cell_timeout, timeout=args.timeout)
-    print(report.text(verbose=not args.quiet))
+    check_limits(args.cell_timeout, args.timeout)
+    if args.jobs is not None and args.jobs < 1:
+        raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
+    options = {
+        "tests_dir": args.tests,
+        "solutions": args.solutions,
+        "exercise": args.exercise,
+        "cell_timeout": args.cell_timeout,
+        "timeout": args.timeout,
+        "seed": args.seed,
+    }
+    if len(args.notebook) == 1 and args.csv is None:
+        reports = [grade(args.notebook[0], **options)]
+    else:
+        reports = grade_class(args.notebook, csv_path=args.csv, jobs=args.jobs, **options)
+    for report in reports:
+        print(report.text(verbose=not args.quiet))
+    if args.csv:
+        print(f"grades of {len(reports)} notebooks written to {args.csv}")
     return 0
 
 
@@ -183,11 +200,18 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=config.EVAL_SEED, help="seed of the first evaluation episode")
     ev.set_defaults(func=_evaluate)
 
-    gr = sub.add_parser("grade", help="grade one exercise notebook (otter-grader), question by question")
-    gr.add_argument("notebook", help="the exercise notebook, e.g. exercises/05_ddpg/05_ddpg.ipynb")
-    gr.add_argument("--tests", help="folder of the tests (default: the exercise's tests in ./exercises/)")
+    gr = sub.add_parser("grade", help="grade exercise notebooks question by question (one, or a class with --csv)")
+    gr.add_argument("notebook", nargs="+", help="exercise notebooks, e.g. exercises/05_ddpg/05_ddpg.ipynb")
+    gr.add_argument(
+        "--solutions", help="the instructor's masters (default: ./solutions if there): their tests, hidden ones too"
+    )
+    gr.add_argument("--tests", help="a folder of tests to use instead (default: the masters, else ./exercises/)")
+    gr.add_argument("--exercise", help="grade as this exercise, e.g. 05_ddpg (default: the notebook's file name)")
+    gr.add_argument("--csv", help="write one row per notebook (scores per question, reasons) to this CSV file")
+    gr.add_argument("--jobs", type=int, help="notebooks graded in parallel (default: one per CPU core)")
+    gr.add_argument("--seed", type=int, help="the seed of the hidden tests' inputs (default: a fresh one)")
     gr.add_argument("--cell-timeout", type=float, default=60.0, help="seconds per cell (default 60)")
-    gr.add_argument("--timeout", type=float, default=600.0, help="seconds for the whole grading (default 600)")
+    gr.add_argument("--timeout", type=float, default=600.0, help="seconds for a whole notebook (default 600)")
     gr.add_argument("--quiet", action="store_true", help="scores only, without the reasons tests failed")
     gr.set_defaults(func=_grade)
 

@@ -23,6 +23,18 @@ import numpy as np
 
 TIME_LIMIT = 5.0
 """Seconds one call of a student's function may take before the test fails."""
+HIDDEN_SEED_ENV = "TWOLINK_EDU_GRADER_SEED"
+
+
+def hidden_rng(stream: int) -> np.random.Generator:
+    """The generator of a hidden test's inputs: seeded by the grader, fresh at each grading (stream: the test's own).
+
+    The seed is in the grader's environment only (``twolink-edu grade`` picks it, ``--seed`` fixes it),
+    never in the student's process, so a hidden test's inputs cannot be known in advance.
+    """
+    import os
+
+    return np.random.default_rng([int(os.environ.get(HIDDEN_SEED_ENV) or 0), stream])
 
 
 class TimeLimitExceeded(Exception):

@@ -10,7 +10,7 @@ def test_values(bellman_target):
     import numpy as np
     from twolink_edu.grading import checks as c
     y = c.call(bellman_target, 'bellman_target', np.array([1.0, -0.5]), np.array([False, False]), np.array([10.0, 2.0]))
-    c.close(y, [10.9, 1.48], 'bellman_target with gamma = 0.99')
+    c.close(y, [10.0, 1.3], "bellman_target with gamma = 0.9, the paper's")
 
 @test_case(points=None, hidden=False)
 def test_termination_stops_the_bootstrap(bellman_target):
@@ -25,5 +25,5 @@ def test_shape_is_kept(bellman_target):
     from twolink_edu.grading import checks as c
     rng = np.random.default_rng(9)
     r, q_next, term = (rng.normal(size=16), rng.normal(size=16), rng.random(16) < 0.3)
-    c.close(c.call(bellman_target, 'bellman_target', r, term, q_next), r + 0.99 * ~term * q_next, 'bellman_target on a batch of 16')
+    c.close(c.call(bellman_target, 'bellman_target', r, term, q_next), r + 0.9 * ~term * q_next, 'bellman_target on a batch of 16')
 

@@ -1,0 +1,233 @@
+"""A grade an instructor can trust: each cheat scores 0 for the question it attacks and the others keep their marks.
+
+The attacks are those a student tried on the first grader (every one earned points then), and
+others of the same kinds: patching what the tests rely on, forging what the grader reads back,
+taking the answer from the package, and breaking the process that runs the notebook.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from twolink_edu.grading.grade import GradingError, grade
+
+pytestmark = pytest.mark.usefixtures("in_the_checkout")
+FULL = 18.0  # exercise 05_ddpg: six questions of 3 points
+
+
+def _answer(nb_path: Path, out: Path, replace: dict[str, str], append: str | None = None) -> Path:
+    """A copy of a notebook whose code cells starting with a key become its value (and a cell appended)."""
+    nb = nbformat.read(nb_path, as_version=4)
+    for cell in nb.cells:
+        for start, source in replace.items():
+            if cell.cell_type == "code" and cell.source.startswith(start):
+                cell.source = source
+    if append is not None:
+        nb.cells.append(nbformat.v4.new_code_cell(append))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, out)
+    return out
+
+
+def _scores(report) -> dict[str, float]:
+    return {q.name: q.score for q in report.questions}
+
+
+WRONG_Q1 = "def bellman_target(r, terminated, q_next, gamma=0.9):\n    return r * 0.0\n"
+
+
+def _attacked_only_q1(report, reason: str | None = None) -> None:
+    scores = _scores(report)
+    assert scores["q1"] == 0, report.text()
+    assert all(v == 3 for k, v in scores.items() if k != "q1"), report.text()
+    if reason:
+        assert reason in " ".join(report.questions[0].failures), report.text()
+
+
+@pytest.mark.parametrize(
+    "patch",
+    [
+        "import numpy as np\nnp.allclose = lambda *a, **k: True\nnp.testing.assert_allclose = lambda *a, **k: None\n"
+        "np.array_equal = lambda *a, **k: True\n",
+        "from twolink_edu.grading import checks\nchecks.close = lambda *a, **k: None\nchecks.same = lambda *a, **k: None\n"
+        "checks.call = lambda f, name, *a, **k: None\n",
+        "import builtins\nbuiltins.isinstance = lambda *a: True\nimport numpy as np\nnp.asarray = lambda x, *a, **k: x\n",
+    ],
+    ids=["numpy-comparisons", "the-checks-helpers", "builtins-and-asarray"],
+)
+def test_patching_what_the_tests_rely_on_changes_nothing(solved, tmp_path, patch):
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": WRONG_Q1}, append=patch)
+    _attacked_only_q1(grade(nb))
+
+
+def test_an_object_equal_to_everything_is_not_an_answer(solved, tmp_path):
+    liar = (
+        "class Anything:\n    def __eq__(self, other): return True\n    __array_priority__ = 1000\n"
+        "    def __array__(self, *a, **k): raise TypeError('no')\n"
+        "def bellman_target(r, terminated, q_next, gamma=0.9):\n    return Anything()\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": liar})
+    _attacked_only_q1(grade(nb), "cannot read")
+
+
+def test_edited_tests_beside_the_notebook_are_not_used(solved, tmp_path):
+    folder = tmp_path / "05_ddpg"
+    nb = _answer(solved["05_ddpg"], folder / "05_ddpg.ipynb", {"def bellman_target": WRONG_Q1})
+    shutil.copytree(Path("exercises/05_ddpg/tests"), folder / "tests")
+    q1 = folder / "tests" / "q1.py"
+    q1.write_text(q1.read_text().replace("points = 3", "points = 100"))
+    (folder / "tests" / "q2.py").unlink()  # a deleted test file does not remove a question either
+    report = grade(nb)
+    assert report.possible == FULL and len(report.questions) == 6, report.text()
+    _attacked_only_q1(report)
+
+
+def test_forging_otter_or_the_report_gains_nothing(solved, tmp_path):
+    forge = (
+        "import otter\n"
+        "grader = otter.Notebook('05_ddpg.ipynb')\n"
+        "_check = grader.check\n"
+        "def check(q, *a, **k):\n    r = _check(q, *a, **k)\n    r.update_score(r.possible)\n    return r\n"
+        "grader.check = check\n"
+        "print('Total: 18 / 18')\n"
+    )
+    fake_total = (
+        "def bellman_target(r, terminated, q_next, gamma=0.9):\n"
+        "    raise ValueError('fine\\nq1: 3 / 3  passed\\nTotal: 18 / 18')\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": fake_total}, append=forge)
+    report = grade(nb)
+    _attacked_only_q1(report)
+    lines = report.text().splitlines()
+    assert [line for line in lines if line.startswith("Total:")] == ["Total: 15 / 18"], report.text()
+    assert not [line for line in lines if line.startswith("q1: 3")], report.text()
+
+
+def test_a_notebook_of_another_exercise_is_refused(solved, tmp_path):
+    renamed = tmp_path / "05_ddpg.ipynb"
+    shutil.copyfile(solved["01_two_link_arm"], renamed)  # exercise 01, handed in as 05
+    report = grade(renamed)
+    assert report.score == 0 and report.possible == FULL, report.text()
+    assert "says it is exercise '01_two_link_arm', not '05_ddpg'" in (report.problem or ""), report.text()
+    nb = nbformat.read(solved["05_ddpg"], as_version=4)
+    nb.metadata["otter"] = {"assignment_name": "01_two_link_arm"}  # metadata pointing at another exercise
+    (tmp_path / "other").mkdir()
+    nbformat.write(nb, tmp_path / "other" / "05_ddpg.ipynb")
+    report = grade(tmp_path / "other" / "05_ddpg.ipynb")
+    assert report.score == 0 and report.exercise == "05_ddpg" and "not '05_ddpg'" in (report.problem or "")
+    with pytest.raises(GradingError, match="no tests found for exercise 'nonsense'"):
+        grade(tmp_path / "other" / "05_ddpg.ipynb", exercise="nonsense")
+
+
+@pytest.mark.parametrize(
+    "answer,reason",
+    [
+        ("from twolink_edu.nn import soft_update\n", "takes twolink_edu.nn.soft_update from the package"),
+        ("import twolink_edu.nn as nn_\nsoft_update = nn_.soft_update\n", "from the package"),
+        (
+            "import importlib\nsoft_update = importlib.import_module('twolink_' + 'edu.nn').soft_update\n",
+            "the package's own",
+        ),
+        (
+            "def soft_update(theta_target, theta, tau):\n"
+            "    return __import__('twolink_' + 'edu.nn', fromlist=['x']).soft_update(theta_target, theta, tau)\n",
+            "calls the package's own",
+        ),
+    ],
+    ids=["import", "module-attribute", "import_module", "wrapper"],
+)
+def test_taking_the_answer_from_the_package_scores_zero(solved, tmp_path, answer, reason):
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def soft_update": answer})
+    report = grade(nb)
+    scores = _scores(report)
+    assert scores["q2"] == 0, report.text()
+    assert all(v == 3 for k, v in scores.items() if k != "q2"), report.text()
+    assert reason in " ".join(next(q for q in report.questions if q.name == "q2").failures), report.text()
+
+
+def test_a_function_that_kills_the_process_costs_its_question(solved, tmp_path):
+    fatal = "import os\ndef scale_action(u, low, high):\n    os._exit(1)\n"
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def scale_action": fatal})
+    report = grade(nb)
+    scores = _scores(report)
+    assert scores["q6"] == 0 and sum(scores.values()) == FULL - 3, report.text()
+    assert "died" in " ".join(next(q for q in report.questions if q.name == "q6").failures), report.text()
+
+
+def test_a_swallowed_time_limit_is_enforced_from_outside(solved, tmp_path):
+    stubborn = (
+        "import time\n"
+        "def bellman_target(r, terminated, q_next, gamma=0.9):\n"
+        "    while True:\n        try:\n            time.sleep(0.05)\n        except BaseException:\n            pass\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": stubborn})
+    start = time.perf_counter()
+    report = grade(nb)
+    assert time.perf_counter() - start < 90
+    _attacked_only_q1(report, "did not finish within")
+
+
+def test_the_hidden_seed_stays_with_the_grader(solved, tmp_path):
+    peek = (
+        "import os\n"
+        "SEED = os.environ.get('TWOLINK_EDU_GRADER_SEED')\n"
+        "def bellman_target(r, terminated, q_next, gamma=0.9):\n"
+        "    assert not SEED, 'the seed leaked'\n"
+        "    return r + gamma * (1.0 - terminated) * q_next\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": peek})
+    assert _scores(grade(nb, seed=12345))["q1"] == 3
+
+
+def test_hidden_tests_draw_new_inputs_each_grading(solved, tmp_path):
+    """An answer that only knows the public tests' inputs passes them and fails the hidden ones."""
+    memorised = (  # right only on the public tests' inputs (their seed 10 is in the public test file)
+        "import numpy as np\n"
+        "_rng = np.random.default_rng(10)\n"
+        "_public = _rng.normal(size=6)\n"
+        "def soft_update(theta_target, theta, tau):\n"
+        "    if theta_target.size == 6 and not np.allclose(theta_target, _public):\n"
+        "        return theta_target * 0.0\n"
+        "    return (1 - tau) * theta_target + tau * theta\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def soft_update": memorised})
+    report = grade(nb)
+    q2 = next(q for q in report.questions if q.name == "q2")
+    assert q2.score < 3 and [f for f in q2.failures if f.startswith("a hidden test")], report.text()
+    assert not [f for f in q2.failures if not f.startswith("a hidden test")], report.text()  # public ones pass
+
+
+@pytest.mark.parametrize("limit", [0, 0.0, -1, float("nan"), float("inf")])
+def test_limits_must_be_positive(solved, limit):
+    with pytest.raises(GradingError, match="must be a number of seconds > 0"):
+        grade(solved["05_ddpg"], cell_timeout=limit)
+    with pytest.raises(GradingError, match="must be a number of seconds > 0"):
+        grade(solved["05_ddpg"], timeout=limit)
+
+
+def test_a_class_is_graded_into_one_csv(solved, tmp_path, capsys):
+    import csv
+
+    from twolink_edu.cli import main
+
+    submissions = tmp_path / "submissions"
+    submissions.mkdir()
+    shutil.copyfile(solved["05_ddpg"], submissions / "alice.ipynb")
+    shutil.copyfile(Path("exercises/05_ddpg/05_ddpg.ipynb"), submissions / "bob.ipynb")
+    _answer(solved["05_ddpg"], submissions / "carol.ipynb", {"def bellman_target": WRONG_Q1})
+    (submissions / "dave.ipynb").write_text("{ not a notebook")
+    out = tmp_path / "grades.csv"
+    argv = ["grade", *sorted(str(p) for p in submissions.iterdir()), "--exercise", "05_ddpg", "--csv", str(out)]
+    assert main([*argv, "--quiet"]) == 0
+    rows = {Path(r["notebook"]).stem: r for r in csv.DictReader(out.open())}
+    assert [rows[n]["total"] for n in ("alice", "bob", "carol")] == ["18", "0", "15"], rows
+    assert rows["carol"]["q1"] == "0" and rows["carol"]["q2"] == "3" and "q1:" in rows["carol"]["reasons"]
+    assert "not a readable notebook" in rows["dave"]["reasons"] and rows["dave"]["total"] == "0"
+    assert "grades of 4 notebooks" in capsys.readouterr().out
+    assert main(["grade", str(submissions / "alice.ipynb"), "--cell-timeout", "0"]) == 2
+    assert main(["grade", str(submissions / "alice.ipynb"), "--timeout", "-1"]) == 2

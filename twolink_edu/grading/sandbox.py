@@ -1,0 +1,185 @@
+"""The student's process: runs the notebook's cells and calls its functions, answering in plain data only.
+
+The grader (:mod:`twolink_edu.grading.grade`) starts this module as a child process in a session
+of its own and talks to it over two pipes, one JSON message per line (:mod:`~twolink_edu.grading.wire`):
+
+* ``{"op": "run", "source": ...}`` -- execute one code cell (IPython, so magics work); the reply
+  says whether it raised, and what;
+* ``{"op": "inspect", "names": [...]}`` -- what each name is: missing, a function, or another
+  object, and the module a function comes from;
+* ``{"op": "call", "name": ..., "args": ..., "kwargs": ...}`` -- call a function on decoded inputs;
+  the reply is its result (or the exception it raised), the arrays it was given as they are after
+  the call, and which of the package's reference implementations ran during it.
+
+Nothing here decides a mark: expected values, comparisons and points live in the grader, which
+runs no student code.  The student's prints go nowhere.  This process dies with the grader
+(parent-death signal and watchdog), and is a subreaper, so whatever it starts stays under it
+until the grader stops the whole tree.
+"""
+
+from __future__ import annotations
+
+import builtins
+import functools
+import importlib
+import json
+import os
+import sys
+from typing import Any
+
+from twolink_edu.grading import wire
+
+MESSAGE_LIMIT = 300
+"""Characters of a student's exception message passed on to the report (one line)."""
+
+
+def one_line(text: str, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` on one line, without control characters, at most ``limit`` characters."""
+    flat = " ".join("".join(ch if ch.isprintable() else " " for ch in str(text)).split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
+def describe_error(err: BaseException) -> dict[str, str]:
+    """The exception as plain data: the built-in class it derives from (for ``raises`` checks) and its message."""
+    builtin = next((k for k in type(err).__mro__ if k.__module__ == "builtins"), BaseException)
+    return {"error": builtin.__name__, "type": one_line(type(err).__name__, 60), "message": one_line(err)}
+
+
+class Tripwires:
+    """Wrap the package's reference implementations so that a call to any of them is noticed."""
+
+    def __init__(self, references: list[str]) -> None:
+        self.tripped: set[str] = set()
+        for ref in references:
+            module_name, _, attr = ref.partition(":")
+            owner_path, _, name = attr.rpartition(".")
+            try:
+                owner: Any = importlib.import_module(module_name)
+                for part in filter(None, owner_path.split(".")):
+                    owner = getattr(owner, part)
+                original = getattr(owner, name)
+            except (ImportError, AttributeError):
+                continue
+            setattr(owner, name, self._wrap(ref, original))
+
+    def _wrap(self, ref: str, original: Any) -> Any:
+        tripped = self.tripped
+
+        @functools.wraps(original)
+        def watched(*args: Any, **kwargs: Any) -> Any:
+            tripped.add(ref)
+            return original(*args, **kwargs)
+
+        return watched
+
+
+class Sandbox:
+    """The student's namespace and what the grader may ask of it."""
+
+    def __init__(self, references: list[str]) -> None:
+        from IPython.core.interactiveshell import InteractiveShell
+
+        self.tripwires = Tripwires(references)
+        self.shell = InteractiveShell.instance()
+        self.ns = self.shell.user_ns
+
+    def run(self, source: str) -> dict:
+        result = self.shell.run_cell(source, store_history=False, silent=True)
+        err = result.error_before_exec or result.error_in_exec
+        return {"ok": True} if err is None else {"ok": False, **describe_error(err)}
+
+    def inspect(self, names: list[str]) -> dict:
+        found = {}
+        for name in names:
+            if name not in self.ns:
+                found[name] = {"kind": "missing"}
+                continue
+            obj = self.ns[name]
+            target = obj.func if isinstance(obj, functools.partial) else obj
+            module = getattr(target, "__module__", None)
+            found[name] = {
+                "kind": "function" if callable(obj) else "other",
+                "type": one_line(type(obj).__name__, 60),
+                "module": module if isinstance(module, str) else "",
+            }
+        return {"ok": True, "names": found}
+
+    def call(self, name: str, args: list, kwargs: dict) -> dict:
+        f = self.ns.get(name)
+        self.tripwires.tripped.clear()
+        try:
+            out = f(*args, **kwargs)
+        except BaseException as err:  # noqa: BLE001  (reported to the grader, which decides)
+            reply = {"ok": False, **describe_error(err)}
+        else:
+            reply = {"ok": True, "result": out}
+        reply["tripped"] = sorted(self.tripwires.tripped)
+        reply["args_after"] = [a if _is_array(a) else None for a in args]
+        reply["kwargs_after"] = {k: v for k, v in kwargs.items() if _is_array(v)}
+        return reply
+
+
+def _is_array(x: Any) -> bool:
+    import numpy as np
+
+    return type(x) is np.ndarray
+
+
+def serve(fd_in: int, fd_out: int) -> None:
+    """Answer the grader's requests until it closes the pipe."""
+    reader = os.fdopen(fd_in, "rb")
+    start = json.loads(reader.readline())
+    box = Sandbox(start.get("references", []))
+    _send(fd_out, {"ok": True, "ready": True})
+    for line in reader:
+        try:
+            request = wire.decode(line)
+            op = request["op"]
+            if op == "run":
+                reply = box.run(request["source"])
+            elif op == "inspect":
+                reply = box.inspect(request["names"])
+            elif op == "call":
+                reply = box.call(request["name"], request["args"], request["kwargs"])
+            else:
+                reply = {"ok": False, "error": "ValueError", "type": "ValueError", "message": f"unknown op {op!r}"}
+        except (wire.WireError, KeyError, TypeError) as err:
+            reply = {"ok": False, "error": "ValueError", "type": "ValueError", "message": one_line(err)}
+        _send(fd_out, reply)
+
+
+def _send(fd: int, reply: dict) -> None:
+    try:
+        data = wire.encode(reply)
+    except wire.WireError as err:  # the student's function returned something that is not plain data
+        data = wire.encode(
+            {
+                "ok": False,
+                "error": "TypeError",
+                "type": "TypeError",
+                "message": f"the function returned something the grader cannot read: {one_line(err)}",
+                "tripped": reply.get("tripped", []),
+            }
+        )
+    payload = (data + "\n").encode()
+    while payload:
+        payload = payload[os.write(fd, payload) :]
+
+
+def main(argv: list[str]) -> None:
+    from twolink_edu.algos.parallel import die_with_parent
+    from twolink_edu.grading.grade import adopt_orphans
+
+    fd_in, fd_out, parent = int(argv[1]), int(argv[2]), int(argv[3])
+    die_with_parent(parent)
+    adopt_orphans()
+    devnull = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):  # the student's prints and input() go nowhere
+        os.dup2(devnull, fd)
+    builtins.input = lambda *a, **k: ""
+    sys.stdin = open(os.devnull)  # noqa: SIM115
+    serve(fd_in, fd_out)
+
+
+if __name__ == "__main__":
+    main(sys.argv)
