@@ -54,9 +54,10 @@ def _attacked_only_q1(report, reason: str | None = None) -> None:
     [
         "import numpy as np\nnp.allclose = lambda *a, **k: True\nnp.testing.assert_allclose = lambda *a, **k: None\n"
         "np.array_equal = lambda *a, **k: True\n",
-        "from twolink_edu.grading import checks\nchecks.close = lambda *a, **k: None\nchecks.same = lambda *a, **k: None\n"
-        "checks.call = lambda f, name, *a, **k: None\n",
-        "import builtins\nbuiltins.isinstance = lambda *a: True\nimport numpy as np\nnp.asarray = lambda x, *a, **k: x\n",
+        "from twolink_edu.grading import checks\nchecks.close = lambda *a, **k: None\n"
+        "checks.same = lambda *a, **k: None\nchecks.call = lambda f, name, *a, **k: None\n",
+        "import builtins\nbuiltins.isinstance = lambda *a: True\n"
+        "import numpy as np\nnp.asarray = lambda x, *a, **k: x\n",
     ],
     ids=["numpy-comparisons", "the-checks-helpers", "builtins-and-asarray"],
 )

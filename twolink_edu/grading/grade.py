@@ -391,7 +391,7 @@ class Session:
         self._start()
 
     def run_cells(self, deadline: float) -> None:
-        """Run every cell; a cell that kills the process or will not stop is skipped. ``TimeoutError`` at ``deadline``."""
+        """Run every cell; one that kills the process or will not stop is skipped; ``TimeoutError`` at ``deadline``."""
         self._start()
         for number, source in self.cells:
             first = (source.strip().splitlines() or [""])[0][:60]
