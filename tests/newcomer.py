@@ -46,3 +46,10 @@ def venv_env(venv: Path, **extra: str) -> dict[str, str]:
     )
     env.update(extra)
     return env
+
+
+def run_in(venv: Path, argv: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    """Run ``argv`` in ``venv`` from ``cwd``, as a user's shell there would, capturing its output."""
+    return subprocess.run(
+        argv, cwd=cwd, env=venv_env(venv), capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL
+    )

@@ -58,18 +58,42 @@ def test_damaged_and_foreign_files_give_clear_errors(tiny, tmp_path):
         experiments.load(foreign)
 
 
-def test_reproduce_refuses_to_overwrite_and_resumes(tiny, tmp_path):
+def test_reproduce_keeps_finished_runs_and_never_overwrites(tiny, tmp_path):
     runs = experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False, eval_episodes=1)
     assert [len(v) for v in runs["fig7"].values()] == [2]
-    with pytest.raises(ValueError, match="--resume"):
-        experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False)
     first = (tmp_path / "fig7_parameter-noise_seed0.json").read_text()
+    experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False)  # kept, not retrained
+    assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first
+    with pytest.raises(ValueError, match="never overwritten"):
+        experiments.reproduce(["fig7"], seeds=2, episodes=3, out_dir=tmp_path, progress=False)
+    assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first
     (tmp_path / "fig7_parameter-noise_seed1.npz").write_bytes(b"damaged")
-    experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, resume=True, progress=False, eval_episodes=1)
-    assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first  # kept
-    experiments.load(tmp_path / "fig7_parameter-noise_seed1.json")  # redone
+    with pytest.raises(experiments.DamagedRun, match="fig7_parameter-noise_seed1"):
+        experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, resume=True, progress=False)
+    for p in tmp_path.glob("fig7_parameter-noise_seed1.*"):
+        p.unlink()  # what the message says to do
+    experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False, eval_episodes=1)
+    experiments.load(tmp_path / "fig7_parameter-noise_seed1.json")  # trained again
     with pytest.raises(ValueError, match="unknown experiment"):
         experiments.reproduce(["fig9"], out_dir=tmp_path)
+
+
+def test_an_interrupted_run_needs_resume(tiny, tmp_path):
+    checkpoints = tmp_path / ".checkpoints"
+    checkpoints.mkdir()
+    (checkpoints / "fig7_parameter-noise_seed0_2.npz").write_bytes(b"a checkpoint")
+    with pytest.raises(ValueError, match="interrupted run: pass --resume"):
+        experiments.reproduce(["fig7"], seeds=1, episodes=2, out_dir=tmp_path, progress=False)
+
+
+def test_figures_draw_the_runs_asked_for_and_mark_small_ones(tiny, tmp_path):
+    from twolink_edu.figures import figure_7
+
+    experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False, eval_episodes=1)
+    assert "SMALL RUN (1 seed(s) x 2 episodes)" in figure_7(tmp_path, seeds=1).get_suptitle()
+    assert "SMALL RUN (2 seed(s)" in figure_7(tmp_path).get_suptitle()
+    with pytest.raises(ValueError, match="no stored runs"):
+        figure_7(tmp_path, episodes=2000)
 
 
 def test_cli_reproduce_trains_stores_and_draws(tiny, tmp_path):

@@ -19,7 +19,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from newcomer import ROOT, make_venv, venv_env
+from newcomer import ROOT, make_venv, run_in, venv_env
 
 FULL_SCALE_MARK = "full scale"
 SMALL_BUDGET = "--seeds 1 --episodes 3"
@@ -66,15 +66,7 @@ def newcomer(fresh_checkout, tmp_path_factory):
 
 
 def _shell(command: str, cwd: Path, venv: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        ["bash", "-c", command],
-        cwd=cwd,
-        env=venv_env(venv),
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        stdin=subprocess.DEVNULL,
-    )
+    return run_in(venv, ["bash", "-c", command], cwd, timeout)
 
 
 def _jupyter_lab_answers(command: str, cwd: Path, venv: Path, folder: str) -> None:

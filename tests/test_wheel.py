@@ -14,7 +14,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from newcomer import ROOT, bin_dir, make_venv, venv_env
+from newcomer import ROOT, bin_dir, make_venv, run_in, venv_env
 
 
 @pytest.fixture(scope="module")
@@ -43,15 +43,7 @@ def installed(fresh_checkout, tmp_path_factory):
 
 
 def _run(venv: Path, cwd: Path, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [str(bin_dir(venv) / "twolink-edu"), *args],
-        cwd=cwd,
-        env=venv_env(venv),
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        stdin=subprocess.DEVNULL,
-    )
+    return run_in(venv, [str(bin_dir(venv) / "twolink-edu"), *args], cwd, timeout)
 
 
 def _package_dir(venv: Path, cwd: Path) -> Path:

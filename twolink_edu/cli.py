@@ -21,7 +21,7 @@ The two-link arm of the book, its learners and its figures, from the command lin
   twolink-edu exercises [--check]         (instructors) make exercises/ from solutions/, in a course checkout
 """
 QUICK_SEEDS, QUICK_EPISODES, QUICK_EVAL_EPISODES = 2, 20, 10
-QUICK_MARK = f"QUICK RUN ({QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes): a check of the pipeline, not a result"
+DEFAULT_SEEDS, DEFAULT_EPISODES = 5, 2000
 
 
 def _figure_names() -> tuple[list[str], list[str]]:
@@ -45,9 +45,13 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     what = args.what or ["all"]
     names = [*FIGURES, *EXPERIMENT_FIGURES] if "all" in what else list(dict.fromkeys(what))
+    if args.seeds < 1 or args.episodes < 1 or args.jobs < 1:
+        raise ValueError(f"--seeds, --episodes and --jobs must be >= 1, got {args.seeds}, {args.episodes}, {args.jobs}")
+    if args.quick and (args.seeds, args.episodes) != (DEFAULT_SEEDS, DEFAULT_EPISODES):
+        raise ValueError(
+            f"--quick sets {QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes: leave out --seeds and --episodes"
+        )
     seeds, episodes = (QUICK_SEEDS, QUICK_EPISODES) if args.quick else (args.seeds, args.episodes)
-    if seeds < 1 or episodes < 1 or args.jobs < 1:
-        raise ValueError(f"--seeds, --episodes and --jobs must be >= 1, got {seeds}, {episodes}, {args.jobs}")
     out = Path(args.out or ("figures/quick" if args.quick else "figures"))
     if args.results:
         results = Path(args.results)
@@ -80,9 +84,9 @@ def _reproduce(args: argparse.Namespace) -> int:
         )
     for name in tqdm(names, desc="figures", unit="fig", disable=not args.progress):
         if name in EXPERIMENT_FIGURES:
-            fig = EXPERIMENT_FIGURES[name](results_dir=results or experiments.RESULTS_DIR)
-            if args.quick:  # never to be mistaken for the committed full-scale result
-                fig.suptitle(f"{QUICK_MARK}\n{fig.get_suptitle()}", color="firebrick")
+            fig = EXPERIMENT_FIGURES[name](
+                results_dir=results or experiments.RESULTS_DIR, seeds=seeds, episodes=episodes
+            )
         else:
             fig = FIGURES[name]()
         for path in save_figure(fig, name, out):
@@ -175,8 +179,15 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"figures to draw (default: all): {', '.join(drawn + trained)}",
     )
     rep.add_argument("--out", help="output folder for the figures (default: figures/, or figures/quick/ with --quick)")
-    rep.add_argument("--seeds", type=int, default=5, help="seeds per curve for Figs. 6 and 7 (default 5)")
-    rep.add_argument("--episodes", type=int, default=2000, help="episodes per run (default 2000, the paper's)")
+    rep.add_argument(
+        "--seeds", type=int, default=DEFAULT_SEEDS, help=f"seeds per curve for Figs. 6 and 7 (default {DEFAULT_SEEDS})"
+    )
+    rep.add_argument(
+        "--episodes",
+        type=int,
+        default=DEFAULT_EPISODES,
+        help=f"episodes per run (default {DEFAULT_EPISODES}, the paper's)",
+    )
     rep.add_argument(
         "--results",
         help="folder of stored runs to read and train into (default: the runs shipped with the package, read-only)",

@@ -280,8 +280,10 @@ def _read_history(path: Path, episodes: int) -> dict[str, np.ndarray]:
 def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, resume: bool) -> list[tuple]:
     """The runs of ``figures`` (seeds ``0 .. seeds-1``) that ``out_dir`` lacks: ``(figure, curve, seed)`` each.
 
-    A stored run counts when it has the same budget and config and can be read; with ``resume``
-    a damaged or different one is to be redone, without it an existing file is an error.
+    Nothing stored is ever replaced: a finished run with this budget and config is kept; one with
+    another budget or config, or a damaged one, is an error naming the file (delete it, or use
+    another folder).  An interrupted DDPG run continues from its checkpoint with ``resume``; without
+    it, its checkpoint is an error too.
     """
     out_dir = Path(out_dir)
     todo = []
@@ -290,16 +292,23 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
             raise ValueError(f"unknown experiment {figure!r}; known: {list(EXPERIMENTS)}")
         for curve, spec in EXPERIMENTS[figure].items():
             for seed in range(seeds):
-                path = out_dir / f"{run_name(figure, curve, seed)}.json"
-                if path.exists():
-                    if not resume:
-                        raise ValueError(f"{path} exists: pass --resume to keep finished runs, or delete it to redo it")
-                    try:
-                        stored = load(path)
-                        if stored.meta["episodes"] == episodes and stored.meta["config"] == _jsonable(spec.cfg):
-                            continue
-                    except DamagedRun:
-                        pass  # damaged: redo it
+                name = run_name(figure, curve, seed)
+                path = out_dir / f"{name}.json"
+                if path.exists() or path.with_suffix(".npz").exists():
+                    stored = load(path)  # a damaged run: its own clear error
+                    if stored.meta["episodes"] != episodes or stored.meta["config"] != _jsonable(spec.cfg):
+                        raise ValueError(
+                            f"{path} holds a run of {stored.meta['episodes']} episodes with "
+                            f"{'the same' if stored.meta['config'] == _jsonable(spec.cfg) else 'another'} config, "
+                            f"not the {episodes} asked for: it is never overwritten; use another --results folder, "
+                            "or delete it to train it again"
+                        )
+                    continue
+                interrupted = out_dir / ".checkpoints" / f"{name}_{episodes}.npz"
+                if interrupted.exists() and not resume:
+                    raise ValueError(
+                        f"{interrupted} holds an interrupted run: pass --resume to continue it, or delete it to start over"
+                    )
                 todo.append((figure, curve, seed))
     return todo
 
@@ -322,10 +331,10 @@ def reproduce(
 ) -> dict[str, dict[str, list[StoredRun]]]:
     """Run every curve of ``figures`` for seeds ``0 .. seeds-1`` into ``out_dir``; returns the stored runs.
 
-    With ``resume``, finished runs with the same budget and config are kept and interrupted DDPG
-    runs continue from their checkpoints; damaged runs are redone.  Without it, an existing
-    result is an error (nothing is overwritten silently).  ``jobs`` runs in parallel processes
-    (A3C and DPPO start two worker processes each on top); none outlives this process.
+    Finished runs with the same budget and config are kept, and nothing stored is replaced (see
+    :func:`pending`); with ``resume`` interrupted DDPG runs continue from their checkpoints.
+    ``jobs`` runs in parallel processes (A3C and DPPO start two worker processes each on top);
+    none outlives this process.
     """
     from concurrent.futures import ProcessPoolExecutor
 
@@ -352,11 +361,17 @@ def reproduce(
                     bar.update(1)
     finally:
         bar.close()
-    return {figure: stored_runs(figure, out_dir) for figure in figures}
+    return {figure: stored_runs(figure, out_dir, seeds=seeds, episodes=episodes) for figure in figures}
 
 
-def stored_runs(figure: str, out_dir: str | Path = RESULTS_DIR) -> dict[str, list[StoredRun]]:
-    """Every stored run of a figure, by curve (seeds in order); a clear error if there are none."""
+def stored_runs(
+    figure: str, out_dir: str | Path = RESULTS_DIR, seeds: int | None = None, episodes: int | None = None
+) -> dict[str, list[StoredRun]]:
+    """The stored runs of a figure, by curve (seeds in order); a clear error if there are none.
+
+    ``seeds`` keeps seeds ``0 .. seeds-1`` only and ``episodes`` the runs of that budget only
+    (default: every run in the folder).
+    """
     if figure not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {figure!r}; known: {list(EXPERIMENTS)}")
     out_dir = Path(out_dir)
@@ -365,8 +380,13 @@ def stored_runs(figure: str, out_dir: str | Path = RESULTS_DIR) -> dict[str, lis
         prefix = run_name(figure, curve, 0).rsplit("_seed", 1)[0]
         paths = [p for p in out_dir.glob(f"{prefix}_seed*.json") if p.stem.rsplit("_seed", 1)[1].isdigit()]
         paths.sort(key=lambda p: int(p.stem.rsplit("_seed", 1)[1]))
-        if paths:
-            runs[curve] = [load(p) for p in paths]
+        if seeds is not None:
+            paths = [p for p in paths if int(p.stem.rsplit("_seed", 1)[1]) < seeds]
+        found = [load(p) for p in paths]
+        if episodes is not None:
+            found = [r for r in found if r.meta["episodes"] == episodes]
+        if found:
+            runs[curve] = found
     if not runs:
         raise ValueError(
             f"no stored runs of {figure} in {out_dir}: train them with "
