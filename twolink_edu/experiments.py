@@ -307,7 +307,8 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
                 interrupted = out_dir / ".checkpoints" / f"{name}_{episodes}.npz"
                 if interrupted.exists() and not resume:
                     raise ValueError(
-                        f"{interrupted} holds an interrupted run: pass --resume to continue it, or delete it to start over"
+                        f"{interrupted} holds an interrupted run: pass --resume to continue it, "
+                        "or delete it to start over"
                     )
                 todo.append((figure, curve, seed))
     return todo
