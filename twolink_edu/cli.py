@@ -207,8 +207,18 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("evaluate", help="a baseline policy on the fixed evaluation set")
     ev.add_argument("--policy", choices=["ik", "random"], default="ik", help="IK controller or random actions")
     ev.add_argument("--env", default="twolink_edu/Reach-v0", help="Gymnasium id (default: twolink_edu/Reach-v0)")
-    ev.add_argument("--episodes", type=int, default=config.EVAL_EPISODES, help="evaluation episodes")
-    ev.add_argument("--seed", type=int, default=config.EVAL_SEED, help="seed of the first evaluation episode")
+    ev.add_argument(
+        "--episodes",
+        type=int,
+        default=config.EVAL_EPISODES,
+        help=f"evaluation episodes (default {config.EVAL_EPISODES})",
+    )
+    ev.add_argument(
+        "--seed",
+        type=int,
+        default=config.EVAL_SEED,
+        help=f"seed of the first evaluation episode (default {config.EVAL_SEED})",
+    )
     ev.set_defaults(func=_evaluate)
 
     gr = sub.add_parser("grade", help="grade exercise notebooks question by question (one, or a class with --csv)")

@@ -102,9 +102,11 @@ class EvalResult:
         return float(self.lengths[self.successes].mean()) if self.successes.any() else float("nan")
 
     def summary(self) -> str:
+        steps = self.mean_steps_to_success
+        shown = f"{steps:6.1f}" if np.isfinite(steps) else "     —"  # no episode succeeded
         return (
             f"mean return {self.mean_return:7.2f}   success {100 * self.success_rate:5.1f}%   "
-            f"steps to success {self.mean_steps_to_success:6.1f}   ({len(self.returns)} episodes)"
+            f"steps to success {shown}   ({len(self.returns)} episodes)"
         )
 
 

@@ -149,8 +149,12 @@ def run(
     *,
     out_dir: str | Path,
     eval_episodes: int = 100,
+    progress: bool = False,
 ) -> Path:
-    """Train one curve of one figure for one seed and store the result in ``out_dir``; returns the ``.json`` path."""
+    """Train one curve of one figure for one seed and store the result in ``out_dir``; returns the ``.json`` path.
+
+    ``progress`` shows a bar over the run's episodes.
+    """
     spec = _check_experiment(figure, curve)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -159,9 +163,9 @@ def run(
     start = time.perf_counter()
     if spec.learner is ddpg:
         checkpoint = out_dir / ".checkpoints" / f"{name}_{episodes}.npz"
-        agent = ddpg.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, checkpoint=checkpoint)
+        agent = ddpg.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, checkpoint=checkpoint, progress=progress)
     else:
-        agent = spec.learner.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes)
+        agent = spec.learner.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, progress=progress)
     wall = time.perf_counter() - start
     result = evaluate(agent.act, ENV_ID, episodes=eval_episodes)
     history = agent.history
@@ -314,9 +318,9 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
     return todo
 
 
-def _run_task(task: tuple[str, str, int, int, str, int]) -> str:
+def _run_task(task: tuple[str, str, int, int, str, int], progress: bool = False) -> str:
     figure, curve, seed, episodes, out_dir, eval_episodes = task
-    return str(run(figure, curve, seed, episodes, out_dir=out_dir, eval_episodes=eval_episodes))
+    return str(run(figure, curve, seed, episodes, out_dir=out_dir, eval_episodes=eval_episodes, progress=progress))
 
 
 def reproduce(
@@ -352,7 +356,7 @@ def reproduce(
         if jobs == 1:
             for task in todo:
                 bar.set_postfix_str(f"{task[0]} {task[1]} seed {task[2]}")
-                _run_task(task)
+                _run_task(task, progress=progress)  # a bar over the episodes of each run, under the bar of runs
                 bar.update(1)
         elif todo:
             with ProcessPoolExecutor(

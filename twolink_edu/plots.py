@@ -92,6 +92,12 @@ def band_curves(
         xs = np.arange(1, n + 1) if x == "episode" else np.mean([h["wall_time"][:n] for h in histories], axis=0)
         for ax, field, scale in ((ax_r, "return", 1.0), (ax_s, "success", 100.0)):
             mean, lo, hi = seed_band(histories, field, window)
-            ax.plot(xs, scale * mean, color=f"C{k}", lw=1.6, label=f"{name} ({len(histories)} seeds)")
+            ax.plot(
+                xs,
+                scale * mean,
+                color=f"C{k}",
+                lw=1.6,
+                label=f"{name} ({len(histories)} seed{'s' if len(histories) != 1 else ''})",
+            )
             ax.fill_between(xs, scale * lo, scale * hi, color=f"C{k}", alpha=0.2, lw=0)
     return _finish(fig, ax_r, ax_s, window, "episode" if x == "episode" else "wall-clock seconds", title, ceiling)

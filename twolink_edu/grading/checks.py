@@ -17,6 +17,7 @@ import signal
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from contextvars import ContextVar
 from typing import Any
 
 import numpy as np
@@ -24,17 +25,23 @@ import numpy as np
 TIME_LIMIT = 5.0
 """Seconds one call of a student's function may take before the test fails."""
 HIDDEN_SEED_ENV = "TWOLINK_EDU_GRADER_SEED"
+HIDDEN_SEED: ContextVar[int | None] = ContextVar("hidden_seed", default=None)
+"""The seed of the grading under way (set by the grader for the thread that grades)."""
 
 
 def hidden_rng(stream: int) -> np.random.Generator:
     """The generator of a hidden test's inputs: seeded by the grader, fresh at each grading (stream: the test's own).
 
-    The seed is in the grader's environment only (``twolink-edu grade`` picks it, ``--seed`` fixes it),
-    never in the student's process, so a hidden test's inputs cannot be known in advance.
+    The seed lives in the grading process only (``twolink-edu grade`` picks it, ``--seed`` fixes it),
+    never in the student's process, so a hidden test's inputs cannot be known in advance.  Outside
+    a grading (the master notebook run by hand) it is ``$TWOLINK_EDU_GRADER_SEED``, else 0.
     """
     import os
 
-    return np.random.default_rng([int(os.environ.get(HIDDEN_SEED_ENV) or 0), stream])
+    seed = HIDDEN_SEED.get()
+    if seed is None:
+        seed = int(os.environ.get(HIDDEN_SEED_ENV) or 0)
+    return np.random.default_rng([seed, stream])
 
 
 class TimeLimitExceeded(Exception):

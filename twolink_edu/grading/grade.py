@@ -109,6 +109,8 @@ def read_notebook(path: Path):
     """The notebook at ``path``, or a :class:`GradingError` saying what is wrong with the file."""
     import nbformat
 
+    if path.is_dir():
+        raise GradingError(f"{path} is a folder: give the path of an exercise notebook (.ipynb) inside it")
     if not path.is_file():
         raise GradingError(f"{path}: no such file; give the path of an exercise notebook (.ipynb)")
     try:
@@ -282,13 +284,13 @@ class StudentProcessHung(Exception):
 class StudentProcess:
     """The child that runs the student's code; requests and replies in plain data, with time limits."""
 
-    def __init__(self, work: Path, refs: list[str], hidden_seed: int) -> None:
+    def __init__(self, work: Path, refs: list[str]) -> None:
         to_child_r, self._to_child = os.pipe()
         self._from_child, from_child_w = os.pipe()
         env = {
             **os.environ,
             "MPLBACKEND": "Agg",
-            HIDDEN_SEED_ENV: "",  # the hidden seed stays with the grader
+            HIDDEN_SEED_ENV: "",  # whatever seed the grader's environment holds stays with the grader
             "OPENBLAS_NUM_THREADS": "1",
         }
         cmd = [
@@ -382,7 +384,7 @@ class Session:
 
     def _start(self) -> None:
         self.stop()
-        self.child = StudentProcess(self.work, self.refs, 0)
+        self.child = StudentProcess(self.work, self.refs)
         for source in self.replay:
             self.child.request_reply({"op": "run", "source": source}, self.cell_timeout + INTERRUPT_GRACE_SECONDS)
 
@@ -537,8 +539,7 @@ def grade(
         flags = package_use([s for _, s in cells], name, questions)
         session = Session(cells, sandbox_dir, references.all_of(name), cell_timeout)
         deadline = start + timeout
-        old_seed = os.environ.get(HIDDEN_SEED_ENV)
-        os.environ[HIDDEN_SEED_ENV] = str(hidden_seed)
+        seed_token = checks.HIDDEN_SEED.set(hidden_seed)
         try:
             session.run_cells(deadline)
             report.questions = [_grade_question(q, session, name, flags, deadline) for q in questions]
@@ -550,10 +551,7 @@ def grade(
             report.problem = f"the student's process did not start within {STARTUP_SECONDS:g} s"
         finally:
             session.stop()
-            if old_seed is None:
-                os.environ.pop(HIDDEN_SEED_ENV, None)
-            else:
-                os.environ[HIDDEN_SEED_ENV] = old_seed
+            checks.HIDDEN_SEED.reset(seed_token)
         report.cell_errors = session.cell_errors
         graded = {q.name for q in report.questions}
         reason = report.problem or "not graded"
