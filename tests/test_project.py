@@ -61,3 +61,35 @@ def test_pyproject_and_environment_yml_list_the_same_dependencies():
         f"only in pyproject.toml: {sorted(pip_reqs - conda_reqs)}; "
         f"only in environment.yml: {sorted(conda_reqs - pip_reqs)}"
     )
+
+
+def _readers_text() -> dict[str, str]:
+    """What a reader sees: the README and every markdown cell of the book and the exercises."""
+    texts = {"README.md": (ROOT / "README.md").read_text()}
+    for path in NOTEBOOKS:
+        cells = json.loads(path.read_text())["cells"]
+        texts[str(path.relative_to(ROOT))] = "\n".join(
+            "".join(c["source"]) for c in cells if c["cell_type"] == "markdown"
+        )
+    return texts
+
+
+INTERNAL = re.compile(
+    r"BOOK\.md|SPEC\.md|STYLE\.md|DEVELOPERS\.md|\bissues?\b|\bsessions?\b(?! of (its|their) own)|shared/design",
+    re.IGNORECASE,
+)
+
+
+def test_readers_are_not_told_about_internal_notes():
+    found = {name: sorted(set(INTERNAL.findall(text))) for name, text in _readers_text().items()}
+    assert not {k: v for k, v in found.items() if v}, "speak to readers, not of the project's internal notes"
+
+
+def test_install_instructions_agree_with_the_project():
+    python = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["requires-python"].removeprefix(">=")
+    torch = re.search(r"torch==([\d.]+)", (ROOT / ".ci" / "run").read_text()).group(1)
+    for name, text in _readers_text().items():
+        for version in re.findall(r"Python ≥ ?([\d.]+)|Python ([\d.]+) or newer", text):
+            assert python in version, f"{name} says Python {version}, the project needs {python}"
+        for pin in re.findall(r"torch==([\d.]+)", text):
+            assert pin == torch, f"{name} pins torch {pin}, CI installs {torch}"
