@@ -232,3 +232,11 @@ def test_a_class_is_graded_into_one_csv(solved, tmp_path, capsys):
     assert "grades of 4 notebooks" in capsys.readouterr().out
     assert main(["grade", str(submissions / "alice.ipynb"), "--cell-timeout", "0"]) == 2
     assert main(["grade", str(submissions / "alice.ipynb"), "--timeout", "-1"]) == 2
+
+
+def test_a_fraction_of_a_second_is_a_limit_not_none(solved, tmp_path):
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append="import time\ntime.sleep(5)\n")
+    start = time.perf_counter()
+    report = grade(nb, cell_timeout=0.5)
+    assert any("over 0.5 s" in e for e in report.cell_errors), report.text()
+    assert time.perf_counter() - start < 30
