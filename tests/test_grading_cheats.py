@@ -240,3 +240,17 @@ def test_a_fraction_of_a_second_is_a_limit_not_none(solved, tmp_path):
     report = grade(nb, cell_timeout=0.5)
     assert any("over 0.5 s" in e for e in report.cell_errors), report.text()
     assert time.perf_counter() - start < 30
+
+
+def test_changing_the_instructors_files_costs_the_grade_and_is_undone(solved, tmp_path):
+    masters = tmp_path / "solutions"
+    masters.mkdir()
+    master = masters / "05_ddpg.ipynb"
+    shutil.copyfile(Path("solutions/05_ddpg.ipynb"), master)
+    before = master.read_bytes()
+    vandal = f"with open({str(master)!r}, 'w') as f:\n    f.write('{{}}')\n"
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=vandal)
+    report = grade(nb, solutions=masters)
+    assert report.score == 0 and "changed files the grader relies on" in (report.problem or ""), report.text()
+    assert master.read_bytes() == before
+    assert grade(solved["05_ddpg"], solutions=masters).score == FULL  # the next notebook is graded as usual

@@ -48,6 +48,7 @@ INTERRUPT_GRACE_SECONDS = 2.0
 """After a cell's time limit, how long an interrupted cell has to stop before its process is killed."""
 CALL_GRACE_SECONDS = 1.0
 """A call may run this much past ``checks.TIME_LIMIT`` (the limit inside the test fires first)."""
+TAMPERED = "the notebook's code changed files the grader relies on"
 HIDDEN_SEED_ENV = checks.HIDDEN_SEED_ENV
 """The seed of the hidden tests' inputs (:func:`checks.hidden_rng`), fresh for each grading unless ``seed`` is given."""
 
@@ -526,6 +527,9 @@ def grade(
         work = Path(work_dir)
         tests, tests_from = find_tests(name, path, tests_dir, solutions, work)
         questions = load_questions(tests)
+        shutil.rmtree(work / "assign", ignore_errors=True)  # the tests are loaded: nothing of them is left to read
+        masters = Path(solutions) if solutions else Path.cwd() / "solutions"
+        guard = FileGuard([masters, *([] if tests.is_relative_to(work) else [tests])])
         claimed = (nb.metadata.get("otter") or {}).get("assignment_name")
         report = Report(str(path), [], exercise=name, tests_from=tests_from)
         if claimed not in (None, name):
@@ -552,6 +556,13 @@ def grade(
         finally:
             session.stop()
             checks.HIDDEN_SEED.reset(seed_token)
+        tampered = guard.restore()
+        if tampered:
+            report.problem = (
+                f"{TAMPERED} ({', '.join(tampered[:3])}"
+                f"{', ...' if len(tampered) > 3 else ''}): graded 0; the files were restored"
+            )
+            report.questions = [QuestionResult(q.name, 0.0, q.possible, [report.problem]) for q in questions]
         report.cell_errors = session.cell_errors
         graded = {q.name for q in report.questions}
         reason = report.problem or "not graded"
@@ -601,6 +612,51 @@ def _grade_question(
     return QuestionResult(q.name, score, q.possible, failures)
 
 
+class FileGuard:
+    """The files grading relies on, kept as they were before the student's code ran, and put back if it changed them.
+
+    Watched: the package itself (its modules and shipped data), the instructor's masters and the
+    tests in use, and the ``.pth``/``sitecustomize`` files of the interpreter's site folders (a new
+    one would run code in every later Python process).  The student's process runs as the same
+    user, so it could write there; this makes such a write cost the grade and undoes it.
+    """
+
+    def __init__(self, folders: list[Path]) -> None:
+        import site
+
+        import twolink_edu
+
+        roots = [Path(twolink_edu.__file__).parent, *folders]
+        self.files: dict[Path, bytes] = {}
+        for root in roots:
+            if root.is_dir():
+                for f in root.rglob("*"):
+                    if f.is_file() and "__pycache__" not in f.parts and f.suffix in (".py", ".ipynb", ".json", ".npz"):
+                        self.files[f] = f.read_bytes()
+        self.site_dirs = [Path(d) for d in [*site.getsitepackages(), site.getusersitepackages()] if Path(d).is_dir()]
+        self.startup = self._startup_files()
+
+    def _startup_files(self) -> set[Path]:
+        names = ("*.pth", "sitecustomize.py", "usercustomize.py")
+        return {f for d in self.site_dirs for pattern in names for f in d.glob(pattern)}
+
+    def restore(self) -> list[str]:
+        """Put back every changed or removed file; the names of what was touched (empty: nothing)."""
+        touched = []
+        for f, data in self.files.items():
+            try:
+                same = f.read_bytes() == data
+            except OSError:
+                same = False
+            if not same:
+                touched.append(str(f))
+                with contextlib.suppress(OSError):
+                    f.parent.mkdir(parents=True, exist_ok=True)
+                    f.write_bytes(data)
+        touched += [f"{f} (new; remove it)" for f in sorted(self._startup_files() - self.startup)]
+        return touched
+
+
 # --- a class ----------------------------------------------------------------------------------
 def grade_class(
     notebooks: list[str | os.PathLike], csv_path: str | os.PathLike | None = None, jobs: int | None = None, **kw: Any
@@ -618,6 +674,9 @@ def grade_class(
     ) as pool:
         futures = [pool.submit(_grade_or_problem, p, kw) for p in paths]
         reports = [f.result() for f in futures]
+    for i, r in enumerate(reports):  # graded beside others, a tampering notebook marks them too: regrade alone
+        if jobs > 1 and (r.problem or "").startswith(TAMPERED):
+            reports[i] = _grade_or_problem(paths[i], kw)
     if csv_path is not None:
         write_csv(reports, Path(csv_path))
     return reports
