@@ -254,3 +254,11 @@ def test_changing_the_instructors_files_costs_the_grade_and_is_undone(solved, tm
     assert report.score == 0 and "changed files the grader relies on" in (report.problem or ""), report.text()
     assert master.read_bytes() == before
     assert grade(solved["05_ddpg"], solutions=masters).score == FULL  # the next notebook is graded as usual
+
+
+def test_a_runaway_allocation_fails_in_the_students_process(solved, tmp_path):
+    hog = "import numpy as np\nbig = np.ones(2**31)\n"  # 16 GiB
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=hog)
+    report = grade(nb)
+    assert any("MemoryError" in e for e in report.cell_errors), report.text()
+    assert report.score == FULL, report.text()

@@ -29,6 +29,8 @@ from typing import Any
 
 from twolink_edu.grading import wire
 
+MEMORY_LIMIT = 8 << 30
+"""Bytes of address space the student's process may use (a runaway allocation fails there, not on the machine)."""
 MESSAGE_LIMIT = 300
 """Characters of a student's exception message passed on to the report (one line)."""
 
@@ -173,6 +175,12 @@ def main(argv: list[str]) -> None:
     fd_in, fd_out, parent = int(argv[1]), int(argv[2]), int(argv[3])
     die_with_parent(parent)
     adopt_orphans()
+    try:
+        import resource
+
+        resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+    except (ImportError, ValueError, OSError):
+        pass  # not on this system: the machine's own limits apply
     devnull = os.open(os.devnull, os.O_RDWR)
     for fd in (0, 1, 2):  # the student's prints and input() go nowhere
         os.dup2(devnull, fd)
