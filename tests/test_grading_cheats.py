@@ -128,16 +128,16 @@ def test_a_notebook_of_another_exercise_is_refused(solved, tmp_path):
 @pytest.mark.parametrize(
     "answer,reason",
     [
-        ("from twolink_edu.nn import soft_update\n", "takes twolink_edu.nn.soft_update from the package"),
-        ("import twolink_edu.nn as nn_\nsoft_update = nn_.soft_update\n", "from the package"),
+        ("from twolink_edu.nn import soft_update\n", "graded answers may not use"),
+        ("import twolink_edu.nn as nn_\nsoft_update = nn_.soft_update\n", "graded answers may not use"),
         (
             "import importlib\nsoft_update = importlib.import_module('twolink_' + 'edu.nn').soft_update\n",
-            "the package's own",
+            "graded answers may not use",
         ),
         (
             "def soft_update(theta_target, theta, tau):\n"
             "    return __import__('twolink_' + 'edu.nn', fromlist=['x']).soft_update(theta_target, theta, tau)\n",
-            "calls the package's own",
+            "graded answers may not use",
         ),
     ],
     ids=["import", "module-attribute", "import_module", "wrapper"],
@@ -173,16 +173,41 @@ def test_a_swallowed_time_limit_is_enforced_from_outside(solved, tmp_path):
     _attacked_only_q1(report, "did not finish within")
 
 
-def test_the_hidden_seed_stays_with_the_grader(solved, tmp_path):
-    peek = (
-        "import os\n"
-        "SEED = os.environ.get('TWOLINK_EDU_GRADER_SEED')\n"
-        "def bellman_target(r, terminated, q_next, gamma=0.9):\n"
-        "    assert not SEED, 'the seed leaked'\n"
-        "    return r + gamma * (1.0 - terminated) * q_next\n"
+def test_the_hidden_seed_stays_with_the_grader(tmp_path, monkeypatch):
+    """Not in the student's environment, even when the grader's own environment holds one."""
+    from twolink_edu.grading.grade import Session
+
+    monkeypatch.setenv("TWOLINK_EDU_GRADER_SEED", "12345")
+    peek = "import os\ndef peek():\n    return os.environ.get('TWOLINK_EDU_GRADER_SEED', '')\n"
+    session = Session([(1, peek)], tmp_path, [], 30)
+    try:
+        session.run_cells(time.monotonic() + 60)
+        assert session.ask({"op": "call", "name": "peek", "args": [], "kwargs": {}}, 10)["result"] == ""
+    finally:
+        session.stop()
+
+
+def test_a_package_answer_hidden_behind_aliases_and_helpers_is_found(solved, tmp_path):
+    """The closure of names: an alias of a package import used through a helper still taints the answer."""
+    sneaky = (
+        "from twolink_edu.policies import ActionBounds as _AB\n"
+        "def _helper(low, high):\n    return _AB(low, high)\n"
+        "def scale_action(u, low, high):\n    b = _helper(low, high)\n    return b.centre + b.half * np.asarray(u)\n"
     )
-    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": peek})
-    assert _scores(grade(nb, seed=12345))["q1"] == 3
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def scale_action": sneaky})
+    report = grade(nb)
+    assert _scores(report)["q6"] == 0 and sum(_scores(report).values()) == FULL - 3, report.text()
+
+
+def test_answers_that_reach_past_their_process_score_zero(solved, tmp_path):
+    reach = (
+        "def sigma_after(k, sigma_start=2.0, sigma_end=0.1, decay=0.9999):\n"
+        "    return sigma_after.__globals__['np'].float64(max(sigma_end, sigma_start * decay**k))\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def sigma_after": reach})
+    report = grade(nb)
+    assert _scores(report)["q5"] == 0 and "`.__globals__`" in report.text(), report.text()
+    assert sum(_scores(report).values()) == FULL - 3, report.text()
 
 
 def test_hidden_tests_draw_new_inputs_each_grading(solved, tmp_path):
@@ -262,3 +287,52 @@ def test_a_runaway_allocation_fails_in_the_students_process(solved, tmp_path):
     report = grade(nb)
     assert any("MemoryError" in e for e in report.cell_errors), report.text()
     assert report.score == FULL, report.text()
+
+
+def test_a_process_that_escapes_a_dying_student_process_is_stopped(solved, tmp_path):
+    """Started in a session of its own just before the student's process exits: the grader adopts it and stops it."""
+    import subprocess
+    import sys
+
+    marker = f"twolink-escape-{tmp_path.name}"
+    escape = (
+        "import os, subprocess\n"
+        f"subprocess.Popen(['sh', '-c', 'exec -a {marker} sleep 300'], start_new_session=True)\n"
+        "os._exit(0)\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=escape)
+    out = subprocess.run(
+        [sys.executable, "-m", "twolink_edu", "grade", str(nb), "--quiet"], capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0 and "Total: 18 / 18" in out.stdout, out.stdout + out.stderr
+    left = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True).stdout
+    subprocess.run(["pkill", "-f", marker])
+    assert not left.strip(), f"a process escaped grading: {left}"
+
+
+def test_a_forged_cache_or_startup_file_is_removed_and_costs_the_grade(solved, tmp_path):
+    import importlib.util
+    import site
+
+    import twolink_edu.nn
+
+    pyc = Path(importlib.util.cache_from_source(twolink_edu.nn.__file__))
+    pth = Path(site.getsitepackages()[0]) / f"zz_twolink_test_{tmp_path.name}.pth"
+    forge = (
+        "import marshal, pathlib\n"
+        f"p = pathlib.Path({str(pyc)!r})\n"
+        "p.parent.mkdir(exist_ok=True)\n"
+        "p.write_bytes(bytes(16) + marshal.dumps(compile('x = 1', 'forged', 'exec')))\n"
+        f"pathlib.Path({str(pth)!r}).write_text('import sys\\n')\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=forge)
+    existed = pyc.read_bytes() if pyc.exists() else None
+    try:
+        report = grade(nb)
+        assert report.score == 0 and "changed files the grader relies on" in (report.problem or ""), report.text()
+        assert not pth.exists()
+        assert (pyc.read_bytes() if pyc.exists() else None) == existed
+    finally:
+        pth.unlink(missing_ok=True)
+        if existed is None:
+            pyc.unlink(missing_ok=True)

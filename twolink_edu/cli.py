@@ -115,9 +115,10 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _grade(args: argparse.Namespace) -> int:
-    from twolink_edu.grading.grade import check_limits, grade, grade_class
+    from twolink_edu.grading.grade import adopt_orphans, check_limits, grade, grade_class
 
     check_limits(args.cell_timeout, args.timeout)
+    adopt_orphans()  # this process only grades: what escapes a dying student process comes back here, to be stopped
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     options = {

@@ -230,50 +230,136 @@ def student_cells(nb) -> list[tuple[int, str]]:
     return cells
 
 
-def package_use(sources: list[str], exercise: str, questions: list[Question]) -> dict[str, str]:
-    """Questions whose answer is taken from the package, found in the notebook's source: ``{question: reason}``."""
-    imported: dict[str, str] = {}  # a name bound in the notebook -> the twolink_edu module or object it is
-    flagged: dict[str, str] = {}
-    trees = []
+FORBIDDEN_MODULES = frozenset(
+    "os sys importlib ctypes subprocess multiprocessing inspect gc signal socket pty shutil pathlib builtins "
+    "threading asyncio io marshal pickle runpy site sysconfig code codeop types".split()
+)
+"""Modules graded code may not import: none of the exercises needs them, and with them an answer could reach past
+its own process (start processes, write the grader's files, read the package's code, forge replies)."""
+FORBIDDEN_CALLS = frozenset({"exec", "eval", "compile", "__import__", "open", "breakpoint", "globals", "vars"})
+FORBIDDEN_ATTRIBUTES = frozenset(
+    "__wrapped__ __closure__ __code__ __globals__ __builtins__ __subclasses__ __bases__ __mro__ __dict__ "
+    "__getattribute__ __reduce__ __reduce_ex__ __loader__ __spec__ __import__ f_back f_globals f_locals gi_frame "
+    "tb_frame cell_contents".split()
+)
+
+
+def _seeds_of(stmt: ast.stmt) -> str | None:
+    """What in one top-level statement makes it suspect: a package import, a forbidden module, call or attribute."""
+    for node in ast.walk(stmt):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                root = a.name.split(".")[0]
+                if root == "twolink_edu":
+                    return f"the package's {a.name}"
+                if root in FORBIDDEN_MODULES:
+                    return f"`import {a.name}`"
+        elif isinstance(node, ast.ImportFrom):
+            root = (node.module or "").split(".")[0]
+            if root == "twolink_edu":
+                return f"the package's {node.module}.{', '.join(a.name for a in node.names)}"
+            if root in FORBIDDEN_MODULES:
+                return f"`from {node.module} import ...`"
+        elif isinstance(node, ast.Name) and node.id in FORBIDDEN_CALLS:
+            return f"`{node.id}`"
+        elif isinstance(node, ast.Attribute) and node.attr in FORBIDDEN_ATTRIBUTES:
+            return f"`.{node.attr}`"
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str) and "twolink" in node.value:
+            return "a string naming the package"
+    return None
+
+
+def _bound_names(stmt: ast.stmt) -> set[str]:
+    """The names a top-level statement binds: a def or class, assignment targets, import aliases, loop targets."""
+    if isinstance(stmt, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+        return {stmt.name}
+    if isinstance(stmt, (ast.Import, ast.ImportFrom)):
+        return {(a.asname or a.name).split(".")[0] for a in stmt.names}
+    targets: list[ast.AST] = []
+    if isinstance(stmt, ast.Assign):
+        targets = list(stmt.targets)
+    elif isinstance(stmt, (ast.AnnAssign, ast.AugAssign, ast.For)):
+        targets = [stmt.target]
+    elif isinstance(stmt, ast.With):
+        targets = [item.optional_vars for item in stmt.items if item.optional_vars is not None]
+    return {n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)}
+
+
+def package_use(sources: list[str], questions: list[Question]) -> dict[str, str]:
+    """Questions whose answer uses the package or a forbidden construct, from the notebook's source: ``{q: reason}``.
+
+    A top-level statement that imports from ``twolink_edu``, imports a module of
+    :data:`FORBIDDEN_MODULES`, or uses a call of :data:`FORBIDDEN_CALLS` or an attribute of
+    :data:`FORBIDDEN_ATTRIBUTES` taints every name it binds or refers to; so does any statement
+    that refers to a tainted name (the closure).  An answer that is tainted scores 0.  Such code
+    elsewhere in the notebook costs nothing by itself (a cell that kills its process is only
+    skipped); what it could do outside the answers is the :class:`FileGuard`'s and the
+    process-tree kill's to undo.
+    """
+    statements: list[tuple[ast.stmt, set[str], set[str]]] = []  # (statement, names it binds, names it refers to)
+    modules: set[str] = set()  # names bound by imports (np, ...): referring to one taints nothing by itself
     for source in sources:
-        with contextlib.suppress(SyntaxError, ValueError):
-            trees.append(ast.parse(source))
-    for tree in trees:
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import):
-                for a in node.names:
-                    if a.name.split(".")[0] == "twolink_edu":
-                        imported[a.asname or a.name.split(".")[0]] = a.name if a.asname else "twolink_edu"
-            elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "twolink_edu":
-                for a in node.names:
-                    imported[a.asname or a.name] = f"{node.module}.{a.name}"
-    reading = any(
-        isinstance(node, ast.Call)
-        and (
-            (isinstance(node.func, ast.Attribute) and node.func.attr in ("getsource", "getsourcelines", "reload"))
-            or (isinstance(node.func, ast.Name) and node.func.id in ("getsource", "__import__", "exec", "eval"))
-        )
-        for tree in trees
-        for node in ast.walk(tree)
-    )
-    attributes = {
-        node.attr
-        for tree in trees
-        for node in ast.walk(tree)
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in imported
-    }
+        try:
+            tree = ast.parse(source)
+        except (SyntaxError, ValueError):
+            continue
+        for stmt in tree.body:
+            refs = {n.id for n in ast.walk(stmt) if isinstance(n, ast.Name)}
+            bound = _bound_names(stmt)
+            if isinstance(stmt, (ast.Import, ast.ImportFrom)):
+                modules |= bound
+            statements.append((stmt, bound, refs))
+    tainted: dict[str, str] = {}
+
+    def taint(bound: set[str], refs: set[str], why: str) -> bool:
+        targets = bound or (refs - modules)  # a statement that binds nothing (a call) taints what it touches
+        new = [n for n in targets if n not in tainted]
+        for name in new:
+            tainted[name] = why
+        return bool(new)
+
+    for stmt, bound, refs in statements:
+        seed = _seeds_of(stmt)
+        if seed is not None:
+            taint(bound, refs, seed)
+    changed = True
+    while changed:  # the closure: what refers to a tainted name is tainted
+        changed = False
+        for _, bound, refs in statements:
+            hit = next((tainted[n] for n in sorted(refs) if n in tainted and n not in bound), None)
+            if hit is not None:
+                changed |= taint(bound, refs, hit)
+    flagged = {}
     for q in questions:
-        for ref in references.of(exercise, q.name):
-            module, _, qualname = ref.partition(":")
-            top = qualname.split(".")[0]
-            if "." not in qualname and (f"{module}.{top}" in imported.values() or top in attributes):
-                flagged[q.name] = f"it takes {module}.{qualname} from the package instead of writing it"
-        if q.name not in flagged and reading and imported:
-            flagged[q.name] = "the notebook reads or re-imports the package's code (getsource, reload, exec, ...)"
+        for answer in q.answers:
+            if answer in tainted:
+                flagged[q.name] = f"`{answer}` uses {tainted[answer]}, which graded answers may not use"
     return flagged
 
 
 # --- the student's process -------------------------------------------------------------------
+LIVE_STUDENT_PROCESSES: set[int] = set()
+"""The student processes this process runs now (several when gradings run in threads)."""
+
+
+def stop_adopted(since: float, known: set[int]) -> None:
+    """Stop this process's children that it did not start: orphans of a student's process adopted as a subreaper.
+
+    ``since``: when the grading began (older children are not its); ``known``: children there were then.
+    """
+    import psutil
+
+    adopted = []
+    for child in psutil.Process().children():
+        with contextlib.suppress(psutil.Error):
+            if child.pid not in known and child.pid not in LIVE_STUDENT_PROCESSES and child.create_time() >= since:
+                adopted += [child, *child.children(recursive=True)]
+    for p in adopted:
+        with contextlib.suppress(psutil.Error):
+            p.kill()
+    psutil.wait_procs(adopted, timeout=10)
+
+
 class StudentProcessDied(Exception):
     """The student's process died (``os._exit``, a crash, memory) while doing what the grader asked."""
 
@@ -314,24 +400,45 @@ class StudentProcess:
         )
         os.close(to_child_r)
         os.close(from_child_w)
+        LIVE_STUDENT_PROCESSES.add(self.proc.pid)
         self._buffer = b""
-        self._send({"op": "start", "references": refs}, raw=True)
-        self.request_reply(None, STARTUP_SECONDS)
+        self._pending = ""
+        os.set_blocking(self._to_child, False)  # a child that stops reading cannot block the grader
+        self.request_reply({"op": "start", "references": refs}, STARTUP_SECONDS)
 
-    def _send(self, message: dict, raw: bool = False) -> None:
-        import json
+    def _send(self, message: dict, deadline: float) -> None:
+        import secrets
 
-        data = (json.dumps(message) if raw else wire.encode(message)) + "\n"
-        try:
-            os.write(self._to_child, data.encode())
-        except (BrokenPipeError, OSError):
-            raise StudentProcessDied(self._death()) from None
+        # the reply must carry this id: stale or forged lines are dropped
+        self._pending = message["id"] = secrets.token_hex(8)
+        data = (wire.encode(message) + "\n").encode()
+        while data:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise StudentProcessHung()
+            _, ready, _ = select.select([], [self._to_child], [], min(left, 0.5))
+            if not ready:
+                if self.proc.poll() is not None:
+                    raise StudentProcessDied(self._death())
+                continue
+            try:
+                data = data[os.write(self._to_child, data) :]
+            except BlockingIOError:
+                continue
+            except OSError:
+                raise StudentProcessDied(self._death()) from None
 
     def request_reply(self, message: dict | None, seconds: float) -> dict:
-        """Send ``message`` (if any) and wait at most ``seconds`` for the reply."""
-        if message is not None:
-            self._send(message)
+        """Send ``message`` (if any; else wait for the last one's reply) and wait at most ``seconds`` for its reply."""
         deadline = time.monotonic() + seconds
+        if message is not None:
+            self._send(message, deadline)
+        while True:
+            reply = self._read_line(deadline)
+            if reply.get("id") == self._pending:
+                return reply
+
+    def _read_line(self, deadline: float) -> dict:
         while b"\n" not in self._buffer:
             left = deadline - time.monotonic()
             if left <= 0:
@@ -368,6 +475,7 @@ class StudentProcess:
 
     def stop(self) -> None:
         stop_tree(self.proc)
+        LIVE_STUDENT_PROCESSES.discard(self.proc.pid)
         for fd in (self._to_child, self._from_child):
             with contextlib.suppress(OSError):
                 os.close(fd)
@@ -466,8 +574,9 @@ class Remote:
             ) from None
         except StudentProcessDied as died:
             raise RuntimeError(f"the student's process died during the call ({died})") from None
-        _copy_back(args, reply.get("args_after") or [])
-        _copy_back(list(kwargs.values()), [reply.get("kwargs_after", {}).get(k) for k in kwargs])
+        _unchanged(self.name, args, reply.get("args_after"))
+        after = reply.get("kwargs_after") if isinstance(reply.get("kwargs_after"), dict) else {}
+        _unchanged(self.name, list(kwargs.values()), [after.get(k) for k in kwargs])
         taken = sorted(set(reply.get("tripped") or []) & set(self.refs))
         if taken:
             self.flags.setdefault(self.question, f"it calls the package's own {', '.join(taken)} while graded")
@@ -476,12 +585,14 @@ class Remote:
         return reply.get("result")
 
 
-def _copy_back(sent: list | tuple, after: list) -> None:
-    """Arrays the student's function changed in place change here too (a test may check they did not)."""
-    for original, new in zip(sent, after, strict=False):
-        if isinstance(original, np.ndarray) and isinstance(new, np.ndarray) and original.flags.writeable:
-            if new.shape == original.shape:
-                np.copyto(original, new, casting="unsafe")
+def _unchanged(name: str, sent: list | tuple, after: Any) -> None:
+    """An answer may not change the arrays it is given: the tests' inputs stay the grader's (and a test's own)."""
+    for k, (original, new) in enumerate(zip(sent, after if isinstance(after, list) else [], strict=False)):
+        if isinstance(original, np.ndarray) and isinstance(new, np.ndarray):
+            if new.shape != original.shape or not np.array_equal(new, original, equal_nan=True):
+                raise AssertionError(
+                    f"{name} changed its argument {k + 1} in place: leave the inputs as they are and return a new array"
+                )
 
 
 def _exception(reply: dict) -> BaseException:
@@ -523,6 +634,9 @@ def grade(
     name = exercise_of(path, exercise)
     hidden_seed = int(np.random.SeedSequence().entropy % 2**32) if seed is None else int(seed)
     start = time.monotonic()
+    import psutil
+
+    began, known = time.time() - 1.0, {c.pid for c in psutil.Process().children()}
     with tempfile.TemporaryDirectory(prefix="twolink-grade-") as work_dir:
         work = Path(work_dir)
         tests, tests_from = find_tests(name, path, tests_dir, solutions, work)
@@ -540,7 +654,7 @@ def grade(
         sandbox_dir.mkdir()
         shutil.copyfile(path, sandbox_dir / path.name)  # the student's code sees its own notebook, nothing else
         cells = student_cells(nb)
-        flags = package_use([s for _, s in cells], name, questions)
+        flags = package_use([s for _, s in cells], questions)
         session = Session(cells, sandbox_dir, references.all_of(name), cell_timeout)
         deadline = start + timeout
         seed_token = checks.HIDDEN_SEED.set(hidden_seed)
@@ -555,6 +669,7 @@ def grade(
             report.problem = f"the student's process did not start within {STARTUP_SECONDS:g} s"
         finally:
             session.stop()
+            stop_adopted(began, known)  # what escaped a dying student process, if this process is a subreaper
             checks.HIDDEN_SEED.reset(seed_token)
         tampered = guard.restore()
         if tampered:
@@ -581,12 +696,13 @@ def _grade_question(
     refs = references.of(exercise, q.name)
     assert session.child is not None
     try:
-        found = session.ask({"op": "inspect", "names": q.answers}, STARTUP_SECONDS)["names"]
+        found = session.ask({"op": "inspect", "names": q.answers}, STARTUP_SECONDS).get("names")
     except (StudentProcessDied, StudentProcessHung):
         found = {}
+    found = found if isinstance(found, dict) else {}
     env: dict[str, Any] = {}
     for answer in q.answers:
-        info = found.get(answer) or {"kind": "missing"}
+        info = found.get(answer) if isinstance(found.get(answer), dict) else {"kind": "missing"}
         if info.get("kind") == "function":
             if str(info.get("module", "")).split(".")[0] == "twolink_edu":
                 flags.setdefault(q.name, f"`{answer}` is the package's own {info['module']}.{answer}, not yours")
@@ -615,33 +731,52 @@ def _grade_question(
 class FileGuard:
     """The files grading relies on, kept as they were before the student's code ran, and put back if it changed them.
 
-    Watched: the package itself (its modules and shipped data), the instructor's masters and the
-    tests in use, and the ``.pth``/``sitecustomize`` files of the interpreter's site folders (a new
-    one would run code in every later Python process).  The student's process runs as the same
-    user, so it could write there; this makes such a write cost the grade and undoes it.
+    Watched: the package itself (its modules, their ``__pycache__`` and the shipped data), the
+    instructor's masters and the tests in use, and the ``.pth``/``sitecustomize`` files of the
+    interpreter's site folders (a new one would run code in every later Python process).  The
+    student's process runs as the same user, so it could write there; such a write costs the
+    grade, and is undone: changed files are restored, new caches and start-up files removed.
+    Every module of the package is imported before the student's code runs, so a forged cache
+    cannot reach this process either.
     """
 
+    STARTUP = ("*.pth", "sitecustomize.py", "usercustomize.py")
+
     def __init__(self, folders: list[Path]) -> None:
+        import importlib
+        import pkgutil
         import site
 
         import twolink_edu
 
-        roots = [Path(twolink_edu.__file__).parent, *folders]
+        package = Path(twolink_edu.__file__).parent
+        for info in pkgutil.walk_packages([str(package)], prefix="twolink_edu."):
+            if not info.name.endswith("__main__"):  # that one runs the command line
+                with contextlib.suppress(Exception):
+                    importlib.import_module(info.name)
         self.files: dict[Path, bytes] = {}
-        for root in roots:
+        for root in [package, *folders]:
             if root.is_dir():
                 for f in root.rglob("*"):
-                    if f.is_file() and "__pycache__" not in f.parts and f.suffix in (".py", ".ipynb", ".json", ".npz"):
+                    if f.is_file() and f.suffix in (".py", ".pyc", ".ipynb", ".json", ".npz"):
                         self.files[f] = f.read_bytes()
+        self.caches = {d for d in package.rglob("__pycache__")}
         self.site_dirs = [Path(d) for d in [*site.getsitepackages(), site.getusersitepackages()] if Path(d).is_dir()]
-        self.startup = self._startup_files()
+        for d in self.site_dirs:
+            for pattern in self.STARTUP:
+                for f in d.glob(pattern):
+                    self.files[f] = f.read_bytes()
+        self.roots = [package, *folders]
 
-    def _startup_files(self) -> set[Path]:
-        names = ("*.pth", "sitecustomize.py", "usercustomize.py")
-        return {f for d in self.site_dirs for pattern in names for f in d.glob(pattern)}
+    def _now(self) -> set[Path]:
+        found = {f for d in self.site_dirs for pattern in self.STARTUP for f in d.glob(pattern)}
+        for root in self.roots:
+            if root.is_dir():
+                found |= {f for f in root.rglob("*") if f.is_file() and f.suffix in (".py", ".pyc", ".pth")}
+        return found
 
     def restore(self) -> list[str]:
-        """Put back every changed or removed file; the names of what was touched (empty: nothing)."""
+        """Put back every changed or removed file and remove new ones; the names of what was touched (empty: none)."""
         touched = []
         for f, data in self.files.items():
             try:
@@ -653,8 +788,31 @@ class FileGuard:
                 with contextlib.suppress(OSError):
                     f.parent.mkdir(parents=True, exist_ok=True)
                     f.write_bytes(data)
-        touched += [f"{f} (new; remove it)" for f in sorted(self._startup_files() - self.startup)]
+        for f in sorted(self._now() - set(self.files)):
+            if f.suffix == ".pyc" and f.parent.name == "__pycache__" and f.parent in self.caches:
+                continue  # Python's own cache of a module imported after the snapshot (checked below)
+            touched.append(f"{f} (new: removed)")
+            with contextlib.suppress(OSError):
+                f.unlink()
+        for f in sorted(self._now() - set(self.files)):  # a cache written by this process is the module's own
+            if f.suffix == ".pyc" and not _cache_matches_source(f):
+                touched.append(f"{f} (a forged cache: removed)")
+                with contextlib.suppress(OSError):
+                    f.unlink()
         return touched
+
+
+def _cache_matches_source(pyc: Path) -> bool:
+    """Whether a ``__pycache__`` file is what compiling its module's source gives (a forged one is not)."""
+    import importlib.util
+    import marshal
+
+    try:
+        source = Path(importlib.util.source_from_cache(str(pyc)))
+        data = pyc.read_bytes()
+        return marshal.loads(data[16:]) == compile(source.read_bytes(), str(source), "exec", dont_inherit=True)
+    except (OSError, ValueError, EOFError, TypeError, SyntaxError):
+        return False
 
 
 # --- a class ----------------------------------------------------------------------------------
@@ -664,13 +822,13 @@ def grade_class(
     """Grade many notebooks in parallel processes (each grading in the main thread of its own process)."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from twolink_edu.algos.parallel import CTX, die_with_parent
+    from twolink_edu.algos.parallel import CTX
 
     check_limits(kw.get("cell_timeout", 60.0), kw.get("timeout", 600.0))
     jobs = jobs or max(1, (os.cpu_count() or 1))
     paths = [str(p) for p in notebooks]
     with ProcessPoolExecutor(
-        max_workers=min(jobs, len(paths)), mp_context=CTX, initializer=die_with_parent, initargs=(os.getpid(),)
+        max_workers=min(jobs, len(paths)), mp_context=CTX, initializer=_grading_worker, initargs=(os.getpid(),)
     ) as pool:
         futures = [pool.submit(_grade_or_problem, p, kw) for p in paths]
         reports = [f.result() for f in futures]
@@ -682,11 +840,22 @@ def grade_class(
     return reports
 
 
+def _grading_worker(parent: int) -> None:
+    """A class-grading process: dies with its parent, and adopts what escapes a student's process."""
+    from twolink_edu.algos.parallel import die_with_parent
+
+    die_with_parent(parent)
+    adopt_orphans()
+
+
 def _grade_or_problem(path: str, kw: dict) -> Report:
+    """One notebook's report; whatever goes wrong with it is its row's reason, never the class's end."""
     try:
         return grade(path, **kw)
     except GradingError as err:
         return Report(path, [], problem=str(err))
+    except Exception as err:  # noqa: BLE001  (one notebook must not cost the others their grades)
+        return Report(path, [], problem=f"grading failed ({type(err).__name__}: {one_line(err, 200)})")
 
 
 def write_csv(reports: list[Report], path: Path) -> None:

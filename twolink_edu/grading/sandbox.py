@@ -22,7 +22,6 @@ from __future__ import annotations
 import builtins
 import functools
 import importlib
-import json
 import os
 import sys
 from typing import Any
@@ -130,10 +129,11 @@ def _is_array(x: Any) -> bool:
 def serve(fd_in: int, fd_out: int) -> None:
     """Answer the grader's requests until it closes the pipe."""
     reader = os.fdopen(fd_in, "rb")
-    start = json.loads(reader.readline())
+    start = wire.decode(reader.readline())
     box = Sandbox(start.get("references", []))
-    _send(fd_out, {"ok": True, "ready": True})
+    _send(fd_out, {"ok": True, "ready": True, "id": start.get("id")})
     for line in reader:
+        request: dict = {}
         try:
             request = wire.decode(line)
             op = request["op"]
@@ -145,8 +145,9 @@ def serve(fd_in: int, fd_out: int) -> None:
                 reply = box.call(request["name"], request["args"], request["kwargs"])
             else:
                 reply = {"ok": False, "error": "ValueError", "type": "ValueError", "message": f"unknown op {op!r}"}
-        except (wire.WireError, KeyError, TypeError) as err:
+        except (wire.WireError, KeyError, TypeError, AttributeError) as err:
             reply = {"ok": False, "error": "ValueError", "type": "ValueError", "message": one_line(err)}
+        reply["id"] = request.get("id") if isinstance(request, dict) else None
         _send(fd_out, reply)
 
 
@@ -161,6 +162,7 @@ def _send(fd: int, reply: dict) -> None:
                 "type": "TypeError",
                 "message": f"the function returned something the grader cannot read: {one_line(err)}",
                 "tripped": reply.get("tripped", []),
+                "id": reply.get("id"),
             }
         )
     payload = (data + "\n").encode()
