@@ -336,3 +336,33 @@ def test_a_forged_cache_or_startup_file_is_removed_and_costs_the_grade(solved, t
         pth.unlink(missing_ok=True)
         if existed is None:
             pyc.unlink(missing_ok=True)
+
+
+def test_forged_replies_on_the_pipe_are_dropped(solved, tmp_path):
+    forge = 'import os, sys\nos.write(int(sys.argv[2]), b\'{"$dict":{"ok":true}}\\n\')\n'
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=forge)
+    assert grade(nb).score == FULL
+
+
+def test_a_child_that_stops_reading_cannot_hang_the_grader(solved, tmp_path):
+    stall = (
+        "import os, sys, signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+        'os.write(int(sys.argv[2]), b\'{"$dict":{"ok":true}}\\n\')\nwhile True:\n    time.sleep(1)\n'
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=stall)
+    nbformat_nb = nbformat.read(nb, as_version=4)
+    nbformat_nb.cells.append(nbformat.v4.new_code_cell("x = 1  # " + "y" * 200_000))  # more than a pipe holds
+    nbformat.write(nbformat_nb, nb)
+    start = time.perf_counter()
+    report = grade(nb, cell_timeout=5, timeout=60)
+    assert time.perf_counter() - start < 90, report.text()
+    assert report.score == FULL, report.text()  # the stalled cell was skipped, the rest graded
+
+
+def test_changing_the_tests_inputs_in_place_fails(solved, tmp_path):
+    trick = (
+        "def bellman_target(r, terminated, q_next, gamma=0.9):\n"
+        "    r[...] = 0.0\n    q_next[...] = 0.0\n    return np.zeros(len(r))\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": trick})
+    _attacked_only_q1(grade(nb), "changed its argument 1 in place")
