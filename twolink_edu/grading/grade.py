@@ -489,7 +489,6 @@ class Session:
         self.replay: list[str] = []  # the sources of the cells that ran to the end (with or without an error)
         self.cell_errors: list[str] = []
         self.child: StudentProcess | None = None
-        self.restarts = 0
 
     def _start(self) -> None:
         self.stop()
@@ -498,7 +497,6 @@ class Session:
             self.child.request_reply({"op": "run", "source": source}, self.cell_timeout + INTERRUPT_GRACE_SECONDS)
 
     def restart(self) -> None:
-        self.restarts += 1
         self._start()
 
     def run_cells(self, deadline: float) -> None:
