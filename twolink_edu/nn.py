@@ -23,12 +23,26 @@ learnable gain and bias).  ``MLP(sizes, ...)`` stacks them: each hidden layer is
 from __future__ import annotations
 
 import copy
+import functools
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 ACTIVATIONS = ("relu", "tanh", "softplus")
+
+
+@functools.cache
+def fill(n: int, value: float, dtype: Any) -> np.ndarray:
+    """A read-only vector of ``n`` copies of ``value``: sums and means as fast matrix-vector products."""
+    v = np.full(n, value, dtype=dtype)
+    v.flags.writeable = False
+    return v
+
+
+def ones(n: int, dtype: Any) -> np.ndarray:
+    """``fill(n, 1)``: ``ones(B) @ dy`` sums ``dy`` over the batch (faster in BLAS than ``dy.sum(axis=0)``)."""
+    return fill(n, 1.0, dtype)
 
 
 # --- layers ---------------------------------------------------------------------------
@@ -77,13 +91,15 @@ class Linear(Layer):
         return {"W": rng.uniform(-k, k, size=self.shapes["W"]), "b": rng.uniform(-k, k, size=self.shapes["b"])}
 
     def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
-        return x @ self.params["W"] + self.params["b"], x
+        y = x @ self.params["W"]
+        y += self.params["b"][..., None, :]  # the same b for every row of the batch
+        return y, x
 
     def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
         if grads is not None:
-            np.matmul(x.T, dy, out=grads["W"])  # dL/dW = x^T dL/dy
-            np.sum(dy, axis=0, out=grads["b"])  # dL/db = sum over the batch of dL/dy
-        return dy @ self.params["W"].T  # dL/dx = dL/dy W^T
+            np.matmul(x.swapaxes(-1, -2), dy, out=grads["W"])  # dL/dW = x^T dL/dy
+            np.matmul(ones(dy.shape[-2], dy.dtype), dy, out=grads["b"])  # dL/db = sum over the batch of dL/dy
+        return dy @ self.params["W"].swapaxes(-1, -2)  # dL/dx = dL/dy W^T
 
 
 class ReLU(Layer):
@@ -149,24 +165,35 @@ class LayerNorm(Layer):
         return {"gain": np.ones(self.n), "bias": np.zeros(self.n)}
 
     def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
-        mean_of = 1.0 / self.n  # row means as sums times 1/n: np.add.reduce is the fastest NumPy reduction
-        centred = x - np.add.reduce(x, axis=-1, keepdims=True) * mean_of
-        var = np.add.reduce(centred * centred, axis=-1, keepdims=True) * mean_of
-        inv_std = 1.0 / np.sqrt(var + self.eps)
-        x_hat = centred * inv_std
-        return x_hat * self.params["gain"] + self.params["bias"], (x_hat, inv_std)
+        mean_of = fill(self.n, 1.0 / self.n, x.dtype)  # row means as matrix-vector products: x @ (1/n, ..., 1/n)
+        centred = x - (x @ mean_of)[..., None]
+        var = (centred * centred) @ mean_of
+        inv_std = (1.0 / np.sqrt(var + self.eps))[..., None]
+        x_hat = centred
+        x_hat *= inv_std  # in place: centred is not needed again
+        y = x_hat * self.params["gain"][..., None, :]
+        y += self.params["bias"][..., None, :]
+        return y, (x_hat, inv_std)
 
     def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
         x_hat, inv_std = saved
+        gain = self.params["gain"]
+        dy_x_hat = dy * x_hat
         if grads is not None:
-            np.add.reduce(dy * x_hat, axis=0, out=grads["gain"])
-            np.add.reduce(dy, axis=0, out=grads["bias"])
-        d_hat = dy * self.params["gain"]
-        mean_of = 1.0 / self.n
-        # dL/dx = (d_hat - mean(d_hat) - x_hat * mean(d_hat * x_hat)) / std, per row
-        mean_d = np.add.reduce(d_hat, axis=-1, keepdims=True) * mean_of
-        mean_dx = np.add.reduce(d_hat * x_hat, axis=-1, keepdims=True) * mean_of
-        return inv_std * (d_hat - mean_d - x_hat * mean_dx)
+            column_sum = ones(dy.shape[-2], dy.dtype)  # sums over the batch, as vector-matrix products
+            np.matmul(column_sum, dy_x_hat, out=grads["gain"])
+            np.matmul(column_sum, dy, out=grads["bias"])
+        # with d_hat = dL/dx_hat = dy * gain, per row:
+        # dL/dx = (d_hat - mean(d_hat) - x_hat * mean(d_hat * x_hat)) / std
+        gain_mean = gain[..., :, None] * (1.0 / self.n)  # mean(d_hat) = dy @ (gain / n), and so on
+        mean_d = dy @ gain_mean
+        mean_dx = dy_x_hat @ gain_mean
+        dx = dy * gain[..., None, :]
+        dx -= mean_d
+        dy_x_hat = np.multiply(x_hat, mean_dx, out=dy_x_hat)  # reuse the buffer
+        dx -= dy_x_hat
+        dx *= inv_std
+        return dx
 
 
 def make_activation(name: str) -> Layer:
@@ -184,14 +211,29 @@ class Network:
     Parameters
     ----------
     layers : the layers, applied in order.
-    rng : generator for the initial weights.
+    rng : generator for the initial weights; or a list of ``K`` generators for a *stack* of
+        ``K`` independent networks (one per agent, see below).
     dtype : float dtype of parameters and computation (float64 for gradient checks,
         float32 for speed).
+
+    A stack of ``K`` networks (``rng`` a list) holds ``theta`` of shape ``(K, size)``, row ``k``
+    initialised by ``rng[k]`` exactly as a single network would be; it maps inputs of shape
+    ``(K, batch, n_in)`` to ``(K, batch, n_out)``, network ``k`` acting on slice ``k``.  The
+    layers' code is the same: ``x @ W`` with ``W`` of shape ``(K, n_in, n_out)`` is ``K``
+    matrix products in one call.  This is how ``K`` seeds train in one process (chapter 08).
     """
 
-    def __init__(self, layers: Sequence[Layer], rng: np.random.Generator, dtype: Any = np.float64) -> None:
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), got {type(rng)}")
+    def __init__(
+        self, layers: Sequence[Layer], rng: np.random.Generator | Sequence[np.random.Generator], dtype: Any = np.float64
+    ) -> None:
+        rngs = list(rng) if isinstance(rng, (list, tuple)) else [rng]
+        if not rngs or not all(isinstance(r, np.random.Generator) for r in rngs):
+            raise TypeError(
+                "rng must be a numpy.random.Generator (np.random.default_rng(seed)) or a non-empty list of them, "
+                f"got {type(rng)}"
+            )
+        self.agents: int | None = len(rngs) if isinstance(rng, (list, tuple)) else None
+        """``K`` for a stack of ``K`` networks, None for one network."""
         self.layers = list(layers)
         if not any(hasattr(layer, "n_in") for layer in self.layers):
             raise ValueError("a network needs at least one layer with a size (Linear or LayerNorm)")
@@ -210,16 +252,22 @@ class Network:
                 offset += size
             self.slices.append(spans)
         self.size = offset
-        theta = np.empty(offset, dtype=self.dtype)
-        for layer, spans in zip(self.layers, self.slices, strict=True):
-            for name, value in layer.init(rng).items():
-                theta[spans[name]] = value.ravel()
-        self.theta = theta
+        theta = np.empty((len(rngs), offset), dtype=self.dtype)
+        for row, r in zip(theta, rngs, strict=True):
+            for layer, spans in zip(self.layers, self.slices, strict=True):
+                for name, value in layer.init(r).items():
+                    row[spans[name]] = value.ravel()
+        self.theta = theta if self.agents else theta[0]
         self.perturbable = np.zeros(offset, dtype=bool)
         """Mask of the parameters parameter-space noise perturbs (all but LayerNorm's)."""
         for layer, spans in zip(self.layers, self.slices, strict=True):
             for span in spans.values():
                 self.perturbable[span] = layer.perturb
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The shape of ``theta``: ``(size,)``, or ``(K, size)`` for a stack."""
+        return (self.size,) if self.agents is None else (self.agents, self.size)
 
     @property
     def theta(self) -> np.ndarray:
@@ -228,30 +276,35 @@ class Network:
 
     @theta.setter
     def theta(self, value: np.ndarray) -> None:
-        if not isinstance(value, np.ndarray) or value.shape != (self.size,) or value.dtype != self.dtype:
+        if not isinstance(value, np.ndarray) or value.shape != self.shape or value.dtype != self.dtype:
             raise ValueError(
-                f"theta must be a {self.dtype} array of shape ({self.size},), got "
+                f"theta must be a {self.dtype} array of shape {self.shape}, got "
                 f"{getattr(value, 'dtype', type(value).__name__)} {getattr(value, 'shape', '')}"
             )
         self._theta = value
-        for layer, spans in zip(self.layers, self.slices, strict=True):
-            layer.params = {name: value[span].reshape(layer.shapes[name]) for name, span in spans.items()}
+        for layer, views in zip(self.layers, self.views(value), strict=True):
+            layer.params = views
 
     def views(self, flat: np.ndarray) -> list[dict[str, np.ndarray]]:
         """Per-layer views of a flat array laid out like ``theta`` (e.g. a gradient)."""
+        lead = flat.shape[:-1]
         return [
-            {name: flat[span].reshape(layer.shapes[name]) for name, span in spans.items()}
+            {name: flat[..., span].reshape(*lead, *layer.shapes[name]) for name, span in spans.items()}
             for layer, spans in zip(self.layers, self.slices, strict=True)
         ]
 
     def _check_input(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=self.dtype)
-        if x.ndim != 2 or x.shape[1] != self.n_in:
+        if self.agents is None and (x.ndim != 2 or x.shape[1] != self.n_in):
             raise ValueError(f"input must have shape (batch, {self.n_in}), got {x.shape}")
+        if self.agents is not None and (x.ndim != 3 or x.shape[0] != self.agents or x.shape[2] != self.n_in):
+            raise ValueError(
+                f"input of a stack of networks must have shape ({self.agents}, batch, {self.n_in}), got {x.shape}"
+            )
         return x
 
     def forward(self, x: np.ndarray, keep: bool = False) -> np.ndarray | tuple[np.ndarray, list]:
-        """``y = f(x; theta)`` for a batch ``x`` of shape (batch, n_in).
+        """``y = f(x; theta)`` for a batch ``x`` of shape (batch, n_in) (a stack: (K, batch, n_in)).
 
         With ``keep=True`` returns ``(y, tape)``; pass the tape to :meth:`backward`.
         """
@@ -275,9 +328,9 @@ class Network:
             raise ValueError("the tape does not belong to this network: call forward(x, keep=True) first")
         dtheta = None
         if params:
-            dtheta = np.empty(self.size, dtype=self.dtype) if out is None else out
-            if dtheta.shape != (self.size,) or dtheta.dtype != self.dtype:
-                raise ValueError(f"out must be a {self.dtype} array of shape ({self.size},)")
+            dtheta = np.empty(self.shape, dtype=self.dtype) if out is None else out
+            if dtheta.shape != self.shape or dtheta.dtype != self.dtype:
+                raise ValueError(f"out must be a {self.dtype} array of shape {self.shape}")
         if not params:
             grads = [None] * len(self.layers)
         elif out is not None and out is getattr(self, "_out", None):
@@ -300,6 +353,16 @@ class Network:
         clone.theta = self.theta.copy()  # re-point the clone's views at its own flat array
         return clone
 
+    def select(self, agents: int | Sequence[int]) -> Network:
+        """From a stack: network ``k`` on its own (``agents`` an int) or a smaller stack (a list); a copy."""
+        if self.agents is None:
+            raise ValueError("select() picks networks from a stack; this is a single network")
+        clone = copy.deepcopy(self)
+        clone._out = None  # a gradient buffer of the old shape
+        clone.agents = None if isinstance(agents, (int, np.integer)) else len(agents)
+        clone.theta = self.theta[agents].copy()
+        return clone
+
 
 class MLP(Network):
     """A multilayer perceptron from a list of sizes, e.g. ``MLP([7, 200, 200, 2], rng=rng)``.
@@ -310,7 +373,7 @@ class MLP(Network):
     Parameters
     ----------
     sizes : input size, hidden sizes..., output size.
-    rng : generator for the initial weights.
+    rng : generator for the initial weights (a list of ``K``: a stack of ``K`` networks, see :class:`Network`).
     activation : hidden activation, ``"relu"`` (default), ``"tanh"`` or ``"softplus"``.
     output_activation : ``None`` (linear output) or an activation name.
     layer_norm : LayerNorm after each hidden Linear (the paper's Fig. 7 networks).
@@ -321,7 +384,7 @@ class MLP(Network):
     def __init__(
         self,
         sizes: Sequence[int],
-        rng: np.random.Generator,
+        rng: np.random.Generator | Sequence[np.random.Generator],
         activation: str = "relu",
         output_activation: str | None = None,
         layer_norm: bool = False,
