@@ -248,3 +248,50 @@ def test_the_pytorch_port_gives_the_same_numbers():
             (agent.critic_target, port.critic_target),
         ):
             assert relative_error(ours.theta, flat_params(theirs)) < 1e-10
+
+
+class RandomLengthEpisodes(gym.Env):
+    """A tiny Box env whose episodes last 3 to 12 steps (drawn at reset): seeds finish at different times."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (3,))
+    action_space = gym.spaces.Box(-2.0, 2.0, (1,))
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.left = int(self.np_random.integers(3, 13))
+        return self.np_random.uniform(-1, 1, 3).astype(np.float32), {}
+
+    def step(self, action):
+        self.left -= 1
+        obs = self.np_random.uniform(-1, 1, 3).astype(np.float32)
+        return obs, float(-np.sum(obs**2) - 0.1 * float(action[0]) ** 2), self.left == 0, False, {}
+
+
+@pytest.mark.parametrize("noise", ["gaussian", "param", "ou"])
+def test_a_stack_of_seeds_gives_each_seed_its_own_numbers(noise):
+    """K = 3 agents trained as one stack (batched matrix products, one vector env) equal three separate runs."""
+    cfg = ddpg.Config(**{**SMALL, "noise": noise, "layer_norm": True, "param_adapt_every": 7})
+    stack = ddpg.train_seeds("twolink_edu/Reach-v0", cfg, seeds=[3, 0, 5], episodes=5)
+    for agent, seed in zip(stack, [3, 0, 5], strict=True):
+        alone = ddpg.train("twolink_edu/Reach-v0", cfg, seed=seed, episodes=5)
+        assert agent.seeds == [seed] and not agent.stacked and agent.learn_steps == alone.learn_steps
+        for key in ("return", "length", "success", "steps", "sigma", "distance", "critic_loss"):
+            np.testing.assert_allclose(agent.history[key], alone.history[key], rtol=1e-9, err_msg=key)
+        np.testing.assert_allclose(agent.actor.net.theta, alone.actor.net.theta, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(agent.act(np.zeros(7)), alone.act(np.zeros(7)), rtol=1e-9)
+
+
+def test_seeds_that_finish_at_different_times_leave_the_stack_with_their_own_numbers():
+    cfg = ddpg.Config(**{**SMALL, "learning_starts": 5})
+    seeds = [0, 1, 2, 3]
+    stack = ddpg.train_seeds(RandomLengthEpisodes, cfg, seeds=seeds, episodes=6)
+    steps = [agent.history["steps"][-1] for agent in stack]
+    assert len(set(steps)) > 1  # they did leave at different times
+    for agent, seed in zip(stack, seeds, strict=True):
+        alone = ddpg.train(RandomLengthEpisodes, cfg, seed=seed, episodes=6)
+        np.testing.assert_allclose(agent.history["return"], alone.history["return"], rtol=1e-9)
+        np.testing.assert_allclose(agent.critic.theta, alone.critic.theta, rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match="distinct"):
+        ddpg.train_seeds(RandomLengthEpisodes, cfg, seeds=[1, 1], episodes=1)
+    with pytest.raises(ValueError, match="factory"):
+        ddpg.train_seeds(RandomLengthEpisodes(), cfg, seeds=[0, 1], episodes=1)

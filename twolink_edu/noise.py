@@ -76,7 +76,8 @@ def policy_distance(u: np.ndarray, u_tilde: np.ndarray) -> float:
     The paper prints the square outside the expectation (a typo): the mean of the squared
     difference, under the root, is what makes ``d`` comparable with an action-noise ``sigma``.
     """
-    return float(np.sqrt(np.mean((u - u_tilde) ** 2)))  # Eq. 13
+    d = np.sqrt(np.mean((u - u_tilde) ** 2, axis=(-2, -1)))  # Eq. 13
+    return float(d) if d.ndim == 0 else d  # a stack of agents (K, batch, k): one distance per agent
 
 
 class AdaptiveParamNoise:

@@ -5,12 +5,16 @@
 ``opt.state``; pass ``state=`` a buffer of :meth:`state_size` floats to keep it elsewhere,
 e.g. in shared memory, where the A3C workers of chapter 06 share one optimiser.  Give
 ``dtype=np.float32`` for float32 networks (the step count is then exact to 2**24 steps).
+``agents=K`` optimises a stack of ``K`` networks (``theta`` of shape ``(K, size)``, see
+:class:`twolink_edu.nn.Network`): row ``k`` of the state is network ``k``'s, all stepped together.
 
 The update rules follow PyTorch's ``torch.optim.SGD``, ``Adam`` and ``RMSprop`` with their
 default options, so the tests can compare them step for step.
 """
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 
@@ -30,21 +34,24 @@ class Optimizer:
 
     n_slots = 0  # per-parameter state arrays (moments); one more float holds the step count
 
-    def __init__(self, size: int, lr: float, state: np.ndarray | None = None, dtype=np.float64) -> None:
+    def __init__(
+        self, size: int, lr: float, state: np.ndarray | None = None, dtype=np.float64, agents: int | None = None
+    ) -> None:
         if not (np.isfinite(lr) and lr > 0):
             raise ValueError(f"learning rate must be a positive number, got {lr!r}")
         if int(size) < 1:
             raise ValueError(f"size must be >= 1, got {size!r}")
         self.size, self.lr = int(size), float(lr)
-        n = self.state_size(self.size)
+        self.shape = (self.size,) if agents is None else (int(agents), self.size)
+        shape = (*self.shape[:-1], self.state_size(self.size))
         self.dtype = np.dtype(dtype)
         if state is None:
-            state = np.zeros(n, dtype=self.dtype)
-        elif not isinstance(state, np.ndarray) or state.shape != (n,) or state.dtype != self.dtype:
-            raise ValueError(f"state must be a {self.dtype} array of shape ({n},) (see state_size), got {state!r:.80}")
+            state = np.zeros(shape, dtype=self.dtype)
+        elif not isinstance(state, np.ndarray) or state.shape != shape or state.dtype != self.dtype:
+            raise ValueError(f"state must be a {self.dtype} array of shape {shape} (see state_size), got {state!r:.80}")
         self.state = state
-        self.slots = [state[k * self.size : (k + 1) * self.size] for k in range(self.n_slots)]
-        self._scratch = np.empty(self.size, dtype=self.dtype)  # reused by every step: no allocations
+        self.slots = [state[..., k * self.size : (k + 1) * self.size] for k in range(self.n_slots)]
+        self._scratch = np.empty(self.shape, dtype=self.dtype)  # reused by every step: no allocations
 
     @classmethod
     def state_size(cls, size: int) -> int:
@@ -54,15 +61,26 @@ class Optimizer:
     @property
     def t(self) -> int:
         """Number of steps taken."""
-        return int(self.state[-1])
+        return int(self.state.flat[-1])
+
+    def select(self, agents: int | list[int]) -> Optimizer:
+        """From a stack: the optimiser of network ``k`` alone (an int) or of a smaller stack (a list); a copy."""
+        if len(self.shape) == 1:
+            raise ValueError("select() picks rows of a stacked optimiser; this one optimises a single network")
+        clone = copy.copy(self)
+        clone.state = self.state[agents].copy()
+        clone.shape = (*clone.state.shape[:-1], self.size)
+        clone.slots = [clone.state[..., k * self.size : (k + 1) * self.size] for k in range(self.n_slots)]
+        clone._scratch = np.empty(clone.shape, dtype=self.dtype)
+        return clone
 
     def step(self, theta: np.ndarray, grad: np.ndarray) -> None:
         """One update of ``theta`` (in place) from ``grad = dL/dtheta``."""
-        if theta.shape != (self.size,) or grad.shape != (self.size,):
-            raise ValueError(f"theta and grad must have shape ({self.size},), got {theta.shape} and {grad.shape}")
+        if theta.shape != self.shape or grad.shape != self.shape:
+            raise ValueError(f"theta and grad must have shape {self.shape}, got {theta.shape} and {grad.shape}")
         if not np.all(np.isfinite(grad)):
             raise ValueError("the gradient holds NaN or inf: the loss diverged; theta was left unchanged")
-        self.state[-1] += 1
+        self.state[..., -1] += 1
         self._update(theta, grad, self.t)
         if self.t % FLUSH_EVERY == 0:
             for slot in self.slots:  # keep the moments out of the slow subnormal range
@@ -97,8 +115,9 @@ class Adam(Optimizer):
         eps: float = 1e-8,
         state: np.ndarray | None = None,
         dtype=np.float64,
+        agents: int | None = None,
     ) -> None:
-        super().__init__(size, lr, state, dtype)
+        super().__init__(size, lr, state, dtype, agents)
         if not all(0.0 <= b < 1.0 for b in betas):
             raise ValueError(f"betas must be in [0, 1), got {betas}")
         self.beta1, self.beta2 = betas
@@ -140,8 +159,9 @@ class RMSProp(Optimizer):
         eps: float = 1e-8,
         state: np.ndarray | None = None,
         dtype=np.float64,
+        agents: int | None = None,
     ) -> None:
-        super().__init__(size, lr, state, dtype)
+        super().__init__(size, lr, state, dtype, agents)
         if not 0.0 <= alpha < 1.0:
             raise ValueError(f"alpha must be in [0, 1), got {alpha}")
         self.alpha, self.eps = alpha, eps

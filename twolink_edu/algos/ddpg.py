@@ -16,6 +16,7 @@ does not -- the state after it still has a future.
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -23,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from twolink_edu.algos.batch import EnvBatch
 from twolink_edu.algos.common import (
     History,
     SharedSettings,
@@ -40,7 +42,7 @@ from twolink_edu.algos.common import (
     set_rng_state,
     single_blas_thread,
 )
-from twolink_edu.evaluation import EnvSpec, make_env
+from twolink_edu.evaluation import EnvSpec
 from twolink_edu.nn import MLP, soft_update
 from twolink_edu.noise import AdaptiveParamNoise, GaussianNoise, OUNoise, policy_distance
 from twolink_edu.optim import Adam
@@ -138,17 +140,30 @@ class DDPG:
 
     ``act(obs)`` is the deterministic policy (within the action bounds); ``history`` holds the
     per-episode training records once :func:`train` has run.
+
+    ``seed`` a list of ``K`` seeds makes a *stack* of ``K`` independent agents held in one set of
+    arrays (see :class:`twolink_edu.nn.Network`): every array gains a leading axis of ``K``, the
+    learning step is the same code on ``(K, batch, ...)`` arrays, and agent ``k`` draws its
+    weights, noise and minibatches from its own generators, so its numbers are those of a single
+    agent with seed ``seeds[k]``.  :func:`train_seeds` trains such a stack; ``select(k)`` takes
+    agent ``k`` out as a single agent.
     """
 
-    def __init__(self, obs_dim: int, action_space, cfg: Config, seed: int = 0) -> None:
+    def __init__(self, obs_dim: int, action_space, cfg: Config, seed: int | list[int] = 0) -> None:
         self.cfg = cfg
         self.obs_dim = obs_dim
         self.bounds = ActionBounds.of(action_space)
         self.act_dim = len(self.bounds.low)
+        self.stacked = isinstance(seed, (list, tuple))
+        self.seeds = [int(s) for s in seed] if self.stacked else [int(seed)]
+        if not self.seeds:
+            raise ValueError("a stack of agents needs at least one seed")
+        k = len(self.seeds) if self.stacked else None
         dtype = np.dtype(cfg.dtype)
-        init, self.rng_noise, self.rng_replay = (
-            np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)
-        )
+        streams = [[np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)] for seed in self.seeds]
+        init = [g[0] for g in streams] if self.stacked else streams[0][0]
+        self.rng_noise = [g[1] for g in streams]  # one generator per agent
+        self.rng_replay = [g[2] for g in streams]
         hidden, ln = list(cfg.hidden_sizes), cfg.layer_norm
         self.actor = DeterministicActor(
             MLP(
@@ -165,88 +180,122 @@ class DDPG:
             [obs_dim + self.act_dim, *hidden, 1], init, layer_norm=ln, final_init=cfg.final_init, dtype=dtype
         )
         self.actor_target, self.critic_target = self.actor.net.copy(), self.critic.copy()  # Eqs. 2-3: target copies
-        self.opt_actor = Adam(self.actor.net.size, lr=cfg.lr_actor, dtype=dtype)
-        self.opt_critic = Adam(self.critic.size, lr=cfg.lr_critic, dtype=dtype)
-        self.replay = ReplayBuffer(cfg.replay_size, obs_dim, self.act_dim, dtype=dtype)
+        self.opt_actor = Adam(self.actor.net.size, lr=cfg.lr_actor, dtype=dtype, agents=k)
+        self.opt_critic = Adam(self.critic.size, lr=cfg.lr_critic, dtype=dtype, agents=k)
+        self.replay = ReplayBuffer(cfg.replay_size, obs_dim, self.act_dim, dtype=dtype, agents=k)
         self.schedule = GaussianNoise(cfg.sigma_start, cfg.sigma_end, cfg.sigma_decay)  # also delta's schedule
-        self.ou = OUNoise(self.act_dim, cfg.ou_theta, cfg.ou_sigma) if cfg.noise == "ou" else None
-        self.param_noise = AdaptiveParamNoise(cfg.param_sigma_init, cfg.param_alpha) if cfg.noise == "param" else None
+        n = len(self.seeds)
+        self.ou = [OUNoise(self.act_dim, cfg.ou_theta, cfg.ou_sigma) for _ in range(n)] if cfg.noise == "ou" else None
+        self.param_noise = (
+            [AdaptiveParamNoise(cfg.param_sigma_init, cfg.param_alpha) for _ in range(n)]
+            if cfg.noise == "param"
+            else None
+        )
         self.perturbed = self.actor.net.copy()  # the actor that explores, under parameter noise
         self.probe = self.actor.net.copy()  # a fresh perturbation, to measure d(pi, pi~)
         self.grad_actor, self.grad_critic = np.empty_like(self.actor.net.theta), np.empty_like(self.critic.theta)
         self.learn_steps = 0
-        self.last_distance = float("nan")  # the last d(pi, pi~) measured (parameter noise)
-        self.history = History(HISTORY_FIELDS)
+        self.last_distance = np.full(n, np.nan)  # the last d(pi, pi~) measured (parameter noise), per agent
+        self.histories = [History(HISTORY_FIELDS) for _ in range(n)]
+
+    @property
+    def history(self) -> History:
+        """The per-episode training records (of a single agent; a stack has ``histories[k]``)."""
+        if self.stacked:
+            raise AttributeError("a stack of agents has one history per agent: use histories[k] or select(k)")
+        return self.histories[0]
+
+    def rows(self, x: np.ndarray) -> np.ndarray:
+        """``x`` with one leading row per agent: as it is for a stack, ``x[None]`` for a single agent (a view)."""
+        return x if self.stacked else x[None]
+
+    def per_agent(self, values) -> float | np.ndarray:
+        """A float for a single agent, an array of ``K`` values for a stack."""
+        values = np.asarray(values, dtype=float)
+        return values if self.stacked else float(values.reshape(-1)[0])
 
     # --- acting --------------------------------------------------------------------------
     def act(self, obs: np.ndarray) -> np.ndarray:
-        """The deterministic action ``mu(s)`` for one state (shape (obs_dim,)) or a batch."""
+        """The deterministic action ``mu(s)`` for one state (shape (obs_dim,)) or a batch (a stack: one per agent)."""
         obs = np.asarray(obs)
-        a = self.actor.forward(np.atleast_2d(obs))
-        return a[0] if obs.ndim == 1 else a
+        one = obs.ndim == (2 if self.stacked else 1)
+        a = self.actor.forward(obs[..., None, :] if one else obs)
+        return a[..., 0, :] if one else a
 
-    def begin_episode(self) -> None:
-        """Reset the OU process; under parameter noise, draw this episode's perturbed actor."""
-        if self.ou is not None:
-            self.ou.reset()
-        if self.param_noise is not None:
-            self.param_noise.perturb(
-                self.actor.net.theta, self.actor.net.perturbable, self.rng_noise, self.perturbed.theta
-            )
+    def begin_episode(self, agents=None) -> None:
+        """Reset the OU process; under parameter noise, draw this episode's perturbed actor (``agents``: which)."""
+        for k in range(len(self.seeds)) if agents is None else agents:
+            if self.ou is not None:
+                self.ou[k].reset()
+            if self.param_noise is not None:
+                self.param_noise[k].perturb(
+                    self.rows(self.actor.net.theta)[k],
+                    self.actor.net.perturbable,
+                    self.rng_noise[k],
+                    self.rows(self.perturbed.theta)[k],
+                )
 
     def explore(self, obs: np.ndarray) -> np.ndarray:
-        """The behaviour policy's action for one state (Eq. 1, or the perturbed actor), within bounds."""
-        s = np.asarray(obs)[None]
-        if self.param_noise is not None:
-            a = self.bounds.centre + self.bounds.half * self.perturbed.forward(s)[0]
-        else:
-            a = self.actor.forward(s)[0]
-            if self.cfg.noise == "gaussian":
-                a = a + self.bounds.half * self.schedule.sample(self.act_dim, self.rng_noise)  # Eq. 1
-            elif self.cfg.noise == "ou":
-                a = a + self.bounds.half * self.ou.sample(self.act_dim, self.rng_noise)  # Eq. 1
+        """The behaviour policy's action for one state (per agent of a stack): Eq. 1, or the perturbed actor."""
+        s = np.asarray(obs)[..., None, :]  # a batch of one state (per agent)
+        actor = self.perturbed if self.param_noise is not None else self.actor.net
+        a = self.bounds.centre + self.bounds.half * actor.forward(s)[..., 0, :]
+        if self.cfg.noise == "gaussian":
+            noise = [self.schedule.sample(self.act_dim, rng) for rng in self.rng_noise]
+        elif self.cfg.noise == "ou":
+            noise = [ou.sample(self.act_dim, rng) for ou, rng in zip(self.ou, self.rng_noise, strict=True)]
+        if self.cfg.noise in ("gaussian", "ou"):
+            a = a + self.bounds.half * (np.stack(noise) if self.stacked else noise[0])  # Eq. 1
         return np.clip(a, self.bounds.low, self.bounds.high)
 
     @property
-    def sigma(self) -> float:
+    def sigma(self) -> float | np.ndarray:
         """The exploration scale now: the parameter-noise std, or the action-noise std."""
         if self.param_noise is not None:
-            return self.param_noise.sigma
-        return self.ou.sigma if self.ou is not None else (self.schedule.sigma if self.cfg.noise == "gaussian" else 0.0)
+            return self.per_agent([p.sigma for p in self.param_noise])
+        scale = (
+            self.ou[0].sigma if self.ou is not None else (self.schedule.sigma if self.cfg.noise == "gaussian" else 0)
+        )
+        return self.per_agent([scale] * len(self.seeds))
 
     @property
-    def delta(self) -> float:
+    def delta(self) -> float | np.ndarray:
         """The target distance of Eq. 13 (parameter noise): fixed, or the Gaussian schedule's std now."""
-        return self.cfg.param_delta if self.cfg.param_delta is not None else self.schedule.sigma
+        delta = self.cfg.param_delta if self.cfg.param_delta is not None else self.schedule.sigma
+        return self.per_agent([delta] * len(self.seeds))
 
     # --- learning ------------------------------------------------------------------------
     def bellman_target(self, batch: dict[str, np.ndarray]) -> np.ndarray:
         """Eq. 4: ``y = r + gamma (1 - terminated) Q'(s', mu'(s'))``, shape (N, 1)."""
         a_next = self.bounds.centre + self.bounds.half * self.actor_target.forward(batch["next_obs"])
-        q_next = self.critic_target.forward(np.concatenate([batch["next_obs"], a_next], axis=1))
-        not_done = (1.0 - batch["terminated"])[:, None]
-        return batch["rew"][:, None] + self.cfg.gamma * not_done * q_next  # Eq. 4
+        q_next = self.critic_target.forward(np.concatenate([batch["next_obs"], a_next], axis=-1))
+        not_done = (1.0 - batch["terminated"])[..., None]
+        return batch["rew"][..., None] + self.cfg.gamma * not_done * q_next  # Eq. 4
 
     def critic_gradient(self, batch: dict[str, np.ndarray], y: np.ndarray) -> tuple[float, np.ndarray]:
         """Critic loss ``L = mean (y - Q(s, a))^2`` and its gradient with respect to ``theta_Q``."""
-        q, tape = self.critic.forward(np.concatenate([batch["obs"], batch["act"]], axis=1), keep=True)
+        q, tape = self.critic.forward(np.concatenate([batch["obs"], batch["act"]], axis=-1), keep=True)
         err = q - y
-        _, grad = self.critic.backward(tape, 2.0 * err / len(err), out=self.grad_critic)
-        return float(np.mean(err**2)), grad
+        _, grad = self.critic.backward(tape, 2.0 * err / err.shape[-2], out=self.grad_critic)
+        return self.per_agent(np.mean(err**2, axis=(-2, -1))), grad
 
     def actor_gradient(self, obs: np.ndarray) -> np.ndarray:
         """Eq. 5 as a gradient of the loss ``-J = -mean Q(s, mu(s))``: ``dQ/da`` from the critic, through the actor."""
         a, tape_mu = self.actor.forward(obs, keep=True)
-        _, tape_q = self.critic.forward(np.concatenate([obs, a], axis=1), keep=True)
-        dy = np.full((len(obs), 1), -1.0 / len(obs), dtype=self.critic.dtype)
+        _, tape_q = self.critic.forward(np.concatenate([obs, a], axis=-1), keep=True)
+        dy = np.full((*obs.shape[:-1], 1), -1.0 / obs.shape[-2], dtype=self.critic.dtype)
         dx, _ = self.critic.backward(tape_q, dy, params=False)  # only the input gradient is needed
-        dq_da = dx[:, self.obs_dim :]  # the action part of the critic's input gradient  # Eq. 5
+        dq_da = dx[..., self.obs_dim :]  # the action part of the critic's input gradient  # Eq. 5
         return self.actor.backward(tape_mu, dq_da, out=self.grad_actor)[1]  # Eq. 5: chain rule into theta_mu
 
-    def learn(self, batch: dict[str, np.ndarray] | None = None) -> float:
+    def sample(self) -> dict[str, np.ndarray]:
+        """A replay minibatch (one per agent of a stack, each from the agent's own generator)."""
+        return self.replay.sample(self.cfg.batch_size, self.rng_replay if self.stacked else self.rng_replay[0])
+
+    def learn(self, batch: dict[str, np.ndarray] | None = None) -> float | np.ndarray:
         """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss."""
         if batch is None:
-            batch = self.replay.sample(self.cfg.batch_size, self.rng_replay)
+            batch = self.sample()
         y = self.bellman_target(batch)
         loss, grad_q = self.critic_gradient(batch, y)
         check_finite("the critic loss", loss)
@@ -258,17 +307,51 @@ class DDPG:
         self.learn_steps += 1
         return loss
 
-    def adapt_param_noise(self) -> float:
+    def adapt_param_noise(self) -> float | np.ndarray:
         """Measure ``d(pi, pi~)`` (Eq. 13) on a replay batch for a fresh perturbation; adapt ``sigma``."""
-        obs = self.replay.sample(self.cfg.batch_size, self.rng_replay)["obs"]
-        self.param_noise.perturb(self.actor.net.theta, self.actor.net.perturbable, self.rng_noise, self.probe.theta)
+        obs = self.sample()["obs"]
+        for k, noise in enumerate(self.param_noise):
+            theta, probe = self.rows(self.actor.net.theta)[k], self.rows(self.probe.theta)[k]
+            noise.perturb(theta, self.actor.net.perturbable, self.rng_noise[k], probe)
         d = policy_distance(self.actor.net.forward(obs), self.probe.forward(obs))  # half-range units: tanh outputs
-        self.param_noise.adapt(d, self.delta)
-        self.last_distance = d
+        delta = self.delta
+        for k, noise in enumerate(self.param_noise):
+            noise.adapt(float(self.rows(np.asarray(d))[k]), float(self.rows(np.asarray(delta))[k]))
+        self.last_distance[:] = d
         return d
+
+    # --- a stack's agents ------------------------------------------------------------------
+    def select(self, agents: int | list[int]) -> DDPG:
+        """From a stack: agent ``k`` as a single agent (an int), or a smaller stack (a list); copies of their arrays.
+
+        The agents keep their generators, so a selected agent goes on as it would have in the stack.
+        """
+        if not self.stacked:
+            raise ValueError("select() picks agents from a stack; this is a single agent")
+        one = isinstance(agents, (int, np.integer))
+        picked = [int(agents)] if one else [int(k) for k in agents]
+        clone = copy.copy(self)
+        clone.stacked = not one
+        clone.seeds = [self.seeds[k] for k in picked]
+        clone.rng_noise = [self.rng_noise[k] for k in picked]
+        clone.rng_replay = [self.rng_replay[k] for k in picked]
+        rows = picked[0] if one else picked
+        clone.actor = DeterministicActor(self.actor.net.select(rows), self.bounds)
+        for name in ("critic", "actor_target", "critic_target", "perturbed", "probe"):
+            setattr(clone, name, getattr(self, name).select(rows))
+        clone.opt_actor, clone.opt_critic = self.opt_actor.select(rows), self.opt_critic.select(rows)
+        clone.replay = self.replay.select(rows)
+        clone.schedule = copy.copy(self.schedule)
+        clone.ou = None if self.ou is None else [self.ou[k] for k in picked]
+        clone.param_noise = None if self.param_noise is None else [self.param_noise[k] for k in picked]
+        clone.grad_actor, clone.grad_critic = np.empty_like(clone.actor.net.theta), np.empty_like(clone.critic.theta)
+        clone.last_distance = self.last_distance[picked].copy()
+        clone.histories = [self.histories[k] for k in picked]
+        return clone
 
     # --- checkpoints ------------------------------------------------------------------------
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Every array and value of a single agent (for a checkpoint)."""
         arrays = {
             "actor": self.actor.net.theta,
             "critic": self.critic.theta,
@@ -282,16 +365,17 @@ class DDPG:
         }
         meta = {
             "learn_steps": self.learn_steps,
-            "last_distance": self.last_distance,
-            "rng_noise": rng_state(self.rng_noise),
-            "rng_replay": rng_state(self.rng_replay),
+            "last_distance": float(self.last_distance[0]),
+            "rng_noise": rng_state(self.rng_noise[0]),
+            "rng_replay": rng_state(self.rng_replay[0]),
             "schedule": self.schedule.state(),
-            "ou": self.ou.state() if self.ou else None,
-            "param_noise": self.param_noise.state() if self.param_noise else None,
+            "ou": self.ou[0].state() if self.ou else None,
+            "param_noise": self.param_noise[0].state() if self.param_noise else None,
         }
         return arrays, meta
 
     def load(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+        """Restore a single agent from :meth:`state`."""
         for name, target in (
             ("actor", self.actor.net.theta),
             ("critic", self.critic.theta),
@@ -307,14 +391,14 @@ class DDPG:
         self.replay.load(arrays)
         self.history.load(arrays)
         self.learn_steps = int(meta["learn_steps"])
-        self.last_distance = float(meta["last_distance"])
-        set_rng_state(self.rng_noise, meta["rng_noise"])
-        set_rng_state(self.rng_replay, meta["rng_replay"])
+        self.last_distance[0] = float(meta["last_distance"])
+        set_rng_state(self.rng_noise[0], meta["rng_noise"])
+        set_rng_state(self.rng_replay[0], meta["rng_replay"])
         self.schedule.load(meta["schedule"])
         if self.ou:
-            self.ou.load(meta["ou"])
+            self.ou[0].load(meta["ou"])
         if self.param_noise:
-            self.param_noise.load(meta["param_noise"])
+            self.param_noise[0].load(meta["param_noise"])
 
 
 def train(
@@ -340,72 +424,145 @@ def train(
     episodes, total_steps = budget(episodes, total_steps)
     if checkpoint is not None:
         check_writable(checkpoint)
-    env = make_env(env)
-    obs_dim, action_space = box_spaces(env)
+    envs = EnvBatch(env, 1)
+    obs_dim, action_space = box_spaces(envs)
     agent = DDPG(obs_dim, action_space, cfg, seed)
-    episode, steps, wall_before = 0, 0, 0.0
+    return _train(agent, envs, episodes, total_steps, progress, checkpoint)[0]
+
+
+def train_seeds(
+    env: EnvSpec,
+    cfg: Config | None = None,
+    seeds: list[int] = (0, 1, 2, 3, 4),
+    episodes: int | None = None,
+    total_steps: int | None = None,
+    progress: bool = False,
+) -> list[DDPG]:
+    """Train one agent per seed in one process, as a stack (chapter 08); agent ``k`` as ``train(seed=seeds[k])``.
+
+    The ``K`` agents' networks are stacked, so each layer is one batched matrix product for all
+    of them, and their ``K`` arms step as one vectorised environment: the same numbers as ``K``
+    separate runs (to rounding), for a fraction of the time.  Each agent stops at its own budget
+    and leaves the stack; returns the trained agents as single agents, in the order of ``seeds``.
+    """
+    cfg = cfg or Config()
+    episodes, total_steps = budget(episodes, total_steps)
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct whole numbers, at least one, got {seeds}")
+    envs = EnvBatch(env, len(seeds))
+    obs_dim, action_space = box_spaces(envs)
+    agent = DDPG(obs_dim, action_space, cfg, list(seeds))
+    return _train(agent, envs, episodes, total_steps, progress, None)
+
+
+def _train(
+    agent: DDPG,
+    envs: EnvBatch,
+    episodes: int | None,
+    total_steps: int | None,
+    progress: bool,
+    checkpoint: str | Path | None,
+) -> list[DDPG]:
+    """The training loop, for one agent or a stack of ``K`` in lockstep: every agent steps, stores, learns."""
+    cfg, seeds, n = agent.cfg, list(agent.seeds), len(agent.seeds)
+    episode, steps, wall_before = np.zeros(n, dtype=int), 0, 0.0
+    obs = envs.reset(seeds)
     if checkpoint is not None and Path(checkpoint).exists():
         arrays, meta = load_checkpoint(checkpoint)
-        if meta["seed"] != seed or _config_from_dict(meta["config"]) != cfg:
+        if meta["seed"] != seeds[0] or _config_from_dict(meta["config"]) != cfg:
             raise ValueError(
                 f"checkpoint {checkpoint} was made with another seed or config; "
                 "use another checkpoint path, or delete it to start over"
             )
         agent.load(arrays, meta["agent"])
-        set_rng_state(env.unwrapped.np_random, meta["env_rng"])
-        episode, steps = int(meta["episode"]), int(meta["steps"])
+        envs.set_rng_states([meta["env_rng"]])
+        envs.restart(np.ones(1, dtype=bool), obs)  # the next episode, as the uninterrupted run would start it
+        episode[0], steps = int(meta["episode"]), int(meta["steps"])
         wall_before = float(agent.history["wall_time"][-1]) if len(agent.history) else 0.0
 
     def save() -> None:
         arrays, agent_meta = agent.state()
-        meta = {"seed": seed, "config": cfg.as_dict(), "agent": agent_meta, "episode": episode, "steps": steps}
-        save_checkpoint(checkpoint, arrays, {**meta, "env_rng": rng_state(env.unwrapped.np_random)})
+        meta = {"seed": seeds[0], "config": cfg.as_dict(), "agent": agent_meta, "episode": int(episode[0])}
+        save_checkpoint(checkpoint, arrays, {**meta, "steps": steps, "env_rng": rng_state(envs.unwrapped_rngs[0])})
 
+    def done(k: int) -> bool:
+        return (episodes is not None and episode[k] >= episodes) or (total_steps is not None and steps >= total_steps)
+
+    finished: dict[int, DDPG] = {}  # position in seeds -> the agent, once its budget is spent
+    live = list(range(n))  # positions in seeds of the agents still in the stack
     start = time.perf_counter()
-    bar = progress_bar(episodes, progress, f"DDPG ({cfg.noise} noise)")
-    bar.update(episode)
+    label = f"DDPG ({cfg.noise} noise)" + (f", {n} seeds" if agent.stacked else "")
+    bar = progress_bar(None if episodes is None else episodes * n, progress, label)
+    bar.update(int(episode.sum()))
     blas = single_blas_thread()  # takes effect now; restored below
     try:
-        while (episodes is None or episode < episodes) and (total_steps is None or steps < total_steps):
-            obs, _ = env.reset(seed=seed if episode == 0 else None)
-            agent.begin_episode()
-            ret, loss, success = 0.0, float("nan"), False
-            for t in range(cfg.max_episode_steps):
-                a = agent.explore(obs)
-                next_obs, r, terminated, truncated, info = env.step(a.astype(action_space.dtype))
-                agent.replay.add(obs, a, r, next_obs, terminated)
-                steps += 1
-                ret += float(r)
-                if steps > cfg.learning_starts:
-                    try:
-                        loss = agent.learn()
-                    except TrainingDiverged as err:
-                        raise diverged_at(err, episode, t) from None
-                if agent.param_noise is not None and steps % cfg.param_adapt_every == 0:
-                    agent.adapt_param_noise()
-                obs = next_obs
-                if terminated or truncated:
-                    success = bool(info.get("is_success", False))
-                    break
-            agent.history.append(
-                **{"return": ret, "length": t + 1, "success": success, "steps": steps, "sigma": agent.sigma},
-                distance=agent.last_distance,
-                delta=agent.delta if agent.param_noise is not None else float("nan"),
-                wall_time=wall_before + time.perf_counter() - start,
-                critic_loss=loss,
+        agent.begin_episode()
+        ret, length, loss = np.zeros(n), np.zeros(n, dtype=int), np.full(n, np.nan)
+        while live:
+            a = agent.explore(obs if agent.stacked else obs[0])
+            step = envs.step(agent.rows(a))
+            agent.replay.add(
+                *(
+                    x if agent.stacked else x[0]
+                    for x in (obs, agent.rows(a), step.reward, step.next_obs, step.terminated)
+                )
             )
-            episode += 1
-            bar.update(1)
-            recent = agent.history["success"][-100:]
-            bar.set_postfix(ret=f"{ret:.1f}", success=f"{recent.mean():.0%}", sigma=f"{agent.sigma:.3g}")
-            if checkpoint is not None and episode % cfg.checkpoint_every == 0:
-                save()
+            steps += 1
+            ret += step.reward
+            length += 1
+            if steps > cfg.learning_starts:
+                try:
+                    loss[:] = agent.learn()
+                except TrainingDiverged as err:
+                    raise diverged_at(err, int(episode[live].min()), int(length.max()) - 1) from None
+            if agent.param_noise is not None and steps % cfg.param_adapt_every == 0:
+                agent.adapt_param_noise()
+            obs = step.obs
+            ended = step.terminated | step.truncated | (length >= cfg.max_episode_steps)
+            if not np.any(ended):
+                continue
+            sigma, delta = (
+                np.broadcast_to(agent.rows(np.asarray(v)), (len(live),)) for v in (agent.sigma, agent.delta)
+            )
+            distance = agent.last_distance
+            wall = wall_before + time.perf_counter() - start
+            for i in np.flatnonzero(ended):
+                k = live[i]
+                agent.histories[i].append(
+                    **{"return": ret[i], "length": length[i], "success": bool(step.success[i]), "steps": steps},
+                    sigma=sigma[i],
+                    distance=distance[i],
+                    delta=delta[i] if agent.param_noise is not None else float("nan"),
+                    wall_time=wall,
+                    critic_loss=loss[i],
+                )
+                episode[k] += 1
+                bar.update(1)
+            if not agent.stacked:
+                recent = agent.history["success"][-100:]
+                bar.set_postfix(ret=f"{ret[0]:.1f}", success=f"{recent.mean():.0%}", sigma=f"{float(sigma[0]):.3g}")
+                if checkpoint is not None and episode[0] % cfg.checkpoint_every == 0 and not done(0):
+                    save()
+            stay = np.array([not done(k) for k in live])
+            envs.restart(ended & stay & ~(step.terminated | step.truncated), obs)  # episodes cut at max_episode_steps
+            ret[ended], length[ended], loss[ended] = 0.0, 0, np.nan
+            agent.begin_episode(np.flatnonzero(ended & stay))
+            if not stay.all():
+                for i in np.flatnonzero(~stay):
+                    finished[live[i]] = agent.select(int(i)) if agent.stacked else agent
+                if stay.any() and agent.stacked:
+                    keep = np.flatnonzero(stay)
+                    agent = agent.select(list(keep))
+                    envs.keep(keep)
+                    obs, ret, length, loss = obs[keep], ret[keep], length[keep], loss[keep]
+                live = [k for k, s in zip(live, stay, strict=True) if s]
     finally:
         bar.close()
         blas.restore_original_limits()
     if checkpoint is not None:
         save()
-    return agent
+    return [finished[k] for k in range(n)]
 
 
-__all__ = ["DDPG", "Config", "train"]
+__all__ = ["DDPG", "Config", "train", "train_seeds"]

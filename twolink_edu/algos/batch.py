@@ -1,0 +1,134 @@
+"""``K`` environments stepped together, one per agent of a stack (chapter 08: several seeds in one process).
+
+:class:`EnvBatch` gives a training loop what it needs from ``K`` environments in lockstep: one
+observation per agent, and from each step the transition to store (the state the step reached,
+even where the episode ended) and the state to continue from (the next episode's first one
+there).  The kinematic arm's id runs as one :class:`~twolink_edu.envs.ReachVectorEnv` (``K``
+arms as arrays); any other environment runs as ``K`` copies stepped in turn.  Either way agent
+``k``'s environment is seeded with its own seed and gives the numbers a single environment
+with that seed gives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from twolink_edu.evaluation import EnvSpec, make_env
+
+VECTOR_IDS = ("twolink_edu/Reach-v0",)
+"""Ids that run as one vectorised environment of ``K`` arms."""
+
+
+@dataclass
+class Step:
+    """What ``K`` environments return from one step, one row per agent."""
+
+    next_obs: np.ndarray
+    """The state each step reached (the last one of an ended episode): what the replay stores."""
+    obs: np.ndarray
+    """The state to act on next: ``next_obs``, or the new episode's first state where one ended."""
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    success: np.ndarray
+    """``info["is_success"]`` of each step (of the last step where an episode ended)."""
+
+
+class EnvBatch:
+    """``K`` environments for ``K`` agents in lockstep, built from an env id, a factory or (``K = 1``) an instance."""
+
+    def __init__(self, env: EnvSpec, k: int) -> None:
+        self.k = int(k)
+        self.vector = None
+        if isinstance(env, str) and env in VECTOR_IDS:
+            from twolink_edu.envs import ReachVectorEnv
+
+            self.vector = ReachVectorEnv(self.k, max_episode_steps=gym.spec(env).max_episode_steps)
+            self.envs = []
+            self.single_observation_space = self.vector.single_observation_space
+            self.single_action_space = self.vector.single_action_space
+        else:
+            if isinstance(env, gym.Env) and self.k > 1:
+                raise ValueError("several agents need an env id or a factory (one env each), not one env instance")
+            self.envs = [make_env(env) for _ in range(self.k)]
+            self.single_observation_space = self.envs[0].observation_space
+            self.single_action_space = self.envs[0].action_space
+        self.observation_space, self.action_space = self.single_observation_space, self.single_action_space
+        self.live = np.arange(self.k)
+        """The environments still in use (see :meth:`keep`), in the order of the agents."""
+
+    def reset(self, seeds: list[int]) -> np.ndarray:
+        """Start every environment's first episode from its seed; the first observations, ``(K, obs_dim)``."""
+        if self.vector is not None:
+            obs, _ = self.vector.reset(seed=list(seeds))
+            return obs
+        return np.stack([env.reset(seed=int(s))[0] for env, s in zip(self.envs, seeds, strict=True)])
+
+    def step(self, actions: np.ndarray) -> Step:
+        """One step of every live environment, ``actions`` of shape ``(live, act_dim)``; ended episodes restart."""
+        actions = actions.astype(self.single_action_space.dtype)
+        if self.vector is not None:
+            full = np.zeros((self.k, actions.shape[-1]), dtype=actions.dtype)  # retired arms idle
+            full[self.live] = actions
+            obs, reward, terminated, truncated, info = self.vector.step(full)
+            done = terminated | truncated
+            next_obs, success = obs.copy(), info["is_success"].copy()
+            if np.any(done):
+                next_obs[done] = info["final_obs"][done]
+                success[done] = info["final_info"]["is_success"][done]
+            rows = self.live
+            return Step(next_obs[rows], obs[rows], reward[rows], terminated[rows], truncated[rows], success[rows])
+        results = [env.step(a) for env, a in zip(self.envs, actions, strict=True)]
+        next_obs = np.stack([r[0] for r in results])
+        terminated = np.array([r[2] for r in results])
+        truncated = np.array([r[3] for r in results])
+        obs = next_obs.copy()
+        for i, env in enumerate(self.envs):
+            if terminated[i] or truncated[i]:
+                obs[i] = env.reset()[0]
+        return Step(
+            next_obs,
+            obs,
+            np.array([float(r[1]) for r in results]),
+            terminated,
+            truncated,
+            np.array([bool(r[4].get("is_success", False)) for r in results]),
+        )
+
+    def restart(self, mask: np.ndarray, obs: np.ndarray) -> None:
+        """Start a new episode where ``mask`` (episodes the learner cut short); their first states into ``obs``."""
+        if not np.any(mask):
+            return
+        if self.vector is not None:
+            full = np.zeros(self.k, dtype=bool)
+            full[self.live[mask]] = True
+            new, _ = self.vector.reset(options={"reset_mask": full})
+            obs[mask] = new[self.live[mask]]
+            return
+        for i in np.flatnonzero(mask):
+            obs[i] = self.envs[i].reset()[0]
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the environments at positions ``rows`` of the live ones (their agents are still training)."""
+        if self.vector is None:
+            self.envs = [self.envs[i] for i in rows]
+        self.live = self.live[rows]
+
+    @property
+    def unwrapped_rngs(self) -> list[np.random.Generator]:
+        """Each live environment's generator (for checkpoints)."""
+        if self.vector is not None:
+            return [self.vector.rngs[i] for i in self.live]
+        return [env.unwrapped.np_random for env in self.envs]
+
+    def set_rng_states(self, states: list[dict]) -> None:
+        """Restore each live environment's generator (from a checkpoint)."""
+        if self.vector is not None:
+            for i, state in zip(self.live, states, strict=True):
+                self.vector.rngs[i].bit_generator.state = state
+            return
+        for env, state in zip(self.envs, states, strict=True):
+            env.unwrapped.np_random.bit_generator.state = state
