@@ -243,3 +243,54 @@ def test_the_shipped_runs_are_drawn_without_training(shipped_copy, tmp_path, cap
     assert {p.name: p.stat().st_mtime_ns for p in shipped_copy.iterdir()} == before
     assert main(["reproduce", "fig6", "--seeds", "6", "--out", str(tmp_path / "figs"), "--no-progress"]) == 2
     assert "--results DIR" in capsys.readouterr().err
+
+
+def test_a_stack_of_seeds_stores_each_seed_with_its_weights_and_the_weights_act_again(tiny, tmp_path):
+    """Seeds trained as one stack give the runs each seed gives alone; the stored weights re-score to the evaluation."""
+    from twolink_edu.evaluation import evaluate
+
+    paths = experiments.run_seeds("fig6", "DDPG", [0, 2], episodes=3, out_dir=tmp_path, eval_episodes=3)
+    alone = experiments.load(
+        experiments.run("fig6", "DDPG", seed=2, episodes=3, out_dir=tmp_path / "a", eval_episodes=3)
+    )
+    stored = [experiments.load(p) for p in paths]
+    assert [s.meta["seed"] for s in stored] == [0, 2]
+    assert stored[1].meta["provenance"]["trained_with"]["seeds"] == [0, 2]
+    np.testing.assert_allclose(stored[1].history["return"], alone.history["return"], rtol=1e-6)
+    for run in (*stored, alone):
+        agent = run.agent()
+        result = evaluate(agent.act, experiments.ENV_ID, episodes=3)
+        assert result.mean_return == pytest.approx(run.meta["evaluation"]["mean_return"], rel=1e-9)
+    a3c_run = experiments.load(experiments.run("fig6", "A3C", seed=0, episodes=2, out_dir=tmp_path, eval_episodes=2))
+    assert evaluate(a3c_run.agent().act, experiments.ENV_ID, episodes=2).mean_return == pytest.approx(
+        a3c_run.meta["evaluation"]["mean_return"], rel=1e-9
+    )
+    paths[0].with_suffix(".weights.npz").unlink()
+    with pytest.raises(experiments.DamagedRun, match="no weights"):
+        stored[0].agent()
+
+
+def test_reproduce_trains_each_ddpg_curve_as_stacks_spread_over_the_jobs():
+    todo = [("fig6", "DDPG", s) for s in range(5)] + [("fig6", "A3C", s) for s in range(2)]
+    todo += [("fig7", "parameter noise", s) for s in range(5)]
+    tasks = experiments.stacks(todo, jobs=2)
+    assert ("fig7", "parameter noise", (0, 2, 4)) == tasks[0]  # the longest first
+    assert ("fig6", "DDPG", (1, 3)) in tasks and ("fig6", "A3C", (1,)) in tasks
+    assert sorted(s for t in tasks for s in t[2]) == sorted(s for *_, s in todo)
+    assert experiments.stacks(todo, jobs=1)[0] == ("fig7", "parameter noise", (0, 1, 2, 3, 4))
+
+
+def test_reproduce_on_a_local_ray_cluster_writes_the_same_stored_runs(tiny, tmp_path):
+    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'twolink-edu[ray]')")
+    local = experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path / "local", progress=False,
+                                  eval_episodes=1, jobs=2)  # fmt: skip
+    remote = experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path / "ray", progress=False,
+                                   eval_episodes=1, jobs=2, executor="ray")  # fmt: skip
+    assert not ray.is_initialized()  # the local cluster it started is stopped again
+    for a, b in zip(local["fig7"]["parameter noise"], remote["fig7"]["parameter noise"], strict=True):
+        np.testing.assert_array_equal(a.history["return"], b.history["return"])
+        assert a.meta["evaluation"] == b.meta["evaluation"]
+    names = sorted(p.name for p in (tmp_path / "ray").iterdir())
+    assert names == sorted(p.name for p in (tmp_path / "local").iterdir() if not p.name.startswith("."))
+    with pytest.raises(ValueError, match="executor"):
+        experiments.reproduce(["fig7"], out_dir=tmp_path, executor="dask")

@@ -45,6 +45,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     what = args.what or ["all"]
     names = [*FIGURES, *EXPERIMENT_FIGURES] if "all" in what else list(dict.fromkeys(what))
+    if args.address is not None and args.executor != "ray":
+        raise ValueError("--address is the address of a Ray cluster: use it with --executor ray")
     if args.seeds < 1 or args.episodes < 1 or args.jobs < 1:
         raise ValueError(f"--seeds, --episodes and --jobs must be >= 1, got {args.seeds}, {args.episodes}, {args.jobs}")
     if args.quick and (args.seeds, args.episodes) != (DEFAULT_SEEDS, DEFAULT_EPISODES):
@@ -81,6 +83,8 @@ def _reproduce(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             progress=args.progress,
             eval_episodes=QUICK_EVAL_EPISODES if args.quick else 100,
+            executor=args.executor,
+            address=args.address,
         )
     for name in tqdm(names, desc="figures", unit="fig", disable=not args.progress):
         if name in EXPERIMENT_FIGURES:
@@ -196,7 +200,19 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--resume", action="store_true", help="keep finished runs in --results and continue interrupted ones"
     )
-    rep.add_argument("--jobs", type=int, default=1, help="runs in parallel processes (default 1)")
+    rep.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="tasks at a time (default 1); each DDPG curve's seeds train as --jobs stacks, one process each",
+    )
+    rep.add_argument(
+        "--executor",
+        choices=["local", "ray"],
+        default="local",
+        help="where the runs train: processes of this machine (default), or a Ray cluster (pip install ray)",
+    )
+    rep.add_argument("--address", help="with --executor ray: the cluster's address (default: a local Ray, --jobs CPUs)")
     rep.add_argument(
         "--quick",
         action="store_true",

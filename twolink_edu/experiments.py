@@ -43,21 +43,23 @@ REQUIRED_HISTORY = ("return", "length", "success")
 
 @dataclass(frozen=True)
 class Curve:
-    """One curve of a figure: a learner module and its config."""
+    """One curve of a figure: a learner module, its config, and roughly how long one seed trains."""
 
     learner: Any
     cfg: Any
+    minutes: float = 1.0
+    """Rough minutes one seed of 2000 episodes trains, relative to the others: the longest tasks start first."""
 
 
 EXPERIMENTS: dict[str, dict[str, Curve]] = {
     "fig6": {
-        "DDPG": Curve(ddpg, ddpg.Config()),
-        "A3C": Curve(a3c, a3c.Config(workers=2)),
-        "DPPO": Curve(ppo, ppo.Config(workers=2)),
+        "DDPG": Curve(ddpg, ddpg.Config(), minutes=2),
+        "A3C": Curve(a3c, a3c.Config(workers=2), minutes=1),
+        "DPPO": Curve(ppo, ppo.Config(workers=2), minutes=4),
     },
     "fig7": {
-        "action noise": Curve(ddpg, ddpg.Config.fig7()),
-        "parameter noise": Curve(ddpg, ddpg.Config.fig7(noise="param")),
+        "action noise": Curve(ddpg, ddpg.Config.fig7(), minutes=6),
+        "parameter noise": Curve(ddpg, ddpg.Config.fig7(noise="param"), minutes=12),
     },
 }
 """Each figure's curves.  A3C and DPPO use two workers (this machine's cores, the paper's one per core)."""
@@ -153,20 +155,72 @@ def run(
 ) -> Path:
     """Train one curve of one figure for one seed and store the result in ``out_dir``; returns the ``.json`` path.
 
-    ``progress`` shows a bar over the run's episodes.
+    ``progress`` shows a bar over the run's episodes.  A DDPG run keeps a checkpoint while it trains.
+    """
+    paths = run_seeds(figure, curve, [seed], episodes, out_dir=out_dir, eval_episodes=eval_episodes, progress=progress)
+    return paths[0]
+
+
+def run_seeds(
+    figure: str,
+    curve: str,
+    seeds: list[int],
+    episodes: int = 2000,
+    *,
+    out_dir: str | Path,
+    eval_episodes: int = 100,
+    progress: bool = False,
+) -> list[Path]:
+    """Train one curve for several seeds and store each seed's run in ``out_dir``; returns the ``.json`` paths.
+
+    DDPG trains the seeds as one stack (:func:`twolink_edu.algos.ddpg.train_seeds`: one process,
+    batched matrix products, each seed's numbers those of its own run); A3C and DPPO, which have
+    worker processes of their own, train one seed after the other.  A single DDPG seed keeps a
+    checkpoint while it trains (a stack does not: interrupted, it starts again).
     """
     spec = _check_experiment(figure, curve)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    name = run_name(figure, curve, seed)
+    seeds = [int(s) for s in seeds]
     commit, dirty = git_commit(), git_dirty()  # the code as it is when the run starts
-    start = time.perf_counter()
-    if spec.learner is ddpg:
-        checkpoint = out_dir / ".checkpoints" / f"{name}_{episodes}.npz"
-        agent = ddpg.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, checkpoint=checkpoint, progress=progress)
-    else:
-        agent = spec.learner.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, progress=progress)
-    wall = time.perf_counter() - start
+    if spec.learner is ddpg and len(seeds) > 1:
+        agents = ddpg.train_seeds(ENV_ID, spec.cfg, seeds=seeds, episodes=episodes, progress=progress)
+        return [
+            _store(figure, curve, seed, episodes, agent, agent.history["wall_time"][-1], out_dir, eval_episodes,
+                   commit, dirty, stack=seeds)
+            for seed, agent in zip(seeds, agents, strict=True)
+        ]  # fmt: skip
+    paths = []
+    for seed in seeds:
+        start = time.perf_counter()
+        if spec.learner is ddpg:
+            checkpoint = out_dir / ".checkpoints" / f"{run_name(figure, curve, seed)}_{episodes}.npz"
+            agent = ddpg.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, checkpoint=checkpoint, progress=progress)
+        else:
+            agent = spec.learner.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, progress=progress)
+        wall = time.perf_counter() - start
+        paths.append(_store(figure, curve, seed, episodes, agent, wall, out_dir, eval_episodes, commit, dirty))
+        if spec.learner is ddpg and checkpoint.exists():
+            checkpoint.unlink()
+    return paths
+
+
+def _store(
+    figure: str,
+    curve: str,
+    seed: int,
+    episodes: int,
+    agent: Any,
+    wall: float,
+    out_dir: Path,
+    eval_episodes: int,
+    commit: str,
+    dirty: bool | None,
+    stack: list[int] | None = None,
+) -> Path:
+    """Evaluate a trained agent and write its run: history (``.npz``), final weights (``.weights.npz``), ``.json``."""
+    spec = EXPERIMENTS[figure][curve]
+    name = run_name(figure, curve, seed)
     result = evaluate(agent.act, ENV_ID, episodes=eval_episodes)
     history = agent.history
     arrays = {k: history[k] for k in history.keys()}
@@ -184,7 +238,7 @@ def run(
             "success_rate": result.success_rate,
             "mean_steps_to_success": _none_if_nan(result.mean_steps_to_success),
         },
-        "wall_time_s": wall,
+        "wall_time_s": float(wall),
         "provenance": {
             "twolink_edu": __import__("twolink_edu").__version__,
             "git_commit": commit,
@@ -193,13 +247,14 @@ def run(
             "python": platform.python_version(),
             "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
             "platform": platform_fingerprint(),
+            "trained_with": {"seeds": stack, "note": "one stack of seeds in one process"} if stack else "alone",
             "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         },
     }
+    weights = agent.weights()
     atomic_write(out_dir / f"{name}.npz", lambda f: np.savez_compressed(f, **arrays))
+    atomic_write(out_dir / f"{name}.weights.npz", lambda f: np.savez_compressed(f, **weights))
     atomic_write(out_dir / f"{name}.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
-    if spec.learner is ddpg and checkpoint.exists():
-        checkpoint.unlink()
     return out_dir / f"{name}.json"
 
 
@@ -217,6 +272,40 @@ class StoredRun:
     meta: dict
     history: History
     path: Path | None = None
+
+    def agent(self) -> Any:
+        """The run's trained agent, rebuilt from its config and final weights: ``agent().act(obs)``."""
+        import gymnasium as gym
+
+        from twolink_edu.algos.onpolicy import ActorCritic, OnPolicyAgent
+
+        learners = {"ddpg": ddpg, "a3c": a3c, "ppo": ppo}
+        weights_path = None if self.path is None else self.path.with_suffix(".weights.npz")
+        if weights_path is None or not weights_path.exists():
+            raise DamagedRun(f"stored run {self.path} has no weights file ({weights_path}): it kept only its history")
+        try:
+            with np.load(weights_path, allow_pickle=False) as data:
+                weights = {k: data[k] for k in data.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+            raise DamagedRun(f"the weights of stored run {self.path} are damaged ({err})") from None
+        learner = learners[self.meta["learner"]]
+        cfg = learner.Config(**{k: tuple(v) if isinstance(v, list) else v for k, v in self.meta["config"].items()})
+        env = gym.make(ENV_ID)
+        obs_dim = env.observation_space.shape[0]
+        if learner is ddpg:
+            agent = ddpg.DDPG(obs_dim, env.action_space, cfg, int(self.meta["seed"]))
+            nets = {"actor": agent.actor.net, "critic": agent.critic}
+        else:
+            ac = ActorCritic.for_config(obs_dim, env.action_space, cfg, np.random.default_rng(0))
+            agent = OnPolicyAgent(ac, cfg, self.history, [])
+            nets = {"policy": ac.pi, "value": ac.value}
+        for name, net in nets.items():
+            if name not in weights or weights[name].shape != net.theta.shape:
+                raise DamagedRun(f"the weights of stored run {self.path} lack {name!r} of shape {net.theta.shape}")
+            net.theta[...] = weights[name]
+        if learner is ddpg:
+            agent.histories = [self.history]
+        return agent
 
 
 class DamagedRun(ValueError):
@@ -318,9 +407,47 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
     return todo
 
 
-def _run_task(task: tuple[str, str, int, int, str, int], progress: bool = False) -> str:
-    figure, curve, seed, episodes, out_dir, eval_episodes = task
-    return str(run(figure, curve, seed, episodes, out_dir=out_dir, eval_episodes=eval_episodes, progress=progress))
+EXECUTORS = ("local", "ray")
+
+
+def stacks(todo: list[tuple[str, str, int]], jobs: int) -> list[tuple[str, str, tuple[int, ...]]]:
+    """The pending runs as tasks ``(figure, curve, seeds)``, longest first.
+
+    A DDPG curve's seeds train as stacks (one process each), split into ``jobs`` stacks so that
+    the cores share them; A3C and DPPO runs, which start worker processes of their own, are one
+    task per seed.
+    """
+    groups: dict[tuple[str, str], list[int]] = {}
+    for figure, curve, seed in todo:
+        groups.setdefault((figure, curve), []).append(seed)
+    tasks = []
+    for (figure, curve), seeds in groups.items():
+        if EXPERIMENTS[figure][curve].learner is ddpg:
+            n = min(jobs, len(seeds))
+            tasks += [(figure, curve, tuple(seeds[i::n])) for i in range(n)]
+        else:
+            tasks += [(figure, curve, (seed,)) for seed in seeds]
+    return sorted(tasks, key=lambda t: -EXPERIMENTS[t[0]][t[1]].minutes * len(t[2]))
+
+
+def _run_task(task: tuple, progress: bool = False) -> dict[str, bytes]:
+    """Train one task ``(figure, curve, seeds, episodes, out_dir, eval_episodes)``.
+
+    With ``out_dir`` None (a task on a Ray cluster, whose machines need not share a disk) the runs
+    are made in a temporary folder and returned as ``{file name: bytes}`` for the caller to write;
+    otherwise they are written to ``out_dir`` and nothing is returned.
+    """
+    figure, curve, seeds, episodes, out_dir, eval_episodes = task
+    if out_dir is not None:
+        run_seeds(figure, curve, list(seeds), episodes, out_dir=out_dir, eval_episodes=eval_episodes, progress=progress)
+        return {}
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="twolink-run-") as tmp:
+        paths = run_seeds(figure, curve, list(seeds), episodes, out_dir=tmp, eval_episodes=eval_episodes)
+        names = [p.name for p in paths]
+        names += [n.replace(".json", ext) for n in names for ext in (".npz", ".weights.npz")]
+        return {name: (Path(tmp) / name).read_bytes() for name in names}
 
 
 def reproduce(
@@ -333,40 +460,100 @@ def reproduce(
     jobs: int = 1,
     progress: bool = True,
     eval_episodes: int = 100,
+    executor: str = "local",
+    address: str | None = None,
 ) -> dict[str, dict[str, list[StoredRun]]]:
     """Run every curve of ``figures`` for seeds ``0 .. seeds-1`` into ``out_dir``; returns the stored runs.
 
     Finished runs with the same budget and config are kept, and nothing stored is replaced (see
-    :func:`pending`); with ``resume`` interrupted DDPG runs continue from their checkpoints.
-    ``jobs`` runs in parallel processes (A3C and DPPO start two worker processes each on top);
-    none outlives this process.
+    :func:`pending`); with ``resume`` interrupted single DDPG runs continue from their checkpoints.
+    The runs are grouped into tasks by :func:`stacks`.  ``executor="local"`` runs ``jobs`` tasks
+    at a time in processes of this machine (A3C and DPPO start two worker processes each on top),
+    none outliving this process; ``executor="ray"`` sends the tasks to a Ray cluster (``address``;
+    None starts a local one with ``jobs`` CPUs) and writes what they return into ``out_dir``.
     """
+    if seeds < 1 or episodes < 1 or jobs < 1:
+        raise ValueError(f"seeds, episodes and jobs must be >= 1, got {seeds}, {episodes}, {jobs}")
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+    if address is not None and executor != "ray":
+        raise ValueError("an address is for executor='ray' (the address of a Ray cluster)")
+    out_dir = Path(out_dir)
+    tasks = stacks(pending(figures, seeds, episodes, out_dir, resume), jobs)
+    if executor == "ray":
+        _reproduce_on_ray(tasks, episodes, out_dir, eval_episodes, jobs, address, progress)
+    else:
+        _reproduce_here(tasks, episodes, out_dir, eval_episodes, jobs, progress)
+    return {figure: stored_runs(figure, out_dir, seeds=seeds, episodes=episodes) for figure in figures}
+
+
+def _reproduce_here(tasks: list, episodes: int, out_dir: Path, eval_episodes: int, jobs: int, progress: bool) -> None:
     from concurrent.futures import ProcessPoolExecutor
 
     from tqdm.auto import tqdm
 
     from twolink_edu.algos.parallel import CTX, die_with_parent
 
-    if seeds < 1 or episodes < 1 or jobs < 1:
-        raise ValueError(f"seeds, episodes and jobs must be >= 1, got {seeds}, {episodes}, {jobs}")
-    out_dir = Path(out_dir)
-    todo = [(*t, episodes, str(out_dir), eval_episodes) for t in pending(figures, seeds, episodes, out_dir, resume)]
-    bar = tqdm(total=len(todo), desc="runs", unit="run", disable=not progress)
+    todo = [(f, c, s, episodes, str(out_dir), eval_episodes) for f, c, s in tasks]
+    bar = tqdm(total=sum(len(t[2]) for t in todo), desc="runs", unit="run", disable=not progress)
     try:
         if jobs == 1:
             for task in todo:
-                bar.set_postfix_str(f"{task[0]} {task[1]} seed {task[2]}")
-                _run_task(task, progress=progress)  # a bar over the episodes of each run, under the bar of runs
-                bar.update(1)
+                bar.set_postfix_str(f"{task[0]} {task[1]} seeds {','.join(map(str, task[2]))}")
+                _run_task(task, progress=progress)  # a bar over the episodes of each task, under the bar of runs
+                bar.update(len(task[2]))
         elif todo:
             with ProcessPoolExecutor(
                 max_workers=jobs, mp_context=CTX, initializer=die_with_parent, initargs=(os.getpid(),)
             ) as pool:
-                for _ in pool.map(_run_task, todo):
-                    bar.update(1)
+                for task, _ in zip(todo, pool.map(_run_task, todo), strict=True):
+                    bar.update(len(task[2]))
     finally:
         bar.close()
-    return {figure: stored_runs(figure, out_dir, seeds=seeds, episodes=episodes) for figure in figures}
+
+
+def _reproduce_on_ray(
+    tasks: list, episodes: int, out_dir: Path, eval_episodes: int, jobs: int, address: str | None, progress: bool
+) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("the ray executor needs Ray: pip install 'twolink-edu[ray]' (or pip install ray)") from None
+    from tqdm.auto import tqdm
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    started = not ray.is_initialized()
+    if started:
+        options = {"num_cpus": jobs} if address is None else {"address": address}
+        ray.init(**options, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    try:
+        remote = ray.remote(_run_task)
+        futures = {
+            remote.options(num_cpus=_cpus(f, c)).remote((f, c, s, episodes, None, eval_episodes)): (f, c, s)
+            for f, c, s in tasks
+        }
+        bar = tqdm(total=sum(len(t[2]) for t in tasks), desc="runs (ray)", unit="run", disable=not progress)
+        try:
+            waiting = list(futures)
+            while waiting:
+                ready, waiting = ray.wait(waiting, num_returns=1)
+                files = ray.get(ready[0])
+                for name in sorted(
+                    files, key=lambda n: n.endswith(".json")
+                ):  # the .json last: a run is whole or absent
+                    atomic_write(out_dir / name, lambda f, data=files[name]: f.write(data))
+                bar.update(len(futures[ready[0]][2]))
+        finally:
+            bar.close()
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _cpus(figure: str, curve: str) -> int:
+    """CPUs a task occupies: its learner's worker processes, or one."""
+    cfg = EXPERIMENTS[figure][curve].cfg
+    return max(1, getattr(cfg, "workers", 0) or 1)
 
 
 def stored_runs(

@@ -320,6 +320,10 @@ class DDPG:
         self.last_distance[:] = d
         return d
 
+    def weights(self) -> dict[str, np.ndarray]:
+        """The trained networks' parameters, flat: what a stored run keeps of the agent (``actor``, ``critic``)."""
+        return {"actor": self.actor.net.theta, "critic": self.critic.theta}
+
     # --- a stack's agents ------------------------------------------------------------------
     def select(self, agents: int | list[int]) -> DDPG:
         """From a stack: agent ``k`` as a single agent (an int), or a smaller stack (a list); copies of their arrays.

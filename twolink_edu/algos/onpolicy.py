@@ -67,6 +67,10 @@ class OnPolicyAgent:
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.ac.act(obs)
 
+    def weights(self) -> dict[str, np.ndarray]:
+        """The trained networks' parameters, flat: what a stored run keeps of the agent (``policy``, ``value``)."""
+        return {"policy": self.ac.pi.theta, "value": self.ac.value.theta}
+
 
 @dataclass
 class Rollout:
