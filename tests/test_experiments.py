@@ -255,7 +255,11 @@ def test_a_stack_of_seeds_stores_each_seed_with_its_weights_and_the_weights_act_
     )
     stored = [experiments.load(p) for p in paths]
     assert [s.meta["seed"] for s in stored] == [0, 2]
-    assert stored[1].meta["provenance"]["trained_with"]["seeds"] == [0, 2]
+    trained_with = stored[1].meta["provenance"]["trained_with"]
+    assert trained_with["seeds"] == [0, 2]
+    # each seed's wall time is its share: the two shares add up to the stack's elapsed time (less set-up and scoring)
+    shares = sum(s.meta["wall_time_s"] for s in stored)
+    assert 0.5 * trained_with["stack_elapsed_s"] < shares <= trained_with["stack_elapsed_s"]
     np.testing.assert_allclose(stored[1].history["return"], alone.history["return"], rtol=1e-6)
     for run in (*stored, alone):
         agent = run.agent()

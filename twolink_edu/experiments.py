@@ -184,10 +184,12 @@ def run_seeds(
     seeds = [int(s) for s in seeds]
     commit, dirty = git_commit(), git_dirty()  # the code as it is when the run starts
     if spec.learner is ddpg and len(seeds) > 1:
+        start = time.perf_counter()
         agents = ddpg.train_seeds(ENV_ID, spec.cfg, seeds=seeds, episodes=episodes, progress=progress)
+        elapsed = time.perf_counter() - start
         return [
             _store(figure, curve, seed, episodes, agent, agent.history["wall_time"][-1], out_dir, eval_episodes,
-                   commit, dirty, stack=seeds)
+                   commit, dirty, stack=(seeds, elapsed))
             for seed, agent in zip(seeds, agents, strict=True)
         ]  # fmt: skip
     paths = []
@@ -216,7 +218,7 @@ def _store(
     eval_episodes: int,
     commit: str,
     dirty: bool | None,
-    stack: list[int] | None = None,
+    stack: tuple[list[int], float] | None = None,
 ) -> Path:
     """Evaluate a trained agent and write its run: history (``.npz``), final weights (``.weights.npz``), ``.json``."""
     spec = EXPERIMENTS[figure][curve]
@@ -247,7 +249,14 @@ def _store(
             "python": platform.python_version(),
             "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
             "platform": platform_fingerprint(),
-            "trained_with": {"seeds": stack, "note": "one stack of seeds in one process"} if stack else "alone",
+            "trained_with": {
+                "seeds": stack[0],
+                "note": "one stack of seeds in one process; wall_time_s (and the history's wall_time) is this "
+                "seed's share of the stack's time: each stretch of it divided by the seeds still training",
+                "stack_elapsed_s": stack[1],
+            }
+            if stack
+            else "alone",
             "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         },
     }

@@ -207,3 +207,32 @@ def verdicts(summaries: Mapping[str, CurveSummary], ik: Any) -> list[tuple[Claim
         numbers, holds = claim.measure(summaries, ik)
         out.append((claim, numbers, "holds" if holds else "does not hold"))
     return out
+
+
+def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
+    """The README's results: the table of every curve and the verdict of every claim, from stored runs.
+
+    ``results_dir`` defaults to the committed runs; ``python -m twolink_edu.verdicts`` prints it.
+    """
+    from twolink_edu import experiments
+    from twolink_edu.control import IKController
+    from twolink_edu.evaluation import evaluate
+
+    results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
+    summaries = {
+        f"{figure}/{curve}": summarise(runs)
+        for figure in experiments.EXPERIMENTS
+        for curve, runs in experiments.stored_runs(figure, results_dir).items()
+    }
+    ik = evaluate(IKController(), experiments.ENV_ID, episodes=eval_episodes)
+    lines = [TABLE_HEADER, *(s.row(name) for name, s in summaries.items())]
+    lines.append(
+        f"| IK controller (chapter 02) | — | — | — | — | {100 * ik.success_rate:.0f}% | {ik.mean_return:.1f} | — |"
+    )
+    lines += ["", "The paper's claims, each with the criterion in `twolink_edu/verdicts.py` (chapter 10):", ""]
+    lines += [f"- {claim.text} -> **{verdict}** ({numbers})" for claim, numbers, verdict in verdicts(summaries, ik)]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(results_markdown())

@@ -495,7 +495,7 @@ def _train(
 
     finished: dict[int, DDPG] = {}  # position in seeds -> the agent, once its budget is spent
     live = list(range(n))  # positions in seeds of the agents still in the stack
-    start = time.perf_counter()
+    clock, share = time.perf_counter(), wall_before  # share: each live agent's part of the elapsed time
     label = f"DDPG ({cfg.noise} noise)" + (f", {n} seeds" if agent.stacked else "")
     bar = progress_bar(None if episodes is None else episodes * n, progress, label)
     bar.update(int(episode.sum()))
@@ -523,6 +523,8 @@ def _train(
             if agent.param_noise is not None and steps % cfg.param_adapt_every == 0:
                 agent.adapt_param_noise()
             obs = step.obs
+            now = time.perf_counter()
+            share, clock = share + (now - clock) / len(live), now  # a stack of K shares the machine K ways
             ended = step.terminated | step.truncated | (length >= cfg.max_episode_steps)
             if not np.any(ended):
                 continue
@@ -530,7 +532,6 @@ def _train(
                 np.broadcast_to(agent.rows(np.asarray(v)), (len(live),)) for v in (agent.sigma, agent.delta)
             )
             distance = agent.last_distance
-            wall = wall_before + time.perf_counter() - start
             for i in np.flatnonzero(ended):
                 k = live[i]
                 agent.histories[i].append(
@@ -538,7 +539,7 @@ def _train(
                     sigma=sigma[i],
                     distance=distance[i],
                     delta=delta[i] if agent.param_noise is not None else float("nan"),
-                    wall_time=wall,
+                    wall_time=share,
                     critic_loss=loss[i],
                 )
                 episode[k] += 1
