@@ -279,7 +279,7 @@ def test_reproduce_trains_each_ddpg_curve_as_stacks_spread_over_the_jobs():
     todo += [("fig7", "parameter noise", s) for s in range(5)]
     tasks = experiments.stacks(todo, jobs=2)
     assert ("fig7", "parameter noise", (0, 2, 4)) == tasks[0]  # the longest first
-    assert ("fig6", "DDPG", (1, 3)) in tasks and ("fig6", "A3C", (1,)) in tasks
+    assert ("fig6", "DDPG", (1, 3)) in tasks and ("fig6", "A3C", (1,)) in tasks and ("fig6", "A3C", (0,)) in tasks
     assert sorted(s for t in tasks for s in t[2]) == sorted(s for *_, s in todo)
     assert experiments.stacks(todo, jobs=1)[0] == ("fig7", "parameter noise", (0, 1, 2, 3, 4))
 
@@ -298,3 +298,16 @@ def test_reproduce_on_a_local_ray_cluster_writes_the_same_stored_runs(tiny, tmp_
     assert names == sorted(p.name for p in (tmp_path / "local").iterdir() if not p.name.startswith("."))
     with pytest.raises(ValueError, match="executor"):
         experiments.reproduce(["fig7"], out_dir=tmp_path, executor="dask")
+
+
+def test_dppo_seeds_train_as_one_stack_and_are_stored_each(tiny, tmp_path, monkeypatch):
+    from twolink_edu.algos import ppo
+
+    cfg = ppo.Config(hidden_sizes=(16,), workers=2, rollout_steps=32, max_episode_steps=40)
+    monkeypatch.setitem(experiments.EXPERIMENTS["fig6"], "DPPO", Curve(ppo, cfg))
+    paths = experiments.run_seeds("fig6", "DPPO", [1, 0], episodes=4, out_dir=tmp_path, eval_episodes=2)
+    stored = [experiments.load(p) for p in paths]
+    assert [s.meta["provenance"]["trained_with"]["seeds"] for s in stored] == [[1, 0], [1, 0]]
+    alone = ppo.train(experiments.ENV_ID, cfg, seed=0, episodes=4)
+    np.testing.assert_allclose(stored[1].history["return"], alone.history["return"], rtol=1e-9)
+    assert stored[1].agent().act(np.zeros(7)) == pytest.approx(alone.act(np.zeros(7)), rel=1e-6)

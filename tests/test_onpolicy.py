@@ -218,3 +218,18 @@ def test_ctrl_c_stops_every_worker(tmp_path):
     for pid in pids:
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_a_stack_of_seeds_gives_each_seed_its_own_ppo_run(parallel):
+    """K = 3 seeds of PPO / DPPO as one stack (every worker collects for all three) equal three separate runs."""
+    cfg = ppo.Config(workers=2, parallel=parallel, rollout_steps=48, hidden_sizes=(16, 16), max_episode_steps=40)
+    stack = ppo.train_seeds("twolink_edu/Reach-v0", cfg, seeds=[4, 0, 2], episodes=7)
+    for agent, seed in zip(stack, [4, 0, 2], strict=True):
+        alone = ppo.train("twolink_edu/Reach-v0", cfg, seed=seed, episodes=7)
+        for key in ("return", "length", "success", "steps", "worker"):
+            np.testing.assert_allclose(agent.history[key], alone.history[key], rtol=1e-9, err_msg=key)
+        np.testing.assert_allclose(agent.ac.pi.theta, alone.ac.pi.theta, rtol=1e-6, atol=1e-9)
+        np.testing.assert_allclose(agent.act(np.zeros(7)), alone.act(np.zeros(7)), rtol=1e-6, atol=1e-9)
+    with pytest.raises(ValueError, match="distinct"):
+        ppo.train_seeds("twolink_edu/Reach-v0", cfg, seeds=[1, 1], episodes=1)

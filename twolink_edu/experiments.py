@@ -173,19 +173,19 @@ def run_seeds(
 ) -> list[Path]:
     """Train one curve for several seeds and store each seed's run in ``out_dir``; returns the ``.json`` paths.
 
-    DDPG trains the seeds as one stack (:func:`twolink_edu.algos.ddpg.train_seeds`: one process,
-    batched matrix products, each seed's numbers those of its own run); A3C and DPPO, which have
-    worker processes of their own, train one seed after the other.  A single DDPG seed keeps a
-    checkpoint while it trains (a stack does not: interrupted, it starts again).
+    DDPG and DPPO train the seeds as one stack (``train_seeds``: one process, or one set of worker
+    processes, batched matrix products, each seed's numbers those of its own run); A3C, whose
+    asynchronous workers are its point, trains one seed after the other.  A single DDPG seed keeps
+    a checkpoint while it trains (a stack does not: interrupted, it starts again).
     """
     spec = _check_experiment(figure, curve)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     seeds = [int(s) for s in seeds]
     commit, dirty = git_commit(), git_dirty()  # the code as it is when the run starts
-    if spec.learner is ddpg and len(seeds) > 1:
+    if len(seeds) > 1 and hasattr(spec.learner, "train_seeds"):  # DDPG and DPPO: one stack
         start = time.perf_counter()
-        agents = ddpg.train_seeds(ENV_ID, spec.cfg, seeds=seeds, episodes=episodes, progress=progress)
+        agents = spec.learner.train_seeds(ENV_ID, spec.cfg, seeds=seeds, episodes=episodes, progress=progress)
         elapsed = time.perf_counter() - start
         return [
             _store(figure, curve, seed, episodes, agent, agent.history["wall_time"][-1], out_dir, eval_episodes,
@@ -422,16 +422,15 @@ EXECUTORS = ("local", "ray")
 def stacks(todo: list[tuple[str, str, int]], jobs: int) -> list[tuple[str, str, tuple[int, ...]]]:
     """The pending runs as tasks ``(figure, curve, seeds)``, longest first.
 
-    A DDPG curve's seeds train as stacks (one process each), split into ``jobs`` stacks so that
-    the cores share them; A3C and DPPO runs, which start worker processes of their own, are one
-    task per seed.
+    A DDPG or DPPO curve's seeds train as stacks, split into ``jobs`` stacks so that the cores
+    share them; A3C runs are one task per seed.
     """
     groups: dict[tuple[str, str], list[int]] = {}
     for figure, curve, seed in todo:
         groups.setdefault((figure, curve), []).append(seed)
     tasks = []
     for (figure, curve), seeds in groups.items():
-        if EXPERIMENTS[figure][curve].learner is ddpg:
+        if hasattr(EXPERIMENTS[figure][curve].learner, "train_seeds"):
             n = min(jobs, len(seeds))
             tasks += [(figure, curve, tuple(seeds[i::n])) for i in range(n)]
         else:

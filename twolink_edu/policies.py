@@ -98,7 +98,7 @@ class GaussianPolicy:
     def forward(self, s: np.ndarray, keep: bool = False):
         """``(mu, std)`` for a batch of states; with ``keep=True`` also the tape for :meth:`backward`."""
         z, tape = self.net.forward(s, keep=True)
-        z_mu, z_std = z[:, : self.k], z[:, self.k :]
+        z_mu, z_std = z[..., : self.k], z[..., self.k :]
         mu = self.bounds.centre + self.bounds.half * np.tanh(z_mu)
         std = self.bounds.half * (softplus(z_std) + self.min_std)
         return (mu, std, (tape, z)) if keep else (mu, std)
@@ -108,7 +108,7 @@ class GaussianPolicy:
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(dL/ds, dL/dtheta)`` from ``dL/dmu`` and ``dL/dstd`` (``out``: a reusable gradient buffer)."""
         net_tape, z = tape
-        z_mu, z_std = z[:, : self.k], z[:, self.k :]
+        z_mu, z_std = z[..., : self.k], z[..., self.k :]
         t = np.tanh(z_mu)
         dz = np.concatenate(
             [d_mu * self.bounds.half * (1.0 - t * t), d_std * self.bounds.half * sigmoid(z_std)], axis=-1

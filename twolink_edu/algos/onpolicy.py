@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -25,14 +26,18 @@ from twolink_edu.policies import (
 
 
 class ActorCritic:
-    """``pi(a|s) = N(mu(s), std(s)^2)`` and ``V(s)``, two MLPs with hidden layers ``hidden``."""
+    """``pi(a|s) = N(mu(s), std(s)^2)`` and ``V(s)``, two MLPs with hidden layers ``hidden``.
+
+    ``rng`` a list of ``K`` generators makes a stack of ``K`` actor-critics (one per seed, see
+    :class:`twolink_edu.nn.Network`): states of shape ``(K, N, obs_dim)``, one row of ``theta`` each.
+    """
 
     def __init__(
         self,
         obs_dim: int,
         action_space,
         hidden: tuple[int, ...],
-        rng: np.random.Generator,
+        rng: np.random.Generator | list[np.random.Generator],
         dtype,
         min_std: float = 1e-4,
     ) -> None:
@@ -50,6 +55,13 @@ class ActorCritic:
     @property
     def pi(self) -> MLP:
         return self.policy.net
+
+    def select(self, k: int) -> ActorCritic:
+        """Actor-critic ``k`` of a stack, on its own (a copy)."""
+        clone = copy.copy(self)
+        clone.policy = GaussianPolicy(self.pi.select(k), self.bounds, min_std=self.policy.min_std)
+        clone.value = self.value.select(k)
+        return clone
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The deterministic action used for evaluation: the policy's mean, for one state or a batch."""
@@ -98,45 +110,64 @@ class EpisodeState:
 
 
 def collect(
-    state: EpisodeState, ac: ActorCritic, n: int, rng: np.random.Generator, stop_at_episode_end: bool = False
+    state: EpisodeState | list[EpisodeState],
+    ac: ActorCritic,
+    n: int,
+    rng: np.random.Generator | list[np.random.Generator],
+    stop_at_episode_end: bool = False,
 ) -> Rollout:
     """Up to ``n`` steps with ``a ~ pi(.|s)`` (fewer if ``stop_at_episode_end`` and an episode ends).
 
     Actions are sampled unclipped (their log-probability is of the sampled value) and clipped
     to the action bounds for the environment.  An episode that ends is reset and its record
-    (return, length, success) appended to ``episodes``.
+    (return, length, success) appended to ``episodes``.  For a stack of ``K`` actor-critics give
+    ``K`` states and ``K`` generators: the rollout's arrays are then ``(K, n, ...)``, agent ``k``'s
+    row what a single agent with ``state[k]`` and ``rng[k]`` collects, and ``episodes[k]`` its records.
     """
+    stacked = isinstance(state, list)
+    states, rngs = (state, rng) if stacked else ([state], [rng])
     steps: dict[str, list] = {k: [] for k in ("obs", "act", "logp", "rew", "next_obs", "terminated", "done")}
-    episodes = []
+    episodes: list[list[dict]] = [[] for _ in states]
     for _ in range(n):
-        s = np.asarray(state.obs)
-        mu, std = ac.policy.forward(s[None])
-        a = mu[0] + std[0] * rng.standard_normal(mu.shape[1])
-        env_action = np.clip(a, ac.bounds.low, ac.bounds.high).astype(np.float32)
-        next_obs, r, terminated, truncated, info = state.env.step(env_action)
-        state.ret += float(r)
-        state.length += 1
-        truncated = truncated or state.length >= state.max_steps
+        s = np.stack([np.asarray(st.obs) for st in states])  # one state per agent
+        mu, std = ac.policy.forward(s[:, None] if stacked else s)
+        mu, std = (mu[:, 0], std[:, 0]) if stacked else (mu, std)  # (agents, k)
+        a = mu + std * np.stack([r.standard_normal(mu.shape[-1]) for r in rngs])
+        logp = gaussian_log_prob(a, mu, std)
+        rew, next_obs, terminated, done, ended = [], [], [], [], False
+        for i, st in enumerate(states):
+            env_action = np.clip(a[i], ac.bounds.low, ac.bounds.high).astype(np.float32)
+            obs_i, r, term, trunc, info = st.env.step(env_action)
+            st.ret += float(r)
+            st.length += 1
+            trunc = trunc or st.length >= st.max_steps
+            rew.append(float(r))
+            next_obs.append(np.asarray(obs_i))
+            terminated.append(bool(term))
+            done.append(bool(term or trunc))
+            if term or trunc:
+                success = bool(info.get("is_success", False))
+                episodes[i].append({"return": st.ret, "length": st.length, "success": success})
+                st.obs, _ = st.env.reset()
+                st.ret, st.length, ended = 0.0, 0, True
+            else:
+                st.obs = obs_i
         for key, value in (
             ("obs", s),
             ("act", a),
-            ("logp", gaussian_log_prob(a[None], mu, std)[0]),
-            ("rew", float(r)),
-            ("next_obs", np.asarray(next_obs)),
-            ("terminated", bool(terminated)),
-            ("done", bool(terminated or truncated)),
+            ("logp", logp),
+            ("rew", rew),
+            ("next_obs", np.stack(next_obs)),
+            ("terminated", terminated),
+            ("done", done),
         ):
             steps[key].append(value)
-        if terminated or truncated:
-            success = bool(info.get("is_success", False))
-            episodes.append({"return": state.ret, "length": state.length, "success": success})
-            state.obs, _ = state.env.reset()
-            state.ret, state.length = 0.0, 0
-            if stop_at_episode_end:
-                break
-        else:
-            state.obs = next_obs
-    return Rollout(**{k: np.array(v) for k, v in steps.items()}, episodes=episodes)
+        if stop_at_episode_end and ended:
+            break
+    arrays = {k: np.array(v) for k, v in steps.items()}  # (steps, agents, ...)
+    if stacked:
+        return Rollout(**{k: np.ascontiguousarray(v.swapaxes(0, 1)) for k, v in arrays.items()}, episodes=episodes)
+    return Rollout(**{k: np.ascontiguousarray(v[:, 0]) for k, v in arrays.items()}, episodes=episodes[0])
 
 
 def n_step_returns(
@@ -188,9 +219,10 @@ def value_loss_grad(
 ) -> tuple[float, np.ndarray]:
     """Eq. 10: the critic's loss ``mean (R_t - V(s_t))^2`` and its gradient with respect to the value network."""
     v, tape = ac.value.forward(obs, keep=True)
-    err = v[:, 0] - R
-    _, grad = ac.value.backward(tape, (2.0 * err / len(err))[:, None], out=out)
-    return float(np.mean(err**2)), grad
+    err = v[..., 0] - R
+    _, grad = ac.value.backward(tape, (2.0 * err / err.shape[-1])[..., None], out=out)
+    loss = np.mean(err**2, axis=-1)
+    return (float(loss) if loss.ndim == 0 else loss), grad  # one loss per agent for a stack
 
 
 def policy_loss_grad(
@@ -208,6 +240,6 @@ def policy_loss_grad(
     """
     mu, std, tape = ac.policy.forward(obs, keep=True)
     dlogp_dmu, dlogp_dstd = gaussian_log_prob_grad(act, mu, std)
-    d_mu = dloss_dlogp[:, None] * dlogp_dmu
-    d_std = dloss_dlogp[:, None] * dlogp_dstd - (beta / len(obs)) * gaussian_entropy_grad(std)  # entropy bonus
+    d_mu = dloss_dlogp[..., None] * dlogp_dmu
+    d_std = dloss_dlogp[..., None] * dlogp_dstd - (beta / obs.shape[-2]) * gaussian_entropy_grad(std)  # entropy bonus
     return ac.policy.backward(tape, d_mu, d_std, out=out)[1]

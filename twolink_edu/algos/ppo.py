@@ -97,42 +97,57 @@ def clipped_surrogate(logp: np.ndarray, logp_old: np.ndarray, A: np.ndarray, eps
     unclipped, clipped = r * A, np.clip(r, 1.0 - eps, 1.0 + eps) * A
     objective = np.minimum(unclipped, clipped)  # Eq. 12
     active = unclipped <= clipped  # where the min takes the unclipped term, the gradient flows
-    return -float(np.mean(objective)), -(r * A * active) / len(A)
+    loss = -np.mean(objective, axis=-1)  # one loss per agent for a stack of them (rows)
+    return (float(loss) if loss.ndim == 0 else loss), -(r * A * active) / A.shape[-1]
 
 
 class Learner:
-    """The PPO update: global networks and their Adam optimisers."""
+    """The PPO update: global networks and their Adam optimisers (a stack of them with a list of generators)."""
 
-    def __init__(self, ac: ActorCritic, cfg: Config, rng: np.random.Generator) -> None:
-        self.ac, self.cfg, self.rng = ac, cfg, rng
-        dtype = np.dtype(cfg.dtype)
-        self.opt_pi = Adam(ac.pi.size, lr=cfg.lr_actor, dtype=dtype)
-        self.opt_v = Adam(ac.value.size, lr=cfg.lr_critic, dtype=dtype)
+    def __init__(self, ac: ActorCritic, cfg: Config, rng: np.random.Generator | list[np.random.Generator]) -> None:
+        self.ac, self.cfg = ac, cfg
+        self.stacked = isinstance(rng, list)
+        self.rngs = rng if self.stacked else [rng]
+        dtype, agents = np.dtype(cfg.dtype), (len(rng) if self.stacked else None)
+        self.opt_pi = Adam(ac.pi.size, lr=cfg.lr_actor, dtype=dtype, agents=agents)
+        self.opt_v = Adam(ac.value.size, lr=cfg.lr_critic, dtype=dtype, agents=agents)
         self.grad_pi, self.grad_v = np.empty_like(ac.pi.theta), np.empty_like(ac.value.theta)
         self.updates = 0
 
     def advantages(self, ro: Rollout) -> tuple[np.ndarray, np.ndarray]:
         """GAE advantages and value targets ``R = A + V(s)`` of one worker's rollout."""
-        v = self.ac.value.forward(ro.obs)[:, 0]
-        v_next = self.ac.value.forward(ro.next_obs)[:, 0]
-        A = gae(ro.rew, ro.terminated, ro.done, v, v_next, self.cfg.gamma, self.cfg.gae_lambda)
+        v = self.ac.value.forward(ro.obs)[..., 0]
+        v_next = self.ac.value.forward(ro.next_obs)[..., 0]
+        lam, gamma = self.cfg.gae_lambda, self.cfg.gamma
+        if self.stacked:  # one agent's rollout per row
+            A = np.stack([gae(*(x[k] for x in (ro.rew, ro.terminated, ro.done, v, v_next)), gamma, lam)
+                          for k in range(len(v))])  # fmt: skip
+        else:
+            A = gae(ro.rew, ro.terminated, ro.done, v, v_next, gamma, lam)
         return A, A + v
 
-    def update(self, rollouts: list[Rollout]) -> dict[str, float]:
+    def update(self, rollouts: list[Rollout]) -> dict[str, float | np.ndarray]:
         """``epochs`` passes of minibatch steps on the clipped surrogate and the value loss."""
         parts = [self.advantages(ro) for ro in rollouts]
-        obs = np.concatenate([ro.obs for ro in rollouts])
-        act = np.concatenate([ro.act for ro in rollouts])
-        logp_old = np.concatenate([ro.logp for ro in rollouts])
-        A = np.concatenate([p[0] for p in parts])
-        R = np.concatenate([p[1] for p in parts])
-        if self.cfg.normalize_advantages and len(A) > 1:
-            A = (A - A.mean()) / (A.std() + 1e-8)
+        steps = 1 if self.stacked else 0  # the axis of time: rows are agents in a stack
+
+        def union(arrays):
+            return np.concatenate(arrays, axis=steps)
+
+        obs, act, logp_old = (union([getattr(ro, k) for ro in rollouts]) for k in ("obs", "act", "logp"))
+        A, R = union([p[0] for p in parts]), union([p[1] for p in parts])
+        n = A.shape[-1]
+        if self.cfg.normalize_advantages and n > 1:
+            A = (A - A.mean(axis=-1, keepdims=True)) / (A.std(axis=-1, keepdims=True) + 1e-8)
         m = self.cfg.minibatch_size
+        rows = np.arange(len(self.rngs))[:, None]
         for _ in range(self.cfg.epochs):
-            order = self.rng.permutation(len(A))
-            for start in range(0, len(A), m):
-                idx = order[start : start + m]
+            orders = [rng.permutation(n) for rng in self.rngs]  # each agent shuffles with its own generator
+            for start in range(0, n, m):
+                if self.stacked:
+                    idx = (rows, np.stack([order[start : start + m] for order in orders]))
+                else:
+                    idx = orders[0][start : start + m]
                 mu, std = self.ac.policy.forward(obs[idx])
                 loss_pi, dloss_dlogp = clipped_surrogate(
                     gaussian_log_prob(act[idx], mu, std), logp_old[idx], A[idx], self.cfg.clip_eps
@@ -150,25 +165,34 @@ class Learner:
 
 
 class RolloutWorker:
-    """A worker's environment and local copy of the policy."""
+    """A worker's environment and local copy of the policy (for a stack: one environment per agent)."""
 
-    def __init__(self, wid: int, env: EnvSpec, cfg: Config, seed: np.random.SeedSequence) -> None:
+    def __init__(
+        self, wid: int, env: EnvSpec, cfg: Config, seed: np.random.SeedSequence | list[np.random.SeedSequence]
+    ) -> None:
         self.wid, self.cfg = wid, cfg
-        env = make_env(env)
-        obs_dim, action_space = box_spaces(env)
-        self.rng = np.random.default_rng(seed)
-        self.local = ActorCritic.for_config(obs_dim, action_space, cfg, self.rng)
-        self.state = EpisodeState(env, int(self.rng.integers(2**31)), cfg.max_episode_steps)
+        self.stacked = isinstance(seed, list)
+        seeds = seed if self.stacked else [seed]
+        envs = [make_env(env) for _ in seeds]
+        obs_dim, action_space = box_spaces(envs[0])
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        self.local = ActorCritic.for_config(obs_dim, action_space, cfg, self.rngs if self.stacked else self.rngs[0])
+        self.states = [
+            EpisodeState(e, int(rng.integers(2**31)), cfg.max_episode_steps)
+            for e, rng in zip(envs, self.rngs, strict=True)
+        ]
 
     def rollout(self, theta_pi: np.ndarray) -> Rollout:
         self.local.pi.theta[:] = theta_pi  # the current policy, pi_old
-        return collect(self.state, self.local, self.cfg.rollout_steps, self.rng)
+        if self.stacked:
+            return collect(self.states, self.local, self.cfg.rollout_steps, self.rngs)
+        return collect(self.states[0], self.local, self.cfg.rollout_steps, self.rngs[0])
 
 
-def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, round_, *, messages, stop) -> None:
+def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, round_, shape, *, messages, stop) -> None:
     """A DPPO worker process: for each new policy the learner publishes, collect a rollout and send it."""
     limits = single_blas_thread()
-    worker, theta_pi = RolloutWorker(wid, env, cfg, seed), shared.arrays()["pi"]
+    worker, theta_pi = RolloutWorker(wid, env, cfg, seed), shared.arrays()["pi"].reshape(shape)
     done_round = 0
     while not stop.is_set():
         if round_.value <= done_round:
@@ -198,45 +222,95 @@ def train(
     update in which it is reached, and episodes beyond an episode budget are not recorded.
     ``parallel=False`` is deterministic by seed.
     """
-    cfg = cfg or Config()
+    return _train(env, cfg or Config(), [seed], episodes, total_steps, progress, stacked=False)[0]
+
+
+def train_seeds(
+    env: EnvSpec,
+    cfg: Config | None = None,
+    seeds: list[int] = (0, 1, 2, 3, 4),
+    episodes: int | None = None,
+    total_steps: int | None = None,
+    progress: bool = False,
+) -> list[PPO]:
+    """Train one agent per seed as a stack (chapter 08), agent ``k`` as ``train(seed=seeds[k])``; returns them.
+
+    The seeds' networks are stacked (each layer one batched matrix product for all of them) and
+    each worker (process) collects for every seed, one environment each; the learner updates all
+    seeds at once.  A seed that reaches its budget keeps its history and weights of that update;
+    the stack trains on until every seed has.  Each seed's wall time is its share, the elapsed
+    time over the number of seeds.
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct whole numbers, at least one, got {seeds}")
+    return _train(env, cfg or Config(), seeds, episodes, total_steps, progress, stacked=True)
+
+
+def _train(
+    env: EnvSpec,
+    cfg: Config,
+    seeds: list[int],
+    episodes: int | None,
+    total_steps: int | None,
+    progress: bool,
+    stacked: bool,
+) -> list[PPO]:
+    """The PPO/DPPO loop for one agent or a stack of them: collect with every worker, update, repeat."""
     episodes, total_steps = budget(episodes, total_steps)
     if cfg.parallel and not isinstance(env, str) and not callable(env):
         raise ValueError("DPPO needs an env id or a picklable factory, not an env instance (or parallel=False)")
     obs_dim, action_space = box_spaces(make_env(env))
-    init_seed, learn_seed, *worker_seeds = np.random.SeedSequence(seed).spawn(2 + cfg.n_workers)
+    streams = [np.random.SeedSequence(s).spawn(2 + cfg.n_workers) for s in seeds]  # init, learner, workers
+    pick = (lambda xs: xs) if stacked else (lambda xs: xs[0])  # a list per seed, or the one seed's
     dtype = np.dtype(cfg.dtype)
-    ac = ActorCritic.for_config(obs_dim, action_space, cfg, np.random.default_rng(init_seed))
-    learner = Learner(ac, cfg, np.random.default_rng(learn_seed))
-    history = History(HISTORY_FIELDS)
+    ac = ActorCritic.for_config(obs_dim, action_space, cfg, pick([np.random.default_rng(s[0]) for s in streams]))
+    learner = Learner(ac, cfg, pick([np.random.default_rng(s[1]) for s in streams]))
+    worker_seeds = [pick([s[2 + w] for s in streams]) for w in range(cfg.n_workers)]
+    histories = [History(HISTORY_FIELDS) for _ in seeds]
+    done: dict[int, PPO] = {}  # seed position -> the agent as it was when its budget was reached
     start, steps = time.perf_counter(), 0
-    bar = progress_bar(episodes, progress, f"{'DPPO' if cfg.parallel else 'PPO'} ({cfg.n_workers} workers)")
+    name = f"{'DPPO' if cfg.parallel else 'PPO'} ({cfg.n_workers} workers{f', {len(seeds)} seeds' if stacked else ''})"
+    bar = progress_bar(None if episodes is None else episodes * len(seeds), progress, name)
 
     def learn(rollouts: list[Rollout]) -> bool:
-        """Record the rollouts' finished episodes, update; True once the budget is reached."""
+        """Record the rollouts' finished episodes, update; True once every seed's budget is reached."""
         nonlocal steps
-        for wid, ro in enumerate(rollouts):
-            for e in ro.episodes:
-                if episodes is None or len(history) < episodes:  # the budget is exact
-                    history.append(**e, worker=wid, steps=steps + e["length"], wall_time=time.perf_counter() - start)
-                    bar.update(1)
-            steps += len(ro.rew)
-        if len(history):
-            bar.set_postfix(ret=f"{history['return'][-1]:.1f}", success=f"{history['success'][-100:].mean():.0%}")
+        wall = (time.perf_counter() - start) / len(seeds)  # each seed's share of the time
+        for k, history in enumerate(histories):
+            before = steps  # the env steps of the workers before this one in this round count too
+            for wid, ro in enumerate(rollouts):
+                for e in ro.episodes[k] if stacked else ro.episodes:
+                    if k not in done and (episodes is None or len(history) < episodes):  # the budget is exact
+                        history.append(**e, worker=wid, steps=before + e["length"], wall_time=wall)
+                        bar.update(1)
+                before += ro.rew.shape[-1]
+        steps = before
+        if not stacked and len(histories[0]):
+            h = histories[0]
+            bar.set_postfix(ret=f"{h['return'][-1]:.1f}", success=f"{h['success'][-100:].mean():.0%}")
         try:
             learner.update(rollouts)
         except TrainingDiverged as err:
-            raise diverged_at(err, len(history), steps) from None
-        return (episodes is not None and len(history) >= episodes) or (total_steps is not None and steps >= total_steps)
+            raise diverged_at(err, min(len(h) for h in histories), steps) from None
+        for k, history in enumerate(histories):
+            reached = (episodes is not None and len(history) >= episodes) or (
+                total_steps is not None and steps >= total_steps
+            )
+            if reached and k not in done:
+                done[k] = PPO(ac.select(k) if stacked else ac, cfg, history, [])
+        return len(done) == len(seeds)
 
     stats: list[dict] = []
     limits = single_blas_thread()
     try:
         if cfg.parallel:
-            shared = SharedArrays({"pi": ac.pi.size}, dtype=dtype)
-            theta_pi = shared.arrays()["pi"]
+            shared = SharedArrays({"pi": int(np.prod(ac.pi.theta.shape))}, dtype=dtype)
+            theta_pi = shared.arrays()["pi"].reshape(ac.pi.theta.shape)
             theta_pi[:] = ac.pi.theta
             round_ = CTX.Value("i", 1)  # round 1: collect with the initial policy
-            with WorkerPool(_process, [(env, cfg, s, shared, round_) for s in worker_seeds]) as pool:
+            args = [(env, cfg, s, shared, round_, ac.pi.theta.shape) for s in worker_seeds]
+            with WorkerPool(_process, args) as pool:
                 batch: dict[int, Rollout] = {}
                 finished = False
                 for kind, wid, payload in pool.messages():
@@ -261,7 +335,10 @@ def train(
     finally:
         bar.close()
         limits.restore_original_limits()
-    return PPO(ac, cfg, history, sorted(stats, key=lambda s: s["worker"]))
+    stats = sorted(stats, key=lambda s: s["worker"])
+    for agent in done.values():
+        agent.worker_stats = stats
+    return [done[k] for k in range(len(seeds))]
 
 
-__all__ = ["PPO", "Config", "clipped_surrogate", "train"]
+__all__ = ["PPO", "Config", "clipped_surrogate", "train", "train_seeds"]
