@@ -28,6 +28,10 @@ def test_errors_are_messages_not_tracebacks(tmp_path, capsys):
     assert main(["evaluate", "--episodes", "0"]) == 2
     with pytest.raises(SystemExit):
         main(["reproduce", "fig99"])
+    assert main(["reproduce", "fig7", "--address", "ray://somewhere:10001", "--results", str(tmp_path)]) == 2
+    assert "--executor ray" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["reproduce", "fig7", "--executor", "dask"])
 
 
 def test_python_dash_m_runs():

@@ -152,6 +152,14 @@ def budget(episodes: int | None, total_steps: int | None) -> tuple[int | None, i
     return episodes, total_steps
 
 
+def check_seeds(seeds) -> list[int]:
+    """The seeds of a stack of agents as a list of ints: at least one, all distinct, or a clear error."""
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct whole numbers, at least one, got {seeds}")
+    return seeds
+
+
 def rng_state(rng: np.random.Generator) -> dict:
     return rng.bit_generator.state
 

@@ -33,6 +33,7 @@ from twolink_edu.algos.common import (
     budget,
     check_config,
     check_finite,
+    check_seeds,
     check_writable,
     diverged_at,
     load_checkpoint,
@@ -451,9 +452,7 @@ def train_seeds(
     """
     cfg = cfg or Config()
     episodes, total_steps = budget(episodes, total_steps)
-    seeds = [int(s) for s in seeds]
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct whole numbers, at least one, got {seeds}")
+    seeds = check_seeds(seeds)
     envs = EnvBatch(env, len(seeds))
     obs_dim, action_space = box_spaces(envs)
     agent = DDPG(obs_dim, action_space, cfg, list(seeds))

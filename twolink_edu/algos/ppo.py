@@ -33,6 +33,7 @@ from twolink_edu.algos.common import (
     budget,
     check_config,
     check_finite,
+    check_seeds,
     diverged_at,
     progress_bar,
     single_blas_thread,
@@ -241,9 +242,7 @@ def train_seeds(
     the stack trains on until every seed has.  Each seed's wall time is its share, the elapsed
     time over the number of seeds.
     """
-    seeds = [int(s) for s in seeds]
-    if not seeds or len(set(seeds)) != len(seeds):
-        raise ValueError(f"seeds must be distinct whole numbers, at least one, got {seeds}")
+    seeds = check_seeds(seeds)
     return _train(env, cfg or Config(), seeds, episodes, total_steps, progress, stacked=True)
 
 
