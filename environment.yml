@@ -23,6 +23,7 @@ dependencies:
   - nbval>=0.11
   - nbformat>=5.9
   - ruff>=0.6
+  - ray-core>=2.9
   - pip:
       - otter-grader>=7.0,<8
       - --no-deps -e .

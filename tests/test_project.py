@@ -31,7 +31,7 @@ def _requirement(text: str) -> tuple[str, str]:
     return m.group(1).lower().replace("_", "-"), m.group(2).replace(" ", "")
 
 
-CONDA_ALIASES = {"pytorch": "torch"}  # conda-forge package name -> PyPI name
+CONDA_ALIASES = {"pytorch": "torch", "ray-core": "ray"}  # conda-forge package name -> PyPI name
 CONDA_ONLY = {"python", "pip"}
 
 
