@@ -94,3 +94,20 @@ def test_quick_flag_rejects_junk(monkeypatch):
     monkeypatch.setenv("TWOLINK_EDU_QUICK", "maybe")
     with pytest.raises(ValueError, match="set it to 1"):
         config._flag("TWOLINK_EDU_QUICK")
+
+
+def test_evaluate_a_stored_run_rescores_its_policy(tmp_path, capsys, monkeypatch):
+    from twolink_edu import experiments
+    from twolink_edu.algos import ddpg
+    from twolink_edu.experiments import Curve
+
+    tiny = Curve(ddpg, ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40))
+    monkeypatch.setitem(experiments.EXPERIMENTS, "fig6", {"DDPG": tiny})
+    experiments.run("fig6", "DDPG", seed=0, episodes=2, out_dir=tmp_path, eval_episodes=4)
+    assert main(["evaluate", "--run", "fig6_ddpg_seed0", "--results", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "fig6_ddpg_seed0 (ddpg, seed 0, 2 episodes trained)" in out and "-> the same" in out
+    assert main(["evaluate", "--run", "fig6_ddpg_seed9", "--results", str(tmp_path)]) == 2
+    assert "choose one of fig6_ddpg_seed0" in capsys.readouterr().err
+    assert main(["evaluate", "--run", "fig6_ddpg_seed0", "--policy", "ik", "--results", str(tmp_path)]) == 2
+    assert main(["evaluate", "--results", str(tmp_path)]) == 2

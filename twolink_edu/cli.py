@@ -106,6 +106,13 @@ def _evaluate(args: argparse.Namespace) -> int:
     from twolink_edu.envs.base import ArmEnv
     from twolink_edu.evaluation import RandomPolicy, evaluate
 
+    if args.episodes is not None and args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.run is not None:
+        return _evaluate_run(args)
+    if args.results is not None:
+        raise ValueError("--results is the folder of stored runs for --run")
+    args.policy = args.policy or "ik"
     ours = [k for k in gym.registry if k.startswith("twolink_edu/")]
     if args.env not in ours:
         raise ValueError(f"unknown environment {args.env!r}: twolink-edu evaluates its own arms, {', '.join(ours)}")
@@ -113,8 +120,41 @@ def _evaluate(args: argparse.Namespace) -> int:
     if not isinstance(env.unwrapped, ArmEnv):
         raise ValueError(f"{args.env} is not one of twolink-edu's arms: choose from {', '.join(ours)}")
     policy = IKController(env.unwrapped.task) if args.policy == "ik" else RandomPolicy(env.action_space, seed=0)
-    result = evaluate(policy, env, episodes=args.episodes, seed=args.seed)
+    result = evaluate(policy, env, episodes=args.episodes or config.EVAL_EPISODES, seed=args.seed)
     print(f"{args.policy:6s} on {args.env}: {result.summary()}")
+    return 0
+
+
+def _evaluate_run(args: argparse.Namespace) -> int:
+    """Re-score a stored run's final policy on the evaluation set, beside the evaluation stored with it."""
+    from twolink_edu import experiments
+    from twolink_edu.evaluation import evaluate
+
+    if args.policy is not None or args.env != experiments.ENV_ID or args.seed != config.EVAL_SEED:
+        raise ValueError(
+            "--run scores a stored run's own policy on its own evaluation set: leave out --policy, --env, --seed"
+        )
+    folder = Path(args.results) if args.results else experiments.RESULTS_DIR
+    path = Path(args.run) if args.run.endswith(".json") else folder / f"{args.run}.json"
+    if not path.exists():
+        known = sorted(p.stem for p in folder.glob("*_seed*.json"))
+        raise ValueError(f"no stored run {args.run!r} in {folder}: choose one of {', '.join(known) or '(none)'}")
+    stored = experiments.load(path)
+    kept = stored.meta["evaluation"]
+    episodes = args.episodes or kept["episodes"]
+    result = evaluate(stored.agent().act, experiments.ENV_ID, episodes=episodes)
+    meta = stored.meta
+    print(
+        f"{path.stem} ({meta['learner']}, seed {meta['seed']}, {meta['episodes']} episodes trained): {result.summary()}"
+    )
+    if episodes == kept["episodes"]:
+        same = abs(result.mean_return - kept["mean_return"]) <= 1e-6 * max(1.0, abs(kept["mean_return"]))
+        same = same and abs(result.success_rate - kept["success_rate"]) < 1e-12
+        verdict = "the same" if same else "DIFFERENT (another machine rounds differently, or the file was changed)"
+        print(
+            f"  stored with the run: mean return {kept['mean_return']:7.2f}   "
+            f"success {100 * kept['success_rate']:5.1f}%   -> {verdict}"
+        )
     return 0
 
 
@@ -221,14 +261,19 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
     rep.set_defaults(func=_reproduce)
 
-    ev = sub.add_parser("evaluate", help="a baseline policy on the fixed evaluation set")
-    ev.add_argument("--policy", choices=["ik", "random"], default="ik", help="IK controller or random actions")
+    ev = sub.add_parser("evaluate", help="a baseline policy, or a stored run's trained policy, on the evaluation set")
+    ev.add_argument("--policy", choices=["ik", "random"], help="IK controller (default) or random actions")
+    ev.add_argument(
+        "--run",
+        metavar="NAME",
+        help="a stored run's final policy instead, e.g. fig6_ddpg_seed0 (a committed run) or a .json path",
+    )
+    ev.add_argument("--results", help="with --run: the folder of stored runs (default: the committed runs)")
     ev.add_argument("--env", default="twolink_edu/Reach-v0", help="Gymnasium id (default: twolink_edu/Reach-v0)")
     ev.add_argument(
         "--episodes",
         type=int,
-        default=config.EVAL_EPISODES,
-        help=f"evaluation episodes (default {config.EVAL_EPISODES})",
+        help=f"evaluation episodes (default {config.EVAL_EPISODES}, or as many as the run was scored on)",
     )
     ev.add_argument(
         "--seed",
