@@ -24,6 +24,7 @@ dependencies:
   - nbformat>=5.9
   - ruff>=0.6
   - ray-core>=2.9
+  - stable-baselines3>=2.3
   - pip:
       - otter-grader>=7.0,<8
       - --no-deps -e .

@@ -1,7 +1,7 @@
 """Our DDPG against Stable-Baselines3's DDPG: env steps per second while learning, side by side.
 
 Not a test: run it by hand on an idle machine, ``python benchmarks/vs_sb3.py`` (it needs
-``pip install stable-baselines3``, a benchmark-only dependency).  Both learn on
+``pip install -e ".[bench]"``: Stable-Baselines3, a benchmark-only dependency).  Both learn on
 ``twolink_edu/Reach-v0`` with the paper's Fig. 6 networks (2x200, ReLU) and batch 16, one
 learning step per env step after 1000 steps of warm-up, float32, one thread each
 (``OPENBLAS_NUM_THREADS=1``, ``torch.set_num_threads(1)``).  The runs alternate ``--rounds``

@@ -161,7 +161,7 @@ class DDPG:
             raise ValueError("a stack of agents needs at least one seed")
         k = len(self.seeds) if self.stacked else None
         dtype = np.dtype(cfg.dtype)
-        streams = [[np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)] for seed in self.seeds]
+        streams = [[np.random.default_rng(g) for g in np.random.SeedSequence(s).spawn(3)] for s in self.seeds]
         init = [g[0] for g in streams] if self.stacked else streams[0][0]
         self.rng_noise = [g[1] for g in streams]  # one generator per agent
         self.rng_replay = [g[2] for g in streams]
