@@ -23,6 +23,7 @@ cannot be repeated step for step anywhere, and are only read here.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -126,3 +127,35 @@ def test_the_cross_machine_check_holds_with_other_floating_point_kernels():
     )
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
     assert f"{len(HARDEST)} passed" in out.stdout, out.stdout[-2000:]
+
+
+def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
+    """Each committed run ships its final networks; one run per curve is re-scored on its whole evaluation set.
+
+    On the machine that made the runs the score is the stored one to rounding; elsewhere a deterministic policy
+    still follows nearly the same paths (no learning amplifies the rounding), so a few points of tolerance.
+    """
+    from twolink_edu.evaluation import evaluate
+
+    for figure in experiments.EXPERIMENTS:
+        for curve, runs in experiments.stored_runs(figure).items():
+            agents = [run.agent() for run in runs]  # a missing or damaged weights file fails here
+            run, agent = runs[0], agents[0]
+            kept = run.meta["evaluation"]
+            result = evaluate(agent.act, experiments.ENV_ID, episodes=kept["episodes"])
+            same = run.meta["provenance"].get("platform") == experiments.platform_fingerprint()
+            rel, points = (1e-6, 0.0) if same else (0.02, 0.03)
+            assert result.mean_return == pytest.approx(kept["mean_return"], rel=rel), f"{figure} {curve}"
+            assert abs(result.success_rate - kept["success_rate"]) <= points, f"{figure} {curve}"
+
+
+def test_the_readme_results_are_the_committed_runs():
+    """The README's table and verdicts are what `python -m twolink_edu.verdicts` prints from the committed runs."""
+    from twolink_edu.verdicts import results_markdown
+
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    block = re.search(r"<!-- results: begin -->\n(.*?)\n<!-- results: end -->", readme, flags=re.S)
+    assert block, "the README lacks its results block (<!-- results: begin --> ... <!-- results: end -->)"
+    assert block.group(1).strip() == results_markdown().strip(), (
+        "the README's results differ from the committed runs: paste the output of `python -m twolink_edu.verdicts`"
+    )
