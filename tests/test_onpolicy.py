@@ -206,7 +206,13 @@ def test_ctrl_c_stops_every_worker(tmp_path):
 
     script = tmp_path / "run.py"
     script.write_text(CTRL_C_SCRIPT)
-    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, str(script)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # as a terminal's foreground job has it
+    )
     line = proc.stdout.readline()
     assert line.startswith("PIDS"), proc.stderr.read()
     pids = [int(p) for p in line.split()[1:]]

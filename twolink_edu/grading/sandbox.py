@@ -23,6 +23,7 @@ import builtins
 import functools
 import importlib
 import os
+import signal
 import sys
 from typing import Any
 
@@ -175,6 +176,9 @@ def main(argv: list[str]) -> None:
     from twolink_edu.grading.grade import adopt_orphans
 
     fd_in, fd_out, parent = int(argv[1]), int(argv[2]), int(argv[3])
+    # the grader interrupts a cell that runs too long with SIGINT: take it even when started from a process that
+    # ignores it (a shell's background job, nohup), which the child would otherwise inherit
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     die_with_parent(parent)
     adopt_orphans()
     try:
