@@ -366,3 +366,31 @@ def test_changing_the_tests_inputs_in_place_fails(solved, tmp_path):
     )
     nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": trick})
     _attacked_only_q1(grade(nb), "changed its argument 1 in place")
+
+
+def test_cleaning_up_after_one_grading_never_stops_a_sibling_gradings_process(tmp_path):
+    """Gradings in threads: one's orphan sweep runs while another starts its student process."""
+    import threading
+
+    from twolink_edu.grading.grade import Session, stop_adopted
+
+    done = threading.Event()
+
+    def sweep():
+        while not done.is_set():
+            stop_adopted(time.time() - 1.0, set())
+
+    sweeper = threading.Thread(target=sweep)
+    sweeper.start()
+    try:
+        for i in range(6):
+            session = Session([(1, f"def get():\n    return {i}\n")], tmp_path, [], 30)
+            try:
+                session.run_cells(time.monotonic() + 60)
+                assert not session.cell_errors, session.cell_errors
+                assert session.ask({"op": "call", "name": "get", "args": [], "kwargs": {}}, 10)["result"] == i
+            finally:
+                session.stop()
+    finally:
+        done.set()
+        sweeper.join()

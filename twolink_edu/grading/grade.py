@@ -32,6 +32,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -340,6 +341,9 @@ def package_use(sources: list[str], questions: list[Question]) -> dict[str, str]
 # --- the student's process -------------------------------------------------------------------
 LIVE_STUDENT_PROCESSES: set[int] = set()
 """The student processes this process runs now (several when gradings run in threads)."""
+CHILDREN_LOCK = threading.Lock()
+"""Held while a student process is started and registered, and while orphans are stopped: a grading in
+another thread must never take a sibling's just-started student process for an orphan."""
 
 
 def stop_adopted(since: float, known: set[int]) -> None:
@@ -350,13 +354,14 @@ def stop_adopted(since: float, known: set[int]) -> None:
     import psutil
 
     adopted = []
-    for child in psutil.Process().children():
-        with contextlib.suppress(psutil.Error):
-            if child.pid not in known and child.pid not in LIVE_STUDENT_PROCESSES and child.create_time() >= since:
-                adopted += [child, *child.children(recursive=True)]
-    for p in adopted:
-        with contextlib.suppress(psutil.Error):
-            p.kill()
+    with CHILDREN_LOCK:
+        for child in psutil.Process().children():
+            with contextlib.suppress(psutil.Error):
+                if child.pid not in known | LIVE_STUDENT_PROCESSES and child.create_time() >= since:
+                    adopted += [child, *child.children(recursive=True)]
+        for p in adopted:
+            with contextlib.suppress(psutil.Error):
+                p.kill()
     psutil.wait_procs(adopted, timeout=10)
 
 
@@ -388,19 +393,20 @@ class StudentProcess:
             str(from_child_w),
             str(os.getpid()),
         ]
-        self.proc = subprocess.Popen(
-            cmd,
-            cwd=work,
-            env=env,
-            pass_fds=(to_child_r, from_child_w),
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,
-        )
+        with CHILDREN_LOCK:
+            self.proc = subprocess.Popen(
+                cmd,
+                cwd=work,
+                env=env,
+                pass_fds=(to_child_r, from_child_w),
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+            LIVE_STUDENT_PROCESSES.add(self.proc.pid)
         os.close(to_child_r)
         os.close(from_child_w)
-        LIVE_STUDENT_PROCESSES.add(self.proc.pid)
         self._buffer = b""
         self._pending = ""
         os.set_blocking(self._to_child, False)  # a child that stops reading cannot block the grader
