@@ -61,7 +61,7 @@ def test_committed_runs_repeat_their_first_episodes(path):
     stored = experiments.load(path)
     meta, h = stored.meta, stored.history
     spec = experiments.EXPERIMENTS[meta["figure"]][meta["curve"]]
-    assert experiments._jsonable(spec.cfg) == meta["config"], "the experiment's config changed since this run"
+    assert experiments.same_config(stored, spec.cfg), "the experiment's config changed since this run"
     if meta["learner"] == "a3c":
         pytest.skip("asynchronous A3C runs are not repeatable step for step (DDPG and synchronous DPPO are)")
     recorded = meta["provenance"].get("platform")
@@ -150,12 +150,12 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
 
 
 def test_the_readme_results_are_the_committed_runs():
-    """The README's table and verdicts are what `python -m twolink_edu.verdicts` prints from the committed runs."""
-    from twolink_edu.verdicts import results_markdown
+    """The README's table and verdicts are what `python -m twolink_edu.book.verdicts` prints from the committed runs."""
+    from twolink_edu.book.verdicts import results_markdown
 
     readme = (Path(__file__).parents[1] / "README.md").read_text()
     block = re.search(r"<!-- results: begin -->\n(.*?)\n<!-- results: end -->", readme, flags=re.S)
     assert block, "the README lacks its results block (<!-- results: begin --> ... <!-- results: end -->)"
     assert block.group(1).strip() == results_markdown().strip(), (
-        "the README's results differ from the committed runs: paste the output of `python -m twolink_edu.verdicts`"
+        "the README's results differ from the committed runs: paste the output of `python -m twolink_edu.book.verdicts`"
     )

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 from twolink_edu.control import IKController, decode_state
+from twolink_edu.envs import make_env
 from twolink_edu.envs.kinematic import ReachEnv
-from twolink_edu.envs.task import ReachTask
-from twolink_edu.evaluation import RandomPolicy, evaluate, make_env, rollout
+from twolink_edu.evaluation import RandomPolicy, evaluate, rollout
 from twolink_edu.kinematics import forward_kinematics
+from twolink_edu.task import ReachTask
 
 
 def test_decode_state_inverts_observe():

@@ -5,10 +5,11 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from twolink_edu.drawing import animate_episode, draw_scene, explorer
+from twolink_edu.book.explorers import explorer
+from twolink_edu.book.figures import FIGURES, save_figure
+from twolink_edu.drawing import animate_episode, draw_scene
 from twolink_edu.envs.kinematic import ReachEnv
 from twolink_edu.evaluation import RandomPolicy, rollout
-from twolink_edu.figures import FIGURES, save_figure
 
 
 def test_draw_scene_draws_on_the_given_axes():

@@ -7,8 +7,8 @@ from gymnasium.utils.env_checker import check_env
 
 import twolink_edu  # noqa: F401  (registers the environments)
 from twolink_edu.envs.kinematic import ReachEnv
-from twolink_edu.envs.task import ReachTask
 from twolink_edu.kinematics import forward_kinematics, inverse_kinematics
+from twolink_edu.task import ReachTask
 
 G = np.array([100.0, 50.0])
 

@@ -87,7 +87,7 @@ def test_an_interrupted_run_needs_resume(tiny, tmp_path):
 
 
 def test_figures_draw_the_runs_asked_for_and_mark_small_ones(tiny, tmp_path):
-    from twolink_edu.figures import figure_7
+    from twolink_edu.book.figures import figure_7
 
     experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False, eval_episodes=1)
     assert "SMALL RUN (1 seed(s) x 2 episodes)" in figure_7(tmp_path, seeds=1).get_suptitle()

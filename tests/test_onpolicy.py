@@ -239,3 +239,36 @@ def test_a_stack_of_seeds_gives_each_seed_its_own_ppo_run(parallel):
         np.testing.assert_allclose(agent.act(np.zeros(7)), alone.act(np.zeros(7)), rtol=1e-6, atol=1e-9)
     with pytest.raises(ValueError, match="distinct"):
         ppo.train_seeds("twolink_edu/Reach-v0", cfg, seeds=[1, 1], episodes=1)
+
+
+@pytest.mark.parametrize("learner", [a3c, ppo], ids=["a3c", "ppo"])
+def test_an_interrupted_run_goes_on_from_its_checkpoint(learner, tmp_path):
+    """The parameters, optimiser statistics and history are kept; the episodes in progress start anew."""
+    extra = {"n_steps": 5} if learner is a3c else {"rollout_steps": 64, "epochs": 2}
+    cfg = learner.Config(**TINY, **extra, workers=2, parallel=False, checkpoint_every=2, max_episode_steps=40)
+    path = tmp_path / "run.npz"
+    first = learner.train("twolink_edu/Reach-v0", cfg, seed=3, episodes=4, checkpoint=path)
+    copy = tmp_path / "copy.npz"
+    copy.write_bytes(path.read_bytes())
+    resumed = learner.train("twolink_edu/Reach-v0", cfg, seed=3, episodes=9, checkpoint=path)
+    assert len(resumed.history) == 9
+    np.testing.assert_array_equal(resumed.history["return"][:4], first.history["return"])
+    assert np.all(np.diff(resumed.history["steps"]) >= 0)  # the step count goes on from the checkpoint's
+    again = learner.train("twolink_edu/Reach-v0", cfg, seed=3, episodes=9, checkpoint=copy)
+    np.testing.assert_array_equal(again.history["return"], resumed.history["return"])  # resuming is repeatable
+    np.testing.assert_array_equal(again.ac.pi.theta, resumed.ac.pi.theta)
+    with pytest.raises(ValueError, match="another seed or config"):
+        learner.train("twolink_edu/Reach-v0", cfg, seed=4, episodes=9, checkpoint=path)
+
+
+@pytest.mark.parametrize("learner", [a3c, ppo], ids=["a3c", "ppo"])
+def test_a_trained_agent_keeps_and_restores_its_state(learner):
+    cfg = learner.Config(**TINY, workers=1, parallel=False, max_episode_steps=20)
+    agent = learner.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=2)
+    fresh = learner.Agent.new("twolink_edu/Reach-v0", cfg, seed=1)
+    fresh.load(*agent.state())
+    obs = np.random.default_rng(0).uniform(-1, 1, size=(5, 7))
+    np.testing.assert_array_equal(fresh.act(obs), agent.act(obs))
+    np.testing.assert_array_equal(fresh.history["return"], agent.history["return"])
+    with pytest.raises(ValueError, match="'policy' of shape"):
+        fresh.set_weights({"policy": np.zeros(3), "value": agent.ac.value.theta})

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from twolink_edu.algos.common import History
-from twolink_edu.verdicts import CLAIMS, CurveSummary, bootstrap_ci, episodes_to_success, verdicts
+from twolink_edu.book.verdicts import CLAIMS, CurveSummary, bootstrap_ci, episodes_to_success, verdicts
 
 
 def history(success):

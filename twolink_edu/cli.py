@@ -25,7 +25,7 @@ DEFAULT_SEEDS, DEFAULT_EPISODES = 5, 2000
 
 
 def _figure_names() -> tuple[list[str], list[str]]:
-    from twolink_edu.figures import EXPERIMENT_FIGURES, FIGURES
+    from twolink_edu.book.figures import EXPERIMENT_FIGURES, FIGURES
 
     return list(FIGURES), list(EXPERIMENT_FIGURES)
 
@@ -41,7 +41,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
     from twolink_edu import experiments
-    from twolink_edu.figures import EXPERIMENT_FIGURES, FIGURES, save_figure
+    from twolink_edu.book.figures import EXPERIMENT_FIGURES, FIGURES, save_figure
 
     what = args.what or ["all"]
     names = [*FIGURES, *EXPERIMENT_FIGURES] if "all" in what else list(dict.fromkeys(what))

@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from twolink_edu.config import IK_GAIN
-from twolink_edu.envs.task import OBS_SIZE, ReachTask
 from twolink_edu.kinematics import inverse_kinematics, joint_angles, wrap_angle
+from twolink_edu.task import OBS_SIZE, ReachTask
 
 
 def decode_state(obs: np.ndarray, task: ReachTask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -13,25 +13,9 @@ import gymnasium as gym
 import numpy as np
 
 from twolink_edu.config import EVAL_EPISODES, EVAL_SEED
+from twolink_edu.envs import EnvSpec, make_env
 
 Policy = Callable[[np.ndarray], np.ndarray]
-EnvSpec = str | Callable[[], gym.Env] | gym.Env
-
-
-def make_env(env: EnvSpec, **kwargs) -> gym.Env:
-    """An environment from an id (``gym.make``), a factory (called) or an instance (returned as is)."""
-    if isinstance(env, gym.Env):
-        if kwargs:
-            raise ValueError("keyword arguments only apply when env is an id or a factory, not an instance")
-        return env
-    if isinstance(env, str):
-        return gym.make(env, **kwargs)
-    if callable(env):
-        made = env(**kwargs)
-        if not isinstance(made, gym.Env):
-            raise TypeError(f"the env factory returned {type(made).__name__}, not a gymnasium.Env")
-        return made
-    raise TypeError(f"env must be an id, a factory or a gymnasium.Env, got {type(env).__name__}")
 
 
 class RandomPolicy:

@@ -1,13 +1,12 @@
-"""The paper's experiments (chapters 08-10): what each figure trains, and the stored result of each run.
+"""The paper's experiments (chapters 08-10): what each figure trains, training them, and their stored runs.
 
 * :data:`EXPERIMENTS` -- Fig. 6 (DDPG, A3C, DPPO with the paper's shared values) and Fig. 7
   (DDPG with action noise and with parameter noise, the Fig. 7 networks).
-* :func:`run` -- train one curve for one seed and store it as ``<dir>/<fig>_<curve>_seed<k>.npz``
-  (the per-episode history) and ``.json`` (provenance: config, seed, budget, package version,
-  git commit, NumPy and Python versions, wall time, and the evaluation of the final policy on the
-  evaluation set), both written atomically.  DDPG runs keep a checkpoint while they train, so an
-  interrupted run resumes where it stopped.
-* :func:`load` -- read a stored run back, with a clear error for a damaged or foreign file.
+* :func:`run` / :func:`run_seeds` -- train one curve for one or several seeds, evaluate each
+  final policy on the evaluation set, and store each run (see :mod:`twolink_edu.runs`).  A run
+  of one seed keeps a checkpoint while it trains, so an interrupted run resumes where it stopped.
+* :func:`reproduce` -- every pending run of some figures, on this machine's cores or on Ray.
+* :func:`load` / :func:`stored_runs` -- read stored runs back (the committed ones by default).
 
 The committed full-scale runs ship inside the package (:data:`RESULTS_DIR`, read-only); new
 runs go to a folder the caller names.
@@ -15,30 +14,35 @@ runs go to a folder the caller names.
 
 from __future__ import annotations
 
-import json
+import math
 import os
-import platform
-import subprocess
 import time
-import zipfile
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from twolink_edu.algos import a3c, ddpg, ppo
-from twolink_edu.algos.common import History
+from twolink_edu.envs import REACH_ID
 from twolink_edu.evaluation import evaluate
 from twolink_edu.files import atomic_write
+from twolink_edu.runs import (
+    RESULTS_DIR,
+    SCHEMA,
+    DamagedRun,
+    StoredRun,
+    git_commit,
+    git_dirty,
+    load,
+    platform_fingerprint,
+    provenance,
+    run_name,
+    write,
+)
 
-ENV_ID = "twolink_edu/Reach-v0"
-RESULTS_DIR = Path(str(resources.files("twolink_edu") / "results"))
-"""The runs shipped with the package (the committed full-scale runs): read them, never write into them."""
-SCHEMA = "twolink-edu/run/1"
-REQUIRED_META = {"figure": str, "curve": str, "learner": str, "seed": int, "episodes": int, "config": dict}
-REQUIRED_HISTORY = ("return", "length", "success")
+ENV_ID = REACH_ID
+"""The environment of every experiment: the paper's kinematic arm."""
+__all__ = ["ENV_ID", "EXPERIMENTS", "RESULTS_DIR", "Curve", "DamagedRun", "StoredRun", "load",
+           "platform_fingerprint", "reproduce", "run", "run_seeds", "stored_runs"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -65,77 +69,6 @@ EXPERIMENTS: dict[str, dict[str, Curve]] = {
 """Each figure's curves.  A3C and DPPO use two workers (this machine's cores, the paper's one per core)."""
 
 
-def run_name(figure: str, curve: str, seed: int) -> str:
-    """The file stem of a run, e.g. ``fig7_parameter-noise_seed3``."""
-    return f"{figure}_{curve.replace(' ', '-').lower()}_seed{seed}"
-
-
-def git_commit() -> str:
-    """The commit of the package's checkout, or "unknown" outside a git checkout."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=10
-        )
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() if out.returncode == 0 else "unknown"
-
-
-def git_dirty() -> bool | None:
-    """Whether the checkout had uncommitted changes (None outside a git checkout)."""
-    try:
-        out = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=Path(__file__).parent,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return bool(out.stdout.strip()) if out.returncode == 0 else None
-
-
-def platform_fingerprint() -> dict[str, Any]:
-    """What decides a run's floating-point rounding: the CPU, the BLAS library and its kernel, NumPy's SIMD paths.
-
-    Two machines with the same fingerprint give the same numbers bit for bit; between different
-    ones the numbers agree to rounding at first and drift apart over training (see the README).
-    """
-    from threadpoolctl import threadpool_info
-
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__ as features
-    except ImportError:  # NumPy < 2
-        from numpy.core._multiarray_umath import __cpu_features__ as features
-    blas = [
-        f"{lib.get('internal_api')} {lib.get('version')} {lib.get('architecture')}"
-        for lib in threadpool_info()
-        if lib.get("user_api") == "blas"
-    ]
-    return {
-        "cpu": _cpu_model(),
-        "blas": blas,
-        "numpy_simd": sorted(k for k, on in features.items() if on),
-        "numpy": np.__version__,
-        "machine": platform.machine(),
-    }
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def _none_if_nan(x: float) -> float | None:
-    return None if not np.isfinite(x) else float(x)
-
-
 def _check_experiment(figure: str, curve: str) -> Curve:
     if figure not in EXPERIMENTS or curve not in EXPERIMENTS[figure]:
         known = {f: list(c) for f, c in EXPERIMENTS.items()}
@@ -155,7 +88,7 @@ def run(
 ) -> Path:
     """Train one curve of one figure for one seed and store the result in ``out_dir``; returns the ``.json`` path.
 
-    ``progress`` shows a bar over the run's episodes.  A DDPG run keeps a checkpoint while it trains.
+    ``progress`` shows a bar over the run's episodes.  The run keeps a checkpoint while it trains.
     """
     paths = run_seeds(figure, curve, [seed], episodes, out_dir=out_dir, eval_episodes=eval_episodes, progress=progress)
     return paths[0]
@@ -175,8 +108,9 @@ def run_seeds(
 
     DDPG and DPPO train the seeds as one stack (``train_seeds``: one process, or one set of worker
     processes, batched matrix products, each seed's numbers those of its own run); A3C, whose
-    asynchronous workers are its point, trains one seed after the other.  A single DDPG seed keeps
-    a checkpoint while it trains (a stack does not: interrupted, it starts again).
+    asynchronous workers are its point, trains one seed after the other.  A run of one seed keeps
+    a checkpoint while it trains (a stack does not: interrupted, it starts again); see each
+    learner's ``train`` for what resuming from it gives.
     """
     spec = _check_experiment(figure, curve)
     out_dir = Path(out_dir)
@@ -194,16 +128,14 @@ def run_seeds(
         ]  # fmt: skip
     paths = []
     for seed in seeds:
-        start = time.perf_counter()
-        if spec.learner is ddpg:
-            checkpoint = out_dir / ".checkpoints" / f"{run_name(figure, curve, seed)}_{episodes}.npz"
-            agent = ddpg.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, checkpoint=checkpoint, progress=progress)
-        else:
-            agent = spec.learner.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, progress=progress)
+        checkpoint = out_dir / ".checkpoints" / f"{run_name(figure, curve, seed)}_{episodes}.npz"
+        resumed, start = checkpoint.exists(), time.perf_counter()
+        agent = spec.learner.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, checkpoint=checkpoint,
+                                   progress=progress)  # fmt: skip
         wall = time.perf_counter() - start
-        paths.append(_store(figure, curve, seed, episodes, agent, wall, out_dir, eval_episodes, commit, dirty))
-        if spec.learner is ddpg and checkpoint.exists():
-            checkpoint.unlink()
+        paths.append(_store(figure, curve, seed, episodes, agent, wall, out_dir, eval_episodes, commit, dirty,
+                            resumed=resumed))  # fmt: skip
+        checkpoint.unlink(missing_ok=True)
     return paths
 
 
@@ -219,13 +151,12 @@ def _store(
     commit: str,
     dirty: bool | None,
     stack: tuple[list[int], float] | None = None,
+    resumed: bool = False,
 ) -> Path:
     """Evaluate a trained agent and write its run: history (``.npz``), final weights (``.weights.npz``), ``.json``."""
     spec = EXPERIMENTS[figure][curve]
-    name = run_name(figure, curve, seed)
     result = evaluate(agent.act, ENV_ID, episodes=eval_episodes)
-    history = agent.history
-    arrays = {k: history[k] for k in history.keys()}
+    steps_to_success = result.mean_steps_to_success
     meta = {
         "schema": SCHEMA,
         "figure": figure,
@@ -233,150 +164,25 @@ def _store(
         "learner": spec.learner.__name__.rsplit(".", 1)[-1],
         "seed": seed,
         "episodes": episodes,
-        "config": _jsonable(spec.cfg),
+        "config": spec.cfg.as_dict(),
         "evaluation": {
             "episodes": eval_episodes,
             "mean_return": result.mean_return,
             "success_rate": result.success_rate,
-            "mean_steps_to_success": _none_if_nan(result.mean_steps_to_success),
+            "mean_steps_to_success": float(steps_to_success) if math.isfinite(steps_to_success) else None,
         },
         "wall_time_s": float(wall),
-        "provenance": {
-            "twolink_edu": __import__("twolink_edu").__version__,
-            "git_commit": commit,
-            "git_dirty": dirty,
-            "numpy": np.__version__,
-            "python": platform.python_version(),
-            "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
-            "platform": platform_fingerprint(),
-            "trained_with": {
-                "seeds": stack[0],
-                "note": "one stack of seeds in one process; wall_time_s (and the history's wall_time) is this "
-                "seed's share of the stack's time: each stretch of it divided by the seeds still training",
-                "stack_elapsed_s": stack[1],
-            }
-            if stack
-            else "alone",
-            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        },
+        "provenance": {**provenance(commit, dirty, stack), **({"resumed_from_checkpoint": True} if resumed else {})},
     }
-    weights = agent.weights()
-    atomic_write(out_dir / f"{name}.npz", lambda f: np.savez_compressed(f, **arrays))
-    atomic_write(out_dir / f"{name}.weights.npz", lambda f: np.savez_compressed(f, **weights))
-    atomic_write(out_dir / f"{name}.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
-    return out_dir / f"{name}.json"
+    return write(out_dir, run_name(figure, curve, seed), meta, agent.history, agent.weights())
 
 
-def _jsonable(cfg: Any) -> dict:
-    from dataclasses import asdict
-
-    d = asdict(cfg)
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
-
-
-@dataclass
-class StoredRun:
-    """A run read back: its metadata (``meta``) and per-episode ``history``."""
-
-    meta: dict
-    history: History
-    path: Path | None = None
-
-    def agent(self) -> Any:
-        """The run's trained agent, rebuilt from its config and final weights: ``agent().act(obs)``."""
-        import gymnasium as gym
-
-        from twolink_edu.algos.onpolicy import ActorCritic, OnPolicyAgent
-
-        learners = {"ddpg": ddpg, "a3c": a3c, "ppo": ppo}
-        weights_path = None if self.path is None else self.path.with_suffix(".weights.npz")
-        if weights_path is None or not weights_path.exists():
-            raise DamagedRun(f"stored run {self.path} has no weights file ({weights_path}): it kept only its history")
-        try:
-            with np.load(weights_path, allow_pickle=False) as data:
-                weights = {k: data[k] for k in data.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-            raise DamagedRun(f"the weights of stored run {self.path} are damaged ({err})") from None
-        learner = learners[self.meta["learner"]]
-        cfg = learner.Config(**{k: tuple(v) if isinstance(v, list) else v for k, v in self.meta["config"].items()})
-        env = gym.make(ENV_ID)
-        obs_dim = env.observation_space.shape[0]
-        if learner is ddpg:
-            agent = ddpg.DDPG(obs_dim, env.action_space, cfg, int(self.meta["seed"]))
-            nets = {"actor": agent.actor.net, "critic": agent.critic}
-        else:
-            ac = ActorCritic.for_config(obs_dim, env.action_space, cfg, np.random.default_rng(0))
-            agent = OnPolicyAgent(ac, cfg, self.history, [])
-            nets = {"policy": ac.pi, "value": ac.value}
-        for name, net in nets.items():
-            if name not in weights or weights[name].shape != net.theta.shape:
-                raise DamagedRun(f"the weights of stored run {self.path} lack {name!r} of shape {net.theta.shape}")
-            net.theta[...] = weights[name]
-        if learner is ddpg:
-            agent.histories = [self.history]
-        return agent
-
-
-class DamagedRun(ValueError):
-    """A stored run that cannot be read: damaged, incomplete, or not a twolink-edu run."""
-
-
-def load(json_path: str | Path) -> StoredRun:
-    """Read a stored run (``.json`` + ``.npz``); a :class:`DamagedRun` error if either is damaged or not ours."""
-    json_path = Path(json_path)
+def same_config(stored: StoredRun, cfg: Any) -> bool:
+    """Whether a stored run was trained with ``cfg`` (a field added since it was made counts at its default)."""
     try:
-        meta = _read_meta(json_path)
-        arrays = _read_history(json_path.with_suffix(".npz"), meta["episodes"])
-    except DamagedRun as err:
-        raise DamagedRun(
-            f"stored run {json_path} cannot be read: {err}; restore the file (git checkout, or reinstall "
-            f"twolink-edu for the shipped runs) or train it again with `twolink-edu reproduce "
-            f"{json_path.stem.split('_', 1)[0]} --results {json_path.parent} --resume`, which replaces damaged runs"
-        ) from None
-    history = History(tuple(arrays))
-    history.load({f"history_{k}": v for k, v in arrays.items()})
-    return StoredRun(meta, history, json_path)
-
-
-def _read_meta(path: Path) -> dict:
-    try:
-        meta = json.loads(path.read_text())
-    except OSError as err:
-        raise DamagedRun(f"{type(err).__name__}: {err.strerror or err}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise DamagedRun(f"its metadata is not valid JSON ({' '.join(str(err).split())})") from None
-    if not isinstance(meta, dict):
-        raise DamagedRun(f"its metadata is a JSON {type(meta).__name__}, not an object")
-    if meta.get("schema") != SCHEMA:
-        raise DamagedRun(f"schema is {meta.get('schema')!r}, expected {SCHEMA!r}")
-    for key, kind in REQUIRED_META.items():
-        if not isinstance(meta.get(key), kind) or isinstance(meta.get(key), bool):
-            raise DamagedRun(f"its metadata lacks {key!r} (a {kind.__name__})")
-    if meta["episodes"] < 1:
-        raise DamagedRun(f"its metadata says {meta['episodes']} episodes")
-    evaluation = meta.get("evaluation")
-    if not (isinstance(evaluation, dict) and all(k in evaluation for k in ("success_rate", "mean_return"))):
-        raise DamagedRun("its metadata lacks 'evaluation' (success_rate and mean_return)")
-    return meta
-
-
-def _read_history(path: Path, episodes: int) -> dict[str, np.ndarray]:
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except FileNotFoundError:
-        raise DamagedRun(f"its history {path.name} is missing") from None
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        raise DamagedRun(
-            f"its history {path.name} is damaged ({' '.join(str(err).split()) or type(err).__name__})"
-        ) from None
-    for key in REQUIRED_HISTORY:
-        if key not in arrays:
-            raise DamagedRun(f"its history {path.name} lacks {key!r}")
-    for key, a in arrays.items():
-        if a.shape != (episodes,) or not np.issubdtype(a.dtype, np.number):
-            raise DamagedRun(f"its history {path.name} has {key!r} of shape {a.shape}, expected ({episodes},) numbers")
-    return arrays
+        return type(cfg).from_dict(stored.meta["config"]) == cfg
+    except (TypeError, ValueError):
+        return False
 
 
 def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, resume: bool) -> list[tuple]:
@@ -384,7 +190,7 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
 
     Nothing stored is ever replaced: a finished run with this budget and config is kept; one with
     another budget or config, or a damaged one, is an error naming the file (delete it, or use
-    another folder).  An interrupted DDPG run continues from its checkpoint with ``resume``; without
+    another folder).  An interrupted run continues from its checkpoint with ``resume``; without
     it, its checkpoint is an error too.
     """
     out_dir = Path(out_dir)
@@ -398,10 +204,11 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
                 path = out_dir / f"{name}.json"
                 if path.exists() or path.with_suffix(".npz").exists():
                     stored = load(path)  # a damaged run: its own clear error
-                    if stored.meta["episodes"] != episodes or stored.meta["config"] != _jsonable(spec.cfg):
+                    same = same_config(stored, spec.cfg)
+                    if stored.meta["episodes"] != episodes or not same:
                         raise ValueError(
                             f"{path} holds a run of {stored.meta['episodes']} episodes with "
-                            f"{'the same' if stored.meta['config'] == _jsonable(spec.cfg) else 'another'} config, "
+                            f"{'the same' if same else 'another'} config, "
                             f"not the {episodes} asked for: it is never overwritten; use another --results folder, "
                             "or delete it to train it again"
                         )
@@ -474,7 +281,7 @@ def reproduce(
     """Run every curve of ``figures`` for seeds ``0 .. seeds-1`` into ``out_dir``; returns the stored runs.
 
     Finished runs with the same budget and config are kept, and nothing stored is replaced (see
-    :func:`pending`); with ``resume`` interrupted single DDPG runs continue from their checkpoints.
+    :func:`pending`); with ``resume`` interrupted runs of one seed continue from their checkpoints.
     The runs are grouped into tasks by :func:`stacks`.  ``executor="local"`` runs ``jobs`` tasks
     at a time in processes of this machine (A3C and DPPO start two worker processes each on top),
     none outliving this process; ``executor="ray"`` sends the tasks to a Ray cluster (``address``;

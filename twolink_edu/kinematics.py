@@ -51,7 +51,10 @@ def wrap_angle(q: np.ndarray | float) -> np.ndarray:
 
 
 def dh_transform(theta: float, d: float, a: float, alpha: float) -> np.ndarray:
-    """The 4x4 homogeneous transform of one DH row: ``Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha)``."""
+    """The 4x4 homogeneous transform of one DH row: ``Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha)``.
+
+    Shown in chapter 01.
+    """
     ct, st = np.cos(theta), np.sin(theta)
     ca, sa = np.cos(alpha), np.sin(alpha)
     return np.array(
@@ -94,6 +97,8 @@ def forward_kinematics(
     Returns
     -------
     p_elbow, p_tip : arrays of shape (..., 2)
+
+    Shown in chapter 01.
     """
     q = np.asarray(q, dtype=float)
     q1 = q[..., 0]

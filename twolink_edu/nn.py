@@ -96,6 +96,10 @@ class Linear(Layer):
         return y, x
 
     def backward(self, x: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
+        """``dL/dx`` from ``dL/dy`` for ``y = x W + b``; ``dL/dW`` and ``dL/db`` into ``grads``.
+
+        Shown in chapter 04.
+        """
         if grads is not None:
             np.matmul(x.swapaxes(-1, -2), dy, out=grads["W"])  # dL/dW = x^T dL/dy
             np.matmul(ones(dy.shape[-2], dy.dtype), dy, out=grads["b"])  # dL/db = sum over the batch of dL/dy
@@ -121,6 +125,10 @@ class Tanh(Layer):
         return y, y
 
     def backward(self, y: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
+        """``dL/dx`` from ``dL/dy`` for ``y = tanh(x)``, from the saved output ``y``.
+
+        Shown in chapter 04.
+        """
         return dy * (1.0 - y * y)
 
 
@@ -176,6 +184,10 @@ class LayerNorm(Layer):
         return y, (x_hat, inv_std)
 
     def backward(self, saved: Any, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:
+        """``dL/dx`` from ``dL/dy`` through the normalisation; ``dL/dgain`` and ``dL/dbias`` into ``grads``.
+
+        Shown in chapter 04.
+        """
         x_hat, inv_std = saved
         gain = self.params["gain"]
         dy_x_hat = dy * x_hat
@@ -323,6 +335,8 @@ class Network:
         ``dL/dtheta`` is flat like ``theta``, written into ``out`` if given (a reusable buffer;
         every entry is overwritten).  ``params=False`` skips the parameter gradients and returns
         ``(dL/dx, None)`` -- all DDPG's actor update needs from the critic is ``dQ/da``.
+
+        Shown in chapter 04.
         """
         if len(tape) != len(self.layers):
             raise ValueError("the tape does not belong to this network: call forward(x, keep=True) first")

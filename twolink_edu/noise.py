@@ -95,12 +95,18 @@ class AdaptiveParamNoise:
         self.sigma, self.alpha = float(sigma_init), float(alpha)
 
     def perturb(self, theta: np.ndarray, mask: np.ndarray, rng: np.random.Generator, out: np.ndarray) -> None:
-        """``out = theta + N(0, sigma^2)`` where ``mask`` (the perturbable weights), ``theta`` elsewhere."""
+        """``out = theta + N(0, sigma^2)`` where ``mask`` (the perturbable weights), ``theta`` elsewhere.
+
+        Shown in chapter 09.
+        """
         out[...] = theta
         out[mask] += (self.sigma * rng.standard_normal(int(mask.sum()))).astype(out.dtype)
 
     def adapt(self, distance: float, delta: float) -> None:
-        """One adaptation of ``sigma`` from the measured distance ``d(pi, pi~)``."""
+        """One adaptation of ``sigma`` from the measured distance ``d(pi, pi~)``.
+
+        Shown in chapter 09.
+        """
         self.sigma = self.sigma * self.alpha if distance <= delta else self.sigma / self.alpha
 
     def state(self) -> dict[str, float]:

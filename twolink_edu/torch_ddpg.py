@@ -35,7 +35,10 @@ class TorchDDPG:
         self.gamma, self.tau, self.dtype = cfg.gamma, cfg.tau, dtype
 
     def learn(self, batch: dict[str, np.ndarray]) -> float:
-        """One DDPG update on ``batch`` (the arrays a replay buffer samples); returns the critic loss."""
+        """One DDPG update on ``batch`` (the arrays a replay buffer samples); returns the critic loss.
+
+        Shown in chapter A1.
+        """
         torch = self.torch
         s, a, r, s2, term = (
             torch.as_tensor(batch[k], dtype=self.dtype) for k in ("obs", "act", "rew", "next_obs", "terminated")

@@ -26,38 +26,28 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
-import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from twolink_edu.algos.common import (
-    History,
-    OnPolicySettings,
-    TrainingDiverged,
-    box_spaces,
-    budget,
-    check_config,
-    check_finite,
-    diverged_at,
-    progress_bar,
-    single_blas_thread,
-)
+from twolink_edu.algos.common import History, TrainingDiverged, box_spaces, check_finite, diverged_at
+from twolink_edu.algos.loop import Budget, Checkpoint, Training, single_blas_thread
 from twolink_edu.algos.onpolicy import (
+    HISTORY_FIELDS,
     ActorCritic,
-    EpisodeState,
+    LocalWorker,
     OnPolicyAgent,
-    collect,
+    check_parallel_env,
     n_step_returns,
     policy_loss_grad,
     value_loss_grad,
 )
 from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
-from twolink_edu.evaluation import EnvSpec, make_env
+from twolink_edu.algos.settings import OnPolicySettings, check_config
+from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import OPTIMIZERS
-
-HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker")
 
 
 @dataclass(frozen=True)
@@ -95,7 +85,7 @@ def shared_sizes(ac: ActorCritic, cfg: Config) -> dict[str, int]:
     }
 
 
-class Worker:
+class Worker(LocalWorker):
     """One A3C worker: its environment, its local networks, and the global ones it updates."""
 
     def __init__(
@@ -107,27 +97,23 @@ class Worker:
         arrays: dict[str, np.ndarray],
         lock: Any = None,
     ) -> None:
-        self.wid, self.cfg = wid, cfg
+        super().__init__(wid, env, cfg, seed)  # the local weights are overwritten by the first pull
         self.lock = lock if lock is not None else contextlib.nullcontext()  # held while pushing
-        env = make_env(env)
-        obs_dim, action_space = box_spaces(env)
-        self.rng = np.random.default_rng(seed)
-        self.local = ActorCritic.for_config(
-            obs_dim, action_space, cfg, self.rng
-        )  # weights are overwritten by the first pull
         self.global_pi, self.global_v = arrays["pi"], arrays["v"]
         opt, dtype = OPTIMIZERS[cfg.optimizer], np.dtype(cfg.dtype)
         self.opt_pi = opt(self.local.pi.size, lr=cfg.lr_actor, state=arrays["opt_pi"], dtype=dtype)
         self.opt_v = opt(self.local.value.size, lr=cfg.lr_critic, state=arrays["opt_v"], dtype=dtype)
-        self.state = EpisodeState(env, int(self.rng.integers(2**31)), cfg.max_episode_steps)
         self.grad_pi, self.grad_v = np.empty_like(self.local.pi.theta), np.empty_like(self.local.value.theta)
         self.updates = 0
 
     def work(self) -> list[dict]:
-        """Pull, run up to ``n_steps`` (or to the end of the episode), push; returns finished episodes."""
+        """Pull, run up to ``n_steps`` (or to the end of the episode), push; returns finished episodes (chapter 06).
+
+        Shown in chapter 06.
+        """
         self.local.pi.theta[:] = self.global_pi  # pull
         self.local.value.theta[:] = self.global_v
-        ro = collect(self.state, self.local, self.cfg.n_steps, self.rng, stop_at_episode_end=True)
+        ro = self.collect(self.cfg.n_steps, stop_at_episode_end=True)
         v = self.local.value.forward(ro.obs)[:, 0]
         v_next = self.local.value.forward(ro.next_obs)[:, 0]
         R = n_step_returns(ro.rew, ro.terminated, ro.done, v_next, self.cfg.gamma)  # Eq. 7
@@ -152,21 +138,20 @@ def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, lo
     The common start keeps a worker that is slow to start (spawn, imports, a busy machine) from
     finding the episode budget already spent by the others.
     """
-    limits = single_blas_thread()
-    try:
-        worker = Worker(wid, env, cfg, seed, shared.arrays(), lock)
-    except BaseException:
-        ready.abort()  # the others stop waiting; the pool reports this worker's error
-        raise
-    try:
-        ready.wait()
-    except threading.BrokenBarrierError:
-        return
-    while not stop.is_set():
-        for episode in worker.work():
-            messages.put(("episode", wid, episode))
-    messages.put(("stats", wid, {"pid": os.getpid(), "updates": worker.updates}))
-    limits.restore_original_limits()
+    with single_blas_thread():
+        try:
+            worker = Worker(wid, env, cfg, seed, shared.arrays(), lock)
+        except BaseException:
+            ready.abort()  # the others stop waiting; the pool reports this worker's error
+            raise
+        try:
+            ready.wait()
+        except threading.BrokenBarrierError:
+            return
+        while not stop.is_set():
+            for episode in worker.work():
+                messages.put(("episode", wid, episode))
+        messages.put(("stats", wid, {"pid": os.getpid(), "updates": worker.updates}))
 
 
 class A3C(OnPolicyAgent):
@@ -180,6 +165,7 @@ def train(
     episodes: int | None = None,
     total_steps: int | None = None,
     progress: bool = False,
+    checkpoint: str | Path | None = None,
 ) -> A3C:
     """Train A3C on ``env`` for ``episodes`` (counted over all workers) or ``total_steps``.
 
@@ -187,69 +173,98 @@ def train(
     factory) and the run is not repeatable step for step; with ``parallel=False`` they take
     turns in this process and the same seed gives the same numbers.  Episodes that finish
     after the budget is reached (while the workers stop) are not recorded.
+
+    With ``checkpoint`` (a ``.npz`` path) the run saves the global parameters, the optimiser's
+    statistics and the history every ``cfg.checkpoint_every`` episodes and at the end.  A run
+    started with an existing checkpoint goes on from them, but not as the uninterrupted run would:
+    the workers' episodes in progress (asynchronous, each mid-way) are not saved, so the workers
+    start new episodes from generators drawn from the seed and the episodes done.
+
+    Shown in chapter 06.
     """
-    cfg = cfg or Config()
-    episodes, total_steps = budget(episodes, total_steps)
-    if cfg.parallel and not isinstance(env, str) and not callable(env):
-        raise ValueError("parallel A3C needs an env id or a picklable factory, not an env instance (or parallel=False)")
+    cfg, budget = cfg or Config(), Budget(episodes, total_steps)
+    check_parallel_env(env, cfg, "parallel A3C")
+    saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     probe_env = make_env(env)
-    obs_dim, action_space = box_spaces(probe_env)
     init_seed, *worker_seeds = np.random.SeedSequence(seed).spawn(1 + cfg.n_workers)
-    ac = ActorCritic.for_config(obs_dim, action_space, cfg, np.random.default_rng(init_seed))
-    history = History(HISTORY_FIELDS)
-    shared = SharedArrays(shared_sizes(ac, cfg), dtype=np.dtype(cfg.dtype)) if cfg.parallel else None
-    arrays = (
-        shared.arrays()
-        if shared
-        else {k: np.zeros(n, dtype=np.dtype(cfg.dtype)) for k, n in shared_sizes(ac, cfg).items()}
-    )
+    ac = ActorCritic.for_config(*box_spaces(probe_env), cfg, np.random.default_rng(init_seed))
+    sizes, dtype = shared_sizes(ac, cfg), np.dtype(cfg.dtype)
+    shared = SharedArrays(sizes, dtype=dtype) if cfg.parallel else None
+    arrays = shared.arrays() if shared else {k: np.zeros(n, dtype=dtype) for k, n in sizes.items()}
     arrays["pi"][:], arrays["v"][:] = ac.pi.theta, ac.value.theta
-    start, steps = time.perf_counter(), 0
-    bar = progress_bar(episodes, progress, f"A3C ({cfg.n_workers} workers)")
+    history, steps = History(HISTORY_FIELDS), 0
+    resumed = saver.read() if saver else None
+    if resumed:
+        steps = _resume(arrays, history, *resumed)
+        worker_seeds = np.random.SeedSequence([seed, len(history)]).spawn(cfg.n_workers)
+    lock = CTX.Lock() if cfg.parallel else contextlib.nullcontext()
+    wall_before = float(history["wall_time"][-1]) if len(history) else 0.0
+    done = budget.reached(len(history), steps)
 
-    def record(e: dict) -> bool:
-        """Record one finished episode; True once the budget is reached."""
-        nonlocal steps
-        steps += e["length"]
-        history.append(**e, steps=steps, wall_time=time.perf_counter() - start)
-        bar.update(1)
-        bar.set_postfix(ret=f"{e['return']:.1f}", success=f"{history['success'][-100:].mean():.0%}")
-        return (episodes is not None and len(history) >= episodes) or (total_steps is not None and steps >= total_steps)
+    def snapshot() -> tuple[dict[str, np.ndarray], dict]:
+        with lock:  # the global arrays as no push is half-way
+            copies = {k: v.copy() for k, v in arrays.items()}
+        return {**copies, **history.state()}, {"steps": steps}
 
-    stats: list[dict] = []
-    limits = single_blas_thread()
-    try:
+    with Training(f"A3C ({cfg.n_workers} workers)", budget.bar_total(), progress, len(history), wall_before) as run:
+
+        def record(e: dict) -> bool:
+            """Record one finished episode (checkpoint if one is due); True once the budget is reached."""
+            nonlocal steps, done
+            if done:
+                return True  # the budget is exact: episodes that end while the workers stop are dropped
+            steps += e["length"]
+            history.append(**e, steps=steps, wall_time=run.share())
+            run.recorded(1, history)
+            done = budget.reached(len(history), steps)
+            if saver and not done and saver.due(len(history) - 1, len(history)):
+                saver.write(*snapshot())
+            return done
+
         if cfg.parallel:
-            lock, ready = CTX.Lock(), CTX.Barrier(cfg.n_workers)
-            with WorkerPool(_process, [(env, cfg, s, shared, lock, ready) for s in worker_seeds]) as pool:
-                done = False
-                for kind, wid, payload in pool.messages():
-                    if kind == "episode" and not done:
-                        done = record(payload)
-                        if done:
-                            pool.stop()
-                    elif kind == "stats":
-                        stats.append({"worker": wid, **payload})
+            stats = _run_in_processes(env, cfg, worker_seeds, shared, lock, record)
         else:
             workers = [Worker(i, env if i else probe_env, cfg, s, arrays) for i, s in enumerate(worker_seeds)]
-            done = False
-            while not done:
+            while not done:  # the workers take turns, one update each
                 for w in workers:
                     try:
-                        finished = w.work()
+                        finished = w.work()  # pull, n steps, push (Eqs. 7-10)
                     except TrainingDiverged as err:
-                        raise diverged_at(err, len(history), w.state.length) from None
-                    for e in finished:
-                        if not done:  # the budget is exact
-                            done = record(e)
-                    if done:
+                        raise diverged_at(err, len(history), w.states[0].length) from None
+                    if any([record(e) for e in finished]):
                         break
             stats = [{"worker": w.wid, "pid": os.getpid(), "updates": w.updates} for w in workers]
-    finally:
-        bar.close()
-        limits.restore_original_limits()
+    if saver:
+        saver.write(*snapshot())
     ac.pi.theta[:], ac.value.theta[:] = arrays["pi"], arrays["v"]
     return A3C(ac, cfg, history, sorted(stats, key=lambda s: s["worker"]))
 
 
-__all__ = ["A3C", "Config", "Worker", "train"]
+def _run_in_processes(env: EnvSpec, cfg: Config, worker_seeds: list, shared: SharedArrays, lock, record) -> list[dict]:
+    """The workers as processes, each pulling, working and pushing on its own; ``record`` takes their episodes."""
+    ready, stats, done = CTX.Barrier(cfg.n_workers), [], False
+    with WorkerPool(_process, [(env, cfg, s, shared, lock, ready) for s in worker_seeds]) as pool:
+        for kind, wid, payload in pool.messages():
+            if kind == "episode" and not done:
+                done = record(payload)
+                if done:
+                    pool.stop()
+            elif kind == "stats":
+                stats.append({"worker": wid, **payload})
+    return stats
+
+
+def _resume(arrays: dict[str, np.ndarray], history: History, saved: dict[str, np.ndarray], run: dict) -> int:
+    """Load a checkpoint's global arrays and history; returns the env steps done."""
+    for name, target in arrays.items():
+        if name not in saved or saved[name].shape != target.shape:
+            raise ValueError(f"the checkpoint lacks {name!r} of shape {target.shape}: delete it to start over")
+        target[:] = saved[name]
+    history.load(saved)
+    return int(run["steps"])
+
+
+Agent = A3C
+"""What ``train`` returns (every learner module has ``Config``, ``Agent`` and ``train``)."""
+
+__all__ = ["A3C", "Agent", "Config", "Worker", "train"]

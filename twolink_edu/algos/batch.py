@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-from twolink_edu.evaluation import EnvSpec, make_env
+from twolink_edu.envs import EnvSpec, make_env
 
 VECTOR_IDS = ("twolink_edu/Reach-v0",)
 """Ids that run as one vectorised environment of ``K`` arms."""
@@ -118,7 +118,7 @@ class EnvBatch:
         self.live = self.live[rows]
 
     @property
-    def unwrapped_rngs(self) -> list[np.random.Generator]:
+    def rngs(self) -> list[np.random.Generator]:
         """Each live environment's generator (for checkpoints)."""
         if self.vector is not None:
             return [self.vector.rngs[i] for i in self.live]

@@ -17,8 +17,7 @@ does not -- the state after it still has a future.
 from __future__ import annotations
 
 import copy
-import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,23 +26,16 @@ import numpy as np
 from twolink_edu.algos.batch import EnvBatch
 from twolink_edu.algos.common import (
     History,
-    SharedSettings,
     TrainingDiverged,
     box_spaces,
-    budget,
-    check_config,
     check_finite,
     check_seeds,
-    check_writable,
     diverged_at,
-    load_checkpoint,
-    progress_bar,
-    rng_state,
-    save_checkpoint,
-    set_rng_state,
-    single_blas_thread,
+    set_weights,
 )
-from twolink_edu.evaluation import EnvSpec
+from twolink_edu.algos.loop import Budget, Checkpoint, Training, rng_state, set_rng_state
+from twolink_edu.algos.settings import SharedSettings, check_config
+from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
 from twolink_edu.noise import AdaptiveParamNoise, GaussianNoise, OUNoise, policy_distance
 from twolink_edu.optim import Adam
@@ -90,8 +82,6 @@ class Config(SharedSettings):
     """Target distance delta of Eq. 13; None: the std the Gaussian schedule would have now (paper: delta = sigma)."""
     final_init: float = 3e-3
     """Output layers initialised U(-final_init, final_init) (Lillicrap et al. 2016)."""
-    checkpoint_every: int = 50
-    """Episodes between checkpoints when ``train`` is given a checkpoint path (ours)."""
 
     @classmethod
     def fig7(cls, **overrides: Any) -> Config:
@@ -123,17 +113,6 @@ class Config(SharedSettings):
             and self.param_delta > 0
         ):
             raise ValueError(f"Config.param_delta must be None or > 0, got {self.param_delta!r}")
-
-    def as_dict(self) -> dict[str, Any]:
-        """The config as JSON-able values (recorded with results and checkpoints)."""
-        d = asdict(self)
-        d["hidden_sizes"] = list(self.hidden_sizes)
-        return d
-
-
-def _config_from_dict(d: dict[str, Any]) -> Config:
-    known = {f.name for f in fields(Config)}
-    return Config(**{k: (tuple(v) if k == "hidden_sizes" else v) for k, v in d.items() if k in known})
 
 
 class DDPG:
@@ -199,12 +178,21 @@ class DDPG:
         self.last_distance = np.full(n, np.nan)  # the last d(pi, pi~) measured (parameter noise), per agent
         self.histories = [History(HISTORY_FIELDS) for _ in range(n)]
 
+    @classmethod
+    def new(cls, env: EnvSpec, cfg: Config, seed: int = 0) -> DDPG:
+        """An untrained agent for ``env`` (an id, factory or instance), e.g. to load weights into."""
+        return cls(*box_spaces(make_env(env)), cfg, seed)
+
     @property
     def history(self) -> History:
         """The per-episode training records (of a single agent; a stack has ``histories[k]``)."""
         if self.stacked:
             raise AttributeError("a stack of agents has one history per agent: use histories[k] or select(k)")
         return self.histories[0]
+
+    @history.setter
+    def history(self, history: History) -> None:
+        self.histories = [history]
 
     def rows(self, x: np.ndarray) -> np.ndarray:
         """``x`` with one leading row per agent: as it is for a stack, ``x[None]`` for a single agent (a view)."""
@@ -224,7 +212,10 @@ class DDPG:
         return a[..., 0, :] if one else a
 
     def begin_episode(self, agents=None) -> None:
-        """Reset the OU process; under parameter noise, draw this episode's perturbed actor (``agents``: which)."""
+        """Reset the OU process; under parameter noise, draw this episode's perturbed actor (``agents``: which).
+
+        Shown in chapter 09.
+        """
         for k in range(len(self.seeds)) if agents is None else agents:
             if self.ou is not None:
                 self.ou[k].reset()
@@ -237,7 +228,10 @@ class DDPG:
                 )
 
     def explore(self, obs: np.ndarray) -> np.ndarray:
-        """The behaviour policy's action for one state (per agent of a stack): Eq. 1, or the perturbed actor."""
+        """The behaviour policy's action for one state (per agent of a stack): Eq. 1, or the perturbed actor.
+
+        Shown in chapters 05 and 09.
+        """
         s = np.asarray(obs)[..., None, :]  # a batch of one state (per agent)
         actor = self.perturbed if self.param_noise is not None else self.actor.net
         a = self.bounds.centre + self.bounds.half * actor.forward(s)[..., 0, :]
@@ -267,21 +261,30 @@ class DDPG:
 
     # --- learning ------------------------------------------------------------------------
     def bellman_target(self, batch: dict[str, np.ndarray]) -> np.ndarray:
-        """Eq. 4: ``y = r + gamma (1 - terminated) Q'(s', mu'(s'))``, shape (N, 1)."""
+        """Eq. 4: ``y = r + gamma (1 - terminated) Q'(s', mu'(s'))``, shape (N, 1).
+
+        Shown in chapter 05.
+        """
         a_next = self.bounds.centre + self.bounds.half * self.actor_target.forward(batch["next_obs"])
         q_next = self.critic_target.forward(np.concatenate([batch["next_obs"], a_next], axis=-1))
         not_done = (1.0 - batch["terminated"])[..., None]
         return batch["rew"][..., None] + self.cfg.gamma * not_done * q_next  # Eq. 4
 
     def critic_gradient(self, batch: dict[str, np.ndarray], y: np.ndarray) -> tuple[float, np.ndarray]:
-        """Critic loss ``L = mean (y - Q(s, a))^2`` and its gradient with respect to ``theta_Q``."""
+        """Critic loss ``L = mean (y - Q(s, a))^2`` and its gradient with respect to ``theta_Q``.
+
+        Shown in chapter 05.
+        """
         q, tape = self.critic.forward(np.concatenate([batch["obs"], batch["act"]], axis=-1), keep=True)
         err = q - y
         _, grad = self.critic.backward(tape, 2.0 * err / err.shape[-2], out=self.grad_critic)
         return self.per_agent(np.mean(err**2, axis=(-2, -1))), grad
 
     def actor_gradient(self, obs: np.ndarray) -> np.ndarray:
-        """Eq. 5 as a gradient of the loss ``-J = -mean Q(s, mu(s))``: ``dQ/da`` from the critic, through the actor."""
+        """Eq. 5 as a gradient of the loss ``-J = -mean Q(s, mu(s))``: ``dQ/da`` from the critic, through the actor.
+
+        Shown in chapter 05.
+        """
         a, tape_mu = self.actor.forward(obs, keep=True)
         _, tape_q = self.critic.forward(np.concatenate([obs, a], axis=-1), keep=True)
         dy = np.full((*obs.shape[:-1], 1), -1.0 / obs.shape[-2], dtype=self.critic.dtype)
@@ -294,7 +297,10 @@ class DDPG:
         return self.replay.sample(self.cfg.batch_size, self.rng_replay if self.stacked else self.rng_replay[0])
 
     def learn(self, batch: dict[str, np.ndarray] | None = None) -> float | np.ndarray:
-        """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss."""
+        """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss.
+
+        Shown in chapter 05.
+        """
         if batch is None:
             batch = self.sample()
         y = self.bellman_target(batch)
@@ -309,7 +315,10 @@ class DDPG:
         return loss
 
     def adapt_param_noise(self) -> float | np.ndarray:
-        """Measure ``d(pi, pi~)`` (Eq. 13) on a replay batch for a fresh perturbation; adapt ``sigma``."""
+        """Measure ``d(pi, pi~)`` (Eq. 13) on a replay batch for a fresh perturbation; adapt ``sigma``.
+
+        Shown in chapter 09.
+        """
         obs = self.sample()["obs"]
         for k, noise in enumerate(self.param_noise):
             theta, probe = self.rows(self.actor.net.theta)[k], self.rows(self.probe.theta)[k]
@@ -321,9 +330,18 @@ class DDPG:
         self.last_distance[:] = d
         return d
 
+    def store(self, obs: np.ndarray, a: np.ndarray, step) -> None:
+        """Put this step's transition (of each agent) into the replay buffer."""
+        transition = (obs, self.rows(a), step.reward, step.next_obs, step.terminated)
+        self.replay.add(*(x if self.stacked else x[0] for x in transition))
+
     def weights(self) -> dict[str, np.ndarray]:
         """The trained networks' parameters, flat: what a stored run keeps of the agent (``actor``, ``critic``)."""
         return {"actor": self.actor.net.theta, "critic": self.critic.theta}
+
+    def set_weights(self, weights: dict[str, np.ndarray]) -> None:
+        """Load :meth:`weights` (of a stored run, say); a clear error if one is missing or of another shape."""
+        set_weights({"actor": self.actor.net, "critic": self.critic}, weights)
 
     # --- a stack's agents ------------------------------------------------------------------
     def select(self, agents: int | list[int]) -> DDPG:
@@ -425,14 +443,10 @@ def train(
 
     Raises :class:`~twolink_edu.algos.common.TrainingDiverged` if a loss becomes NaN or inf.
     """
-    cfg = cfg or Config()
-    episodes, total_steps = budget(episodes, total_steps)
-    if checkpoint is not None:
-        check_writable(checkpoint)
+    cfg, budget = cfg or Config(), Budget(episodes, total_steps)
+    saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     envs = EnvBatch(env, 1)
-    obs_dim, action_space = box_spaces(envs)
-    agent = DDPG(obs_dim, action_space, cfg, seed)
-    return _train(agent, envs, episodes, total_steps, progress, checkpoint)[0]
+    return _train(DDPG(*box_spaces(envs), cfg, seed), envs, budget, progress, saver)[0]
 
 
 def train_seeds(
@@ -450,123 +464,103 @@ def train_seeds(
     separate runs (to rounding), for a fraction of the time.  Each agent stops at its own budget
     and leaves the stack; returns the trained agents as single agents, in the order of ``seeds``.
     """
-    cfg = cfg or Config()
-    episodes, total_steps = budget(episodes, total_steps)
-    seeds = check_seeds(seeds)
+    cfg, budget, seeds = cfg or Config(), Budget(episodes, total_steps), check_seeds(seeds)
     envs = EnvBatch(env, len(seeds))
-    obs_dim, action_space = box_spaces(envs)
-    agent = DDPG(obs_dim, action_space, cfg, list(seeds))
-    return _train(agent, envs, episodes, total_steps, progress, None)
+    return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None)
 
 
-def _train(
-    agent: DDPG,
-    envs: EnvBatch,
-    episodes: int | None,
-    total_steps: int | None,
-    progress: bool,
-    checkpoint: str | Path | None,
-) -> list[DDPG]:
-    """The training loop, for one agent or a stack of ``K`` in lockstep: every agent steps, stores, learns."""
-    cfg, seeds, n = agent.cfg, list(agent.seeds), len(agent.seeds)
-    episode, steps, wall_before = np.zeros(n, dtype=int), 0, 0.0
-    obs = envs.reset(seeds)
-    if checkpoint is not None and Path(checkpoint).exists():
-        arrays, meta = load_checkpoint(checkpoint)
-        if meta["seed"] != seeds[0] or _config_from_dict(meta["config"]) != cfg:
-            raise ValueError(
-                f"checkpoint {checkpoint} was made with another seed or config; "
-                "use another checkpoint path, or delete it to start over"
-            )
-        agent.load(arrays, meta["agent"])
-        envs.set_rng_states([meta["env_rng"]])
-        envs.restart(np.ones(1, dtype=bool), obs)  # the next episode, as the uninterrupted run would start it
-        episode[0], steps = int(meta["episode"]), int(meta["steps"])
-        wall_before = float(agent.history["wall_time"][-1]) if len(agent.history) else 0.0
+def _train(agent: DDPG, envs: EnvBatch, budget: Budget, progress: bool, saver: Checkpoint | None) -> list[DDPG]:
+    """The DDPG loop (chapter 05), for one agent or a stack of ``K`` in lockstep: act, store, learn, adapt.
 
-    def save() -> None:
-        arrays, agent_meta = agent.state()
-        meta = {"seed": seeds[0], "config": cfg.as_dict(), "agent": agent_meta, "episode": int(episode[0])}
-        save_checkpoint(checkpoint, arrays, {**meta, "steps": steps, "env_rng": rng_state(envs.unwrapped_rngs[0])})
+    Every step each agent acts with its exploration policy, stores the transition and, once the
+    replay holds ``learning_starts`` of them, learns from a minibatch; under parameter noise it
+    adapts sigma every ``param_adapt_every`` steps.  When an agent's episode ends it is
+    recorded, and the agent explores anew (a fresh perturbation) or, its budget spent, leaves.
 
-    def done(k: int) -> bool:
-        return (episodes is not None and episode[k] >= episodes) or (total_steps is not None and steps >= total_steps)
-
-    finished: dict[int, DDPG] = {}  # position in seeds -> the agent, once its budget is spent
-    live = list(range(n))  # positions in seeds of the agents still in the stack
-    clock, share = time.perf_counter(), wall_before  # share: each live agent's part of the elapsed time
+    Shown in chapter 05.
+    """
+    cfg, n = agent.cfg, len(agent.seeds)
+    obs, steps = envs.reset(agent.seeds), 0
+    resumed = saver.read() if saver else None
+    if resumed:
+        steps = _resume(agent, envs, obs, *resumed)
+    episode = np.array([len(h) for h in agent.histories])
+    finished: dict[int, DDPG] = {}  # position in the seeds -> the agent, once its budget is spent
+    live = list(range(n))  # positions of the agents still training
     label = f"DDPG ({cfg.noise} noise)" + (f", {n} seeds" if agent.stacked else "")
-    bar = progress_bar(None if episodes is None else episodes * n, progress, label)
-    bar.update(int(episode.sum()))
-    blas = single_blas_thread()  # takes effect now; restored below
-    try:
+    wall_before = float(agent.histories[0]["wall_time"][-1]) if resumed and episode[0] else 0.0
+    with Training(label, budget.bar_total(n), progress, int(episode.sum()), wall_before) as run:
         agent.begin_episode()
         ret, length, loss = np.zeros(n), np.zeros(n, dtype=int), np.full(n, np.nan)
         while live:
-            a = agent.explore(obs if agent.stacked else obs[0])
+            a = agent.explore(obs if agent.stacked else obs[0])  # Eq. 1, or the perturbed actor
             step = envs.step(agent.rows(a))
-            agent.replay.add(
-                *(
-                    x if agent.stacked else x[0]
-                    for x in (obs, agent.rows(a), step.reward, step.next_obs, step.terminated)
-                )
-            )
-            steps += 1
-            ret += step.reward
-            length += 1
+            agent.store(obs, a, step)
+            steps, ret, length = steps + 1, ret + step.reward, length + 1
             if steps > cfg.learning_starts:
                 try:
-                    loss[:] = agent.learn()
+                    loss[:] = agent.learn()  # Eqs. 4-6
                 except TrainingDiverged as err:
                     raise diverged_at(err, int(episode[live].min()), int(length.max()) - 1) from None
             if agent.param_noise is not None and steps % cfg.param_adapt_every == 0:
-                agent.adapt_param_noise()
-            obs = step.obs
-            now = time.perf_counter()
-            share, clock = share + (now - clock) / len(live), now  # a stack of K shares the machine K ways
+                agent.adapt_param_noise()  # Eq. 13
+            obs, wall = step.obs, run.share(len(live))
             ended = step.terminated | step.truncated | (length >= cfg.max_episode_steps)
-            if not np.any(ended):
+            if not ended.any():
                 continue
-            sigma, delta = (
-                np.broadcast_to(agent.rows(np.asarray(v)), (len(live),)) for v in (agent.sigma, agent.delta)
-            )
-            distance = agent.last_distance
-            for i in np.flatnonzero(ended):
-                k = live[i]
-                agent.histories[i].append(
-                    **{"return": ret[i], "length": length[i], "success": bool(step.success[i]), "steps": steps},
-                    sigma=sigma[i],
-                    distance=distance[i],
-                    delta=delta[i] if agent.param_noise is not None else float("nan"),
-                    wall_time=share,
-                    critic_loss=loss[i],
-                )
-                episode[k] += 1
-                bar.update(1)
-            if not agent.stacked:
-                recent = agent.history["success"][-100:]
-                bar.set_postfix(ret=f"{ret[0]:.1f}", success=f"{recent.mean():.0%}", sigma=f"{float(sigma[0]):.3g}")
-                if checkpoint is not None and episode[0] % cfg.checkpoint_every == 0 and not done(0):
-                    save()
-            stay = np.array([not done(k) for k in live])
-            envs.restart(ended & stay & ~(step.terminated | step.truncated), obs)  # episodes cut at max_episode_steps
+            _record(agent, ended, ret, length, step.success, steps, wall, loss)
+            episode[np.asarray(live)[ended]] += 1
+            run.recorded(int(ended.sum()), None if agent.stacked else agent.history)
+            stay = np.array([not budget.reached(episode[k], steps) for k in live])
+            if saver and stay[0] and saver.due(episode[0] - 1, episode[0]):
+                saver.write(*_snapshot(agent, envs, steps))
+            envs.restart(ended & stay & ~(step.terminated | step.truncated), obs)  # episodes cut at the cap
             ret[ended], length[ended], loss[ended] = 0.0, 0, np.nan
             agent.begin_episode(np.flatnonzero(ended & stay))
-            if not stay.all():
+            if not stay.all():  # agents whose budget is spent leave the stack
                 for i in np.flatnonzero(~stay):
                     finished[live[i]] = agent.select(int(i)) if agent.stacked else agent
-                if stay.any() and agent.stacked:
+                if stay.any():
                     keep = np.flatnonzero(stay)
                     agent = agent.select(list(keep))
                     envs.keep(keep)
                     obs, ret, length, loss = obs[keep], ret[keep], length[keep], loss[keep]
                 live = [k for k, s in zip(live, stay, strict=True) if s]
-    finally:
-        bar.close()
-        blas.restore_original_limits()
-    if checkpoint is not None:
-        save()
+    if saver:
+        saver.write(*_snapshot(finished[0], envs, steps))
     return [finished[k] for k in range(n)]
 
 
-__all__ = ["DDPG", "Config", "train", "train_seeds"]
+def _record(agent: DDPG, ended, ret, length, success, steps: int, wall: float, loss) -> None:
+    """Append each ended episode to its agent's history."""
+    live = len(ended)
+    sigma, delta = (np.broadcast_to(agent.rows(np.asarray(v)), (live,)) for v in (agent.sigma, agent.delta))
+    for i in np.flatnonzero(ended):
+        agent.histories[i].append(
+            **{"return": ret[i], "length": length[i], "success": bool(success[i]), "steps": steps},
+            sigma=sigma[i],
+            distance=agent.last_distance[i],
+            delta=delta[i] if agent.param_noise is not None else float("nan"),
+            wall_time=wall,
+            critic_loss=loss[i],
+        )
+
+
+def _snapshot(agent: DDPG, envs: EnvBatch, steps: int) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """A single agent's checkpoint, taken at the end of an episode: its state, the env's generator, the steps."""
+    arrays, meta = agent.state()
+    return arrays, {"agent": meta, "steps": steps, "env_rng": rng_state(envs.rngs[0])}
+
+
+def _resume(agent: DDPG, envs: EnvBatch, obs: np.ndarray, arrays: dict, run: dict) -> int:
+    """Load a checkpoint into a single agent; its env starts the next episode as the uninterrupted run would."""
+    agent.load(arrays, run["agent"])
+    envs.set_rng_states([run["env_rng"]])
+    envs.restart(np.ones(1, dtype=bool), obs)
+    return int(run["steps"])
+
+
+Agent = DDPG
+"""What ``train`` returns (every learner module has ``Config``, ``Agent`` and ``train``)."""
+
+__all__ = ["DDPG", "Agent", "Config", "train", "train_seeds"]

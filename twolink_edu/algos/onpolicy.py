@@ -5,6 +5,8 @@
 * :class:`Rollout` / :func:`collect` -- up to ``n`` steps of one environment with the current
   policy, continuing an episode across calls; finished episodes are reported.
 * :func:`n_step_returns` -- the targets of Eq. 7; :func:`gae` -- generalised advantage estimation.
+* :class:`LocalWorker` -- a worker's environment, generator and local actor-critic;
+  :class:`OnPolicyAgent` -- what training returns.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import numpy as np
 
+from twolink_edu.algos.common import History, box_spaces, set_weights
+from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP
 from twolink_edu.policies import (
     ActionBounds,
@@ -23,6 +27,9 @@ from twolink_edu.policies import (
     gaussian_log_prob,
     gaussian_log_prob_grad,
 )
+
+HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker")
+"""What A3C and PPO record of each episode (``worker``: the worker that ran it)."""
 
 
 class ActorCritic:
@@ -73,8 +80,14 @@ class ActorCritic:
 class OnPolicyAgent:
     """A trained A3C or PPO agent: the actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
 
-    def __init__(self, ac: ActorCritic, cfg, history, worker_stats: list[dict]) -> None:
+    def __init__(self, ac: ActorCritic, cfg, history: History, worker_stats: list[dict]) -> None:
         self.ac, self.cfg, self.history, self.worker_stats = ac, cfg, history, worker_stats
+
+    @classmethod
+    def new(cls, env: EnvSpec, cfg, seed: int = 0) -> OnPolicyAgent:
+        """An untrained agent for ``env`` (its networks initialised from ``seed``), e.g. to load weights into."""
+        ac = ActorCritic.for_config(*box_spaces(make_env(env)), cfg, np.random.default_rng(seed))
+        return cls(ac, cfg, History(HISTORY_FIELDS), [])
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.ac.act(obs)
@@ -82,6 +95,25 @@ class OnPolicyAgent:
     def weights(self) -> dict[str, np.ndarray]:
         """The trained networks' parameters, flat: what a stored run keeps of the agent (``policy``, ``value``)."""
         return {"policy": self.ac.pi.theta, "value": self.ac.value.theta}
+
+    def set_weights(self, weights: dict[str, np.ndarray]) -> None:
+        """Load :meth:`weights` (of a stored run, say); a clear error if one is missing or of another shape."""
+        set_weights({"policy": self.ac.pi, "value": self.ac.value}, weights)
+
+    def state(self) -> tuple[dict[str, np.ndarray], dict]:
+        """The agent's arrays (weights and history) and values, as :meth:`load` takes them back."""
+        return {**self.weights(), **self.history.state()}, {"worker_stats": self.worker_stats}
+
+    def load(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        self.set_weights(arrays)
+        self.history.load(arrays)
+        self.worker_stats = list(meta.get("worker_stats", []))
+
+
+def check_parallel_env(env: EnvSpec, cfg, name: str) -> None:
+    """Worker processes build their own envs: with ``cfg.parallel`` an instance cannot be used."""
+    if cfg.parallel and not isinstance(env, str) and not callable(env):
+        raise ValueError(f"{name} needs an env id or a picklable factory, not an env instance (or parallel=False)")
 
 
 @dataclass
@@ -109,6 +141,32 @@ class EpisodeState:
         self.ret, self.length = 0.0, 0
 
 
+class LocalWorker:
+    """A worker's environment, generator and local copy of the actor-critic (a stack: one of each per agent).
+
+    ``seed`` a list of ``K`` seed sequences makes a worker for a stack of ``K`` agents.
+    """
+
+    def __init__(self, wid: int, env: EnvSpec, cfg, seed) -> None:
+        self.wid, self.cfg = wid, cfg
+        self.stacked = isinstance(seed, list)
+        seeds = seed if self.stacked else [seed]
+        envs = [make_env(env) for _ in seeds]
+        obs_dim, action_space = box_spaces(envs[0])
+        self.rngs = [np.random.default_rng(s) for s in seeds]
+        self.local = ActorCritic.for_config(obs_dim, action_space, cfg, self.rngs if self.stacked else self.rngs[0])
+        self.states = [
+            EpisodeState(e, int(rng.integers(2**31)), cfg.max_episode_steps)
+            for e, rng in zip(envs, self.rngs, strict=True)
+        ]
+
+    def collect(self, n: int, stop_at_episode_end: bool = False) -> Rollout:
+        """Up to ``n`` steps of the local policy (see :func:`collect`)."""
+        if self.stacked:
+            return collect(self.states, self.local, n, self.rngs, stop_at_episode_end)
+        return collect(self.states[0], self.local, n, self.rngs[0], stop_at_episode_end)
+
+
 def collect(
     state: EpisodeState | list[EpisodeState],
     ac: ActorCritic,
@@ -123,6 +181,8 @@ def collect(
     (return, length, success) appended to ``episodes``.  For a stack of ``K`` actor-critics give
     ``K`` states and ``K`` generators: the rollout's arrays are then ``(K, n, ...)``, agent ``k``'s
     row what a single agent with ``state[k]`` and ``rng[k]`` collects, and ``episodes[k]`` its records.
+
+    Shown in chapter 06.
     """
     stacked = isinstance(state, list)
     states, rngs = (state, rng) if stacked else ([state], [rng])
@@ -178,6 +238,8 @@ def n_step_returns(
     Computed backwards, ``R_t = r_t + gamma R_{t+1}``, restarting at each episode end:
     ``R_t = r_t`` where the episode terminated (success: nothing follows) and
     ``R_t = r_t + gamma V(s_{t+1})`` where it was truncated.  ``v_next[t] = V(s_{t+1})``.
+
+    Shown in chapter 06.
     """
     R = np.zeros(len(rew))
     running = v_next[-1]  # bootstrap from the state after the segment (overridden if it ended there)
@@ -203,6 +265,8 @@ def gae(
     ``delta_t = r_t + gamma V(s_{t+1}) - V(s_t)`` is the one-step TD error.
     ``lam = 1`` gives the Monte-Carlo advantage ``R_t - V(s_t)`` (Eq. 7 with ``n`` = the rest of
     the segment); ``lam = 0`` the one-step TD error.  ``V(s_{t+1})`` is 0 after a termination.
+
+    Shown in chapter 07.
     """
     not_term = 1.0 - terminated.astype(float)
     delta = rew + gamma * not_term * v_next - v
@@ -237,6 +301,8 @@ def policy_loss_grad(
 
     ``dloss_dlogp[t]`` is the loss's derivative with respect to ``log pi(a_t|s_t)``: ``-A_t / n``
     for the policy gradient of Eqs. 8-9, the clipped version for PPO's Eq. 12.
+
+    Shown in chapter 06.
     """
     mu, std, tape = ac.policy.forward(obs, keep=True)
     dlogp_dmu, dlogp_dstd = gaussian_log_prob_grad(act, mu, std)

@@ -22,38 +22,28 @@ from __future__ import annotations
 import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from twolink_edu.algos.common import (
-    History,
-    OnPolicySettings,
-    TrainingDiverged,
-    box_spaces,
-    budget,
-    check_config,
-    check_finite,
-    check_seeds,
-    diverged_at,
-    progress_bar,
-    single_blas_thread,
-)
+from twolink_edu.algos.common import History, TrainingDiverged, box_spaces, check_finite, check_seeds, diverged_at
+from twolink_edu.algos.loop import Budget, Checkpoint, Training, rng_state, set_rng_state, single_blas_thread
 from twolink_edu.algos.onpolicy import (
+    HISTORY_FIELDS,
     ActorCritic,
-    EpisodeState,
+    LocalWorker,
     OnPolicyAgent,
     Rollout,
-    collect,
+    check_parallel_env,
     gae,
     policy_loss_grad,
     value_loss_grad,
 )
 from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
-from twolink_edu.evaluation import EnvSpec, make_env
+from twolink_edu.algos.settings import OnPolicySettings, check_config
+from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import Adam
 from twolink_edu.policies import gaussian_log_prob
-
-HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker")
 
 
 @dataclass(frozen=True)
@@ -93,6 +83,8 @@ def clipped_surrogate(logp: np.ndarray, logp_old: np.ndarray, A: np.ndarray, eps
     ``d/d log pi`` of ``min(r A, clip(r) A)`` is ``r A`` where the unclipped term is the smaller one
     and 0 where the clip is active (``r > 1 + eps`` with ``A > 0``, or ``r < 1 - eps`` with ``A < 0``):
     there the objective is flat, so nothing pushes ``r`` further out.
+
+    Shown in chapter 07.
     """
     r = np.exp(logp - logp_old)  # Eq. 12: r_t = pi_theta / pi_old
     unclipped, clipped = r * A, np.clip(r, 1.0 - eps, 1.0 + eps) * A
@@ -128,7 +120,10 @@ class Learner:
         return A, A + v
 
     def update(self, rollouts: list[Rollout]) -> dict[str, float | np.ndarray]:
-        """``epochs`` passes of minibatch steps on the clipped surrogate and the value loss."""
+        """``epochs`` passes of minibatch steps on the clipped surrogate and the value loss.
+
+        Shown in chapter 07.
+        """
         parts = [self.advantages(ro) for ro in rollouts]
         steps = 1 if self.stacked else 0  # the axis of time: rows are agents in a stack
 
@@ -164,45 +159,47 @@ class Learner:
         self.updates += 1
         return {"policy_loss": loss_pi, "value_loss": loss_v}
 
+    def state(self) -> tuple[dict[str, np.ndarray], dict]:
+        """A single learner's arrays (networks, Adam statistics) and values (generator, updates)."""
+        arrays = {"policy": self.ac.pi.theta, "value": self.ac.value.theta}
+        arrays |= {"opt_pi": self.opt_pi.state, "opt_v": self.opt_v.state}
+        return arrays, {"rng": rng_state(self.rngs[0]), "updates": self.updates}
 
-class RolloutWorker:
+    def load(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        """Restore a single learner from :meth:`state`."""
+        for name, target in (("policy", self.ac.pi.theta), ("value", self.ac.value.theta),
+                             ("opt_pi", self.opt_pi.state), ("opt_v", self.opt_v.state)):  # fmt: skip
+            if name not in arrays or arrays[name].shape != target.shape:
+                raise ValueError(f"the checkpoint lacks {name!r} of shape {target.shape}: delete it to start over")
+            target[...] = arrays[name]
+        set_rng_state(self.rngs[0], meta["rng"])
+        self.updates = int(meta["updates"])
+
+
+class RolloutWorker(LocalWorker):
     """A worker's environment and local copy of the policy (for a stack: one environment per agent)."""
 
-    def __init__(
-        self, wid: int, env: EnvSpec, cfg: Config, seed: np.random.SeedSequence | list[np.random.SeedSequence]
-    ) -> None:
-        self.wid, self.cfg = wid, cfg
-        self.stacked = isinstance(seed, list)
-        seeds = seed if self.stacked else [seed]
-        envs = [make_env(env) for _ in seeds]
-        obs_dim, action_space = box_spaces(envs[0])
-        self.rngs = [np.random.default_rng(s) for s in seeds]
-        self.local = ActorCritic.for_config(obs_dim, action_space, cfg, self.rngs if self.stacked else self.rngs[0])
-        self.states = [
-            EpisodeState(e, int(rng.integers(2**31)), cfg.max_episode_steps)
-            for e, rng in zip(envs, self.rngs, strict=True)
-        ]
-
     def rollout(self, theta_pi: np.ndarray) -> Rollout:
-        self.local.pi.theta[:] = theta_pi  # the current policy, pi_old
-        if self.stacked:
-            return collect(self.states, self.local, self.cfg.rollout_steps, self.rngs)
-        return collect(self.states[0], self.local, self.cfg.rollout_steps, self.rngs[0])
+        """``rollout_steps`` steps of the current policy ``pi_old`` (chapter 07).
+
+        Shown in chapter 07.
+        """
+        self.local.pi.theta[:] = theta_pi
+        return self.collect(self.cfg.rollout_steps)
 
 
 def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, round_, shape, *, messages, stop) -> None:
     """A DPPO worker process: for each new policy the learner publishes, collect a rollout and send it."""
-    limits = single_blas_thread()
-    worker, theta_pi = RolloutWorker(wid, env, cfg, seed), shared.arrays()["pi"].reshape(shape)
-    done_round = 0
-    while not stop.is_set():
-        if round_.value <= done_round:
-            time.sleep(0.001)  # wait for the learner's next policy
-            continue
-        done_round = round_.value
-        messages.put(("rollout", wid, worker.rollout(theta_pi)))
-    messages.put(("stats", wid, {"pid": os.getpid(), "rollouts": done_round}))
-    limits.restore_original_limits()
+    with single_blas_thread():
+        worker, theta_pi = RolloutWorker(wid, env, cfg, seed), shared.arrays()["pi"].reshape(shape)
+        done_round = 0
+        while not stop.is_set():
+            if round_.value <= done_round:
+                time.sleep(0.001)  # wait for the learner's next policy
+                continue
+            done_round = round_.value
+            messages.put(("rollout", wid, worker.rollout(theta_pi)))
+        messages.put(("stats", wid, {"pid": os.getpid(), "rollouts": done_round}))
 
 
 class PPO(OnPolicyAgent):
@@ -216,14 +213,23 @@ def train(
     episodes: int | None = None,
     total_steps: int | None = None,
     progress: bool = False,
+    checkpoint: str | Path | None = None,
 ) -> PPO:
     """Train PPO (``parallel=False``) or DPPO (``parallel=True``, worker processes) on ``env``.
 
     The budget counts finished episodes (or env steps) over all workers; training stops after the
     update in which it is reached, and episodes beyond an episode budget are not recorded.
     ``parallel=False`` is deterministic by seed.
+
+    With ``checkpoint`` (a ``.npz`` path) the run saves the networks, Adam's statistics, the
+    learner's generator and the history after the update in which every ``cfg.checkpoint_every``-th
+    episode ends, and at the end.  A run started with an existing checkpoint goes on from there,
+    but not as the uninterrupted run would: the workers' episodes in progress are not saved, so
+    the workers start new episodes, from generators drawn from the seed and the updates done.
     """
-    return _train(env, cfg or Config(), [seed], episodes, total_steps, progress, stacked=False)[0]
+    cfg, budget = cfg or Config(), Budget(episodes, total_steps)
+    saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
+    return _train(env, cfg, [seed], budget, progress, stacked=False, saver=saver)[0]
 
 
 def train_seeds(
@@ -242,102 +248,118 @@ def train_seeds(
     the stack trains on until every seed has.  Each seed's wall time is its share, the elapsed
     time over the number of seeds.
     """
-    seeds = check_seeds(seeds)
-    return _train(env, cfg or Config(), seeds, episodes, total_steps, progress, stacked=True)
+    cfg, budget, seeds = cfg or Config(), Budget(episodes, total_steps), check_seeds(seeds)
+    return _train(env, cfg, seeds, budget, progress, stacked=True)
 
 
 def _train(
     env: EnvSpec,
     cfg: Config,
     seeds: list[int],
-    episodes: int | None,
-    total_steps: int | None,
+    budget: Budget,
     progress: bool,
     stacked: bool,
+    saver: Checkpoint | None = None,
 ) -> list[PPO]:
-    """The PPO/DPPO loop for one agent or a stack of them: collect with every worker, update, repeat."""
-    episodes, total_steps = budget(episodes, total_steps)
-    if cfg.parallel and not isinstance(env, str) and not callable(env):
-        raise ValueError("DPPO needs an env id or a picklable factory, not an env instance (or parallel=False)")
+    """The PPO/DPPO loop (chapter 07) for one agent or a stack: every worker collects, the learner updates.
+
+    Shown in chapter 07.
+    """
+    check_parallel_env(env, cfg, "DPPO")
     obs_dim, action_space = box_spaces(make_env(env))
     streams = [np.random.SeedSequence(s).spawn(2 + cfg.n_workers) for s in seeds]  # init, learner, workers
     pick = (lambda xs: xs) if stacked else (lambda xs: xs[0])  # a list per seed, or the one seed's
-    dtype = np.dtype(cfg.dtype)
     ac = ActorCritic.for_config(obs_dim, action_space, cfg, pick([np.random.default_rng(s[0]) for s in streams]))
     learner = Learner(ac, cfg, pick([np.random.default_rng(s[1]) for s in streams]))
     worker_seeds = [pick([s[2 + w] for s in streams]) for w in range(cfg.n_workers)]
-    histories = [History(HISTORY_FIELDS) for _ in seeds]
+    histories, steps = [History(HISTORY_FIELDS) for _ in seeds], 0
+    resumed = saver.read() if saver else None
+    if resumed:
+        steps = _resume(learner, histories[0], *resumed)
+        worker_seeds = np.random.SeedSequence([seeds[0], learner.updates]).spawn(cfg.n_workers)
     done: dict[int, PPO] = {}  # seed position -> the agent as it was when its budget was reached
-    start, steps = time.perf_counter(), 0
     name = f"{'DPPO' if cfg.parallel else 'PPO'} ({cfg.n_workers} workers{f', {len(seeds)} seeds' if stacked else ''})"
-    bar = progress_bar(None if episodes is None else episodes * len(seeds), progress, name)
+    wall_before = float(histories[0]["wall_time"][-1]) if resumed and len(histories[0]) else 0.0
 
-    def learn(rollouts: list[Rollout]) -> bool:
-        """Record the rollouts' finished episodes, update; True once every seed's budget is reached."""
-        nonlocal steps
-        wall = (time.perf_counter() - start) / len(seeds)  # each seed's share of the time
-        for k, history in enumerate(histories):
-            before = steps  # the env steps of the workers before this one in this round count too
-            for wid, ro in enumerate(rollouts):
-                for e in ro.episodes[k] if stacked else ro.episodes:
-                    if k not in done and (episodes is None or len(history) < episodes):  # the budget is exact
-                        history.append(**e, worker=wid, steps=before + e["length"], wall_time=wall)
-                        bar.update(1)
-                before += ro.rew.shape[-1]
-        steps = before
-        if not stacked and len(histories[0]):
-            h = histories[0]
-            bar.set_postfix(ret=f"{h['return'][-1]:.1f}", success=f"{h['success'][-100:].mean():.0%}")
-        try:
-            learner.update(rollouts)
-        except TrainingDiverged as err:
-            raise diverged_at(err, min(len(h) for h in histories), steps) from None
-        for k, history in enumerate(histories):
-            reached = (episodes is not None and len(history) >= episodes) or (
-                total_steps is not None and steps >= total_steps
-            )
-            if reached and k not in done:
-                done[k] = PPO(ac.select(k) if stacked else ac, cfg, history, [])
-        return len(done) == len(seeds)
+    with Training(name, budget.bar_total(len(seeds)), progress, len(histories[0]), wall_before) as run:
 
-    stats: list[dict] = []
-    limits = single_blas_thread()
-    try:
+        def learn(rollouts: list[Rollout]) -> bool:
+            """Record the rollouts' finished episodes, update; True once every seed's budget is reached."""
+            nonlocal steps
+            wall, first_before = run.share(len(seeds)), len(histories[0])  # wall: each seed's share of the time
+            for k, history in enumerate(histories):
+                before, recorded = steps, len(history)  # the steps of the workers before this one count too
+                for wid, ro in enumerate(rollouts):
+                    for e in ro.episodes[k] if stacked else ro.episodes:
+                        if k not in done and budget.takes(len(history)):
+                            history.append(**e, worker=wid, steps=before + e["length"], wall_time=wall)
+                    before += ro.rew.shape[-1]
+                run.recorded(len(history) - recorded, None if stacked else history)
+            steps = before
+            try:
+                learner.update(rollouts)  # Eq. 12, epochs of minibatch steps
+            except TrainingDiverged as err:
+                raise diverged_at(err, min(len(h) for h in histories), steps) from None
+            for k, history in enumerate(histories):
+                if k not in done and budget.reached(len(history), steps):
+                    done[k] = PPO(ac.select(k) if stacked else ac, cfg, history, [])
+            if saver and not done and saver.due(first_before, len(histories[0])):
+                saver.write(*_snapshot(learner, histories[0], steps))
+            return len(done) == len(seeds)
+
         if cfg.parallel:
-            shared = SharedArrays({"pi": int(np.prod(ac.pi.theta.shape))}, dtype=dtype)
-            theta_pi = shared.arrays()["pi"].reshape(ac.pi.theta.shape)
-            theta_pi[:] = ac.pi.theta
-            round_ = CTX.Value("i", 1)  # round 1: collect with the initial policy
-            args = [(env, cfg, s, shared, round_, ac.pi.theta.shape) for s in worker_seeds]
-            with WorkerPool(_process, args) as pool:
-                batch: dict[int, Rollout] = {}
-                finished = False
-                for kind, wid, payload in pool.messages():
-                    if kind == "rollout" and not finished:
-                        batch[wid] = payload
-                        if len(batch) == pool.n:  # every worker has reported: update, publish, go on
-                            finished = learn([batch[w] for w in range(pool.n)])
-                            batch = {}
-                            theta_pi[:] = ac.pi.theta
-                            if finished:
-                                pool.stop()
-                            else:
-                                round_.value += 1
-                    elif kind == "stats":
-                        stats.append({"worker": wid, **payload})
+            stats = _run_in_processes(env, cfg, worker_seeds, ac, learn)
         else:
             workers = [RolloutWorker(i, env, cfg, s) for i, s in enumerate(worker_seeds)]
-            finished = False
-            while not finished:
-                finished = learn([w.rollout(ac.pi.theta) for w in workers])
+            while not learn([w.rollout(ac.pi.theta) for w in workers]):  # collect with pi_old, update
+                pass
             stats = [{"worker": w.wid, "pid": os.getpid(), "rollouts": learner.updates} for w in workers]
-    finally:
-        bar.close()
-        limits.restore_original_limits()
+    if saver:
+        saver.write(*_snapshot(learner, histories[0], steps))
     stats = sorted(stats, key=lambda s: s["worker"])
     for agent in done.values():
         agent.worker_stats = stats
     return [done[k] for k in range(len(seeds))]
 
 
-__all__ = ["PPO", "Config", "clipped_surrogate", "train", "train_seeds"]
+def _run_in_processes(env: EnvSpec, cfg: Config, worker_seeds: list, ac: ActorCritic, learn) -> list[dict]:
+    """DPPO's workers as processes: each round they collect with the published policy, ``learn`` updates."""
+    shared = SharedArrays({"pi": int(np.prod(ac.pi.theta.shape))}, dtype=np.dtype(cfg.dtype))
+    theta_pi = shared.arrays()["pi"].reshape(ac.pi.theta.shape)
+    theta_pi[:] = ac.pi.theta
+    round_ = CTX.Value("i", 1)  # round 1: collect with the initial policy
+    args = [(env, cfg, s, shared, round_, ac.pi.theta.shape) for s in worker_seeds]
+    stats, batch, finished = [], {}, False
+    with WorkerPool(_process, args) as pool:
+        for kind, wid, payload in pool.messages():
+            if kind == "rollout" and not finished:
+                batch[wid] = payload
+                if len(batch) == pool.n:  # every worker has reported: update, publish, go on
+                    finished = learn([batch[w] for w in range(pool.n)])
+                    batch = {}
+                    theta_pi[:] = ac.pi.theta
+                    if finished:
+                        pool.stop()
+                    else:
+                        round_.value += 1
+            elif kind == "stats":
+                stats.append({"worker": wid, **payload})
+    return stats
+
+
+def _snapshot(learner: Learner, history: History, steps: int) -> tuple[dict[str, np.ndarray], dict]:
+    arrays, meta = learner.state()
+    return {**arrays, **history.state()}, {"learner": meta, "steps": steps}
+
+
+def _resume(learner: Learner, history: History, arrays: dict[str, np.ndarray], run: dict) -> int:
+    """Load a checkpoint into a single learner and its history; returns the env steps done."""
+    learner.load(arrays, run["learner"])
+    history.load(arrays)
+    return int(run["steps"])
+
+
+Agent = PPO
+"""What ``train`` returns (every learner module has ``Config``, ``Agent`` and ``train``)."""
+
+__all__ = ["PPO", "Agent", "Config", "clipped_surrogate", "train", "train_seeds"]

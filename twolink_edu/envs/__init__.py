@@ -6,26 +6,49 @@ the env it wraps does not truncate by itself.  Made directly (``ReachEnv()``), a
 at its task's ``max_episode_steps`` (300).
 """
 
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
+
+import gymnasium as gym
 
 from twolink_edu.config import MAX_EPISODE_STEPS
 from twolink_edu.envs.kinematic import KinematicArms, ReachEnv, ReachVectorEnv
 from twolink_edu.envs.physics import PhysicsArms, ReachPhysicsEnv
-from twolink_edu.envs.task import ReachTask
+from twolink_edu.task import ReachTask
 
 __all__ = [
+    "EnvSpec",
     "KinematicArms",
     "PhysicsArms",
     "ReachEnv",
     "ReachPhysicsEnv",
     "ReachTask",
     "ReachVectorEnv",
+    "make_env",
     "register_envs",
 ]
 
 REACH_ID = "twolink_edu/Reach-v0"
 REACH_PHYSICS_ID = "twolink_edu/ReachPhysics-v0"
+EnvSpec = str | Callable[[], gym.Env] | gym.Env
+"""What the learners and the evaluation accept as an environment: an id, a factory, or an instance."""
+
+
+def make_env(env: EnvSpec, **kwargs) -> gym.Env:
+    """An environment from an id (``gym.make``), a factory (called) or an instance (returned as is)."""
+    if isinstance(env, gym.Env):
+        if kwargs:
+            raise ValueError("keyword arguments only apply when env is an id or a factory, not an instance")
+        return env
+    if isinstance(env, str):
+        return gym.make(env, **kwargs)
+    if callable(env):
+        made = env(**kwargs)
+        if not isinstance(made, gym.Env):
+            raise TypeError(f"the env factory returned {type(made).__name__}, not a gymnasium.Env")
+        return made
+    raise TypeError(f"env must be an id, a factory or a gymnasium.Env, got {type(env).__name__}")
 
 
 def _without_own_limit(kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -53,19 +76,11 @@ def no_native_vector_physics(**kwargs: Any) -> None:
 
 def register_envs() -> None:
     """Register the environments with Gymnasium (idempotent; ``import twolink_edu`` calls it)."""
-    import gymnasium as gym
-
-    if REACH_ID not in gym.registry:
-        gym.register(
-            id=REACH_ID,
-            entry_point="twolink_edu.envs:make_reach",
-            vector_entry_point="twolink_edu.envs.kinematic:ReachVectorEnv",
-            max_episode_steps=MAX_EPISODE_STEPS,
-        )
-    if REACH_PHYSICS_ID not in gym.registry:
-        gym.register(
-            id=REACH_PHYSICS_ID,
-            entry_point="twolink_edu.envs:make_reach_physics",
-            vector_entry_point="twolink_edu.envs:no_native_vector_physics",
-            max_episode_steps=MAX_EPISODE_STEPS,
-        )
+    for env_id, entry, vector_entry in (
+        (REACH_ID, "twolink_edu.envs:make_reach", "twolink_edu.envs.kinematic:ReachVectorEnv"),
+        (REACH_PHYSICS_ID, "twolink_edu.envs:make_reach_physics", "twolink_edu.envs:no_native_vector_physics"),
+    ):
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id, entry_point=entry, vector_entry_point=vector_entry, max_episode_steps=MAX_EPISODE_STEPS
+            )

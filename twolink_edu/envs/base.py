@@ -4,7 +4,7 @@ An *arms* object holds N arms with their targets, hold counters and step counter
 subclasses say only how a joint command moves an arm: :class:`~twolink_edu.envs.kinematic.KinematicArms`
 (``q <- q + a * delta_q``, the paper's arm) and :class:`~twolink_edu.envs.physics.PhysicsArms`
 (pymunk bodies driven by motors).  State, reward and episode rules come from one
-:class:`~twolink_edu.envs.task.ReachTask`, so every arm obeys the same rules.
+:class:`~twolink_edu.task.ReachTask`, so every arm obeys the same rules.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from twolink_edu.config import FIXED_TARGET
-from twolink_edu.envs.task import ACT_SIZE, ReachTask
+from twolink_edu.task import ACT_SIZE, ReachTask
 
 TARGET_MODES = ("random", "fixed")
 

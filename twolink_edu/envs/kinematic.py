@@ -18,8 +18,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from twolink_edu.envs.base import ArmEnv, Arms, action_space, observation_space
-from twolink_edu.envs.task import ReachTask
 from twolink_edu.kinematics import forward_kinematics, wrap_angle
+from twolink_edu.task import ReachTask
 
 
 class KinematicArms(Arms):

@@ -33,8 +33,8 @@ import pymunk
 
 from twolink_edu import config
 from twolink_edu.envs.base import ArmEnv, Arms
-from twolink_edu.envs.task import ReachTask
 from twolink_edu.kinematics import wrap_angle
+from twolink_edu.task import ReachTask
 
 
 class PhysicsArms(Arms):
@@ -93,7 +93,10 @@ class PhysicsArms(Arms):
             self.place(i, np.zeros(2))
 
     def place(self, i: int, q: np.ndarray) -> None:
-        """Build arm ``i``'s space with the arm at rest at joint angles ``q``."""
+        """Build arm ``i``'s space with the arm at rest at joint angles ``q``.
+
+        Shown in chapter 03.
+        """
         if self.joint_limits is not None:
             q = np.clip(q, self.joint_limits[:, 0], self.joint_limits[:, 1])
         task = self.task

@@ -13,10 +13,10 @@ REFERENCES: dict[str, dict[str, list[str]]] = {
         "q4": ["twolink_edu.kinematics:workspace"],
     },
     "02_reaching_mdp": {
-        "q1": ["twolink_edu.envs.task:ReachTask.reward"],
-        "q2": ["twolink_edu.envs.task:ReachTask.is_inside"],
-        "q3": ["twolink_edu.envs.task:ReachTask.reward", "twolink_edu.envs.task:ReachTask.outcome"],
-        "q4": ["twolink_edu.envs.task:ReachTask.outcome"],
+        "q1": ["twolink_edu.task:ReachTask.reward"],
+        "q2": ["twolink_edu.task:ReachTask.is_inside"],
+        "q3": ["twolink_edu.task:ReachTask.reward", "twolink_edu.task:ReachTask.outcome"],
+        "q4": ["twolink_edu.task:ReachTask.outcome"],
     },
     "03_physical_arm": {
         "q1": ["twolink_edu.envs.physics:PhysicsArms.move"],
@@ -52,8 +52,8 @@ REFERENCES: dict[str, dict[str, list[str]]] = {
     },
     "08_comparison": {
         "q1": ["twolink_edu.algos.common:History.moving_mean"],
-        "q2": ["twolink_edu.verdicts:episodes_to_success"],
-        "q3": ["twolink_edu.verdicts:bootstrap_ci"],
+        "q2": ["twolink_edu.book.verdicts:episodes_to_success"],
+        "q3": ["twolink_edu.book.verdicts:bootstrap_ci"],
     },
     "09_parameter_noise": {
         "q1": ["twolink_edu.noise:policy_distance"],

@@ -19,8 +19,8 @@ def test_inside_and_the_bonus(step_reward):
 @test_case(points=None, hidden=False)
 def test_matches_the_environment(step_reward):
     import numpy as np
-    from twolink_edu.envs.task import ReachTask
     from twolink_edu.grading import checks as c
+    from twolink_edu.task import ReachTask
     task = ReachTask()
     for d, inside, success in [(0.0, True, True), (150.0, False, False), (7.5, True, False)]:
         want = float(task.reward(np.array(d), np.array(inside), np.array(success)))

@@ -142,7 +142,10 @@ class ReachTask:
         ).astype(np.float32)
 
     def reward(self, d: np.ndarray, inside: np.ndarray, success: np.ndarray) -> np.ndarray:
-        """``R = r1 + r2`` (Eq. 16) with ``r1 = -d/200`` (Eq. 14) and the corrected Eq. 15."""
+        """``R = r1 + r2`` (Eq. 16) with ``r1 = -d/200`` (Eq. 14) and the corrected Eq. 15.
+
+        Shown in chapter 02.
+        """
         r1 = -d / self.reach_scale  # Eq. 14 (corrected: Euclidean distance, scaled by the reach)
         r2 = self.inside_reward * inside + self.success_reward * success  # Eq. 15 (corrected, README errata)
         return r1 + r2  # Eq. 16

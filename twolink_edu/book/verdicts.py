@@ -212,7 +212,7 @@ def verdicts(summaries: Mapping[str, CurveSummary], ik: Any) -> list[tuple[Claim
 def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     """The README's results: the table of every curve and the verdict of every claim, from stored runs.
 
-    ``results_dir`` defaults to the committed runs; ``python -m twolink_edu.verdicts`` prints it.
+    ``results_dir`` defaults to the committed runs; ``python -m twolink_edu.book.verdicts`` prints it.
     """
     from twolink_edu import experiments
     from twolink_edu.control import IKController
@@ -229,7 +229,7 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     lines.append(
         f"| IK controller (chapter 02) | — | — | — | — | {100 * ik.success_rate:.0f}% | {ik.mean_return:.1f} | — |"
     )
-    lines += ["", "The paper's claims, each with the criterion in `twolink_edu/verdicts.py` (chapter 10):", ""]
+    lines += ["", "The paper's claims, each with the criterion in `twolink_edu/book/verdicts.py` (chapter 10):", ""]
     lines += [f"- {claim.text} -> **{verdict}** ({numbers})" for claim, numbers, verdict in verdicts(summaries, ik)]
     return "\n".join(lines)
 

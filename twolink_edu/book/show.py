@@ -3,15 +3,29 @@
 A function that a graded exercise asks the student to write is shown by its signature and
 docstring only, with the exercise that asks for its body: the book derives it, the student
 writes it, and the grader checks it (:mod:`twolink_edu.grading.references`).
+
+Every function the book prints says where in its docstring, ``Shown in chapter 05.`` (or
+``Shown in chapters 05 and 09.``), so that a reader of the code finds its derivation; a test
+keeps these lines and the chapters' ``show(...)`` calls in step (:func:`shown_in`).
 """
 
 from __future__ import annotations
 
 import inspect
+import re
 import textwrap
 from typing import Any
 
 from twolink_edu.grading.references import REFERENCES
+
+SHOWN_IN = re.compile(r"Shown in chapters? ((?:[0-9A-Z]\d(?:, | and )?)+)\.")
+"""The docstring line that names the chapters printing a function."""
+
+
+def shown_in(obj: Any) -> set[str]:
+    """The chapters (``"05"``, ``"A1"``) whose ``show(...)`` prints ``obj``, as its docstring says."""
+    found = SHOWN_IN.search(" ".join((inspect.getdoc(obj) or "").split()))
+    return set(re.findall(r"[0-9A-Z]\d", found.group(1))) if found else set()
 
 
 def graded_as(obj: Any) -> tuple[str, str] | None:

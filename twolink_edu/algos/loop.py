@@ -1,0 +1,185 @@
+"""The plumbing of every learner's training loop, written once; chapters 05-07 print the loops that use it.
+
+* :class:`Budget` -- ``episodes=N`` or ``total_steps=N``, exactly one, and when it is reached.
+* :class:`Training` -- ``with Training(...) as run:`` around a loop: NumPy's BLAS on one thread,
+  a progress bar and a clock, restored and closed however the loop ends.
+* :class:`Checkpoint` -- a run's checkpoint file: written every ``cfg.checkpoint_every`` episodes
+  and at the end (atomically: an interrupted write never leaves half a file), read back when a run
+  starts with it there, refused with a clear error if it is damaged or of another run.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import time
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from twolink_edu.files import atomic_write
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How long a run trains: ``episodes`` (finished episodes) or ``total_steps`` (env steps), exactly one."""
+
+    episodes: int | None = None
+    total_steps: int | None = None
+
+    def __post_init__(self) -> None:
+        if (self.episodes is None) == (self.total_steps is None):
+            raise ValueError("give exactly one budget: episodes=N or total_steps=N")
+        value = self.episodes if self.episodes is not None else self.total_steps
+        if not (isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value >= 1):
+            raise ValueError(f"the budget must be a whole number >= 1, got {value!r}")
+
+    def reached(self, episodes: int, steps: int) -> bool:
+        """Whether a run that has finished ``episodes`` episodes in ``steps`` env steps is done."""
+        if self.episodes is not None:
+            return episodes >= self.episodes
+        return steps >= self.total_steps
+
+    def takes(self, episodes: int) -> bool:
+        """Whether one more finished episode is recorded after ``episodes``: an episode budget is exact."""
+        return self.episodes is None or episodes < self.episodes
+
+    def bar_total(self, agents: int = 1) -> int | None:
+        """The progress bar's length in episodes (unknown for a step budget)."""
+        return None if self.episodes is None else self.episodes * agents
+
+
+class Training:
+    """The context of a training loop: one BLAS thread, a progress bar over episodes, the clock.
+
+    ``run.share(k)`` is each of ``k`` agents' part of the time since the start (plus ``wall_before``,
+    the time of the run before a resume): agents trained together share the machine ``k`` ways.
+    """
+
+    def __init__(self, label: str, total: int | None, progress: bool, done: int = 0, wall_before: float = 0.0):
+        self.label, self.total, self.progress, self.done = label, total, progress, done
+        self._share = wall_before
+
+    def __enter__(self) -> Training:
+        self._blas = single_blas_thread()
+        self.bar = progress_bar(self.total, self.progress, self.label)
+        self.bar.update(self.done)
+        self.start = self._last = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.close()
+        self._blas.restore_original_limits()
+
+    def elapsed(self) -> float:
+        """Seconds since the loop started."""
+        return time.perf_counter() - self.start
+
+    def share(self, agents: int = 1) -> float:
+        """Each agent's wall time so far, when ``agents`` agents have trained together since the last call."""
+        now = time.perf_counter()
+        self._share, self._last = self._share + (now - self._last) / agents, now
+        return self._share
+
+    def recorded(self, episodes: int = 1, history: Any = None, **postfix: str) -> None:
+        """``episodes`` more finished; with ``history``, the bar shows its last return and recent success."""
+        self.bar.update(episodes)
+        if history is not None and len(history):
+            recent = history["success"][-100:].mean()
+            self.bar.set_postfix(ret=f"{history['return'][-1]:.1f}", success=f"{recent:.0%}", **postfix)
+
+
+class Checkpoint:
+    """The checkpoint file of a run of one seed and config (a ``.npz``: the state's arrays and JSON)."""
+
+    def __init__(self, path: str | Path, seed: int, cfg: Any) -> None:
+        check_writable(path)
+        self.path, self.seed, self.cfg = Path(path), int(seed), cfg
+
+    def read(self) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
+        """The state saved in the file, or None if there is none; an error if it is another run's."""
+        if not self.path.exists():
+            return None
+        arrays, meta = load_checkpoint(self.path)
+        try:
+            same = meta["seed"] == self.seed and type(self.cfg).from_dict(meta["config"]) == self.cfg
+        except (KeyError, TypeError, ValueError):
+            same = False
+        if not same or "run" not in meta:
+            raise ValueError(
+                f"checkpoint {self.path} was made with another seed or config; "
+                "use another checkpoint path, or delete it to start over"
+            )
+        return arrays, meta["run"]
+
+    def due(self, before: int, after: int) -> bool:
+        """Whether a checkpoint falls between ``before`` and ``after`` finished episodes."""
+        every = self.cfg.checkpoint_every
+        return after // every > before // every
+
+    def write(self, arrays: dict[str, np.ndarray], run: dict[str, Any]) -> None:
+        save_checkpoint(self.path, arrays, {"seed": self.seed, "config": self.cfg.as_dict(), "run": run})
+
+
+def rng_state(rng: np.random.Generator) -> dict:
+    return rng.bit_generator.state
+
+
+def set_rng_state(rng: np.random.Generator, state: dict) -> None:
+    rng.bit_generator.state = state
+
+
+def single_blas_thread():
+    """A context in which NumPy's BLAS uses one thread.
+
+    The learners' matrices are small (batch 16-128, layers of 64-200): threading them costs
+    more than it gains, and with several processes on few cores OpenBLAS's spinning threads
+    slow everything down by an order of magnitude (measured: 1000 -> 120 steps/s).
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")  # in effect at once; a context manager (``with``) too
+
+
+def progress_bar(total: int | None, enabled: bool, desc: str):
+    """A tqdm progress bar over episodes (notebook-aware), or a silent stand-in."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, unit="ep", disable=not enabled, leave=False)
+
+
+# --- checkpoints ---------------------------------------------------------------------
+def save_checkpoint(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+    """Write arrays and JSON-able metadata to ``path`` (``.npz``) atomically: temp file, then rename."""
+    atomic_write(path, lambda f: np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays))
+
+
+def check_writable(path: str | Path) -> None:
+    """A clear error now, before any training, if a file cannot be written at ``path``."""
+    path = Path(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path.parent):
+            pass
+    except OSError as err:
+        raise ValueError(
+            f"cannot write {path} ({err.strerror or err}): choose a checkpoint path in a folder you can write to"
+        ) from None
+
+
+def load_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Read a checkpoint written by :func:`save_checkpoint`; a clear error if it is damaged."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        meta = json.loads(str(arrays.pop("__meta__")))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
+        raise ValueError(
+            f"checkpoint {path} cannot be read ({type(err).__name__}: {err}); "
+            "it may be damaged: delete it to start the run over"
+        ) from err
+    return arrays, meta

@@ -1,0 +1,43 @@
+"""The experiments' figures (chapters 08-09): Fig. 6 and Fig. 7, from stored runs (the committed ones by default)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from twolink_edu.control import IKController
+from twolink_edu.evaluation import evaluate
+
+PAPER_SEEDS, PAPER_EPISODES = 5, 2000
+"""The budget of the committed runs: a figure drawn from fewer seeds or episodes says so in its title."""
+
+
+def _experiment_figure(figure: str, title: str, results_dir: Path | None, x: str, **select: int | None) -> Figure:
+    from twolink_edu.experiments import RESULTS_DIR, stored_runs
+    from twolink_edu.plots import band_curves
+
+    runs = stored_runs(figure, results_dir or RESULTS_DIR, **select)
+    n_seeds = min(len(rs) for rs in runs.values())
+    n_episodes = min(r.meta["episodes"] for rs in runs.values() for r in rs)
+    if n_seeds < PAPER_SEEDS or n_episodes < PAPER_EPISODES:
+        title = f"SMALL RUN ({n_seeds} seed(s) x {n_episodes} episodes): not the paper's scale\n{title}"
+    histories = {curve: [r.history for r in rs] for curve, rs in runs.items()}
+    episodes = min(len(h) for hs in histories.values() for h in hs)
+    ik = evaluate(IKController(), "twolink_edu/Reach-v0").mean_return
+    return band_curves(histories, window=min(100, max(1, episodes // 5)), x=x, ceiling=ik, title=title)
+
+
+def figure_6(results_dir: Path | None = None, x: str = "episode", **select: int | None) -> Figure:
+    """Fig. 6: DDPG, A3C and DPPO, from the stored runs (seed mean and bootstrap 95% band).
+
+    ``select``: ``seeds=`` and ``episodes=`` of :func:`~twolink_edu.experiments.stored_runs`.
+    """
+    return _experiment_figure("fig6", "Fig. 6: DDPG, A3C and DPPO on the reaching task", results_dir, x, **select)
+
+
+def figure_7(results_dir: Path | None = None, x: str = "episode", **select: int | None) -> Figure:
+    """Fig. 7: DDPG with action noise and with parameter noise, from the stored runs (as :func:`figure_6`)."""
+    return _experiment_figure(
+        "fig7", "Fig. 7: DDPG with action noise and with parameter noise", results_dir, x, **select
+    )

@@ -1,0 +1,40 @@
+"""The paper's figures and Table 1, and the chapters' own, by name (what ``twolink-edu reproduce`` draws).
+
+Every function returns a new :class:`matplotlib.figure.Figure` (no pyplot state), which a
+notebook displays as is; :func:`~twolink_edu.book.canvas.save_figure` writes PNG and PDF files.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from matplotlib.figure import Figure
+
+from twolink_edu.book.canvas import save_figure
+from twolink_edu.book.fig_arm import alpha_erratum_3d, figure_4, figure_5, table_1
+from twolink_edu.book.fig_diagrams import figure_1, figure_3, parallel_designs
+from twolink_edu.book.fig_noise import figure_2
+from twolink_edu.book.fig_physics import WEAK_TORQUE, physics_comparison, torque_threshold
+from twolink_edu.book.fig_results import figure_6, figure_7
+
+FIGURES: dict[str, Callable[[], Figure]] = {
+    "fig1": figure_1,
+    "fig2": figure_2,
+    "fig3": figure_3,
+    "table1": table_1,
+    "fig4": figure_4,
+    "fig4_alpha3d": alpha_erratum_3d,
+    "fig5": figure_5,
+    "ch03_physics": physics_comparison,
+    "ch03_torque": torque_threshold,
+    "ch06_parallel": parallel_designs,
+}
+"""Everything ``twolink-edu reproduce`` draws without training, by name."""
+
+
+EXPERIMENT_FIGURES: dict[str, Callable[..., Figure]] = {"fig6": figure_6, "fig7": figure_7}
+"""The figures drawn from stored experiment runs (``figure(results_dir=...)``)."""
+
+__all__ = ["EXPERIMENT_FIGURES", "FIGURES", "WEAK_TORQUE", "alpha_erratum_3d", "figure_1", "figure_2", "figure_3",
+           "figure_4", "figure_5", "figure_6", "figure_7", "parallel_designs", "physics_comparison", "save_figure",
+           "table_1", "torque_threshold"]  # fmt: skip

@@ -1,0 +1,231 @@
+"""A stored run (chapters 08-10): its files, their provenance, and reading them back.
+
+A run is three files in one folder, written atomically, the ``.json`` last (so a run is whole
+or absent): ``<name>.npz`` (the per-episode history), ``<name>.weights.npz`` (the final
+weights) and ``<name>.json`` (what was trained: figure, curve, learner, seed, budget, config;
+the evaluation of the final policy; provenance: package version, git commit, platform, wall
+time).  :func:`load` reads one back with a clear error for a damaged or foreign file;
+:meth:`StoredRun.agent` rebuilds its trained agent.
+
+The committed full-scale runs ship inside the package (:data:`RESULTS_DIR`, read-only).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import time
+import zipfile
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from twolink_edu.algos.common import History
+from twolink_edu.envs import REACH_ID
+from twolink_edu.files import atomic_write
+
+RESULTS_DIR = Path(str(resources.files("twolink_edu") / "results"))
+"""The runs shipped with the package (the committed full-scale runs): read them, never write into them."""
+SCHEMA = "twolink-edu/run/1"
+REQUIRED_META = {"figure": str, "curve": str, "learner": str, "seed": int, "episodes": int, "config": dict}
+REQUIRED_HISTORY = ("return", "length", "success")
+
+
+def learners() -> dict[str, Any]:
+    """The learner modules by the name a run records (``meta["learner"]``): ``Config``, ``Agent``, ``train`` each."""
+    from twolink_edu.algos import a3c, ddpg, ppo
+
+    return {"ddpg": ddpg, "a3c": a3c, "ppo": ppo}
+
+
+def run_name(figure: str, curve: str, seed: int) -> str:
+    """The file stem of a run, e.g. ``fig7_parameter-noise_seed3``."""
+    return f"{figure}_{curve.replace(' ', '-').lower()}_seed{seed}"
+
+
+def write(out_dir: Path, name: str, meta: dict, history: History, weights: dict[str, np.ndarray]) -> Path:
+    """Write a run's three files into ``out_dir``, each atomically, the ``.json`` last; returns its path."""
+    arrays = {k: history[k] for k in history.keys()}
+    atomic_write(out_dir / f"{name}.npz", lambda f: np.savez_compressed(f, **arrays))
+    atomic_write(out_dir / f"{name}.weights.npz", lambda f: np.savez_compressed(f, **weights))
+    atomic_write(out_dir / f"{name}.json", lambda f: f.write(json.dumps(meta, indent=1).encode()))
+    return out_dir / f"{name}.json"
+
+
+def provenance(commit: str, dirty: bool | None, stack: tuple[list[int], float] | None) -> dict[str, Any]:
+    """Where and with what a run was made; ``stack``: the seeds it trained beside and the stack's seconds."""
+    return {
+        "twolink_edu": __import__("twolink_edu").__version__,
+        "git_commit": commit,
+        "git_dirty": dirty,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+        "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
+        "platform": platform_fingerprint(),
+        "trained_with": {
+            "seeds": stack[0],
+            "note": "one stack of seeds in one process; wall_time_s (and the history's wall_time) is this "
+            "seed's share of the stack's time: each stretch of it divided by the seeds still training",
+            "stack_elapsed_s": stack[1],
+        }
+        if stack
+        else "alone",
+        "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def git_commit() -> str:
+    """The commit of the package's checkout, or "unknown" outside a git checkout."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=10
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 else "unknown"
+
+
+def git_dirty() -> bool | None:
+    """Whether the checkout had uncommitted changes (None outside a git checkout)."""
+    try:
+        out = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return bool(out.stdout.strip()) if out.returncode == 0 else None
+
+
+def platform_fingerprint() -> dict[str, Any]:
+    """What decides a run's floating-point rounding: the CPU, the BLAS library and its kernel, NumPy's SIMD paths.
+
+    Two machines with the same fingerprint give the same numbers bit for bit; between different
+    ones the numbers agree to rounding at first and drift apart over training (see the README).
+    """
+    from threadpoolctl import threadpool_info
+
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__ as features
+    except ImportError:  # NumPy < 2
+        from numpy.core._multiarray_umath import __cpu_features__ as features
+    blas = [
+        f"{lib.get('internal_api')} {lib.get('version')} {lib.get('architecture')}"
+        for lib in threadpool_info()
+        if lib.get("user_api") == "blas"
+    ]
+    return {
+        "cpu": _cpu_model(),
+        "blas": blas,
+        "numpy_simd": sorted(k for k, on in features.items() if on),
+        "numpy": np.__version__,
+        "machine": platform.machine(),
+    }
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+@dataclass
+class StoredRun:
+    """A run read back: its metadata (``meta``) and per-episode ``history``."""
+
+    meta: dict
+    history: History
+    path: Path | None = None
+
+    def agent(self) -> Any:
+        """The run's trained agent, rebuilt from its config and final weights: ``agent().act(obs)``."""
+        weights_path = None if self.path is None else self.path.with_suffix(".weights.npz")
+        if weights_path is None or not weights_path.exists():
+            raise DamagedRun(f"stored run {self.path} has no weights file ({weights_path}): it kept only its history")
+        try:
+            with np.load(weights_path, allow_pickle=False) as data:
+                weights = {k: data[k] for k in data.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+            raise DamagedRun(f"the weights of stored run {self.path} are damaged ({err})") from None
+        learner = learners()[self.meta["learner"]]
+        agent = learner.Agent.new(REACH_ID, learner.Config.from_dict(self.meta["config"]), int(self.meta["seed"]))
+        try:
+            agent.set_weights(weights)
+        except ValueError as err:
+            raise DamagedRun(f"stored run {self.path}: {err}") from None
+        agent.history = self.history
+        return agent
+
+
+class DamagedRun(ValueError):
+    """A stored run that cannot be read: damaged, incomplete, or not a twolink-edu run."""
+
+
+def load(json_path: str | Path) -> StoredRun:
+    """Read a stored run (``.json`` + ``.npz``); a :class:`DamagedRun` error if either is damaged or not ours."""
+    json_path = Path(json_path)
+    try:
+        meta = _read_meta(json_path)
+        arrays = _read_history(json_path.with_suffix(".npz"), meta["episodes"])
+    except DamagedRun as err:
+        raise DamagedRun(
+            f"stored run {json_path} cannot be read: {err}; restore the file (git checkout, or reinstall "
+            f"twolink-edu for the shipped runs) or train it again with `twolink-edu reproduce "
+            f"{json_path.stem.split('_', 1)[0]} --results {json_path.parent} --resume`, which replaces damaged runs"
+        ) from None
+    history = History(tuple(arrays))
+    history.load({f"history_{k}": v for k, v in arrays.items()})
+    return StoredRun(meta, history, json_path)
+
+
+def _read_meta(path: Path) -> dict:
+    try:
+        meta = json.loads(path.read_text())
+    except OSError as err:
+        raise DamagedRun(f"{type(err).__name__}: {err.strerror or err}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise DamagedRun(f"its metadata is not valid JSON ({' '.join(str(err).split())})") from None
+    if not isinstance(meta, dict):
+        raise DamagedRun(f"its metadata is a JSON {type(meta).__name__}, not an object")
+    if meta.get("schema") != SCHEMA:
+        raise DamagedRun(f"schema is {meta.get('schema')!r}, expected {SCHEMA!r}")
+    for key, kind in REQUIRED_META.items():
+        if not isinstance(meta.get(key), kind) or isinstance(meta.get(key), bool):
+            raise DamagedRun(f"its metadata lacks {key!r} (a {kind.__name__})")
+    if meta["episodes"] < 1:
+        raise DamagedRun(f"its metadata says {meta['episodes']} episodes")
+    evaluation = meta.get("evaluation")
+    if not (isinstance(evaluation, dict) and all(k in evaluation for k in ("success_rate", "mean_return"))):
+        raise DamagedRun("its metadata lacks 'evaluation' (success_rate and mean_return)")
+    return meta
+
+
+def _read_history(path: Path, episodes: int) -> dict[str, np.ndarray]:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise DamagedRun(f"its history {path.name} is missing") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise DamagedRun(
+            f"its history {path.name} is damaged ({' '.join(str(err).split()) or type(err).__name__})"
+        ) from None
+    for key in REQUIRED_HISTORY:
+        if key not in arrays:
+            raise DamagedRun(f"its history {path.name} lacks {key!r}")
+    for key, a in arrays.items():
+        if a.shape != (episodes,) or not np.issubdtype(a.dtype, np.number):
+            raise DamagedRun(f"its history {path.name} has {key!r} of shape {a.shape}, expected ({episodes},) numbers")
+    return arrays
