@@ -8,14 +8,14 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from twolink_edu.book.canvas import new_figure
-from twolink_edu.config import GRAVITY, LINK_MASS
+from twolink_edu.config import GRAVITY
 from twolink_edu.control import IKController, decode_state
 from twolink_edu.drawing import draw_target
+from twolink_edu.dynamics import gravity_torque
 from twolink_edu.envs.base import ArmEnv
 from twolink_edu.envs.kinematic import ReachEnv
 from twolink_edu.envs.physics import ReachPhysicsEnv
 from twolink_edu.evaluation import rollout
-from twolink_edu.task import ReachTask
 
 
 def _arms_compared() -> dict[str, Callable[[], ArmEnv]]:
@@ -65,9 +65,7 @@ def physics_comparison(seed: int = 0, steps: int = 60) -> Figure:
 def torque_threshold(torques: np.ndarray | None = None) -> Figure:
     """Chapter 03: how far the stretched arm sags in 1 s under gravity, against the motors' torque limit."""
     torques = np.geomspace(3e4, 1e6, 25) if torques is None else np.asarray(torques)
-    task = ReachTask()
-    m1 = m2 = LINK_MASS
-    tau_hold = GRAVITY * (m1 * task.l1 / 2 + m2 * (task.l1 + task.l2 / 2))  # torque at the base, arm horizontal
+    tau_hold = gravity_torque(np.zeros(2))[0]  # g_1(q) of the stretched, horizontal arm: the shoulder's load
     drops = []
     for tau in torques:
         env = ReachPhysicsEnv(gravity=GRAVITY, max_torque=float(tau))
@@ -79,7 +77,7 @@ def torque_threshold(torques: np.ndarray | None = None) -> Figure:
     fig = new_figure((5.5, 3.6))
     ax = fig.add_subplot()
     ax.semilogx(torques, drops, "o-")
-    ax.axvline(tau_hold, color="k", ls=":", label=f"g (m₁ l₁/2 + m₂ (l₁ + l₂/2)) = {tau_hold:.3g}")
+    ax.axvline(tau_hold, color="k", ls=":", label=f"holding torque $g_1(0, 0)$ = {tau_hold:.3g}")
     ax.set_xlabel("motor torque limit (max_force)")
     ax.set_ylabel("tip drop after 1 s")
     ax.set_title("the stretched arm under gravity, zero command")

@@ -21,7 +21,7 @@ REFERENCES: dict[str, dict[str, list[str]]] = {
     "03_physical_arm": {
         "q1": ["twolink_edu.envs.physics:PhysicsArms.move"],
         "q2": ["twolink_edu.kinematics:joint_angles"],
-        "q3": [],
+        "q3": ["twolink_edu.dynamics:gravity_torque"],
     },
     "04_neural_networks": {
         "q1": ["twolink_edu.nn:Linear.backward"],
