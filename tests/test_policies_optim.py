@@ -15,6 +15,7 @@ from twolink_edu.policies import (
     GaussianPolicy,
     gaussian_entropy,
     gaussian_entropy_grad,
+    gaussian_kl,
     gaussian_log_prob,
     gaussian_log_prob_grad,
 )
@@ -187,3 +188,14 @@ def test_optimiser_bad_input_leaves_theta_alone():
         Adam(3, state=np.zeros(3))
     with pytest.raises(ValueError, match="betas"):
         Adam(3, betas=(0.9, 1.0))
+
+
+def test_gaussian_kl_of_eq11_matches_torch():
+    rng = np.random.default_rng(3)
+    mu_old, mu = rng.normal(size=(2, 6, 2))
+    std_old, std = rng.uniform(0.1, 2.0, size=(2, 6, 2))
+    ours = gaussian_kl(mu_old, std_old, mu, std)
+    old = torch.distributions.Normal(torch.tensor(mu_old), torch.tensor(std_old))
+    new = torch.distributions.Normal(torch.tensor(mu), torch.tensor(std))
+    np.testing.assert_allclose(ours, torch.distributions.kl_divergence(old, new).sum(-1).numpy(), rtol=1e-12)
+    assert np.allclose(gaussian_kl(mu, std, mu, std), 0.0)

@@ -79,6 +79,15 @@ def gaussian_entropy_grad(std: np.ndarray) -> np.ndarray:
     return 1.0 / std
 
 
+def gaussian_kl(mu_old: np.ndarray, std_old: np.ndarray, mu: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """``KL(pi_old || pi)`` of two diagonal Gaussians, one value per row: the divergence Eq. 11 bounds.
+
+    ``sum_k [log(std/std_old) + (std_old^2 + (mu_old - mu)^2) / (2 std^2) - 1/2]``.
+    """
+    ratio = std_old / std
+    return np.sum(-np.log(ratio) + 0.5 * (ratio**2 + ((mu_old - mu) / std) ** 2) - 0.5, axis=-1)  # Eq. 11
+
+
 class GaussianPolicy:
     """A diagonal Gaussian ``pi(a|s) = N(mu(s), diag(std(s)^2))`` from one MLP with ``2k`` outputs.
 
