@@ -285,7 +285,7 @@ def value_loss_grad(
     v, tape = ac.value.forward(obs, keep=True)
     err = v[..., 0] - R
     _, grad = ac.value.backward(tape, (2.0 * err / err.shape[-1])[..., None], out=out)
-    loss = np.mean(err**2, axis=-1)
+    loss = np.mean(err**2, axis=-1)  # Eq. 10
     return (float(loss) if loss.ndim == 0 else loss), grad  # one loss per agent for a stack
 
 
@@ -308,4 +308,4 @@ def policy_loss_grad(
     dlogp_dmu, dlogp_dstd = gaussian_log_prob_grad(act, mu, std)
     d_mu = dloss_dlogp[..., None] * dlogp_dmu
     d_std = dloss_dlogp[..., None] * dlogp_dstd - (beta / obs.shape[-2]) * gaussian_entropy_grad(std)  # entropy bonus
-    return ac.policy.backward(tape, d_mu, d_std, out=out)[1]
+    return ac.policy.backward(tape, d_mu, d_std, out=out)[1]  # Eqs. 8-9: the chain rule into the network

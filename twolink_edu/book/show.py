@@ -11,9 +11,11 @@ keeps these lines and the chapters' ``show(...)`` calls in step (:func:`shown_in
 
 from __future__ import annotations
 
+import ast
 import inspect
 import re
 import textwrap
+from pathlib import Path
 from typing import Any
 
 from twolink_edu.grading.references import REFERENCES
@@ -59,3 +61,37 @@ def source(obj: Any) -> str:
 def show(obj: Any) -> None:
     """Print :func:`source` of ``obj`` (what the book's cells call to show the package's code)."""
     print(source(obj))
+
+
+EQ_TAG = re.compile(r"# Eqs?\. (\d+)(?:\s*[-–]\s*(\d+))?")
+"""A line's ``# Eq. N`` or ``# Eqs. a-b`` tag: the package's mark of where it implements the paper's equations."""
+
+
+def equation_tags() -> dict[int, list[str]]:
+    """For each equation number, the functions (``module:qualname``; methods ``Class.method``) that tag a line with it.
+
+    A tag inside a nested function counts for the top-level function or method around it.
+    """
+    import twolink_edu
+
+    package = Path(twolink_edu.__file__).parent
+    tags: dict[int, list[str]] = {}
+    for path in sorted(package.rglob("*.py")):
+        module = ".".join(path.relative_to(package.parent).with_suffix("").parts)
+        source = path.read_text()
+        owners = []
+        for node in ast.parse(source).body:
+            if isinstance(node, ast.FunctionDef):
+                owners.append((node.name, node))
+            elif isinstance(node, ast.ClassDef):
+                owners += [(f"{node.name}.{m.name}", m) for m in node.body if isinstance(m, ast.FunctionDef)]
+        for number, line in enumerate(source.splitlines(), 1):
+            if "#" not in line:
+                continue
+            for a, b in EQ_TAG.findall(line[line.index("#") :]):
+                owner = next((q for q, n in owners if n.lineno <= number <= n.end_lineno), "<module>")
+                for eq in range(int(a), int(b or a) + 1):
+                    ref = f"{module}:{owner}"
+                    if ref not in tags.setdefault(eq, []):
+                        tags[eq].append(ref)
+    return dict(sorted(tags.items()))
