@@ -25,6 +25,12 @@ dependencies:
   - ruff>=0.6
   - ray-core>=2.9
   - stable-baselines3>=2.3
+  - sphinx>=7.2
+  - myst-nb>=1.1
+  - sphinx-book-theme>=1.1
+  - nbclient>=0.10
+  - playwright>=1.45
   - pip:
       - otter-grader>=7.0,<8
+      - django-static-mathjax>=3.2
       - --no-deps -e .

@@ -111,3 +111,19 @@ def test_evaluate_a_stored_run_rescores_its_policy(tmp_path, capsys, monkeypatch
     assert "choose one of fig6_ddpg_seed0" in capsys.readouterr().err
     assert main(["evaluate", "--run", "fig6_ddpg_seed0", "--policy", "ik", "--results", str(tmp_path)]) == 2
     assert main(["evaluate", "--results", str(tmp_path)]) == 2
+
+
+def test_book_build_needs_chapters_and_says_what_went_wrong(tmp_path, capsys):
+    assert main(["book", "build", "--quick", "--book", str(tmp_path / "nowhere"), "--out", str(tmp_path / "s")]) == 2
+    assert "no chapters" in capsys.readouterr().err and not (tmp_path / "s").exists()
+    broken = tmp_path / "book"
+    broken.mkdir()
+    (broken / "01_broken.ipynb").write_text(
+        '{"cells": [{"cell_type": "code", "execution_count": null, "id": "c0", "metadata": {}, "outputs": [],'
+        ' "source": "1 / 0"}], "metadata": {"kernelspec": {"name": "python3", "display_name": "Python 3",'
+        ' "language": "python"}}, "nbformat": 4, "nbformat_minor": 5}'
+    )
+    assert main(["book", "build", "--quick", "--book", str(broken), "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert "01_broken.ipynb failed to execute" in err and "ZeroDivisionError" in err and "Traceback" not in err
+    assert not (tmp_path / "s").exists()  # nothing half-built is left

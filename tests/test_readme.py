@@ -1,10 +1,11 @@
 """Every command the README shows runs, as written, on a fresh copy of the checkout in a fresh venv.
 
 The commands are read from the README's ``bash`` blocks, so a command added there is tried here.
-Three kinds need a rule, each stated in the README: the test command (``pytest``) is the one
+Four kinds need a rule, each stated in the README: the test command (``pytest``) is the one
 CI runs, so it is checked to be CI's command rather than run inside itself; ``jupyter lab DIR``
 starts a server, which must answer and list ``DIR``, and is then stopped; a command marked
-"full scale" runs with ``--seeds 1 --episodes 3``, as the README says it can.
+"full scale" runs with ``--seeds 1 --episodes 3``, and one marked "full edition" with ``--quick``,
+as the README says they can.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from newcomer import ROOT, make_venv, run_in, venv_env
 
 FULL_SCALE_MARK = "full scale"
 SMALL_BUDGET = "--seeds 1 --episodes 3"
+FULL_EDITION_MARK = "full edition"
 README = (ROOT / "README.md").read_text()
 
 
@@ -121,6 +123,8 @@ def test_every_readme_command_runs_as_written(newcomer):
             continue
         if FULL_SCALE_MARK in comment:
             command = f"{command} {SMALL_BUDGET}"
+        elif FULL_EDITION_MARK in comment:
+            command = f"{command} --quick"
         out = _shell(command, checkout, venv, timeout=900)
         assert out.returncode == 0, (
             f"`{command}` exited with {out.returncode}:\n{out.stdout[-2000:]}{out.stderr[-3000:]}"

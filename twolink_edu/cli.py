@@ -19,6 +19,7 @@ The two-link arm of the book, its learners and its figures, from the command lin
   twolink-edu evaluate --policy ik        a baseline on the fixed evaluation set
   twolink-edu grade NOTEBOOK              grade an exercise notebook
   twolink-edu exercises [--check]         (instructors) make exercises/ from solutions/, in a course checkout
+  twolink-edu book build [--quick]        the book as a static web site, every chapter run, into site/
 """
 QUICK_SEEDS, QUICK_EPISODES, QUICK_EVAL_EPISODES = 2, 20, 10
 DEFAULT_SEEDS, DEFAULT_EPISODES = 5, 2000
@@ -202,6 +203,19 @@ def _exercises(args: argparse.Namespace) -> int:
     return 0
 
 
+def _book(args: argparse.Namespace) -> int:
+    import time
+
+    from twolink_edu.book.site import build
+
+    out = Path(args.out or ("site-quick" if args.quick else "site"))
+    start = time.perf_counter()
+    index = build(out, quick=args.quick, book_dir=args.book, exercises_dir=args.exercises, jobs=args.jobs)
+    edition = "quick edition" if args.quick else "full edition"
+    print(f"the {edition} is in {out}/ ({time.perf_counter() - start:.0f} s): open {index}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     drawn, trained = _figure_names()
     parser = argparse.ArgumentParser(
@@ -303,6 +317,21 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--check", action="store_true", help="only check that exercises/ is up to date")
     ex.add_argument("--force", action="store_true", help="overwrite exercise notebooks that have been run")
     ex.set_defaults(func=_exercises)
+
+    bk = sub.add_parser("book", help="the book as a static web site (twolink-edu book build)")
+    bk_sub = bk.add_subparsers(dest="book_command", required=True, metavar="ACTION")
+    bb = bk_sub.add_parser(
+        "build",
+        help="run every chapter and build the site: full scale (default) or --quick",
+        description="Run every chapter (full scale, reading the committed runs; or --quick) and build a static web "
+        "site of the book that loads nothing from the network.",
+    )
+    bb.add_argument("--quick", action="store_true", help="the chapters on their small budgets (as the tests run them)")
+    bb.add_argument("--out", help="the site's folder, replaced whole (default: site/, or site-quick/ with --quick)")
+    bb.add_argument("--book", help="the chapters' folder (default: ./book)")
+    bb.add_argument("--exercises", help="the exercises' folder the pages link (default: ./exercises)")
+    bb.add_argument("--jobs", type=int, default=2, help="chapters run at a time (default 2)")
+    bb.set_defaults(func=_book)
     return parser
 
 
@@ -311,13 +340,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     from twolink_edu.algos.common import TrainingDiverged
     from twolink_edu.algos.parallel import WorkerFailed
+    from twolink_edu.book.site import BuildError
 
     args = build_parser().parse_args(argv)
     if getattr(args, "quick", False):
         config.QUICK = True
     try:
         return args.func(args)
-    except (ValueError, OSError, TrainingDiverged, WorkerFailed, gym.error.Error) as err:
+    except (ValueError, OSError, TrainingDiverged, WorkerFailed, BuildError, gym.error.Error) as err:
         message = " ".join(str(err).split()) or type(err).__name__
         print(f"twolink-edu: error: {message}", file=sys.stderr)
         return 2

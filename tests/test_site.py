@@ -1,0 +1,175 @@
+"""The static HTML edition (``twolink-edu book build``): built in quick mode, opened in Chromium with no network.
+
+Every page loads without console errors or failed requests, with nothing fetched from outside the
+site; its maths is typeset; its figures have loaded; the chapter navigation reaches every chapter;
+an animation plays.  Screenshots of three pages go to a folder the test prints.  ``TWOLINK_EDU_SITE=DIR`` checks
+the site in ``DIR`` instead (the full edition, say).  Needs Chromium
+(``apt-get install chromium``; CI installs it): without it the test is skipped, unless
+``TWOLINK_EDU_REQUIRE_BROWSER=1`` (as in CI) makes that a failure.
+"""
+
+from __future__ import annotations
+
+import functools
+import http.server
+import os
+import shutil
+import threading
+from pathlib import Path
+
+import pytest
+
+from twolink_edu.book.site import build, chapters
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+if not CHROMIUM and os.environ.get("TWOLINK_EDU_REQUIRE_BROWSER"):
+    raise RuntimeError("the browser test needs Chromium: apt-get install chromium")
+pytestmark = pytest.mark.skipif(not CHROMIUM, reason="Chromium is not installed (apt-get install chromium)")
+
+
+class _QuietHandler(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args) -> None:
+        pass
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The quick edition, built from this checkout, or the site ``TWOLINK_EDU_SITE`` names; served on 127.0.0.1."""
+    if os.environ.get("TWOLINK_EDU_SITE"):  # check an edition built before, e.g. the full one
+        index = Path(os.environ["TWOLINK_EDU_SITE"]) / "index.html"
+        assert index.is_file(), f"no site at {index.parent}"
+    else:
+        out = tmp_path_factory.mktemp("edition") / "site"
+        index = build(out, quick=True, book_dir=ROOT / "book", exercises_dir=ROOT / "exercises", jobs=2)
+    out = index.parent
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_QuietHandler, directory=out))
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield index.parent, f"http://127.0.0.1:{server.server_address[1]}/"
+    server.shutdown()
+    server.server_close()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        chromium = p.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        yield chromium
+        chromium.close()
+
+
+class Visit:
+    """A page of the site opened in a fresh context whose every request outside the site is refused and noted."""
+
+    def __init__(self, browser, base: str) -> None:
+        self.base, self.outside, self.failed, self.errors = base, [], [], []
+        self.context = browser.new_context(viewport={"width": 1280, "height": 900})
+        self.context.route("**/*", self._route)
+        self.page = self.context.new_page()
+        self.page.on("console", lambda m: m.type == "error" and self.errors.append(m.text))
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+        self.page.on("requestfailed", lambda r: r.url.startswith("http") and self.failed.append(r.url))
+
+    def _route(self, route) -> None:
+        url = route.request.url
+        if url.startswith(self.base) or url.split(":", 1)[0] in ("about", "data", "blob"):  # not the network
+            route.continue_()
+        else:
+            self.outside.append(route.request.url)
+            route.abort()
+
+    def open(self, name: str):
+        self.page.goto(self.base + name, wait_until="load")
+        typeset = "() => (window.MathJax && MathJax.startup) ? MathJax.startup.promise.then(() => true) : true"
+        self.page.evaluate(typeset)  # wait until MathJax has typeset the page
+        return self.page
+
+    def close(self) -> None:
+        self.context.close()
+
+
+PAGES = ["index.html", *[f"{p.stem}.html" for p in chapters(ROOT / "book")]]
+PROSE = """() => {
+    const article = document.querySelector('article') || document.body;
+    const copy = article.cloneNode(true);
+    const skip = 'pre, code, .cell_output, .output, script, style, mjx-container, .math';
+    copy.querySelectorAll(skip).forEach(e => e.remove());
+    return copy.innerText;
+}"""
+
+
+@pytest.mark.parametrize("name", PAGES)
+def test_every_page_loads_offline_with_its_maths_typeset_and_its_figures(site, browser, name):
+    _, base = site
+    visit = Visit(browser, base)
+    try:
+        page = visit.open(name)
+        assert not visit.outside, f"{name} asked the network for {visit.outside[:3]}"
+        assert not visit.failed, f"{name}: requests failed: {visit.failed[:3]}"
+        assert not visit.errors, f"{name}: console errors: {visit.errors[:3]}"
+        broken = page.evaluate("() => [...document.images].filter(i => !i.complete || !i.naturalWidth).map(i => i.src)")
+        assert not broken, f"{name}: images that did not load: {broken[:3]}"
+        prose = page.evaluate(PROSE)
+        for raw in ("$", "\\(", "\\["):
+            assert raw not in prose, (
+                f"{name}: maths left untypeset near {prose[max(0, prose.find(raw) - 60) :][:120]!r}"
+            )
+        if page.locator(".math").count():
+            assert page.locator("mjx-container").count(), f"{name}: MathJax typeset nothing"
+    finally:
+        visit.close()
+
+
+def test_the_navigation_reaches_every_chapter_in_order(site, browser):
+    _, base = site
+    visit = Visit(browser, base)
+    try:
+        page = visit.open("index.html")
+        sidebar = page.evaluate("() => [...document.querySelectorAll('nav.bd-links a')].map(a => a.href)")
+        assert [href.rsplit("/", 1)[-1] for href in sidebar] == PAGES[1:]
+        page = visit.open(PAGES[1])
+        seen = [PAGES[1]]
+        while page.locator("a.right-next").count():
+            page.locator("a.right-next").first.click()
+            page.wait_for_load_state("load")
+            seen.append(page.url.rsplit("/", 1)[-1].split("#")[0])
+        assert seen == PAGES[1:]
+    finally:
+        visit.close()
+
+
+def test_an_animation_plays_and_three_pages_are_photographed(site, browser):
+    root, base = site
+    visit = Visit(browser, base)
+    shots = root.parent / "screenshots"
+    shots.mkdir(exist_ok=True)
+    try:
+        page = visit.open("05_ddpg.html")
+        frame = page.locator(".animation img").first
+        first = frame.get_attribute("src")
+        page.locator('.animation button[title="Play"]').first.click()
+        page.wait_for_timeout(1500)
+        assert frame.get_attribute("src") != first, "the animation did not move on after Play"
+        assert not visit.errors, visit.errors[:3]
+        for name in ("index.html", "03_physical_arm.html", "05_ddpg.html"):
+            visit.open(name).screenshot(path=str(shots / name.replace(".html", ".png")), full_page=False)
+    finally:
+        visit.close()
+    print(f"screenshots of the edition at {root}: {shots}")
+    assert len(list(shots.glob("*.png"))) == 3
+
+
+def test_an_explorer_shows_its_first_frame_and_says_it_needs_a_kernel(site, browser):
+    _, base = site
+    visit = Visit(browser, base)
+    try:
+        page = visit.open("01_two_link_arm.html")
+        note = page.locator(".widget-note")
+        assert note.count() >= 1 and "live kernel" in note.first.inner_text()
+        frame = page.locator('.cell_output img[alt="the explorer\'s first frame"]').first
+        assert frame.evaluate("i => i.complete && i.naturalWidth > 0")
+    finally:
+        visit.close()
