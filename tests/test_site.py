@@ -154,8 +154,16 @@ def test_an_animation_plays_and_three_pages_are_photographed(site, browser):
         page.wait_for_timeout(1500)
         assert frame.get_attribute("src") != first, "the animation did not move on after Play"
         assert not visit.errors, visit.errors[:3]
-        for name in ("index.html", "03_physical_arm.html", "05_ddpg.html"):
-            visit.open(name).screenshot(path=str(shots / name.replace(".html", ".png")), full_page=False)
+        views = {  # page -> what to scroll to first: the contents, the Lagrangian's equations, an animation
+            "index.html": None,
+            "03_physical_arm.html": "h2:has-text('The equations of motion')",
+            "05_ddpg.html": ".animation",
+        }
+        for name, where in views.items():
+            page = visit.open(name)
+            if where:
+                page.locator(where).first.scroll_into_view_if_needed()
+            page.screenshot(path=str(shots / name.replace(".html", ".png")), full_page=False)
     finally:
         visit.close()
     print(f"screenshots of the edition at {root}: {shots}")

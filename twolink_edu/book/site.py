@@ -99,6 +99,7 @@ def _execute(path: Path, quick: bool, timeout: float) -> dict:
     import time
 
     import nbformat
+    from jupyter_client import KernelManager
     from nbclient import NotebookClient
     from nbclient.exceptions import CellExecutionError
 
@@ -106,14 +107,20 @@ def _execute(path: Path, quick: bool, timeout: float) -> dict:
     if quick:
         os.environ["TWOLINK_EDU_QUICK"] = "1"
     nb = nbformat.read(path, as_version=4)
+    # IPC sockets, not TCP ports: kernels started at once by two workers could pick the same free port, and a
+    # client would then wait for a kernel that never hears it
+    sockets = Path(tempfile.mkdtemp(prefix="twolink-kernel-"))  # absolute: the kernel runs in the chapter's folder
+    km = KernelManager(kernel_name="python3", transport="ipc", ip=str(sockets / "kernel"))
     client = NotebookClient(
-        nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}
+        nb, km=km, timeout=timeout, startup_timeout=120, resources={"metadata": {"path": str(path.parent)}}
     )
     start = time.perf_counter()
     try:
         client.execute()
     except CellExecutionError as err:
         raise BuildError(f"{path.name} failed to execute: {str(err).strip().splitlines()[-1]}") from None
+    finally:
+        shutil.rmtree(sockets, ignore_errors=True)
     print(f"executed {path.name} in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     return json.loads(nbformat.writes(nb))
 
