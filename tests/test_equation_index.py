@@ -1,7 +1,6 @@
 """The equation index of appendix A2: every equation of the paper, where it is derived, its code and its test."""
 
 import ast
-import importlib
 import inspect
 import json
 import re
@@ -9,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from twolink_edu.book.show import EQ_TAG, equation_tags
+from twolink_edu.book.show import EQ_TAG, equation_tags, resolve
 
 ROOT = Path(__file__).resolve().parents[1]
 INDEX = ROOT / "book" / "A2_equations.ipynb"
@@ -29,14 +28,6 @@ def _rows() -> list[dict]:
             test = re.findall(r"`(tests/[\w/.]+::\w+)`", cols[-1])
             rows.append({"eq": eq, "where": where, "codes": codes, "test": test[0] if test else None, "line": line})
     return rows
-
-
-def _resolve(ref: str):
-    module, _, qualname = ref.partition(":")
-    obj = importlib.import_module(module)
-    for part in qualname.split("."):
-        obj = getattr(obj, part)
-    return obj
 
 
 def _covers(line: str, eq: int) -> bool:
@@ -65,7 +56,7 @@ def test_every_equation_of_the_paper_has_a_row():
 def test_each_row_names_code_with_its_tag_and_a_test_that_exist(row):
     assert row["codes"] and row["test"], f"a row needs code and a test: {row['line']}"
     for ref in row["codes"]:
-        obj = _resolve(ref)  # exists
+        obj = resolve(ref)  # exists
         if row["eq"] is not None:
             assert any(_covers(line, row["eq"]) for line in inspect.getsource(obj).splitlines()), (
                 f"{ref} has no `# Eq. {row['eq']}` tag"

@@ -10,24 +10,16 @@ from pathlib import Path
 
 import pytest
 
-from twolink_edu.book.show import graded_as, shown_in, source
+from twolink_edu.book.show import graded_as, resolve, shown_in, source
 from twolink_edu.grading.references import REFERENCES
 
 ROOT = Path(__file__).resolve().parents[1]
 ALL_REFS = sorted({ref for qs in REFERENCES.values() for refs in qs.values() for ref in refs})
 
 
-def _resolve(ref: str):
-    module, _, qualname = ref.partition(":")
-    obj = importlib.import_module(module)
-    for part in qualname.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
 @pytest.mark.parametrize("ref", ALL_REFS)
 def test_every_reference_exists_and_its_body_is_hidden(ref):
-    obj = _resolve(ref)
+    obj = resolve(ref)
     assert graded_as(obj) is not None
     shown = source(obj)
     code = textwrap.dedent(inspect.getsource(obj))

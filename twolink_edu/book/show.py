@@ -30,6 +30,17 @@ def shown_in(obj: Any) -> set[str]:
     return set(re.findall(r"[0-9A-Z]\d", found.group(1))) if found else set()
 
 
+def resolve(ref: str) -> Any:
+    """The object a ``module:qualname`` reference names, as the grading references and the equation index write it."""
+    import importlib
+
+    module, _, qualname = ref.partition(":")
+    obj = importlib.import_module(module)
+    for part in qualname.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
 def graded_as(obj: Any) -> tuple[str, str] | None:
     """``(exercise, question)`` of the graded question whose answer ``obj`` is, or None."""
     target = f"{getattr(obj, '__module__', '')}:{getattr(obj, '__qualname__', '')}"
