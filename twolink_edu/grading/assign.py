@@ -13,7 +13,12 @@ import contextlib
 import io
 import shutil
 import tempfile
+import threading
 from pathlib import Path
+
+ASSIGN_LOCK = threading.Lock()
+"""otter assign changes the process's working directory (and this captures its stdout): one at a time, even
+when gradings run in threads."""
 
 
 def course_folders(root: str | Path | None = None) -> tuple[Path, Path]:
@@ -64,7 +69,7 @@ def assign(master: Path, out_dir: Path) -> dict[str, Path]:
     """Run ``otter assign`` on one master into ``out_dir``: returns the student and autograder folders."""
     from otter.assign import main as otter_assign
 
-    with contextlib.redirect_stdout(io.StringIO()) as log:
+    with ASSIGN_LOCK, contextlib.redirect_stdout(io.StringIO()) as log:
         try:
             otter_assign(str(master), str(out_dir), no_pdfs=True, no_run_tests=True)
         except Exception as err:
