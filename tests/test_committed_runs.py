@@ -137,7 +137,7 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
     """
     from twolink_edu.evaluation import evaluate
 
-    for figure in experiments.EXPERIMENTS:
+    for figure in experiments.SHIPPED:
         for curve, runs in experiments.stored_runs(figure).items():
             agents = [run.agent() for run in runs]  # a missing or damaged weights file fails here
             run, agent = runs[0], agents[0]

@@ -1,5 +1,7 @@
 """DDPG (chapter 05) and parameter noise (chapter 09): each equation, checkpoints, determinism, learning."""
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -134,6 +136,19 @@ def test_parameter_noise_run_records_perturbed_actions_and_adapts_sigma():
     ratios = sigmas / cfg.param_sigma_init
     steps_taken = np.round(np.log(ratios) / np.log(1.01))
     np.testing.assert_allclose(ratios, 1.01**steps_taken, rtol=1e-9)  # only ever multiplied or divided by alpha
+
+
+def test_parameter_noise_waits_for_param_adapt_starts_before_adapting():
+    """Baselines adapts sigma only once the replay holds a batch: before ``param_adapt_starts`` steps, no adaptation."""
+    cfg = ddpg.Config(**{**SMALL, "noise": "param", "param_adapt_every": 10, "param_adapt_starts": 60})
+    agent = ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=3)  # 40 steps an episode
+    distance, sigma = agent.history["distance"], agent.history["sigma"]
+    assert np.isnan(distance[0]) and sigma[0] == cfg.param_sigma_init  # steps 1-40: none yet
+    assert not np.isnan(distance[1]) and sigma[1] != cfg.param_sigma_init  # steps 60, 70, 80
+    k = np.log(sigma[1] / cfg.param_sigma_init) / np.log(cfg.param_alpha)
+    assert round(k) in (-3, -1, 1, 3) and k == pytest.approx(round(k))  # three adaptations, each up or down by alpha
+    early = ddpg.train("twolink_edu/Reach-v0", dataclasses.replace(cfg, param_adapt_starts=0), 0, episodes=1)
+    assert not np.isnan(early.history["distance"][0])  # the default adapts from the first steps
 
 
 def test_resume_gives_the_same_numbers_as_an_uninterrupted_run(tmp_path):

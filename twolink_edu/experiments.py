@@ -42,7 +42,7 @@ from twolink_edu.runs import (
 ENV_ID = REACH_ID
 """The environment of every experiment: the paper's kinematic arm."""
 __all__ = ["ENV_ID", "EXPERIMENTS", "RESULTS_DIR", "Curve", "DamagedRun", "StoredRun", "load",
-           "platform_fingerprint", "reproduce", "run", "run_seeds", "stored_runs"]  # fmt: skip
+           "platform_fingerprint", "reproduce", "run", "run_seeds", "stored_runs", "SHIPPED"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,23 @@ EXPERIMENTS: dict[str, dict[str, Curve]] = {
         "parameter noise": Curve(ddpg, ddpg.Config.fig7(noise="param"), minutes=12),
     },
 }
-"""Each figure's curves.  A3C and DPPO use two workers (this machine's cores, the paper's one per core)."""
+EXPERIMENTS["ablation"] = {
+    "Baselines settings": Curve(
+        ddpg, ddpg.Config.fig7(noise="param", param_delta=0.2, param_sigma_init=0.2, param_adapt_starts=128), minutes=12
+    ),
+    "fixed delta 0.1": Curve(ddpg, ddpg.Config.fig7(noise="param", param_delta=0.1), minutes=12),
+    "no LayerNorm": Curve(ddpg, ddpg.Config.fig7(noise="param", layer_norm=False), minutes=11),
+    "Fig6-sized networks": Curve(ddpg, ddpg.Config(noise="param"), minutes=3),
+}
+"""Each figure's curves.  A3C and DPPO use two workers (this machine's cores, the paper's one per core).
+
+``ablation``: parameter noise (Fig. 7) with one choice changed each: OpenAI Baselines' settings
+(``adaptive-param_0.2``: a fixed delta = 0.2, initial sigma 0.2, adapting once the replay holds a
+batch of 128), a fixed delta of 0.1 (the floor of the paper's schedule), no LayerNorm, and the
+Fig. 6 DDPG networks with parameter noise in place of action noise.
+"""
+SHIPPED = ("fig6", "fig7")
+"""The figures whose full-scale runs ship with the package (in :data:`RESULTS_DIR`)."""
 
 
 def _check_experiment(figure: str, curve: str) -> Curve:

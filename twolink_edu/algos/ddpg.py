@@ -78,6 +78,8 @@ class Config(SharedSettings):
     """Adaptation factor of the parameter-noise std (paper §4)."""
     param_adapt_every: int = 100
     """Env steps between adaptations of the parameter-noise std (Baselines)."""
+    param_adapt_starts: int = 0
+    """Env steps before the first adaptation (ours: from the start; Baselines: once the replay holds a batch)."""
     param_delta: float | None = None
     """Target distance delta of Eq. 13; None: the std the Gaussian schedule would have now (paper: delta = sigma)."""
     final_init: float = 3e-3
@@ -96,7 +98,7 @@ class Config(SharedSettings):
             unit=("gamma", "tau"),
             fraction=("sigma_decay",),
             whole=("batch_size", "replay_size", "max_episode_steps", "param_adapt_every", "checkpoint_every"),
-            nonnegative_whole=("learning_starts",),
+            nonnegative_whole=("learning_starts", "param_adapt_starts"),
             flags=("layer_norm",),
         )
         if self.sigma_end > self.sigma_start:
@@ -502,7 +504,7 @@ def _train(agent: DDPG, envs: EnvBatch, budget: Budget, progress: bool, saver: C
                     loss[:] = agent.learn()  # Eqs. 4-6
                 except TrainingDiverged as err:
                     raise diverged_at(err, int(episode[live].min()), int(length.max()) - 1) from None
-            if agent.param_noise is not None and steps % cfg.param_adapt_every == 0:
+            if agent.param_noise is not None and steps % cfg.param_adapt_every == 0 and steps >= cfg.param_adapt_starts:
                 agent.adapt_param_noise()  # Eq. 13
             obs, wall = step.obs, run.share(len(live))
             ended = step.terminated | step.truncated | (length >= cfg.max_episode_steps)

@@ -221,7 +221,7 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
     summaries = {
         f"{figure}/{curve}": summarise(runs)
-        for figure in experiments.EXPERIMENTS
+        for figure in experiments.SHIPPED
         for curve, runs in experiments.stored_runs(figure, results_dir).items()
     }
     ik = evaluate(IKController(), experiments.ENV_ID, episodes=eval_episodes)
