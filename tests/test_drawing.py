@@ -31,6 +31,20 @@ def test_episode_animation_to_jshtml():
         animate_episode(np.zeros((5, 2)), np.zeros((4, 2)))
 
 
+def test_an_animation_of_every_kth_step_keeps_the_last_frame_and_the_true_return():
+    env = ReachEnv()
+    episode = rollout(env, RandomPolicy(env.action_space, seed=0), seed=0)
+    q, g, r = episode.q[:8], episode.target[:8], episode.rewards[:7]
+    anim = animate_episode(q, g, env.task, rewards=r, every=3, title="seven steps")
+    frames = list(anim.new_frame_seq())
+    assert frames == [0, 3, 6, 7]  # every third step, and the end
+    anim._func(7)  # draw the last frame: its title carries the return of all seven steps, not of every third
+    assert f"return {r.sum():.1f}" in anim._fig.axes[0].get_title()
+    assert anim._fig.get_suptitle() == "seven steps"
+    with pytest.raises(ValueError, match="every"):
+        animate_episode(q, g, every=0)
+
+
 def test_explorer_builds_on_the_same_drawing():
     widget = explorer()
     names = {c.description for c in widget.children if hasattr(c, "description")}

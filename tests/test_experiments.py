@@ -151,6 +151,16 @@ def test_seed_band():
     np.testing.assert_allclose(lo, hi)
 
 
+def test_the_head_of_a_history_is_its_first_episodes_and_leaves_it_whole():
+    h = History(("return", "success"))
+    for x in range(5):
+        h.append(**{"return": x, "success": 1.0})
+    first = h.head(3)
+    assert list(first["return"]) == [0, 1, 2] and len(first) == 3 and len(h) == 5
+    first.append(**{"return": 9, "success": 0.0})
+    assert len(h) == 5  # a copy, not a view
+
+
 # --- a damaged store: one clear line naming the file, exit code 2 in the CLI ---------------------------
 def _damage_npz_truncated(run):
     npz = run.with_suffix(".npz")

@@ -140,24 +140,34 @@ def animate_episode(
     task: ReachTask | None = None,
     *,
     rewards: np.ndarray | None = None,
+    every: int = 1,
+    title: str | None = None,
     interval_ms: int = 40,
     figsize: tuple[float, float] = (4.0, 4.0),
 ) -> FuncAnimation:
-    """Animate a recorded episode (``qs`` and ``targets`` of shape (T, 2)).
+    """Animate a recorded episode (``qs`` and ``targets`` of shape (T, 2)), every ``every``-th step.
 
+    ``rewards`` (T - 1 of them) add the return so far to each frame; ``title`` goes above it all.
     Use ``animate_episode(...).to_jshtml()`` in a notebook: the result survives static HTML.
     """
     qs, targets = np.asarray(qs), np.asarray(targets)
     if qs.shape != targets.shape or qs.ndim != 2 or qs.shape[1] != 2:
         raise ValueError(f"qs and targets must both have shape (T, 2), got {qs.shape} and {targets.shape}")
-    fig = Figure(figsize=figsize)
+    if not (isinstance(every, int) and every >= 1):
+        raise ValueError(f"every must be a whole number >= 1, got {every!r}")
+    fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
+    if title:
+        fig.suptitle(title, fontsize=9)
     cumulative = None if rewards is None else np.concatenate([[0.0], np.cumsum(rewards)])
+    steps = list(range(0, len(qs), every))
+    if steps[-1] != len(qs) - 1:
+        steps.append(len(qs) - 1)  # the last frame is always the episode's end
 
     def frame(k: int) -> None:
         ax.clear()
-        title = f"step {k}" + ("" if cumulative is None else f"   return {cumulative[min(k, len(cumulative) - 1)]:.1f}")
-        draw_scene(ax, qs[k], targets[k], task, title=title)
+        label = f"step {k}" + ("" if cumulative is None else f"   return {cumulative[min(k, len(cumulative) - 1)]:.1f}")
+        draw_scene(ax, qs[k], targets[k], task, title=label)
 
-    return FuncAnimation(fig, frame, frames=len(qs), interval=interval_ms)
+    return FuncAnimation(fig, frame, frames=steps, interval=interval_ms * every)

@@ -17,11 +17,14 @@ def learning_curves(
     ceiling: float | None = None,
     floor: float | None = None,
     title: str = "",
+    ceiling_success: float | None = None,
 ) -> Figure:
     """Episode return (faint: each episode; bold: the ``window``-episode moving mean) and the success rate.
 
     ``ceiling`` and ``floor`` draw reference lines (e.g. the IK controller's and random actions'
-    mean return on the evaluation set).
+    mean return on the evaluation set), ``ceiling_success`` one on the success panel (a percentage).
+    The moving means start at episode ``window``, where a full window exists (earlier ones would
+    average a few episodes and spike).
     """
     fig = Figure(figsize=(10.0, 3.6), layout="constrained")
     FigureCanvasAgg(fig)
@@ -29,17 +32,21 @@ def learning_curves(
     for k, (name, history) in enumerate(runs.items()):
         color = f"C{k}"
         episodes = np.arange(1, len(history) + 1)
+        full = slice(min(window, len(history)) - 1, None)
         ax_r.plot(episodes, history["return"], color=color, alpha=0.15, lw=0.6)
-        ax_r.plot(episodes, history.moving_mean("return", window), color=color, lw=1.8, label=name)
-        ax_s.plot(episodes, 100 * history.moving_mean("success", window), color=color, lw=1.8, label=name)
-    return _finish(fig, ax_r, ax_s, window, "episode", title, ceiling, floor)
+        ax_r.plot(episodes[full], history.moving_mean("return", window)[full], color=color, lw=1.8, label=name)
+        ax_s.plot(episodes[full], 100 * history.moving_mean("success", window)[full], color=color, lw=1.8, label=name)
+    return _finish(fig, ax_r, ax_s, window, "episode", title, ceiling, floor, ceiling_success)
 
 
-def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None) -> Figure:
+def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None, ceiling_success=None) -> Figure:
     """Reference lines, axis labels, legend and title shared by the two-panel (return, success) figures."""
     for value, name, style in ((ceiling, "IK controller", "--"), (floor, "random actions", ":")):
         if value is not None:
             ax_r.axhline(value, color="k", ls=style, lw=1, label=name)
+    if ceiling_success is not None:
+        ax_s.axhline(ceiling_success, color="k", ls="--", lw=1, label="IK controller")
+        ax_s.legend(fontsize=8, loc="lower right")
     for ax in (ax_r, ax_s):
         ax.set_xlabel(xlabel)
     ax_r.set_ylabel(f"return ({window}-episode mean)")
@@ -77,10 +84,13 @@ def band_curves(
     x: str = "episode",
     ceiling: float | None = None,
     title: str = "",
+    ceiling_success: float | None = None,
 ) -> Figure:
     """Return and success rate per curve: the seed mean of the moving mean, with its bootstrap 95% band.
 
-    ``x="episode"`` or ``x="wall_time"`` (the seeds' mean wall-clock time at each episode).
+    ``x="episode"`` or ``x="wall_time"`` (the seeds' mean wall-clock time at each episode).  The
+    curves start at episode ``window``, the first full window; ``ceiling``/``ceiling_success`` as in
+    :func:`learning_curves`.
     """
     if x not in ("episode", "wall_time"):
         raise ValueError(f"x must be 'episode' or 'wall_time', got {x!r}")
@@ -90,14 +100,16 @@ def band_curves(
     for k, (name, histories) in enumerate(runs.items()):
         n = min(len(h) for h in histories)
         xs = np.arange(1, n + 1) if x == "episode" else np.mean([h["wall_time"][:n] for h in histories], axis=0)
+        full = slice(min(window, n) - 1, None)
         for ax, field, scale in ((ax_r, "return", 1.0), (ax_s, "success", 100.0)):
-            mean, lo, hi = seed_band(histories, field, window)
+            mean, lo, hi = (v[full] for v in seed_band(histories, field, window))
             ax.plot(
-                xs,
+                xs[full],
                 scale * mean,
                 color=f"C{k}",
                 lw=1.6,
                 label=f"{name} ({len(histories)} seed{'s' if len(histories) != 1 else ''})",
             )
-            ax.fill_between(xs, scale * lo, scale * hi, color=f"C{k}", alpha=0.2, lw=0)
-    return _finish(fig, ax_r, ax_s, window, "episode" if x == "episode" else "wall-clock seconds", title, ceiling)
+            ax.fill_between(xs[full], scale * lo, scale * hi, color=f"C{k}", alpha=0.2, lw=0)
+    xlabel = "episode" if x == "episode" else "wall-clock seconds (mean over the seeds)"
+    return _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling, None, ceiling_success)

@@ -49,6 +49,12 @@ class History:
         n = np.minimum(np.arange(1, len(x) + 1), window)
         return (c[1:] - c[np.arange(1, len(x) + 1) - n]) / n
 
+    def head(self, n: int) -> History:
+        """The first ``n`` episodes, as a history of their own (e.g. to set beside a shorter run)."""
+        first = History(self.fields)
+        first._data = {k: v[:n] for k, v in self._data.items()}
+        return first
+
     def state(self) -> dict[str, np.ndarray]:
         return {f"history_{k}": self[k] for k in self.fields}
 

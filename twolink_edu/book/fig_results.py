@@ -24,8 +24,14 @@ def _experiment_figure(figure: str, title: str, results_dir: Path | None, x: str
         title = f"SMALL RUN ({n_seeds} seed(s) x {n_episodes} episodes): not the paper's scale\n{title}"
     histories = {curve: [r.history for r in rs] for curve, rs in runs.items()}
     episodes = min(len(h) for hs in histories.values() for h in hs)
-    ik = evaluate(IKController(), "twolink_edu/Reach-v0").mean_return
-    return band_curves(histories, window=min(100, max(1, episodes // 5)), x=x, ceiling=ik, title=title)
+    ik = evaluate(IKController(), "twolink_edu/Reach-v0")
+    window = min(100, max(1, episodes // 5))
+    title += (
+        f"\nlines: mean over the seeds of the {window}-episode moving mean; bands: bootstrap 95% interval of that mean"
+    )
+    return band_curves(
+        histories, window=window, x=x, ceiling=ik.mean_return, ceiling_success=100 * ik.success_rate, title=title
+    )
 
 
 def figure_6(results_dir: Path | None = None, x: str = "episode", **select: int | None) -> Figure:

@@ -1,0 +1,88 @@
+"""The committed full-scale runs inside the chapters (05-10): their curves, what they reached, their trained arms.
+
+Quick mode trains only for a few episodes, too few to learn anything; these are how a chapter
+shows, in either mode, what its learner does at the paper's scale -- read from the runs that ship
+with the package (5 seeds x 2000 episodes each), never trained here:
+
+* :func:`committed` -- the stored runs of one curve;
+* :func:`curves` -- their seed mean and 95% band (return and success), with the IK ceiling;
+* :func:`report` -- what they reached, as printed lines;
+* :func:`watch` -- an animation of one evaluation episode of a policy (a trained agent's ``act``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from twolink_edu.envs import REACH_ID
+from twolink_edu.evaluation import EvalResult
+from twolink_edu.runs import StoredRun
+
+
+def committed(figure: str, curve: str) -> list[StoredRun]:
+    """The committed runs of one curve, seeds in order (``committed("fig6", "DDPG")[0].agent()`` is seed 0's agent)."""
+    from twolink_edu.experiments import stored_runs
+
+    runs = stored_runs(figure)
+    if curve not in runs:
+        raise ValueError(f"no committed runs of {figure} / {curve!r}; committed curves: {list(runs)}")
+    return runs[curve]
+
+
+def curves(figure: str, curve: str, ik: EvalResult | None = None, window: int = 100) -> Figure:
+    """The committed runs of one curve: the seed mean of the ``window``-episode moving mean, with its 95% band.
+
+    ``ik``: the IK controller's evaluation, drawn as the ceiling on both panels.
+    """
+    from twolink_edu.plots import band_curves
+
+    runs = committed(figure, curve)
+    title = (
+        f"{curve}: the committed runs ({len(runs)} seeds x {runs[0].meta['episodes']} episodes)\n"
+        f"line: mean over the seeds of the {window}-episode moving mean; band: bootstrap 95% interval of that mean"
+    )
+    ceilings = {} if ik is None else {"ceiling": ik.mean_return, "ceiling_success": 100 * ik.success_rate}
+    return band_curves({curve: [r.history for r in runs]}, window=window, title=title, **ceilings)
+
+
+def report(figure: str, curve: str) -> str:
+    """What the committed runs of one curve reached: episodes to 90% success per seed, the final policies' scores."""
+    from twolink_edu.book.verdicts import episodes_to_success
+
+    runs = committed(figure, curve)
+    to90 = [episodes_to_success(r.history) for r in runs]
+    reached = [int(e) for e in to90 if np.isfinite(e)]
+    first = ", ".join("never" if not np.isfinite(e) else f"{e:.0f}" for e in to90)
+    ev = [r.meta["evaluation"] for r in runs]
+    per_seed = ", ".join(f"{100 * e['success_rate']:.0f}%" for e in ev)
+    train_success = 100 * np.mean([r.history["success"][-100:].mean() for r in runs])
+    lines = [
+        f"{curve}, committed runs: {len(runs)} seeds x {runs[0].meta['episodes']} episodes, "
+        f"{np.mean([r.meta['wall_time_s'] for r in runs]):.0f} s of training per seed on the machine that made them",
+        f"  first episode with 90% success over the last 100, per seed: {first}"
+        + (f" (median {np.median(reached):.0f})" if reached else ""),
+        f"  success over the last 100 training episodes: {train_success:.0f}% (with exploration noise)",
+        f"  final policy on the evaluation set ({ev[0]['episodes']} episodes): success "
+        f"{100 * np.mean([e['success_rate'] for e in ev]):.0f}%, return {np.mean([e['mean_return'] for e in ev]):.1f} "
+        f"(mean over seeds; per seed {per_seed})",
+    ]
+    return "\n".join(lines)
+
+
+def watch(policy: Callable[[np.ndarray], np.ndarray], seed: int = 10_000, env: str = REACH_ID, every: int = 1) -> str:
+    """One evaluation episode of ``policy`` (seed ``seed``) as an HTML animation of every ``every``-th step.
+
+    The title line says how the episode ended, so that a reader knows what they are watching.
+    """
+    import gymnasium as gym
+
+    from twolink_edu.drawing import animate_episode
+    from twolink_edu.evaluation import rollout
+
+    episode = rollout(gym.make(env), policy, seed=seed)
+    ending = f"reached and held the target in {episode.length} steps" if episode.success else "did not succeed"
+    title = f"evaluation episode {seed}: {ending}, return {episode.ret:.1f}"
+    return animate_episode(episode.q, episode.target, rewards=episode.rewards, every=every, title=title).to_jshtml()
