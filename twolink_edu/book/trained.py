@@ -4,10 +4,11 @@ Quick mode trains only for a few episodes, too few to learn anything; these are 
 shows, in either mode, what its learner does at the paper's scale -- read from the runs that ship
 with the package (5 seeds x 2000 episodes each), never trained here:
 
-* :func:`committed` -- the stored runs of one curve;
+* :func:`committed` -- the stored runs of one curve; :func:`best`, the one whose policy scored best;
 * :func:`curves` -- their seed mean and 95% band (return and success), with the IK ceiling;
 * :func:`report` -- what they reached, as printed lines;
-* :func:`watch` -- an animation of one evaluation episode of a policy (a trained agent's ``act``).
+* :func:`watch` -- an animation of one evaluation episode of a policy (a trained agent's ``act``);
+* :func:`speed_up` -- a ratio of two wall times measured in the chapter, and what it means.
 """
 
 from __future__ import annotations
@@ -30,6 +31,11 @@ def committed(figure: str, curve: str) -> list[StoredRun]:
     if curve not in runs:
         raise ValueError(f"no committed runs of {figure} / {curve!r}; committed curves: {list(runs)}")
     return runs[curve]
+
+
+def best(figure: str, curve: str) -> StoredRun:
+    """The committed run of one curve whose final policy succeeded most on the evaluation set (lowest seed on ties)."""
+    return max(committed(figure, curve), key=lambda r: (r.meta["evaluation"]["success_rate"], -r.meta["seed"]))
 
 
 def curves(figure: str, curve: str, ik: EvalResult | None = None, window: int = 100) -> Figure:
@@ -85,4 +91,17 @@ def watch(policy: Callable[[np.ndarray], np.ndarray], seed: int = 10_000, env: s
     episode = rollout(gym.make(env), policy, seed=seed)
     ending = f"reached and held the target in {episode.length} steps" if episode.success else "did not succeed"
     title = f"evaluation episode {seed}: {ending}, return {episode.ret:.1f}"
-    return animate_episode(episode.q, episode.target, rewards=episode.rewards, every=every, title=title).to_jshtml()
+    anim = animate_episode(
+        episode.q, episode.target, rewards=episode.rewards, every=every, title=title, figsize=(3.6, 3.6)
+    )
+    return anim.to_jshtml()
+
+
+def speed_up(what: str, t_one: float, t_two: float) -> str:
+    """``t_one / t_two`` as a sentence: how much faster the second way was, or that it was slower, and why it can be.
+
+    Chapters 06 and 07 time one process against worker processes with it.
+    """
+    ratio = t_one / t_two
+    text = f"{what}: {t_one:.1f} s against {t_two:.1f} s, so {ratio:.2f}x as fast"
+    return text + (" -- slower: starting the processes cost more than the second core saved" if ratio < 1 else "")
