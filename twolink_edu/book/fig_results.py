@@ -2,18 +2,27 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
 from twolink_edu.control import IKController
-from twolink_edu.evaluation import evaluate
+from twolink_edu.evaluation import EvalResult, evaluate
 
 PAPER_SEEDS, PAPER_EPISODES = 5, 2000
 """The budget of the committed runs: a figure drawn from fewer seeds or episodes says so in its title."""
 
 
-def _experiment_figure(figure: str, title: str, results_dir: Path | None, x: str, **select: int | None) -> Figure:
+@functools.cache
+def _ik() -> EvalResult:
+    """The IK controller on the evaluation set: the ceiling drawn on every panel."""
+    return evaluate(IKController(), "twolink_edu/Reach-v0")
+
+
+def _experiment_figure(
+    figure: str, title: str, results_dir: Path | None, x: str, window: int | None, **select: int | None
+) -> Figure:
     from twolink_edu.experiments import RESULTS_DIR, stored_runs
     from twolink_edu.plots import band_curves
 
@@ -24,8 +33,8 @@ def _experiment_figure(figure: str, title: str, results_dir: Path | None, x: str
         title = f"SMALL RUN ({n_seeds} seed(s) x {n_episodes} episodes): not the paper's scale\n{title}"
     histories = {curve: [r.history for r in rs] for curve, rs in runs.items()}
     episodes = min(len(h) for hs in histories.values() for h in hs)
-    ik = evaluate(IKController(), "twolink_edu/Reach-v0")
-    window = min(100, max(1, episodes // 5))
+    ik = _ik()
+    window = window or min(100, max(1, episodes // 5))
     title += (
         f"\nlines: mean over the seeds of the {window}-episode moving mean; bands: bootstrap 95% interval of that mean"
     )
@@ -34,16 +43,21 @@ def _experiment_figure(figure: str, title: str, results_dir: Path | None, x: str
     )
 
 
-def figure_6(results_dir: Path | None = None, x: str = "episode", **select: int | None) -> Figure:
+def figure_6(
+    results_dir: Path | None = None, x: str = "episode", window: int | None = None, **select: int | None
+) -> Figure:
     """Fig. 6: DDPG, A3C and DPPO, from the stored runs (seed mean and bootstrap 95% band).
 
-    ``select``: ``seeds=`` and ``episodes=`` of :func:`~twolink_edu.experiments.stored_runs`.
+    ``window``: the moving mean's (default 100, the paper's; less for short runs).  ``select``:
+    ``seeds=`` and ``episodes=`` of :func:`~twolink_edu.experiments.stored_runs`.
     """
-    return _experiment_figure("fig6", "Fig. 6: DDPG, A3C and DPPO on the reaching task", results_dir, x, **select)
+    title = "Fig. 6: DDPG, A3C and DPPO on the reaching task"
+    return _experiment_figure("fig6", title, results_dir, x, window, **select)
 
 
-def figure_7(results_dir: Path | None = None, x: str = "episode", **select: int | None) -> Figure:
+def figure_7(
+    results_dir: Path | None = None, x: str = "episode", window: int | None = None, **select: int | None
+) -> Figure:
     """Fig. 7: DDPG with action noise and with parameter noise, from the stored runs (as :func:`figure_6`)."""
-    return _experiment_figure(
-        "fig7", "Fig. 7: DDPG with action noise and with parameter noise", results_dir, x, **select
-    )
+    title = "Fig. 7: DDPG with action noise and with parameter noise"
+    return _experiment_figure("fig7", title, results_dir, x, window, **select)

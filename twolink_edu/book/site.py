@@ -149,7 +149,10 @@ def _static_outputs(nb: dict) -> None:
 
 
 def _widget_images(models: dict, model_id: str) -> list[str]:
-    """The PNG images (base64) in the output areas under widget ``model_id``, as its saved state holds them."""
+    """The PNG images (base64) under widget ``model_id``, as its saved state holds them.
+
+    Images drawn into output areas, and the value of image widgets (an explorer's picture).
+    """
     found, todo, seen = [], [model_id], set()
     while todo:
         mid = todo.pop(0)
@@ -161,6 +164,8 @@ def _widget_images(models: dict, model_id: str) -> list[str]:
             png = output.get("data", {}).get("image/png")
             if png:
                 found.append("".join(png).strip())
+        if model.get("_model_name") == "ImageModel" and model.get("format", "png") == "png":
+            found += [b["data"] for b in models[mid].get("buffers", []) if b.get("path") == ["value"] and b.get("data")]
         children = model.get("children", [])
         todo += [c.removeprefix("IPY_MODEL_") for c in children if isinstance(c, str)]
     return found
