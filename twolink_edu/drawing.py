@@ -60,6 +60,10 @@ def draw_target(ax: Axes, g: Sequence[float], task: ReachTask | None = None, *, 
     ax.add_patch(Rectangle((g[0] - h, g[1] - h), 2 * h, 2 * h, color=color, alpha=0.8, zorder=1))
 
 
+X_LABEL, Y_LABEL = "x (length units; links of 100)", "y (length units)"
+"""The axes of every drawing of the plane: the task has no physical unit, only lengths relative to the links."""
+
+
 def draw_scene(
     ax: Axes,
     q: Sequence[float],
@@ -81,8 +85,8 @@ def draw_scene(
         p_tip = forward_kinematics(np.asarray(q, dtype=float), task.l1, task.l2)[1]
         draw_target(ax, g, task, inside=bool(task.is_inside(p_tip, np.asarray(g, dtype=float))))
     draw_arm(ax, q, task)
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
+    ax.set_xlabel(X_LABEL)
+    ax.set_ylabel(Y_LABEL)
     if title:
         ax.set_title(title)
 

@@ -7,7 +7,7 @@ from matplotlib.figure import Figure
 
 from twolink_edu.book.canvas import new_figure
 from twolink_edu.control import IKController
-from twolink_edu.drawing import draw_arm, draw_scene
+from twolink_edu.drawing import X_LABEL, Y_LABEL, draw_arm, draw_scene
 from twolink_edu.envs.kinematic import ReachEnv
 from twolink_edu.evaluation import rollout
 from twolink_edu.kinematics import TABLE_1_PAPER, TABLE_1_PLANAR, dh_chain, forward_kinematics
@@ -64,9 +64,14 @@ def figure_4(q: tuple[float, float] = (0.5, 1.1)) -> Figure:
         n = np.array([-d[1], d[0]]) / np.hypot(*d)
         ax.text(*(m + 14 * n), name, ha="center", va="center", fontsize=10)
     ax.set_xlim(-60, 160)
-    ax.set_ylim(-40, 200)
+    ax.set_ylim(-40, 210)
     ax.set_aspect("equal")
-    ax.set_title("Fig. 4: two-link arm, standard DH frames (α₁ = α₂ = 0)")
+    ax.set_xlabel(X_LABEL)
+    ax.set_ylabel(Y_LABEL)
+    ax.plot([], [], color="tab:red", label="x axis of frame $O_k$")
+    ax.plot([], [], color="tab:green", label="y axis of frame $O_k$")
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("Fig. 4: two-link arm, standard DH frames (α₁ = α₂ = 0)", pad=10)
     return fig
 
 
@@ -79,14 +84,18 @@ def alpha_erratum_3d(q: tuple[float, float] = (0.5, 1.1)) -> Figure:
     fig = new_figure((6.0, 5.0))
     ax = fig.add_subplot(projection="3d")
     sweep = np.linspace(-np.pi, np.pi, 121)
-    for table, color, name in ((TABLE_1_PLANAR, "tab:blue", "α₁ = 0 (planar)"), (TABLE_1_PAPER, "tab:red", "α₁ = π/2")):
+    tables = (
+        (TABLE_1_PAPER, "tab:red", "α₁ = π/2 (as printed)", 6),
+        (TABLE_1_PLANAR, "tab:blue", "α₁ = 0 (planar)", 2.5),
+    )
+    for table, color, name, lw in tables:  # link 1 is the same on both: the planar one drawn thinner, on top
         pts = np.array([f[:3, 3] for f in dh_chain(np.asarray(q), table)])
-        ax.plot(*pts.T, "-o", color=color, lw=3, label=name)
+        ax.plot(*pts.T, "-o", color=color, lw=lw, label=f"{name}: base, elbow, tip")
         tips = np.array([dh_chain(np.array([q[0], q2]), table)[-1][:3, 3] for q2 in sweep])
         ax.plot(*tips.T, ls="--", lw=1, color=color)
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    ax.set_zlabel("z")
+    ax.set_xlabel("x (length units)")
+    ax.set_ylabel("y (length units)")
+    ax.set_zlabel("z (length units)")
     for set_lim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
         set_lim(-200, 200)
     ax.view_init(elev=25, azim=-60)
@@ -106,6 +115,11 @@ def figure_5(seed: int = 3) -> Figure:
         draw_scene(ax, episode.q[step], episode.target[step], env.task, title=f"step {step}")
         if k == 0:
             p_tips = forward_kinematics(episode.q, env.task.l1, env.task.l2)[1]
-            ax.plot(*p_tips.T, color="crimson", lw=0.8, alpha=0.6)
-    fig.suptitle(f"Fig. 5: the environment (IK controller, seed {seed}, return {episode.ret:.1f})")
+            ax.plot(*p_tips.T, color="crimson", lw=0.8, alpha=0.6, label="the tip's path, whole episode")
+            ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(
+        f"Fig. 5: the environment (IK controller, seed {seed}, return {episode.ret:.1f})\n"
+        "target square orange while the tip is outside it, green inside; dashed circle: the reach l1 + l2",
+        fontsize=10,
+    )
     return fig

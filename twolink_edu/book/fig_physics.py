@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 from twolink_edu.book.canvas import new_figure
 from twolink_edu.config import GRAVITY
 from twolink_edu.control import IKController, decode_state
-from twolink_edu.drawing import draw_target
+from twolink_edu.drawing import X_LABEL, Y_LABEL, draw_target
 from twolink_edu.dynamics import gravity_torque
 from twolink_edu.envs.base import ArmEnv
 from twolink_edu.envs.kinematic import ReachEnv
@@ -49,7 +49,7 @@ def physics_comparison(seed: int = 0, steps: int = 60) -> Figure:
         episode = rollout(env, IKController(env.task), seed=seed, options=start)
         tips = np.array([decode_state(o, env.task)[1] for o in episode.obs])
         ax_tip.plot(*tips.T, **style, label=f"{name}: return {episode.ret:.1f}")
-    ax_q.set_xlabel("step")
+    ax_q.set_xlabel("env step (at most 0.1 rad per joint; 0.05 s of simulated time on the physical arm)")
     ax_q.set_ylabel("joint angle (rad), unwrapped")
     ax_q.set_title("the same commands on three arms (solid q1, dashed q2)")
     ax_q.legend(fontsize=7)
@@ -57,7 +57,9 @@ def physics_comparison(seed: int = 0, steps: int = 60) -> Figure:
     ax_tip.set_aspect("equal")
     ax_tip.set_xlim(-210, 210)
     ax_tip.set_ylim(-210, 210)
-    ax_tip.set_title("IK controller: the tip's path")
+    ax_tip.set_xlabel(X_LABEL)
+    ax_tip.set_ylabel(Y_LABEL)
+    ax_tip.set_title("IK controller: the tip's path to the target (square)")
     ax_tip.legend(fontsize=7, loc="lower right")
     return fig
 
@@ -78,8 +80,8 @@ def torque_threshold(torques: np.ndarray | None = None) -> Figure:
     ax = fig.add_subplot()
     ax.semilogx(torques, drops, "o-")
     ax.axvline(tau_hold, color="k", ls=":", label=f"holding torque $g_1(0, 0)$ = {tau_hold:.3g}")
-    ax.set_xlabel("motor torque limit (max_force)")
-    ax.set_ylabel("tip drop after 1 s")
+    ax.set_xlabel("motor torque limit, max_force (mass · length² / s²)")
+    ax.set_ylabel("tip drop after 1 s (length units)")
     ax.set_title("the stretched arm under gravity, zero command")
     ax.legend(fontsize=8)
     return fig
