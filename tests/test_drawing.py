@@ -51,9 +51,47 @@ def test_explorer_builds_on_the_same_drawing():
     assert {"q1 (rad)", "q2 (rad)", "target x", "target y"} <= names
 
 
+def _explorers():
+    """Each explorer of the book, built as its chapter builds it (small inputs where the chapter's are large)."""
+    from twolink_edu import experiments
+    from twolink_edu.book import explorers
+
+    def trained_actor():
+        actor = experiments.load(experiments.RESULTS_DIR / "fig7_parameter-noise_seed0.json").agent().actor.net
+        states = np.array([ReachEnv().reset(seed=i)[0] for i in range(32)])
+        return explorers.param_noise_explorer(actor, states)
+
+    return {
+        "pose (01)": explorers.explorer,
+        "physics (03)": explorers.physics_explorer,
+        "gamma (05)": lambda: explorers.discount_explorer(np.r_[np.full(10, -0.2), np.ones(50)], 0.9),
+        "tau (05)": explorers.soft_update_explorer,
+        "epsilon (07)": explorers.clip_explorer,
+        "window (08)": explorers.window_explorer,
+        "sigma and delta (09)": trained_actor,
+    }
+
+
+@pytest.mark.parametrize("name", list(_explorers()))
+def test_an_explorer_shows_its_first_frame_at_once_and_redraws_when_a_slider_moves(name):
+    """The picture is in the widget's own state from the start (no blank output area until a slider moves)."""
+    import ipywidgets as widgets
+
+    widget = _explorers()[name]()
+    image = next(c for c in widget.children if isinstance(c, widgets.Image))
+    first = image.value
+    assert first[:8] == b"\x89PNG\r\n\x1a\n" and len(first) > 5000
+    sliders = [c for c in widget.children if isinstance(c, (widgets.FloatSlider, widgets.IntSlider))]
+    assert sliders and all(s.style.description_width == "120px" for s in sliders)  # labels are not cut
+    slider = sliders[0]
+    slider.value = slider.max if slider.value != slider.max else slider.min
+    assert image.value != first
+
+
 @pytest.mark.parametrize("name", sorted(FIGURES))
 def test_every_figure_draws_and_saves_atomically(name, tmp_path):
     paths = save_figure(FIGURES[name](), name, tmp_path)
     assert [p.name for p in paths] == [f"{name}.png", f"{name}.pdf"]
     assert all(p.stat().st_size > 1000 for p in paths)
+    assert all(p.stat().st_mode & 0o777 == 0o644 for p in paths)  # readable by others, like any file a user saves
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in paths)  # no temp files left

@@ -191,7 +191,8 @@ def clip_explorer(eps: float = 0.2):
         fig = Figure(figsize=(8.0, 3.0), layout="constrained")
         for k, A in enumerate((1.0, -1.0)):
             ax = fig.add_subplot(1, 2, k + 1)
-            objective = -clipped_surrogate(np.log(r), np.zeros_like(r), np.full_like(r, A), eps)
+            column = np.log(r)[:, None]  # one sample per row: the loss of each ratio on its own
+            objective = -clipped_surrogate(column, np.zeros_like(column), np.full_like(column, A), eps)[0]
             ax.plot(r, objective, label="clipped (Eq. 12)")
             ax.plot(r, r * A, "k:", lw=1, label="unclipped r A")
             ax.axvspan(1 - eps, 1 + eps, color="grey", alpha=0.15, lw=0)
