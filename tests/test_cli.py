@@ -113,6 +113,20 @@ def test_evaluate_a_stored_run_rescores_its_policy(tmp_path, capsys, monkeypatch
     assert main(["evaluate", "--results", str(tmp_path)]) == 2
 
 
+def test_evaluate_a_committed_run_scores_what_it_stored(capsys):
+    """``twolink-edu evaluate --run NAME`` on a run shipped with the package: its stored evaluation, re-scored."""
+    import re
+
+    from twolink_edu import experiments
+
+    assert main(["evaluate", "--run", "fig6_ddpg_seed0"]) == 0
+    out = capsys.readouterr().out
+    kept = experiments.load(experiments.RESULTS_DIR / "fig6_ddpg_seed0.json").meta["evaluation"]
+    measured = float(re.search(r"mean return\s+(-?\d+\.\d+)", out).group(1))
+    assert measured == pytest.approx(kept["mean_return"], abs=0.02 * abs(kept["mean_return"]))  # another CPU: ~rounding
+    assert "(100 episodes)" in out
+
+
 def test_book_build_needs_chapters_and_says_what_went_wrong(tmp_path, capsys):
     assert main(["book", "build", "--quick", "--book", str(tmp_path / "nowhere"), "--out", str(tmp_path / "s")]) == 2
     assert "no chapters" in capsys.readouterr().err and not (tmp_path / "s").exists()
