@@ -219,3 +219,57 @@ def test_render_gives_an_rgb_frame():
     assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8
     assert frame.std() > 0
     assert ReachEnv().render() is None
+
+
+# --- the sound variant of the reward (ReachSound-v0): a broken hold pays back its +1s ---------------------------
+def _drift_in_and_out(env, cycles: int):
+    """Start on the target, then hold 5 steps and leave and come back, ``cycles`` times; the rewards."""
+    start_at(env)
+    rewards = []
+    for _ in range(cycles):
+        for _ in range(5):
+            rewards.append(env.step(np.zeros(2))[1])
+        rewards.append(env.step(np.array([1.0, 1.0]))[1])  # out
+        rewards.append(env.step(np.array([-1.0, -1.0]))[1])  # back in: a new hold starts
+    return np.array(rewards)
+
+
+def test_the_sound_reward_pays_back_a_broken_hold():
+    plain, sound = ReachEnv(), ReachEnv(task=ReachTask(refund_broken_holds=True))
+    r_plain, r_sound = _drift_in_and_out(plain, 1), _drift_in_and_out(sound, 1)
+    np.testing.assert_allclose(r_sound[:5], r_plain[:5])  # inside: the same +1 - d/200 as Eqs. 14-16
+    assert r_sound[5] == pytest.approx(r_plain[5] - 5.0)  # leaving: the 5 steps held pay back their +1s
+    np.testing.assert_allclose(r_sound[6], r_plain[6])
+
+
+def test_drifting_in_and_out_pays_under_eqs_14_16_but_not_under_the_sound_reward():
+    """The loophole: 40 broken holds earn about 240 under Eqs. 14-16 and about nothing with the refund."""
+    plain, sound = ReachEnv(), ReachEnv(task=ReachTask(refund_broken_holds=True))
+    r_plain, r_sound = _drift_in_and_out(plain, 40), _drift_in_and_out(sound, 40)
+    assert r_plain.sum() > 200 and r_sound.sum() < 45  # only the hold in progress at the end is kept
+
+
+def test_an_episode_that_never_breaks_a_hold_earns_the_same_under_both_rewards():
+    from twolink_edu.control import IKController
+    from twolink_edu.envs import REACH_ID, REACH_SOUND_ID
+    from twolink_edu.evaluation import evaluate
+
+    plain, sound = (evaluate(IKController(), env_id, episodes=20) for env_id in (REACH_ID, REACH_SOUND_ID))
+    np.testing.assert_allclose(sound.returns, plain.returns)  # the IK controller reaches and holds: no refunds
+
+
+def test_the_sound_reward_is_the_same_in_the_vector_env():
+    from twolink_edu.envs import REACH_SOUND_ID
+
+    vec = gym.make_vec(REACH_SOUND_ID, num_envs=3, vectorization_mode="vector_entry_point")
+    scalar = [gym.make(REACH_SOUND_ID) for _ in range(3)]
+    vec.reset(seed=[5, 6, 7])
+    for k, env in enumerate(scalar):
+        env.reset(seed=5 + k)
+    rng = np.random.default_rng(0)
+    for _ in range(120):
+        a = rng.uniform(-1, 1, size=(3, 2))
+        _, r_vec, term, trunc, _ = vec.step(a)
+        r = [env.step(a[k])[1] for k, env in enumerate(scalar)]
+        np.testing.assert_allclose(r_vec, r, rtol=1e-6)
+        assert not (term.any() or trunc.any())

@@ -44,6 +44,14 @@ class ReachTask:
     hold_steps: int = config.HOLD_STEPS
     max_episode_steps: int | None = config.MAX_EPISODE_STEPS
     """Truncate after this many steps; None: never here (``gym.make``'s ``TimeLimit`` wrapper truncates)."""
+    refund_broken_holds: bool = False
+    """Ours, the sound variant (``ReachSound-v0``): a hold broken before it completes pays back its +1s.
+
+    Eqs. 14-16 pay +1 for every step inside, and only a completed hold ends the episode: an arm that
+    drifts in and out collects far more over 300 steps than one that reaches and holds (at most 60).
+    With the refund, an episode that never breaks a hold earns exactly what Eqs. 14-16 pay, and no
+    episode can earn more than reaching and holding does.
+    """
 
     def __post_init__(self) -> None:
         for name in ("l1", "l2", "delta_q", "target_size", "target_range", "reach_scale"):
@@ -52,6 +60,8 @@ class ReachTask:
                 isinstance(value, (int, float, np.number)) and np.isfinite(value) and value > 0
             ):
                 raise ValueError(f"ReachTask.{name} must be a positive finite number, got {value!r}")
+        if not isinstance(self.refund_broken_holds, (bool, np.bool_)):
+            raise ValueError(f"ReachTask.refund_broken_holds must be True or False, got {self.refund_broken_holds!r}")
         for name in ("hold_steps", "max_episode_steps"):
             value = getattr(self, name)
             if name == "max_episode_steps" and value is None:
@@ -160,9 +170,12 @@ class ReachTask:
         """
         d = np.hypot(p_tip[..., 0] - g[..., 0], p_tip[..., 1] - g[..., 1])
         inside = self.is_inside(p_tip, g)
+        broken = np.where(inside, 0, hold)  # the steps of a hold the tip has just left unfinished (0 otherwise)
         hold = np.where(inside, hold + 1, 0)
         success = hold >= self.hold_steps
         reward = self.reward(d, inside, success)
+        if self.refund_broken_holds:
+            reward = reward - self.inside_reward * broken  # the sound variant: a broken hold pays back its +1s
         limit = np.inf if self.max_episode_steps is None else self.max_episode_steps
         truncated = (t >= limit) & ~success
         obs = self.observe(p_elbow, p_tip, g, inside)

@@ -18,8 +18,8 @@ import numpy as np
 
 from twolink_edu.envs import EnvSpec, make_env
 
-VECTOR_IDS = ("twolink_edu/Reach-v0",)
-"""Ids that run as one vectorised environment of ``K`` arms."""
+VECTOR_IDS = {"twolink_edu/Reach-v0": None, "twolink_edu/ReachSound-v0": "sound"}
+"""Ids that run as one vectorised environment of ``K`` arms (and which task variant each is)."""
 
 
 @dataclass
@@ -44,9 +44,10 @@ class EnvBatch:
         self.k = int(k)
         self.vector = None
         if isinstance(env, str) and env in VECTOR_IDS:
-            from twolink_edu.envs import ReachVectorEnv
+            from twolink_edu.envs import SOUND_TASK, ReachVectorEnv
 
-            self.vector = ReachVectorEnv(self.k, max_episode_steps=gym.spec(env).max_episode_steps)
+            task = SOUND_TASK if VECTOR_IDS[env] == "sound" else None
+            self.vector = ReachVectorEnv(self.k, task=task, max_episode_steps=gym.spec(env).max_episode_steps)
             self.envs = []
             self.single_observation_space = self.vector.single_observation_space
             self.single_action_space = self.vector.single_action_space

@@ -1,4 +1,7 @@
-"""Environments: the paper's kinematic arm (``Reach-v0``, also vectorised) and a pymunk arm (``ReachPhysics-v0``).
+"""Environments: the paper's kinematic arm (``Reach-v0``, also vectorised), a pymunk arm (``ReachPhysics-v0``).
+
+``ReachSound-v0`` is the kinematic arm with a reward that cannot be farmed (a broken hold pays back
+its +1s; chapter 10).
 
 ``gym.make`` wraps both in Gymnasium's ``TimeLimit`` (registered ``max_episode_steps=300``, the
 paper's cap; ``gym.make(id, max_episode_steps=N)`` sets another), which then owns truncation:
@@ -31,6 +34,9 @@ __all__ = [
 
 REACH_ID = "twolink_edu/Reach-v0"
 REACH_PHYSICS_ID = "twolink_edu/ReachPhysics-v0"
+REACH_SOUND_ID = "twolink_edu/ReachSound-v0"
+"""The kinematic arm with the sound reward: a broken hold pays back its +1s (``ReachTask.refund_broken_holds``)."""
+SOUND_TASK = ReachTask(refund_broken_holds=True)
 EnvSpec = str | Callable[[], gym.Env] | gym.Env
 """What the learners and the evaluation accept as an environment: an id, a factory, or an instance."""
 
@@ -61,6 +67,18 @@ def make_reach(**kwargs: Any) -> ReachEnv:
     return ReachEnv(**_without_own_limit(kwargs))
 
 
+def make_reach_sound(**kwargs: Any) -> ReachEnv:
+    """``gym.make``'s entry point of ``ReachSound-v0``: :func:`make_reach` with the refund of broken holds."""
+    task = replace(kwargs.pop("task", None) or ReachTask(), refund_broken_holds=True)
+    return make_reach(task=task, **kwargs)
+
+
+def make_reach_sound_vector(num_envs: int, **kwargs: Any) -> ReachVectorEnv:
+    """``gym.make_vec``'s entry point of ``ReachSound-v0``: the vectorised arm with the refund of broken holds."""
+    task = replace(kwargs.pop("task", None) or ReachTask(), refund_broken_holds=True)
+    return ReachVectorEnv(num_envs, task=task, **kwargs)
+
+
 def make_reach_physics(**kwargs: Any) -> ReachPhysicsEnv:
     """``gym.make``'s entry point of ``ReachPhysics-v0``: a :class:`ReachPhysicsEnv`; ``TimeLimit`` truncates."""
     return ReachPhysicsEnv(**_without_own_limit(kwargs))
@@ -78,6 +96,7 @@ def register_envs() -> None:
     """Register the environments with Gymnasium (idempotent; ``import twolink_edu`` calls it)."""
     for env_id, entry, vector_entry in (
         (REACH_ID, "twolink_edu.envs:make_reach", "twolink_edu.envs.kinematic:ReachVectorEnv"),
+        (REACH_SOUND_ID, "twolink_edu.envs:make_reach_sound", "twolink_edu.envs:make_reach_sound_vector"),
         (REACH_PHYSICS_ID, "twolink_edu.envs:make_reach_physics", "twolink_edu.envs:no_native_vector_physics"),
     ):
         if env_id not in gym.registry:
