@@ -142,7 +142,7 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
             agents = [run.agent() for run in runs]  # a missing or damaged weights file fails here
             run, agent = runs[0], agents[0]
             kept = run.meta["evaluation"]
-            result = evaluate(agent.act, experiments.ENV_ID, episodes=kept["episodes"])
+            result = evaluate(agent.act, run.env, episodes=kept["episodes"])
             same = run.meta["provenance"].get("platform") == experiments.platform_fingerprint()
             rel, points = (1e-6, 0.0) if same else (0.02, 0.03)
             assert result.mean_return == pytest.approx(kept["mean_return"], rel=rel), f"{figure} {curve}"

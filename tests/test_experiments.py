@@ -136,6 +136,25 @@ def test_cli_reproduce_trains_stores_and_draws(tiny, tmp_path):
     )
 
 
+def test_a_curve_on_another_arm_trains_is_evaluated_and_stored_with_that_arm(monkeypatch, tmp_path):
+    """A curve's environment (here links of 90 and 110) goes into its stored run; the run's agent is rebuilt on it."""
+    from twolink_edu.evaluation import evaluate
+
+    arm = {"task": {"l1": 90.0, "l2": 110.0}}
+    cfg = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)
+    monkeypatch.setitem(experiments.EXPERIMENTS, "fig6", {"DDPG": Curve(ddpg, cfg, env_kwargs=arm)})
+    path = experiments.run("fig6", "DDPG", seed=0, episodes=2, out_dir=tmp_path, eval_episodes=3)
+    stored = experiments.load(path)
+    assert stored.meta["env"] == {"id": "twolink_edu/Reach-v0", "kwargs": arm}
+    env = stored.env()
+    assert (env.unwrapped.task.l1, env.unwrapped.task.l2) == (90.0, 110.0)
+    again = evaluate(stored.agent().act, stored.env, episodes=3)
+    assert again.mean_return == pytest.approx(stored.meta["evaluation"]["mean_return"])
+    monkeypatch.setitem(experiments.EXPERIMENTS, "fig6", {"DDPG": Curve(ddpg, cfg)})  # the nominal arm now
+    with pytest.raises(ValueError, match="another config"):
+        experiments.pending(["fig6"], 1, 2, tmp_path, resume=False)
+
+
 def test_seed_band():
     rng = np.random.default_rng(0)
     histories = []

@@ -143,7 +143,7 @@ def _evaluate_run(args: argparse.Namespace) -> int:
     stored = experiments.load(path)
     kept = stored.meta["evaluation"]
     episodes = args.episodes or kept["episodes"]
-    result = evaluate(stored.agent().act, experiments.ENV_ID, episodes=episodes)
+    result = evaluate(stored.agent().act, stored.env, episodes=episodes)
     meta = stored.meta
     print(
         f"{path.stem} ({meta['learner']}, seed {meta['seed']}, {meta['episodes']} episodes trained): {result.summary()}"

@@ -17,12 +17,12 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from twolink_edu.algos import a3c, ddpg, ppo
-from twolink_edu.envs import REACH_ID
+from twolink_edu.envs import REACH_ID, env_spec
 from twolink_edu.evaluation import evaluate
 from twolink_edu.files import atomic_write
 from twolink_edu.runs import (
@@ -53,6 +53,15 @@ class Curve:
     cfg: Any
     minutes: float = 1.0
     """Rough minutes one seed of 2000 episodes trains, relative to the others: the longest tasks start first."""
+    env: str = REACH_ID
+    """The environment it trains and is evaluated on (an id)."""
+    env_kwargs: dict = field(default_factory=dict)
+    """JSON-able keyword arguments of that environment (``{"task": {...}}``: see :func:`~twolink_edu.envs.env_spec`)."""
+
+    @property
+    def env_record(self) -> dict:
+        """The environment as a stored run records it."""
+        return {"id": self.env, "kwargs": dict(self.env_kwargs)}
 
 
 EXPERIMENTS: dict[str, dict[str, Curve]] = {
@@ -135,7 +144,8 @@ def run_seeds(
     commit, dirty = git_commit(), git_dirty()  # the code as it is when the run starts
     if len(seeds) > 1 and hasattr(spec.learner, "train_seeds"):  # DDPG and DPPO: one stack
         start = time.perf_counter()
-        agents = spec.learner.train_seeds(ENV_ID, spec.cfg, seeds=seeds, episodes=episodes, progress=progress)
+        env = env_spec(spec.env, spec.env_kwargs)
+        agents = spec.learner.train_seeds(env, spec.cfg, seeds=seeds, episodes=episodes, progress=progress)
         elapsed = time.perf_counter() - start
         return [
             _store(figure, curve, seed, episodes, agent, agent.history["wall_time"][-1], out_dir, eval_episodes,
@@ -146,8 +156,8 @@ def run_seeds(
     for seed in seeds:
         checkpoint = out_dir / ".checkpoints" / f"{run_name(figure, curve, seed)}_{episodes}.npz"
         resumed, start = checkpoint.exists(), time.perf_counter()
-        agent = spec.learner.train(ENV_ID, spec.cfg, seed=seed, episodes=episodes, checkpoint=checkpoint,
-                                   progress=progress)  # fmt: skip
+        agent = spec.learner.train(env_spec(spec.env, spec.env_kwargs), spec.cfg, seed=seed, episodes=episodes,
+                                   checkpoint=checkpoint, progress=progress)  # fmt: skip
         wall = time.perf_counter() - start
         paths.append(_store(figure, curve, seed, episodes, agent, wall, out_dir, eval_episodes, commit, dirty,
                             resumed=resumed))  # fmt: skip
@@ -171,7 +181,7 @@ def _store(
 ) -> Path:
     """Evaluate a trained agent and write its run: history (``.npz``), final weights (``.weights.npz``), ``.json``."""
     spec = EXPERIMENTS[figure][curve]
-    result = evaluate(agent.act, ENV_ID, episodes=eval_episodes)
+    result = evaluate(agent.act, env_spec(spec.env, spec.env_kwargs), episodes=eval_episodes)
     steps_to_success = result.mean_steps_to_success
     meta = {
         "schema": SCHEMA,
@@ -181,6 +191,7 @@ def _store(
         "seed": seed,
         "episodes": episodes,
         "config": spec.cfg.as_dict(),
+        "env": spec.env_record,
         "evaluation": {
             "episodes": eval_episodes,
             "mean_return": result.mean_return,
@@ -220,7 +231,7 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
                 path = out_dir / f"{name}.json"
                 if path.exists() or path.with_suffix(".npz").exists():
                     stored = load(path)  # a damaged run: its own clear error
-                    same = same_config(stored, spec.cfg)
+                    same = same_config(stored, spec.cfg) and stored.env_record == spec.env_record
                     if stored.meta["episodes"] != episodes or not same:
                         raise ValueError(
                             f"{path} holds a run of {stored.meta['episodes']} episodes with "

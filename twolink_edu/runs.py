@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from twolink_edu.algos.common import History
-from twolink_edu.envs import REACH_ID
+from twolink_edu.envs import REACH_ID, EnvSpec, env_spec
 from twolink_edu.files import atomic_write
 
 RESULTS_DIR = Path(str(resources.files("twolink_edu") / "results"))
@@ -149,6 +149,16 @@ class StoredRun:
     history: History
     path: Path | None = None
 
+    @property
+    def env_record(self) -> dict:
+        """The environment the run trained and was evaluated on (runs stored before this was kept: the paper's arm)."""
+        return self.meta.get("env", {"id": REACH_ID, "kwargs": {}})
+
+    @property
+    def env(self) -> EnvSpec:
+        """That environment, to make: an id, or a factory with its keyword arguments."""
+        return env_spec(self.env_record["id"], self.env_record["kwargs"])
+
     def agent(self) -> Any:
         """The run's trained agent, rebuilt from its config and final weights: ``agent().act(obs)``."""
         weights_path = None if self.path is None else self.path.with_suffix(".weights.npz")
@@ -160,7 +170,7 @@ class StoredRun:
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
             raise DamagedRun(f"the weights of stored run {self.path} are damaged ({err})") from None
         learner = learners()[self.meta["learner"]]
-        agent = learner.Agent.new(REACH_ID, learner.Config.from_dict(self.meta["config"]), int(self.meta["seed"]))
+        agent = learner.Agent.new(self.env, learner.Config.from_dict(self.meta["config"]), int(self.meta["seed"]))
         try:
             agent.set_weights(weights)
         except ValueError as err:

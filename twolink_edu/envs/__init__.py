@@ -9,6 +9,7 @@ the env it wraps does not truncate by itself.  Made directly (``ReachEnv()``), a
 at its task's ``max_episode_steps`` (300).
 """
 
+import functools
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -22,6 +23,7 @@ from twolink_edu.task import ReachTask
 
 __all__ = [
     "EnvSpec",
+    "env_spec",
     "KinematicArms",
     "PhysicsArms",
     "ReachEnv",
@@ -55,6 +57,20 @@ def make_env(env: EnvSpec, **kwargs) -> gym.Env:
             raise TypeError(f"the env factory returned {type(made).__name__}, not a gymnasium.Env")
         return made
     raise TypeError(f"env must be an id, a factory or a gymnasium.Env, got {type(env).__name__}")
+
+
+def env_spec(env_id: str, kwargs: dict[str, Any] | None = None) -> EnvSpec:
+    """An environment from its id and JSON-able keyword arguments, as a stored run records it.
+
+    A ``task`` dict becomes a :class:`ReachTask` (e.g. ``{"task": {"l1": 90, "l2": 110}}``, an arm
+    whose links differ from the nominal ones).  Without keyword arguments, the id itself.
+    """
+    if not kwargs:
+        return env_id
+    made = dict(kwargs)
+    if "task" in made:
+        made["task"] = ReachTask(**made["task"])
+    return functools.partial(gym.make, env_id, **made)
 
 
 def _without_own_limit(kwargs: dict[str, Any]) -> dict[str, Any]:
