@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -92,6 +93,27 @@ def summarise(runs: list[StoredRun]) -> CurveSummary:
         wall_time_s=float(np.mean([r.meta["wall_time_s"] for r in runs])),
         fluctuation=float(np.mean([late_fluctuation(x) for x in h])),
     )
+
+
+def rescore(
+    runs: Mapping[str, Mapping[str, list[StoredRun]]], seeds: int | None = None
+) -> dict[str, tuple[SimpleNamespace, Any]]:
+    """Each run's recorded evaluation beside a new one, of its agent rebuilt from the stored weights.
+
+    ``runs``: figure -> curve -> stored runs; ``seeds``: only the first ones of each curve.  Keys
+    like ``"fig6/DDPG seed 0"``; values ``(recorded, measured now)``, both with ``success_rate``
+    and ``mean_return``.
+    """
+    from twolink_edu.evaluation import evaluate
+
+    out = {}
+    for figure, curves in runs.items():
+        for curve, stored in curves.items():
+            for run in stored[:seeds]:
+                kept = run.meta["evaluation"]
+                again = evaluate(run.agent().act, run.env, episodes=kept["episodes"])
+                out[f"{figure}/{curve} seed {run.meta['seed']}"] = (SimpleNamespace(**kept), again)
+    return out
 
 
 @dataclass(frozen=True)
