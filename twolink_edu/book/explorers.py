@@ -162,7 +162,7 @@ def soft_update_explorer(tau: float = 0.01):
         online = np.where(np.arange(steps) < 50, 0.0, 1.0)  # the online parameter jumps at update 50
         target, path = np.zeros(1), []
         for value in online:
-            soft_update(target, np.array([value]), tau)  # Eq. 6
+            soft_update(target, np.array([value]), tau)  # the soft update of chapter 05
             path.append(target[0])
         fig = Figure(figsize=(6.0, 3.0), layout="constrained")
         ax = fig.add_subplot()
