@@ -340,3 +340,14 @@ def test_dppo_seeds_train_as_one_stack_and_are_stored_each(tiny, tmp_path, monke
     alone = ppo.train(experiments.ENV_ID, cfg, seed=0, episodes=4)
     np.testing.assert_allclose(stored[1].history["return"], alone.history["return"], rtol=1e-9)
     assert stored[1].agent().act(np.zeros(7)) == pytest.approx(alone.act(np.zeros(7)), rel=1e-6)
+
+
+def test_the_sound_reward_and_mismatched_arm_experiments_are_the_papers_curves_on_other_environments():
+    from twolink_edu.envs import REACH_SOUND_ID
+
+    paper = {**experiments.EXPERIMENTS["fig6"], **experiments.EXPERIMENTS["fig7"]}
+    sound = experiments.EXPERIMENTS["sound"]
+    assert list(sound) == list(paper) and all(c.env == REACH_SOUND_ID for c in sound.values())
+    assert all(sound[name].cfg == paper[name].cfg for name in paper)  # only the reward differs
+    for curve in experiments.EXPERIMENTS["mismatch"].values():
+        assert curve.cfg == ddpg.Config() and (curve.env, curve.env_kwargs) != (experiments.ENV_ID, {})

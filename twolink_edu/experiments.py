@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from twolink_edu.algos import a3c, ddpg, ppo
-from twolink_edu.envs import REACH_ID, env_spec
+from twolink_edu.envs import REACH_ID, REACH_PHYSICS_ID, REACH_SOUND_ID, env_spec
 from twolink_edu.evaluation import evaluate
 from twolink_edu.files import atomic_write
 from twolink_edu.runs import (
@@ -90,6 +90,22 @@ EXPERIMENTS["ablation"] = {
 batch of 128), a fixed delta of 0.1 (the floor of the paper's schedule), no LayerNorm, and the
 Fig. 6 DDPG networks with parameter noise in place of action noise.
 """
+EXPERIMENTS["sound"] = {
+    name: Curve(spec.learner, spec.cfg, spec.minutes, env=REACH_SOUND_ID)
+    for name, spec in (*EXPERIMENTS["fig6"].items(), *EXPERIMENTS["fig7"].items())
+}
+"""The five curves of Figs. 6 and 7 on ``ReachSound-v0``, the reward without the loophole (chapter 10)."""
+MISMATCHED_ARMS = {
+    "links 90-110": (REACH_ID, {"task": {"l1": 90.0, "l2": 110.0}}),
+    "links 110-90": (REACH_ID, {"task": {"l1": 110.0, "l2": 90.0}}),
+    "physics with gravity and weak motors": (REACH_PHYSICS_ID, {"gravity": 981.0, "max_torque": 1.5e5}),
+}
+"""Arms that differ from the IK controller's nominal model (links of 100, no dynamics), for "applicability"."""
+EXPERIMENTS["mismatch"] = {
+    name: Curve(ddpg, ddpg.Config(), minutes=8 if env == REACH_PHYSICS_ID else 2, env=env, env_kwargs=kwargs)
+    for name, (env, kwargs) in MISMATCHED_ARMS.items()
+}
+"""DDPG (the Fig. 6 set-up) trained on each mismatched arm itself; the IK controller keeps the nominal model."""
 SHIPPED = ("fig6", "fig7")
 """The figures whose full-scale runs ship with the package (in :data:`RESULTS_DIR`)."""
 
