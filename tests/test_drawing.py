@@ -95,3 +95,14 @@ def test_every_figure_draws_and_saves_atomically(name, tmp_path):
     assert all(p.stat().st_size > 1000 for p in paths)
     assert all(p.stat().st_mode & 0o777 == 0o644 for p in paths)  # readable by others, like any file a user saves
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in paths)  # no temp files left
+
+
+def test_the_ik_controller_with_the_nominal_model_misses_on_an_arm_with_other_links():
+    """What "applicability" is about: the IK controller aims at the nominal model's angles; a learned policy has no model."""
+    from twolink_edu.book.fig_applicability import applicability_figure, model_error_sweep
+
+    sweep = model_error_sweep(errors=(0, 10), seeds=1, episodes=3)
+    assert [r.success_rate for r in sweep.ik] == [1.0, 0.0]  # links 110 and 90: it converges beside the target
+    assert len(sweep.ddpg_nominal) == 2 and len(sweep.ddpg_nominal[0]) == 1
+    fig = applicability_figure(sweep, {10.0: [0.9, 1.0]})
+    assert fig.axes[0].get_xlabel().startswith("link error")

@@ -1,0 +1,93 @@
+""" "Stronger applicability" (chapter 10): the IK controller and DDPG on arms that differ from the nominal model.
+
+The IK controller computes its joint targets from the nominal model (links of 100, a kinematic
+arm).  On an arm whose true links are ``100 + e`` and ``100 - e`` it aims at the wrong angles; a
+learned policy has no model to be wrong about, only the arm it was trained on.  Three policies on
+each arm:
+
+* the IK controller with the nominal model;
+* DDPG trained on the nominal arm (the committed Fig. 6 runs), deployed as it is;
+* DDPG trained on the true arm (the ``mismatch`` experiment), where those runs exist.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from twolink_edu.book.canvas import new_figure
+from twolink_edu.control import IKController
+from twolink_edu.envs import REACH_ID, env_spec
+from twolink_edu.evaluation import EvalResult, evaluate
+
+
+def arm(error: float):
+    """The kinematic arm with links ``100 + error`` and ``100 - error`` (the same reach, 200)."""
+    return env_spec(REACH_ID, {"task": {"l1": 100.0 + error, "l2": 100.0 - error}})
+
+
+@dataclass
+class Sweep:
+    """Success rate and return of each policy on each arm of a sweep of link errors."""
+
+    errors: np.ndarray
+    ik: list[EvalResult]
+    ddpg_nominal: list[list[EvalResult]]  # per error, per seed
+
+
+def model_error_sweep(errors=(-20, -10, -5, 0, 5, 10, 20), seeds: int = 5, episodes: int = 100) -> Sweep:
+    """The IK controller (nominal model) and the committed nominal-trained DDPG seeds on arms of each link error."""
+    from twolink_edu.book.trained import committed
+
+    agents = [run.agent() for run in committed("fig6", "DDPG")[:seeds]]
+    errors = np.asarray(errors, dtype=float)
+    ik = [evaluate(IKController(), arm(e), episodes=episodes) for e in errors]
+    ddpg = [[evaluate(a.act, arm(e), episodes=episodes) for a in agents] for e in errors]
+    return Sweep(errors, ik, ddpg)
+
+
+def applicability_figure(sweep: Sweep, retrained: dict[float, list[float]] | None = None) -> Figure:
+    """Success against link error: IK (nominal model), DDPG trained on the nominal arm, DDPG trained on the true one.
+
+    ``retrained``: link error -> the evaluation success rates of DDPG seeds trained on that arm.
+    """
+    fig = new_figure((6.5, 3.8))
+    ax = fig.add_subplot()
+    ax.plot(
+        sweep.errors, [100 * r.success_rate for r in sweep.ik], "o-", color="k", label="IK controller, nominal model"
+    )
+    per_seed = np.array([[100 * r.success_rate for r in rs] for rs in sweep.ddpg_nominal])
+    ax.plot(
+        sweep.errors,
+        per_seed.mean(axis=1),
+        "s-",
+        color="C0",
+        label=f"DDPG trained on the nominal arm ({per_seed.shape[1]} seeds)",
+    )
+    ax.fill_between(sweep.errors, per_seed.min(axis=1), per_seed.max(axis=1), color="C0", alpha=0.15, lw=0)
+    for k, (error, rates) in enumerate(sorted((retrained or {}).items())):
+        mean = 100 * np.mean(rates)
+        spread = [[mean - 100 * min(rates)], [100 * max(rates) - mean]]
+        label = f"DDPG trained on the true arm ({len(rates)} seeds)" if k == 0 else None
+        ax.errorbar(error, mean, yerr=spread, fmt="D", color="C3", capsize=3, label=label)
+    ax.set_xlabel("link error e: true links 100 + e and 100 - e (length units)")
+    ax.set_ylabel("success on the evaluation set, %")
+    ax.set_ylim(-2, 102)
+    ax.legend(fontsize=8, loc="center")
+    ax.set_title("Arms that differ from the model: band = range over the seeds", fontsize=10)
+    return fig
+
+
+def retrained_success(results_dir: Path) -> dict[float, list[float]]:
+    """Link error -> evaluation success of each stored ``mismatch`` run trained on that kinematic arm."""
+    from twolink_edu.experiments import stored_runs
+
+    out: dict[float, list[float]] = {}
+    for runs in stored_runs("mismatch", results_dir).values():
+        task = runs[0].env_record["kwargs"].get("task")
+        if task and runs[0].env_record["id"] == REACH_ID:
+            out[task["l1"] - 100.0] = [r.meta["evaluation"]["success_rate"] for r in runs]
+    return out
