@@ -98,7 +98,7 @@ def test_every_figure_draws_and_saves_atomically(name, tmp_path):
 
 
 def test_the_ik_controller_with_the_nominal_model_misses_on_an_arm_with_other_links():
-    """What "applicability" is about: the IK controller aims at the nominal model's angles; a learned policy has no model."""
+    """What "applicability" is about: the IK controller aims at the nominal model's angles; a policy has no model."""
     from twolink_edu.book.fig_applicability import applicability_figure, model_error_sweep
 
     sweep = model_error_sweep(errors=(0, 10), seeds=1, episodes=3)
