@@ -81,12 +81,33 @@ def applicability_figure(sweep: Sweep, retrained: dict[float, list[float]] | Non
     return fig
 
 
+def applicability(sweep: Sweep, error: float = 10.0) -> tuple[str, bool]:
+    """The verdict on "stronger applicability" at link errors of ``±error``: ``(numbers, holds)``.
+
+    Criterion: on both arms, DDPG trained on the nominal arm (seed mean) succeeds more often than
+    the IK controller with the nominal model.
+    """
+    parts, holds = [], True
+    for e in (-error, error):
+        k = int(np.flatnonzero(sweep.errors == e)[0])
+        ddpg = float(np.mean([r.success_rate for r in sweep.ddpg_nominal[k]]))
+        parts.append(
+            f"links {100 + e:.0f}/{100 - e:.0f}: DDPG {100 * ddpg:.0f}%, IK {100 * sweep.ik[k].success_rate:.0f}%"
+        )
+        holds = holds and ddpg > sweep.ik[k].success_rate
+    return "; ".join(parts), holds
+
+
 def retrained_success(results_dir: Path) -> dict[float, list[float]]:
-    """Link error -> evaluation success of each stored ``mismatch`` run trained on that kinematic arm."""
+    """Link error -> evaluation success of each stored ``mismatch`` run trained on that kinematic arm (none: {})."""
     from twolink_edu.experiments import stored_runs
 
     out: dict[float, list[float]] = {}
-    for runs in stored_runs("mismatch", results_dir).values():
+    try:
+        found = stored_runs("mismatch", results_dir)
+    except ValueError:  # no such runs stored
+        return out
+    for runs in found.values():
         task = runs[0].env_record["kwargs"].get("task")
         if task and runs[0].env_record["id"] == REACH_ID:
             out[task["l1"] - 100.0] = [r.meta["evaluation"]["success_rate"] for r in runs]
