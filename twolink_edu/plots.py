@@ -7,6 +7,7 @@ from collections.abc import Mapping
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.algos.common import History
 
@@ -49,6 +50,7 @@ def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None, ce
         ax_s.legend(fontsize=8, loc="lower right")
     for ax in (ax_r, ax_s):
         ax.set_xlabel(xlabel)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # episodes (and whole seconds) have no halves
     ax_r.set_ylabel(f"return ({window}-episode mean)")
     ax_s.set_ylabel(f"success rate, % ({window}-episode mean)")
     ax_s.set_ylim(-2, 102)

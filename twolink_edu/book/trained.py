@@ -60,7 +60,7 @@ def report(figure: str, curve: str) -> str:
 
     runs = committed(figure, curve)
     to90 = [episodes_to_success(r.history) for r in runs]
-    reached = [int(e) for e in to90 if np.isfinite(e)]
+    median = float(np.median([e if np.isfinite(e) else np.inf for e in to90]))  # a seed that never got there: last
     first = ", ".join("never" if not np.isfinite(e) else f"{e:.0f}" for e in to90)
     ev = [r.meta["evaluation"] for r in runs]
     per_seed = ", ".join(f"{100 * e['success_rate']:.0f}%" for e in ev)
@@ -68,8 +68,8 @@ def report(figure: str, curve: str) -> str:
     lines = [
         f"{curve}, committed runs: {len(runs)} seeds x {runs[0].meta['episodes']} episodes, "
         f"{np.mean([r.meta['wall_time_s'] for r in runs]):.0f} s of training per seed on the machine that made them",
-        f"  first episode with 90% success over the last 100, per seed: {first}"
-        + (f" (median {np.median(reached):.0f})" if reached else ""),
+        f"  first episode with 90% success over the last 100, per seed: {first} "
+        + (f"(median {median:.0f})" if np.isfinite(median) else "(median: never, most seeds did not get there)"),
         f"  success over the last 100 training episodes: {train_success:.0f}% (with exploration noise)",
         f"  final policy on the evaluation set ({ev[0]['episodes']} episodes): success "
         f"{100 * np.mean([e['success_rate'] for e in ev]):.0f}%, return {np.mean([e['mean_return'] for e in ev]):.1f} "

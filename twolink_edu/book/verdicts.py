@@ -114,7 +114,7 @@ class CurveSummary:
 
     def row(self, name: str) -> str:
         m, lo, hi = self.to_90
-        to90 = f"{m:.0f} [{lo:.0f}, {hi:.0f}]" if np.isfinite(m) else "never"
+        to90 = "never" if not np.isfinite(m) else f"{m:.0f}" if self.reached_90 < 2 else f"{m:.0f} [{lo:.0f}, {hi:.0f}]"
         return (
             f"| {name} | {self.seeds} | {to90} ({self.reached_90}/{self.seeds}) "
             f"| {100 * self.final_train_success:.0f}% "
