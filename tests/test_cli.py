@@ -141,3 +141,25 @@ def test_book_build_needs_chapters_and_says_what_went_wrong(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "01_broken.ipynb failed to execute" in err and "ZeroDivisionError" in err and "Traceback" not in err
     assert not (tmp_path / "s").exists()  # nothing half-built is left
+
+
+def test_reproduce_trains_and_draws_the_chapter_10_experiments_when_named(tmp_path, monkeypatch):
+    """`reproduce ablation sound mismatch --results DIR` trains what DIR lacks and draws each (tiny runs here)."""
+    from twolink_edu import experiments
+    from twolink_edu.algos import ddpg
+    from twolink_edu.envs import REACH_SOUND_ID
+    from twolink_edu.experiments import Curve
+
+    cfg = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)
+    tiny = {
+        "ablation": {"fixed delta 0.1": Curve(ddpg, ddpg.Config(**{**cfg.as_dict(), "noise": "param"}))},
+        "sound": {"DDPG": Curve(ddpg, cfg, env=REACH_SOUND_ID)},
+        "mismatch": {"links 90-110": Curve(ddpg, cfg, env_kwargs={"task": {"l1": 90.0, "l2": 110.0}})},
+    }
+    for name, curves in tiny.items():
+        monkeypatch.setitem(experiments.EXPERIMENTS, name, curves)
+    results, out = tmp_path / "runs", tmp_path / "figs"
+    args = ["reproduce", *tiny, "--results", str(results), "--seeds", "1", "--episodes", "2", "--out", str(out)]
+    assert main([*args, "--no-progress"]) == 0
+    assert sorted(p.name for p in out.glob("*.png")) == ["ablation.png", "mismatch.png", "sound.png"]
+    assert (results / "mismatch_links-90-110_seed0.json").exists()

@@ -45,7 +45,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     from twolink_edu.book.figures import EXPERIMENT_FIGURES, FIGURES, save_figure
 
     what = args.what or ["all"]
-    names = [*FIGURES, *EXPERIMENT_FIGURES] if "all" in what else list(dict.fromkeys(what))
+    # "all": every figure whose runs ship with the package; the other experiments are drawn when named
+    names = [*FIGURES, *experiments.SHIPPED] if "all" in what else list(dict.fromkeys(what))
     if args.address is not None and args.executor != "ray":
         raise ValueError("--address is the address of a Ray cluster: use it with --executor ray")
     if args.seeds < 1 or args.episodes < 1 or args.jobs < 1:
@@ -228,7 +229,9 @@ def build_parser() -> argparse.ArgumentParser:
         "reproduce",
         help="draw every figure (PNG and PDF); Figs. 6 and 7 from stored runs, training what is missing",
         description="Draw the book's figures. Figs. 6 and 7 come from stored runs: by default the full-scale runs "
-        "shipped with the package; with --results DIR, the runs in DIR, training the missing ones first.",
+        "shipped with the package; with --results DIR, the runs in DIR, training the missing ones first. The "
+        "experiments of chapter 10 (ablation: parameter noise one change at a time; sound: Figs. 6-7 on the sound "
+        "reward; mismatch: DDPG on arms unlike the IK controller's model) are drawn when named.",
     )
     rep.add_argument(
         "what",

@@ -1,4 +1,8 @@
-"""The experiments' figures (chapters 08-09): Fig. 6 and Fig. 7, from stored runs (the committed ones by default)."""
+"""The experiments' figures (chapters 08-10), from stored runs (the committed ones by default).
+
+Fig. 6 and Fig. 7; the parameter-noise ablations beside Fig. 7's parameter-noise curve; the five
+curves on the sound reward; and the applicability sweep with DDPG trained on each mismatched arm.
+"""
 
 from __future__ import annotations
 
@@ -21,12 +25,18 @@ def _ik() -> EvalResult:
 
 
 def _experiment_figure(
-    figure: str, title: str, results_dir: Path | None, x: str, window: int | None, **select: int | None
+    figure: str,
+    title: str,
+    results_dir: Path | None,
+    x: str,
+    window: int | None,
+    reference: dict | None = None,
+    **select: int | None,
 ) -> Figure:
     from twolink_edu.experiments import RESULTS_DIR, stored_runs
     from twolink_edu.plots import band_curves
 
-    runs = stored_runs(figure, results_dir or RESULTS_DIR, **select)
+    runs = {**(reference or {}), **stored_runs(figure, results_dir or RESULTS_DIR, **select)}
     n_seeds = min(len(rs) for rs in runs.values())
     n_episodes = min(r.meta["episodes"] for rs in runs.values() for r in rs)
     if n_seeds < PAPER_SEEDS or n_episodes < PAPER_EPISODES:
@@ -61,3 +71,31 @@ def figure_7(
     """Fig. 7: DDPG with action noise and with parameter noise, from the stored runs (as :func:`figure_6`)."""
     title = "Fig. 7: DDPG with action noise and with parameter noise"
     return _experiment_figure("fig7", title, results_dir, x, window, **select)
+
+
+def figure_7_ablations(
+    results_dir: Path | None = None, x: str = "episode", window: int | None = None, **select: int | None
+) -> Figure:
+    """Fig. 7's parameter noise with one choice changed at a time (the ``ablation`` runs), beside the shipped curve."""
+    from twolink_edu.experiments import stored_runs
+
+    paper = {"parameter noise (Fig. 7)": stored_runs("fig7")["parameter noise"]}  # the shipped runs
+    title = "Parameter noise: the paper's set-up and one change at a time"
+    return _experiment_figure("ablation", title, results_dir, x, window, reference=paper, **select)
+
+
+def figure_sound(
+    results_dir: Path | None = None, x: str = "episode", window: int | None = None, **select: int | None
+) -> Figure:
+    """The five curves of Figs. 6 and 7 trained on ``ReachSound-v0``, the reward without the loophole."""
+    title = "Figs. 6 and 7 on the sound reward (a broken hold pays back its +1s)"
+    return _experiment_figure("sound", title, results_dir, x, window, **select)
+
+
+def figure_applicability(results_dir: Path | None = None, **select: int | None) -> Figure:
+    """The IK controller (nominal model) and DDPG on arms with other links; DDPG retrained on each where stored."""
+    from twolink_edu.book.fig_applicability import applicability_figure, model_error_sweep, retrained_success
+    from twolink_edu.experiments import RESULTS_DIR
+
+    sweep = model_error_sweep(errors=(-20, -10, 0, 10, 20), seeds=5, episodes=20)
+    return applicability_figure(sweep, retrained_success(results_dir or RESULTS_DIR))

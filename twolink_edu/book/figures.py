@@ -15,7 +15,7 @@ from twolink_edu.book.fig_arm import alpha_erratum_3d, figure_4, figure_5, table
 from twolink_edu.book.fig_diagrams import figure_1, figure_3, parallel_designs
 from twolink_edu.book.fig_noise import figure_2
 from twolink_edu.book.fig_physics import WEAK_TORQUE, physics_comparison, torque_threshold
-from twolink_edu.book.fig_results import figure_6, figure_7
+from twolink_edu.book.fig_results import figure_6, figure_7, figure_7_ablations, figure_applicability, figure_sound
 
 FIGURES: dict[str, Callable[[], Figure]] = {
     "fig1": figure_1,
@@ -32,8 +32,14 @@ FIGURES: dict[str, Callable[[], Figure]] = {
 """Everything ``twolink-edu reproduce`` draws without training, by name."""
 
 
-EXPERIMENT_FIGURES: dict[str, Callable[..., Figure]] = {"fig6": figure_6, "fig7": figure_7}
-"""The figures drawn from stored experiment runs (``figure(results_dir=...)``)."""
+EXPERIMENT_FIGURES: dict[str, Callable[..., Figure]] = {
+    "fig6": figure_6,
+    "fig7": figure_7,
+    "ablation": figure_7_ablations,
+    "sound": figure_sound,
+    "mismatch": figure_applicability,
+}
+"""The figures drawn from stored experiment runs (``figure(results_dir=...)``), by experiment name."""
 
 __all__ = ["EXPERIMENT_FIGURES", "FIGURES", "WEAK_TORQUE", "alpha_erratum_3d", "figure_1", "figure_2", "figure_3",
            "figure_4", "figure_5", "figure_6", "figure_7", "parallel_designs", "physics_comparison", "save_figure",
