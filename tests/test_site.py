@@ -90,6 +90,12 @@ class Visit:
     def close(self) -> None:
         self.context.close()
 
+    def __enter__(self) -> Visit:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
 
 PAGES = ["index.html", *[f"{p.stem}.html" for p in chapters(ROOT / "book")]]
 PROSE = """() => {
@@ -104,8 +110,7 @@ PROSE = """() => {
 @pytest.mark.parametrize("name", PAGES)
 def test_every_page_loads_offline_with_its_maths_typeset_and_its_figures(site, browser, name):
     _, base = site
-    visit = Visit(browser, base)
-    try:
+    with Visit(browser, base) as visit:
         page = visit.open(name)
         assert not visit.outside, f"{name} asked the network for {visit.outside[:3]}"
         assert not visit.failed, f"{name}: requests failed: {visit.failed[:3]}"
@@ -119,14 +124,11 @@ def test_every_page_loads_offline_with_its_maths_typeset_and_its_figures(site, b
             )
         if page.locator(".math").count():
             assert page.locator("mjx-container").count(), f"{name}: MathJax typeset nothing"
-    finally:
-        visit.close()
 
 
 def test_the_navigation_reaches_every_chapter_in_order(site, browser):
     _, base = site
-    visit = Visit(browser, base)
-    try:
+    with Visit(browser, base) as visit:
         page = visit.open("index.html")
         sidebar = page.evaluate("() => [...document.querySelectorAll('nav.bd-links a')].map(a => a.href)")
         assert [href.rsplit("/", 1)[-1] for href in sidebar] == PAGES[1:]
@@ -137,16 +139,13 @@ def test_the_navigation_reaches_every_chapter_in_order(site, browser):
             page.wait_for_load_state("load")
             seen.append(page.url.rsplit("/", 1)[-1].split("#")[0])
         assert seen == PAGES[1:]
-    finally:
-        visit.close()
 
 
 def test_an_animation_plays_and_three_pages_are_photographed(site, browser):
     root, base = site
-    visit = Visit(browser, base)
     shots = root.parent / "screenshots"
     shots.mkdir(exist_ok=True)
-    try:
+    with Visit(browser, base) as visit:
         page = visit.open("05_ddpg.html")
         frame = page.locator(".animation img").first
         first = frame.get_attribute("src")
@@ -164,20 +163,15 @@ def test_an_animation_plays_and_three_pages_are_photographed(site, browser):
             if where:
                 page.locator(where).first.scroll_into_view_if_needed()
             page.screenshot(path=str(shots / name.replace(".html", ".png")), full_page=False)
-    finally:
-        visit.close()
     print(f"screenshots of the edition at {root}: {shots}")
     assert len(list(shots.glob("*.png"))) == 3
 
 
 def test_an_explorer_shows_its_first_frame_and_says_it_needs_a_kernel(site, browser):
     _, base = site
-    visit = Visit(browser, base)
-    try:
+    with Visit(browser, base) as visit:
         page = visit.open("01_two_link_arm.html")
         note = page.locator(".widget-note")
         assert note.count() >= 1 and "live kernel" in note.first.inner_text()
         frame = page.locator('.cell_output img[alt="the explorer\'s first frame"]').first
         assert frame.evaluate("i => i.complete && i.naturalWidth > 0")
-    finally:
-        visit.close()

@@ -16,10 +16,10 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-from twolink_edu.envs import EnvSpec, make_env
+from twolink_edu.envs import REACH_ID, REACH_SOUND_ID, SOUND_TASK, EnvSpec, ReachVectorEnv, make_env
 
-VECTOR_IDS = {"twolink_edu/Reach-v0": None, "twolink_edu/ReachSound-v0": "sound"}
-"""Ids that run as one vectorised environment of ``K`` arms (and which task variant each is)."""
+VECTOR_IDS = {REACH_ID: None, REACH_SOUND_ID: SOUND_TASK}
+"""Ids that run as one vectorised environment of ``K`` arms, and the task of each (None: the paper's)."""
 
 
 @dataclass
@@ -44,10 +44,8 @@ class EnvBatch:
         self.k = int(k)
         self.vector = None
         if isinstance(env, str) and env in VECTOR_IDS:
-            from twolink_edu.envs import SOUND_TASK, ReachVectorEnv
-
-            task = SOUND_TASK if VECTOR_IDS[env] == "sound" else None
-            self.vector = ReachVectorEnv(self.k, task=task, max_episode_steps=gym.spec(env).max_episode_steps)
+            max_steps = gym.spec(env).max_episode_steps
+            self.vector = ReachVectorEnv(self.k, task=VECTOR_IDS[env], max_episode_steps=max_steps)
             self.envs = []
             self.single_observation_space = self.vector.single_observation_space
             self.single_action_space = self.vector.single_action_space

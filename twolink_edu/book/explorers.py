@@ -134,13 +134,13 @@ def discount_explorer(rewards: np.ndarray, gamma: float = 0.9):
     ``G_t = sum_k gamma^k r_{t+k}`` is what DDPG's critic learns to predict; a larger gamma looks
     further ahead and adds up to larger values (about ``1 / (1 - gamma)`` per unit reward held).
     """
+    from twolink_edu.algos.onpolicy import n_step_returns
+
     rewards = np.asarray(rewards, dtype=float)
 
     def draw(gamma: float) -> tuple[Figure, str]:
-        G, running = np.zeros(len(rewards)), 0.0
-        for t in reversed(range(len(rewards))):
-            running = rewards[t] + gamma * running
-            G[t] = running
+        never = np.zeros(len(rewards), dtype=bool)  # one whole episode: nothing to bootstrap from
+        G = n_step_returns(rewards, never, never, np.zeros(len(rewards)), gamma)  # G_t = r_t + gamma G_{t+1}
         fig = Figure(figsize=(6.0, 3.2), layout="constrained")
         ax = fig.add_subplot()
         ax.plot(G, label=f"$G_t$ with $\\gamma$ = {gamma:.3f}")

@@ -19,11 +19,19 @@ from twolink_edu.algos.common import History
 from twolink_edu.experiments import StoredRun
 
 
+def first_reaching(history: History, level: float, field: str = "return", window: int = 100) -> float:
+    """The first episode at which the ``window``-episode mean of ``field`` reaches ``level`` (NaN if never).
+
+    Not before a full window (or, in a run shorter than that, before its last episode).
+    """
+    m = history.moving_mean(field, window)
+    hits = np.flatnonzero((m >= level) & (np.arange(1, len(m) + 1) >= min(window, len(m))))
+    return float(hits[0] + 1) if len(hits) else float("nan")
+
+
 def episodes_to_success(history: History, level: float = 0.9, window: int = 100) -> float:
     """The first episode at which the ``window``-episode success rate reaches ``level`` (NaN if never)."""
-    rate = history.moving_mean("success", window)
-    hits = np.flatnonzero((rate >= level) & (np.arange(1, len(rate) + 1) >= min(window, len(rate))))
-    return float(hits[0] + 1) if len(hits) else float("nan")
+    return first_reaching(history, level, "success", window)
 
 
 def late_fluctuation(history: History, window: int = 100, last: int = 1000, field: str = "return") -> float:
@@ -35,14 +43,10 @@ def episodes_to_return(history: History, share: float = 0.9, window: int = 100) 
     """The paper's reading of "converges": the first episode at which the ``window``-episode mean return has made
     ``share`` of its whole rise, from the mean of the first 10 episodes to the mean of the last 100 (NaN if never,
     or if it never rose).  Not before a full window."""
-    m = history.moving_mean("return", window)
-    if len(m) < window:
-        return float("nan")
     start, end = float(np.mean(history["return"][:10])), float(np.mean(history["return"][-100:]))
-    if not end > start:
+    if len(history) < window or not end > start:
         return float("nan")
-    hits = np.flatnonzero(m[window - 1 :] >= start + share * (end - start))
-    return float(window + hits[0]) if len(hits) else float("nan")
+    return first_reaching(history, start + share * (end - start), "return", window)
 
 
 def late_rise(
@@ -62,13 +66,6 @@ def late_rise(
     k = int(np.argmax(rises))
     whole = float(m[window - 1 :].max() - m[window - 1])
     return (float(rises[k] / whole) if whole > 0 else float("nan")), float(after + span + k + 1)
-
-
-def first_reaching(history: History, level: float, field: str = "return", window: int = 100) -> float:
-    """The first episode (from a full window on) at which the ``window``-episode mean of ``field`` reaches ``level``."""
-    m = history.moving_mean(field, window)[window - 1 :]
-    hits = np.flatnonzero(m >= level)
-    return float(window + hits[0]) if len(hits) else float("nan")
 
 
 def wall_time_at(histories: list[History], episodes: np.ndarray) -> float:
@@ -243,7 +240,7 @@ def _rises_text(rises: tuple[tuple[float, float], ...]) -> str:
     return ", ".join(f"{100 * r:.0f}% at {e:.0f}" for r, e in rises)
 
 
-def _crossing(s: Mapping[str, CurveSummary], above: str, below: str) -> float:
+def crossing(s: Mapping[str, CurveSummary], above: str, below: str) -> float:
     """The episode from which ``above``'s seed-mean return curve stays above ``below``'s (NaN if it ends below)."""
     a, b = s[above].return_curve, s[below].return_curve
     n = min(len(a), len(b))
@@ -385,9 +382,9 @@ CLAIMS: tuple[Claim, ...] = (
         Reading(
             lambda s, ik: (
                 f"parameter noise's return curve above action noise's for good from episode "
-                f"{_crossing(s, PARAM, ACTION):.0f}; final training return parameter noise "
+                f"{crossing(s, PARAM, ACTION):.0f}; final training return parameter noise "
                 f"{s[PARAM].final_train_return:.1f}, action noise {s[ACTION].final_train_return:.1f}",
-                200 <= _crossing(s, PARAM, ACTION) <= 800,
+                200 <= crossing(s, PARAM, ACTION) <= 800,
             ),
             "parameter noise's seed-mean return curve rises above action noise's for good within a factor 2 of "
             "episode 400 (200-800): what the paper's Fig. 7 shows",

@@ -83,16 +83,19 @@ def make_reach(**kwargs: Any) -> ReachEnv:
     return ReachEnv(**_without_own_limit(kwargs))
 
 
+def _sound(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The keyword arguments with their task (or the default one) refunding broken holds."""
+    return {**kwargs, "task": replace(kwargs.get("task") or ReachTask(), refund_broken_holds=True)}
+
+
 def make_reach_sound(**kwargs: Any) -> ReachEnv:
     """``gym.make``'s entry point of ``ReachSound-v0``: :func:`make_reach` with the refund of broken holds."""
-    task = replace(kwargs.pop("task", None) or ReachTask(), refund_broken_holds=True)
-    return make_reach(task=task, **kwargs)
+    return make_reach(**_sound(kwargs))
 
 
 def make_reach_sound_vector(num_envs: int, **kwargs: Any) -> ReachVectorEnv:
     """``gym.make_vec``'s entry point of ``ReachSound-v0``: the vectorised arm with the refund of broken holds."""
-    task = replace(kwargs.pop("task", None) or ReachTask(), refund_broken_holds=True)
-    return ReachVectorEnv(num_envs, task=task, **kwargs)
+    return ReachVectorEnv(num_envs, **_sound(kwargs))
 
 
 def make_reach_physics(**kwargs: Any) -> ReachPhysicsEnv:
