@@ -32,6 +32,7 @@ import numpy as np
 import pytest
 
 from twolink_edu import experiments
+from twolink_edu.runs import run_name
 
 RUNS = sorted(experiments.RESULTS_DIR.glob("*_seed*.json"))
 SAME_PLATFORM_EPISODES = 5
@@ -45,7 +46,20 @@ FORCE_PORTABLE = "TWOLINK_EDU_PORTABLE_REPLAY"  # set: use the cross-machine che
 
 
 def test_the_committed_runs_ship_with_the_package():
-    assert len(RUNS) == 25, [p.name for p in RUNS]
+    """Every shipped figure has all its curves x 5 seeds; every committed run is one of the experiments as defined."""
+    stems = {p.stem for p in RUNS}
+    for figure in experiments.SHIPPED:
+        for curve in experiments.EXPERIMENTS[figure]:
+            missing = [s for s in range(5) if run_name(figure, curve, s) not in stems]
+            assert not missing, f"{figure} / {curve} lacks seeds {missing}"
+    for path in RUNS:
+        stored = experiments.load(path)
+        meta = stored.meta
+        spec = experiments.EXPERIMENTS[meta["figure"]][meta["curve"]]
+        assert path.stem == run_name(meta["figure"], meta["curve"], meta["seed"]), path.name
+        assert meta["episodes"] == 2000, path.name
+        assert experiments.same_config(stored, spec.cfg), f"{path.name}: the experiment's config changed"
+        assert stored.env_record == spec.env_record, f"{path.name}: the experiment's environment changed"
 
 
 def _close(name: str, again: np.ndarray, stored: np.ndarray, rtol: float) -> None:
@@ -68,13 +82,13 @@ def test_committed_runs_repeat_their_first_episodes(path):
     same_platform = recorded == experiments.platform_fingerprint() and not os.environ.get(FORCE_PORTABLE)
 
     if same_platform:
-        again = spec.learner.train(experiments.ENV_ID, spec.cfg, seed=meta["seed"], episodes=SAME_PLATFORM_EPISODES)
+        again = spec.learner.train(stored.env, spec.cfg, seed=meta["seed"], episodes=SAME_PLATFORM_EPISODES)
         n = SAME_PLATFORM_EPISODES
         _close("the returns", again.history["return"], h["return"][:n], 1e-6)
         _same("the lengths", again.history["length"], h["length"][:n])
     elif meta["learner"] == "ddpg":
         before = int(np.sum(h["steps"] <= spec.cfg.learning_starts))  # episodes that end before learning starts
-        again = spec.learner.train(experiments.ENV_ID, spec.cfg, seed=meta["seed"], episodes=before + 1)
+        again = spec.learner.train(stored.env, spec.cfg, seed=meta["seed"], episodes=before + 1)
         a = again.history
         _close("a return before learning", a["return"][:before], h["return"][:before], RTOL_BEFORE_LEARNING)
         _same("the lengths", a["length"], h["length"][: before + 1])
@@ -89,7 +103,7 @@ def test_committed_runs_repeat_their_first_episodes(path):
             RTOL_FIRST_LEARNING_LOSS,
         )
     else:  # PPO / DPPO: synchronous rounds
-        again = spec.learner.train(experiments.ENV_ID, spec.cfg, seed=meta["seed"], episodes=PPO_EPISODES)
+        again = spec.learner.train(stored.env, spec.cfg, seed=meta["seed"], episodes=PPO_EPISODES)
         _close("the returns", again.history["return"], h["return"][:PPO_EPISODES], RTOL_PPO)
         _same("the lengths", again.history["length"], h["length"][:PPO_EPISODES])
 
@@ -137,7 +151,7 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
     """
     from twolink_edu.evaluation import evaluate
 
-    for figure in experiments.SHIPPED:
+    for figure in dict.fromkeys(p.stem.split("_", 1)[0] for p in RUNS):  # the shipped ones and any being made
         for curve, runs in experiments.stored_runs(figure).items():
             agents = [run.agent() for run in runs]  # a missing or damaged weights file fails here
             run, agent = runs[0], agents[0]

@@ -42,7 +42,7 @@ from twolink_edu.runs import (
 ENV_ID = REACH_ID
 """The environment of every experiment: the paper's kinematic arm."""
 __all__ = ["ENV_ID", "EXPERIMENTS", "RESULTS_DIR", "Curve", "DamagedRun", "StoredRun", "load",
-           "platform_fingerprint", "reproduce", "run", "run_seeds", "stored_runs", "SHIPPED"]  # fmt: skip
+           "complete", "platform_fingerprint", "reproduce", "run", "run_seeds", "stored_runs", "SHIPPED"]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -108,6 +108,11 @@ EXPERIMENTS["mismatch"] = {
 """DDPG (the Fig. 6 set-up) trained on each mismatched arm itself; the IK controller keeps the nominal model."""
 SHIPPED = ("fig6", "fig7")
 """The figures whose full-scale runs ship with the package (in :data:`RESULTS_DIR`)."""
+
+
+def _check_figure(figure: str) -> None:
+    if figure not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {figure!r}; known: {list(EXPERIMENTS)}")
 
 
 def _check_experiment(figure: str, curve: str) -> Curve:
@@ -239,8 +244,7 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
     out_dir = Path(out_dir)
     todo = []
     for figure in figures:
-        if figure not in EXPERIMENTS:
-            raise ValueError(f"unknown experiment {figure!r}; known: {list(EXPERIMENTS)}")
+        _check_figure(figure)
         for curve, spec in EXPERIMENTS[figure].items():
             for seed in range(seeds):
                 name = run_name(figure, curve, seed)
@@ -422,8 +426,7 @@ def stored_runs(
     ``seeds`` keeps seeds ``0 .. seeds-1`` only and ``episodes`` the runs of that budget only
     (default: every run in the folder).
     """
-    if figure not in EXPERIMENTS:
-        raise ValueError(f"unknown experiment {figure!r}; known: {list(EXPERIMENTS)}")
+    _check_figure(figure)
     out_dir = Path(out_dir)
     runs: dict[str, list[StoredRun]] = {}
     for curve in EXPERIMENTS[figure]:
@@ -443,3 +446,19 @@ def stored_runs(
             f"`twolink-edu reproduce {figure} --results {out_dir}`"
         )
     return runs
+
+
+def complete(
+    figure: str, out_dir: str | Path = RESULTS_DIR, seeds: int = 5, episodes: int = 2000
+) -> dict[str, list[StoredRun]]:
+    """The curves of a figure whose stored runs hold every seed ``0 .. seeds-1`` at ``episodes``, by curve.
+
+    Where :func:`stored_runs` reads whatever a folder holds, this keeps only finished curves, so
+    that a comparison never rests on part of a curve's seeds: ``{}`` if none is finished.
+    """
+    _check_figure(figure)
+    try:
+        found = stored_runs(figure, out_dir, seeds=seeds, episodes=episodes)
+    except ValueError:  # none stored
+        return {}
+    return {curve: runs for curve, runs in found.items() if [r.meta["seed"] for r in runs] == list(range(seeds))}

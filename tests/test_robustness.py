@@ -1,0 +1,94 @@
+"""Chapter 10's robustness of the verdicts: ablations, the sound reward and model mismatch, from finished curves."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from test_verdicts import summary
+
+from twolink_edu import experiments
+from twolink_edu.algos import ddpg
+from twolink_edu.book.robustness import (
+    ArmResult,
+    Robustness,
+    applicability_verdict,
+    robustness,
+    sound_summaries,
+    with_parameter_noise,
+)
+from twolink_edu.book.verdicts import CLAIMS, PARAM, verdicts
+from twolink_edu.control import IKController
+from twolink_edu.envs import REACH_ID, REACH_SOUND_ID
+from twolink_edu.evaluation import evaluate
+from twolink_edu.experiments import Curve
+
+IK = SimpleNamespace(success_rate=1.0, mean_return=52.9, returns=np.zeros(4))
+CLAIM_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
+
+
+def test_an_ablation_replaces_fig7s_parameter_noise_in_its_claims_only():
+    paper = {"fig7/action noise": summary(to_90=(300.0, 250.0, 350.0)), PARAM: summary(to_90=(900.0, 800.0, 1000.0))}
+    found = with_parameter_noise(paper, IK, summary(to_90=(100.0, 90.0, 110.0)))
+    assert {v.claim.text for v in found} == {CLAIM_7}
+    assert {v.reading: v.verdict for v in found}["success"] == "holds"  # the ablation is faster: the verdict turns
+    assert {v.reading: v.verdict for v in verdicts(paper, IK) if v.claim.text == CLAIM_7}["success"] == "does not hold"
+
+
+def test_applicability_needs_every_mismatched_arm():
+    better = ArmResult("links 90-110", (0.9, 1.0), 50.0, 0.0, -33.0)
+    worse = ArmResult("physics", (0.8, 0.7), 40.0, 1.0, 52.0)
+    assert applicability_verdict([better])[1] == "holds"
+    numbers, verdict = applicability_verdict([better, worse])
+    assert verdict == "does not hold" and "links 90-110: DDPG 95%" in numbers
+    assert "physics: DDPG 75% (return 40.0), IK 100%" in numbers
+    assert applicability_verdict([]) == ("-", "not measured")
+
+
+def test_the_table_has_a_row_per_claim_and_marks_what_is_not_run():
+    paper = {"fig6/DDPG": summary()}
+    table = Robustness(verdicts(paper, IK), {}, [], []).markdown().splitlines()
+    assert len(table) == 2 + len(CLAIMS)
+    row = next(line for line in table if line.startswith(f"| {CLAIM_7}"))
+    assert row.endswith("| not measured | not measured | not measured | not measured | - |")
+    row = next(line for line in table if line.startswith("| DDPG beats traditional control."))
+    assert row.endswith("| - | not measured | not measured |")
+
+
+TINY_DDPG = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)
+
+
+@pytest.fixture
+def tiny(monkeypatch):
+    """Two-seed, three-episode versions of the three experiments, with one curve each."""
+    param = ddpg.Config(hidden_sizes=(16,), noise="param", learning_starts=50, max_episode_steps=40)
+    arm = {"task": {"l1": 90.0, "l2": 110.0}}
+    monkeypatch.setitem(experiments.EXPERIMENTS, "ablation", {"Baselines settings": Curve(ddpg, param)})
+    monkeypatch.setitem(experiments.EXPERIMENTS, "sound", {"DDPG": Curve(ddpg, TINY_DDPG, env=REACH_SOUND_ID)})
+    monkeypatch.setitem(
+        experiments.EXPERIMENTS, "mismatch", {"links 90-110": Curve(ddpg, TINY_DDPG, env=REACH_ID, env_kwargs=arm)}
+    )
+
+
+def test_robustness_reads_finished_curves_only(tiny, tmp_path):
+    for figure in ("ablation", "sound", "mismatch"):
+        for seed in (0, 1):
+            experiments.run(figure, next(iter(experiments.EXPERIMENTS[figure])), seed, 3, out_dir=tmp_path,
+                            eval_episodes=2)  # fmt: skip
+    experiments.run("sound", "DDPG", 3, 3, out_dir=tmp_path, eval_episodes=2)  # seed 2 missing: seeds 0-1 finish
+    assert list(experiments.complete("sound", tmp_path, seeds=2, episodes=3)) == ["DDPG"]
+    assert experiments.complete("sound", tmp_path, seeds=3, episodes=3) == {}  # seed 2 is not there
+    assert experiments.complete("sound", tmp_path, seeds=2, episodes=2000) == {}  # not the full budget
+    with pytest.raises(ValueError, match="unknown experiment"):
+        experiments.complete("fig9", tmp_path)
+
+    assert list(sound_summaries(experiments.complete("sound", tmp_path, 2, 3))) == ["fig6/DDPG"]  # the paper's key
+
+    ik = evaluate(IKController(), REACH_ID, episodes=2)
+    found = robustness({}, ik, tmp_path, seeds=2, episodes=3)
+    assert list(found.ablations) == ["Baselines settings"]
+    assert {v.claim.text for v in found.ablations["Baselines settings"]} == {CLAIM_7}
+    assert [a.arm for a in found.arms] == ["links 90-110"] and found.arms[0].ik_success == 0.0  # the model is wrong
+    by_claim = {v.claim.text: v.verdict for v in found.sound if v.reading == "success"}
+    assert by_claim["DDPG converges after about 150 episodes."] in ("holds", "does not hold")  # sound/DDPG finished
+    assert by_claim["A3C trains fastest in wall-clock time."] == "not measured"  # sound/A3C is not
+    assert len(found.markdown().splitlines()) == 2 + len(CLAIMS) and found.numbers()

@@ -1,0 +1,176 @@
+"""How robust each verdict is (chapter 10): the paper's claims judged again with one thing changed.
+
+* **Parameter noise set up otherwise** (the ``ablation`` runs): the claims about Fig. 7's
+  parameter noise, with an ablation's runs in its place -- OpenAI Baselines' settings, a fixed
+  delta, no LayerNorm, the Fig. 6 networks.
+* **The sound reward** (the ``sound`` runs, ``ReachSound-v0``): every claim, on the five curves
+  trained with a reward that a broken hold does not pay.
+* **Model mismatch** (the ``mismatch`` runs): "DDPG beats traditional control" on arms that differ
+  from the IK controller's model, with DDPG trained on each arm itself.
+
+Only finished curves count (every seed, the full budget: :func:`~twolink_edu.experiments.complete`);
+a claim whose curves are not all finished is "not measured".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from twolink_edu.book.verdicts import CLAIMS, PARAM, READINGS, Claim, CurveSummary, Verdict, summarise, verdicts
+from twolink_edu.runs import StoredRun
+
+PAPER_FIGURES = ("fig6", "fig7")
+
+
+def sound_summaries(sound: Mapping[str, list[StoredRun]]) -> dict[str, CurveSummary]:
+    """The ``sound`` curves' summaries under the keys of the paper's curves ("fig6/DDPG", "fig7/action noise", ...)."""
+    from twolink_edu.experiments import EXPERIMENTS
+
+    key = {curve: f"{figure}/{curve}" for figure in PAPER_FIGURES for curve in EXPERIMENTS[figure]}
+    return {key[curve]: summarise(runs) for curve, runs in sound.items()}
+
+
+def with_parameter_noise(summaries: Mapping[str, CurveSummary], ik: Any, param: CurveSummary) -> list[Verdict]:
+    """The claims about Fig. 7's parameter noise (both readings), with ``param`` in place of its runs."""
+    return [v for v in verdicts({**summaries, PARAM: param}, ik) if PARAM in v.claim.needs]
+
+
+@dataclass(frozen=True)
+class ArmResult:
+    """One mismatched arm: DDPG trained on it (its seeds' evaluation success and return) and the IK controller."""
+
+    arm: str
+    ddpg_success: tuple[float, ...]
+    ddpg_return: float
+    ik_success: float
+    ik_return: float
+
+
+def mismatch_results(mismatch: Mapping[str, list[StoredRun]], episodes: int = 100) -> list[ArmResult]:
+    """Each finished ``mismatch`` curve beside the IK controller (nominal model) on the same arm and episodes."""
+    from twolink_edu.control import IKController
+    from twolink_edu.evaluation import evaluate
+
+    out = []
+    for arm, runs in mismatch.items():
+        ik = evaluate(IKController(), runs[0].env, episodes=episodes)
+        evaluation = [r.meta["evaluation"] for r in runs]
+        out.append(
+            ArmResult(
+                arm,
+                tuple(e["success_rate"] for e in evaluation),
+                float(np.mean([e["mean_return"] for e in evaluation])),
+                ik.success_rate,
+                ik.mean_return,
+            )
+        )
+    return out
+
+
+APPLICABILITY = (
+    "on every mismatched arm, DDPG trained on that arm succeeds more often on the evaluation set (seed mean) than "
+    "the IK controller given the nominal model (links of 100, no dynamics)"
+)
+
+
+def applicability_verdict(arms: list[ArmResult]) -> tuple[str, str]:
+    """``(numbers, verdict)`` of "stronger applicability" on the mismatched arms (criterion: :data:`APPLICABILITY`)."""
+    if not arms:
+        return "-", "not measured"
+    numbers = "; ".join(
+        f"{a.arm}: DDPG {100 * np.mean(a.ddpg_success):.0f}% (return {a.ddpg_return:.1f}), "
+        f"IK {100 * a.ik_success:.0f}% (return {a.ik_return:.1f})"
+        for a in arms
+    )
+    holds = all(np.mean(a.ddpg_success) > a.ik_success for a in arms)
+    return numbers, "holds" if holds else "does not hold"
+
+
+MISMATCH_CLAIM = "DDPG beats traditional control."
+COLUMNS = (
+    "paper's reading",
+    "task's reading",
+    "Baselines-style parameter noise (return / success)",
+    "sound reward (return / success)",
+    "model mismatch",
+)
+
+
+@dataclass
+class Robustness:
+    """Every claim under each change: the verdicts, keyed by claim text, then by column."""
+
+    paper: list[Verdict]
+    ablations: dict[str, list[Verdict]]  # ablation curve -> the parameter-noise claims with it in Fig. 7's place
+    sound: list[Verdict]
+    arms: list[ArmResult]
+
+    def _pair(self, found: list[Verdict], claim: Claim) -> str:
+        by = {v.reading: v.verdict for v in found if v.claim is claim}
+        return " / ".join(by.get(r, "-") for r in READINGS) if by else "-"
+
+    def cells(self, claim: Claim) -> list[str]:
+        """The table row of one claim: a verdict per column."""
+        paper = {v.reading: v.verdict for v in self.paper if v.claim is claim}
+        baselines = self.ablations.get("Baselines settings")
+        if PARAM not in claim.needs:
+            ablation = "-"
+        elif baselines is None:
+            ablation = "not measured"
+        else:
+            ablation = self._pair(baselines, claim)
+        sound = self._pair(self.sound, claim) if self.sound else "not measured"
+        mismatch = applicability_verdict(self.arms)[1] if claim.text == MISMATCH_CLAIM else "-"
+        return [paper["return"], paper["success"], ablation, sound, mismatch]
+
+    def markdown(self) -> str:
+        """The table claim x column, each cell a verdict; the numbers are in :meth:`numbers`."""
+        lines = ["| claim | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
+        lines += [f"| {claim.text} | " + " | ".join(self.cells(claim)) + " |" for claim in CLAIMS]
+        return "\n".join(lines)
+
+    def numbers(self) -> list[str]:
+        """One line per measured verdict of the changed set-ups: what was measured."""
+        out = []
+        for curve, found in self.ablations.items():
+            out += [f"{curve}, {v.reading} reading: {v.verdict} ({v.numbers})" for v in found]
+        out += [
+            f"sound reward, {v.claim.text[:-1]}, {v.reading} reading: {v.verdict} ({v.numbers})"
+            for v in self.sound
+            if v.verdict not in ("-", "not measured")
+        ]
+        numbers, verdict = applicability_verdict(self.arms)
+        if self.arms:
+            out.append(f"model mismatch, stronger applicability: {verdict} ({numbers})")
+        return out
+
+
+def robustness(
+    summaries: Mapping[str, CurveSummary], ik: Any, results_dir: Any = None, seeds: int = 5, episodes: int = 2000
+) -> Robustness:
+    """The verdicts of every claim with each change, from the finished runs in ``results_dir`` (the committed ones).
+
+    ``summaries`` and ``ik`` are the paper's curves and the IK controller on the evaluation set (as for
+    :func:`~twolink_edu.book.verdicts.verdicts`); a curve is finished with ``seeds`` runs of ``episodes``.
+    """
+    from twolink_edu import experiments
+    from twolink_edu.control import IKController
+    from twolink_edu.envs import REACH_SOUND_ID
+    from twolink_edu.evaluation import evaluate
+
+    results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
+    ablations = {
+        curve: with_parameter_noise(summaries, ik, summarise(runs))
+        for curve, runs in experiments.complete("ablation", results_dir, seeds, episodes).items()
+    }
+    sound_runs = experiments.complete("sound", results_dir, seeds, episodes)
+    sound = []
+    if sound_runs:
+        ik_sound = evaluate(IKController(), REACH_SOUND_ID, episodes=len(ik.returns))
+        sound = verdicts(sound_summaries(sound_runs), ik_sound)
+    arms = mismatch_results(experiments.complete("mismatch", results_dir, seeds, episodes), len(ik.returns))
+    return Robustness(verdicts(summaries, ik), ablations, sound, arms)
