@@ -32,6 +32,8 @@ def test_an_ablation_replaces_fig7s_parameter_noise_in_its_claims_only():
     assert {v.claim.text for v in found} == {CLAIM_7}
     assert {v.reading: v.verdict for v in found}["success"] == "holds"  # the ablation is faster: the verdict turns
     assert {v.reading: v.verdict for v in verdicts(paper, IK) if v.claim.text == CLAIM_7}["success"] == "does not hold"
+    turned = Robustness(verdicts(paper, IK), {"Baselines settings": found}, [], []).changes()
+    assert any(line.startswith("Baselines settings (parameter noise) turns the task's reading") for line in turned)
 
 
 def test_applicability_needs_every_mismatched_arm():
@@ -42,6 +44,12 @@ def test_applicability_needs_every_mismatched_arm():
     assert verdict == "does not hold" and "links 90-110: DDPG 95%" in numbers
     assert "physics: DDPG 75% (return 40.0), IK 100%" in numbers
     assert applicability_verdict([]) == ("-", "not measured")
+    nominal = verdicts({"fig6/DDPG": summary(eval_success=0.97)}, IK)  # below the IK controller: does not hold
+    assert Robustness(nominal, {}, [], [better]).changes() == [
+        "model mismatch turns the task's reading (success) of 'DDPG beats traditional control.' "
+        "from does not hold to holds"
+    ]
+    assert Robustness(nominal, {}, [], [better, worse]).changes() == []
 
 
 def test_the_table_has_a_row_per_claim_and_marks_what_is_not_run():
@@ -92,3 +100,18 @@ def test_robustness_reads_finished_curves_only(tiny, tmp_path):
     assert by_claim["DDPG converges after about 150 episodes."] in ("holds", "does not hold")  # sound/DDPG finished
     assert by_claim["A3C trains fastest in wall-clock time."] == "not measured"  # sound/A3C is not
     assert len(found.markdown().splitlines()) == 2 + len(CLAIMS) and found.numbers()
+
+
+def test_the_companion_figures_draw_finished_curves_only(tiny, tmp_path):
+    from twolink_edu.book.fig_noise import sigma_paths
+    from twolink_edu.book.fig_results import figure_sound
+
+    for seed in (0, 1):
+        experiments.run("sound", "DDPG", seed, 3, out_dir=tmp_path, eval_episodes=2)
+        experiments.run("ablation", "Baselines settings", seed, 3, out_dir=tmp_path, eval_episodes=2)
+    assert figure_sound(tmp_path).axes  # whatever is stored, marked as a small run
+    with pytest.raises(ValueError, match="no curve of sound is finished"):
+        figure_sound(tmp_path, finished=True)  # two seeds of three episodes are not the paper's budget
+    fig = sigma_paths(experiments.complete("ablation", tmp_path, seeds=2, episodes=3))
+    (ax,) = fig.axes
+    assert ax.get_title() == "Baselines settings (2 seeds)" and len(ax.lines) == 2 * 2 + 1  # σ and d per seed, δ

@@ -12,8 +12,8 @@ each arm:
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -22,6 +22,7 @@ from twolink_edu.book.canvas import new_figure
 from twolink_edu.control import IKController
 from twolink_edu.envs import REACH_ID, env_spec
 from twolink_edu.evaluation import EvalResult, evaluate
+from twolink_edu.runs import StoredRun
 
 
 def arm(error: float):
@@ -98,16 +99,14 @@ def applicability(sweep: Sweep, error: float = 10.0) -> tuple[str, bool]:
     return "; ".join(parts), holds
 
 
-def retrained_success(results_dir: Path) -> dict[float, list[float]]:
-    """Link error -> evaluation success of each stored ``mismatch`` run trained on that kinematic arm (none: {})."""
-    from twolink_edu.experiments import stored_runs
+def retrained_success(mismatch: Mapping[str, list[StoredRun]]) -> dict[float, list[float]]:
+    """Link error -> evaluation success of each seed of the ``mismatch`` runs trained on that kinematic arm.
 
+    ``mismatch``: curve -> stored runs, as :func:`~twolink_edu.experiments.complete` gives them (the
+    curves on the physical arm are left out: it has no link error).
+    """
     out: dict[float, list[float]] = {}
-    try:
-        found = stored_runs("mismatch", results_dir)
-    except ValueError:  # no such runs stored
-        return out
-    for runs in found.values():
+    for runs in mismatch.values():
         task = runs[0].env_record["kwargs"].get("task")
         if task and runs[0].env_record["id"] == REACH_ID:
             out[task["l1"] - 100.0] = [r.meta["evaluation"]["success_rate"] for r in runs]

@@ -72,3 +72,25 @@ def figure_2(agent=None, sigma: float = 0.3, runs: int = 6, seed: int = 0, resul
         fontsize=10,
     )
     return fig
+
+
+def draw_sigma_paths(ax, runs: list, last: int | None = None) -> None:
+    """Each seed's weight-noise σ (bold), measured d(π, π̃) (faint) and target δ (dotted) per episode, log scale."""
+    for k, r in enumerate(runs):
+        h = r.history
+        ax.semilogy(h["sigma"][:last], color=f"C{k}", lw=1.2, label=f"σ, seed {r.meta['seed']}")
+        ax.semilogy(h["distance"][:last], color=f"C{k}", lw=0.6, alpha=0.5)
+    ax.semilogy(runs[0].history["delta"][:last], "k:", lw=1.5, label="δ")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("σ (bold), d(π, π̃) (faint), δ (dotted)")
+
+
+def sigma_paths(curves: dict[str, list]) -> Figure:
+    """σ, d and δ over the whole run for each curve's seeds (stored parameter-noise runs, by curve), side by side."""
+    fig = new_figure((3.4 * len(curves), 3.4))
+    axes = fig.subplots(1, len(curves), sharey=True, squeeze=False)[0]
+    for ax, (curve, runs) in zip(axes, curves.items(), strict=True):
+        draw_sigma_paths(ax, runs)
+        ax.set_title(f"{curve} ({len(runs)} seeds)", fontsize=9)
+    axes[0].legend(fontsize=6)
+    return fig

@@ -31,12 +31,21 @@ def _experiment_figure(
     x: str,
     window: int | None,
     reference: dict | None = None,
+    finished: bool = False,
     **select: int | None,
 ) -> Figure:
-    from twolink_edu.experiments import RESULTS_DIR, stored_runs
+    from twolink_edu.experiments import RESULTS_DIR, complete, stored_runs
     from twolink_edu.plots import band_curves
 
-    runs = {**(reference or {}), **stored_runs(figure, results_dir or RESULTS_DIR, **select)}
+    store = results_dir or RESULTS_DIR
+    if finished:  # only the curves with every seed at the paper's budget
+        found = complete(figure, store)
+        if not found:
+            raise ValueError(f"no curve of {figure} is finished in {store}: train it with "
+                             f"`twolink-edu reproduce {figure} --results DIR`")  # fmt: skip
+    else:
+        found = stored_runs(figure, store, **select)
+    runs = {**(reference or {}), **found}
     n_seeds = min(len(rs) for rs in runs.values())
     n_episodes = min(r.meta["episodes"] for rs in runs.values() for r in rs)
     if n_seeds < PAPER_SEEDS or n_episodes < PAPER_EPISODES:
@@ -74,28 +83,39 @@ def figure_7(
 
 
 def figure_7_ablations(
-    results_dir: Path | None = None, x: str = "episode", window: int | None = None, **select: int | None
+    results_dir: Path | None = None,
+    x: str = "episode",
+    window: int | None = None,
+    finished: bool = False,
+    **select: int | None,
 ) -> Figure:
-    """Fig. 7's parameter noise with one choice changed at a time (the ``ablation`` runs), beside the shipped curve."""
+    """Fig. 7's parameter noise with one choice changed at a time (the ``ablation`` runs), beside the shipped curve.
+
+    ``finished``: only the ablations with every seed at the paper's budget (otherwise whatever is stored).
+    """
     from twolink_edu.experiments import stored_runs
 
     paper = {"parameter noise (Fig. 7)": stored_runs("fig7")["parameter noise"]}  # the shipped runs
     title = "Parameter noise: the paper's set-up and one change at a time"
-    return _experiment_figure("ablation", title, results_dir, x, window, reference=paper, **select)
+    return _experiment_figure("ablation", title, results_dir, x, window, reference=paper, finished=finished, **select)
 
 
 def figure_sound(
-    results_dir: Path | None = None, x: str = "episode", window: int | None = None, **select: int | None
+    results_dir: Path | None = None,
+    x: str = "episode",
+    window: int | None = None,
+    finished: bool = False,
+    **select: int | None,
 ) -> Figure:
-    """The five curves of Figs. 6 and 7 trained on ``ReachSound-v0``, the reward without the loophole."""
+    """The five curves of Figs. 6 and 7 trained on ``ReachSound-v0``, the reward without the loophole (as above)."""
     title = "Figs. 6 and 7 on the sound reward (a broken hold pays back its +1s)"
-    return _experiment_figure("sound", title, results_dir, x, window, **select)
+    return _experiment_figure("sound", title, results_dir, x, window, finished=finished, **select)
 
 
 def figure_applicability(results_dir: Path | None = None, **select: int | None) -> Figure:
     """The IK controller (nominal model) and DDPG on arms with other links; DDPG retrained on each where stored."""
     from twolink_edu.book.fig_applicability import applicability_figure, model_error_sweep, retrained_success
-    from twolink_edu.experiments import RESULTS_DIR
+    from twolink_edu.experiments import RESULTS_DIR, stored_runs
 
     sweep = model_error_sweep(errors=(-20, -10, 0, 10, 20), seeds=5, episodes=20)
-    return applicability_figure(sweep, retrained_success(results_dir or RESULTS_DIR))
+    return applicability_figure(sweep, retrained_success(stored_runs("mismatch", results_dir or RESULTS_DIR, **select)))

@@ -133,6 +133,22 @@ class Robustness:
         lines += [f"| {claim.text} | " + " | ".join(self.cells(claim)) + " |" for claim in CLAIMS]
         return "\n".join(lines)
 
+    def changes(self) -> list[str]:
+        """Each verdict that a change turns, against the paper's set-up under the same reading (none: [])."""
+        paper = {(v.claim.text, v.reading): v.verdict for v in self.paper}
+        changed = [(f"{curve} (parameter noise)", v) for curve, found in self.ablations.items() for v in found]
+        changed += [("the sound reward", v) for v in self.sound]
+        out = []
+        for what, v in changed:
+            before = paper[(v.claim.text, v.reading)]
+            if {before, v.verdict} <= {"holds", "does not hold"} and before != v.verdict:
+                out.append(f"{what} turns {READINGS[v.reading]} of {v.claim.text!r} from {before} to {v.verdict}")
+        numbers, verdict = applicability_verdict(self.arms)
+        before = paper[(MISMATCH_CLAIM, "success")]
+        if self.arms and verdict != before:
+            out.append(f"model mismatch turns {READINGS['success']} of {MISMATCH_CLAIM!r} from {before} to {verdict}")
+        return out
+
     def numbers(self) -> list[str]:
         """One line per measured verdict of the changed set-ups: what was measured."""
         out = []

@@ -490,7 +490,20 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
             for name, v in by.items()
         ]
         lines.append(f"- {claim.text} -> " + "; ".join(parts))
-    return "\n".join(lines)
+    from twolink_edu.book.robustness import robustness
+
+    robust = robustness(summaries, ik, results_dir)
+    lines += [
+        "",
+        "Each claim judged again with one set-up changed (chapter 10, §10.5), from the finished curves of the "
+        "`ablation`, `sound` and `mismatch` experiments (five seeds x 2000 episodes each):",
+        "",
+        robust.markdown(),
+        "",
+        *(f"- {line}" for line in robust.numbers()),
+        *(f"- **{line}**" for line in robust.changes()),
+    ]
+    return "\n".join(lines).rstrip()
 
 
 if __name__ == "__main__":
