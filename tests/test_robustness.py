@@ -44,6 +44,7 @@ def test_applicability_needs_every_mismatched_arm():
     assert verdict == "does not hold" and "links 90-110: DDPG 95%" in numbers
     assert "physics: DDPG 75% (return 40.0), IK 100%" in numbers
     assert applicability_verdict([]) == ("-", "not measured")
+    assert applicability_verdict([better], expected=2)[1] == "not measured"  # one of two arms finished
     nominal = verdicts({"fig6/DDPG": summary(eval_success=0.97)}, IK)  # below the IK controller: does not hold
     assert Robustness(nominal, {}, [], [better]).changes() == [
         "model mismatch turns the task's reading (success) of 'DDPG beats traditional control.' "

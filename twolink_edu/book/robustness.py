@@ -20,10 +20,18 @@ from typing import Any
 
 import numpy as np
 
-from twolink_edu.book.verdicts import CLAIMS, PARAM, READINGS, Claim, CurveSummary, Verdict, summarise, verdicts
+from twolink_edu.book.verdicts import (
+    CLAIMS,
+    PAPER_FIGURES,
+    PARAM,
+    READINGS,
+    Claim,
+    CurveSummary,
+    Verdict,
+    summarise,
+    verdicts,
+)
 from twolink_edu.runs import StoredRun
-
-PAPER_FIGURES = ("fig6", "fig7")
 
 
 def sound_summaries(sound: Mapping[str, list[StoredRun]]) -> dict[str, CurveSummary]:
@@ -77,8 +85,11 @@ APPLICABILITY = (
 )
 
 
-def applicability_verdict(arms: list[ArmResult]) -> tuple[str, str]:
-    """``(numbers, verdict)`` of "stronger applicability" on the mismatched arms (criterion: :data:`APPLICABILITY`)."""
+def applicability_verdict(arms: list[ArmResult], expected: int | None = None) -> tuple[str, str]:
+    """``(numbers, verdict)`` of "stronger applicability" on the mismatched arms (criterion: :data:`APPLICABILITY`).
+
+    ``expected``: how many arms the experiment has; with fewer finished the verdict is "not measured".
+    """
     if not arms:
         return "-", "not measured"
     numbers = "; ".join(
@@ -86,6 +97,8 @@ def applicability_verdict(arms: list[ArmResult]) -> tuple[str, str]:
         f"IK {100 * a.ik_success:.0f}% (return {a.ik_return:.1f})"
         for a in arms
     )
+    if expected is not None and len(arms) < expected:
+        return numbers, "not measured"
     holds = all(np.mean(a.ddpg_success) > a.ik_success for a in arms)
     return numbers, "holds" if holds else "does not hold"
 
@@ -102,12 +115,18 @@ COLUMNS = (
 
 @dataclass
 class Robustness:
-    """Every claim under each change: the verdicts, keyed by claim text, then by column."""
+    """Every claim's verdicts, with the paper's set-up and with each change."""
 
     paper: list[Verdict]
     ablations: dict[str, list[Verdict]]  # ablation curve -> the parameter-noise claims with it in Fig. 7's place
     sound: list[Verdict]
     arms: list[ArmResult]
+    arms_expected: int | None = None  # the mismatch experiment's arms: fewer finished, no verdict yet
+
+    @property
+    def applicability(self) -> tuple[str, str]:
+        """``(numbers, verdict)`` of "stronger applicability" on the finished mismatched arms."""
+        return applicability_verdict(self.arms, self.arms_expected)
 
     def _pair(self, found: list[Verdict], claim: Claim) -> str:
         by = {v.reading: v.verdict for v in found if v.claim is claim}
@@ -124,7 +143,7 @@ class Robustness:
         else:
             ablation = self._pair(baselines, claim)
         sound = self._pair(self.sound, claim) if self.sound else "not measured"
-        mismatch = applicability_verdict(self.arms)[1] if claim.text == MISMATCH_CLAIM else "-"
+        mismatch = self.applicability[1] if claim.text == MISMATCH_CLAIM else "-"
         return [paper["return"], paper["success"], ablation, sound, mismatch]
 
     def markdown(self) -> str:
@@ -143,9 +162,9 @@ class Robustness:
             before = paper[(v.claim.text, v.reading)]
             if {before, v.verdict} <= {"holds", "does not hold"} and before != v.verdict:
                 out.append(f"{what} turns {READINGS[v.reading]} of {v.claim.text!r} from {before} to {v.verdict}")
-        numbers, verdict = applicability_verdict(self.arms)
+        verdict = self.applicability[1]
         before = paper[(MISMATCH_CLAIM, "success")]
-        if self.arms and verdict != before:
+        if verdict in ("holds", "does not hold") and verdict != before:
             out.append(f"model mismatch turns {READINGS['success']} of {MISMATCH_CLAIM!r} from {before} to {verdict}")
         return out
 
@@ -159,7 +178,7 @@ class Robustness:
             for v in self.sound
             if v.verdict not in ("-", "not measured")
         ]
-        numbers, verdict = applicability_verdict(self.arms)
+        numbers, verdict = self.applicability
         if self.arms:
             out.append(f"model mismatch, stronger applicability: {verdict} ({numbers})")
         return out
@@ -189,4 +208,4 @@ def robustness(
         ik_sound = evaluate(IKController(), REACH_SOUND_ID, episodes=len(ik.returns))
         sound = verdicts(sound_summaries(sound_runs), ik_sound)
     arms = mismatch_results(experiments.complete("mismatch", results_dir, seeds, episodes), len(ik.returns))
-    return Robustness(verdicts(summaries, ik), ablations, sound, arms)
+    return Robustness(verdicts(summaries, ik), ablations, sound, arms, len(experiments.EXPERIMENTS["mismatch"]))

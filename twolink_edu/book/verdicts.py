@@ -250,6 +250,8 @@ def crossing(s: Mapping[str, CurveSummary], above: str, below: str) -> float:
     return float(not_above[-1] + 2) if len(not_above) else 1.0
 
 
+PAPER_FIGURES = ("fig6", "fig7")
+"""The paper's own experiments: the curves every claim is first judged on."""
 FIG6 = ("fig6/DDPG", "fig6/A3C", "fig6/DPPO")
 PARAM, ACTION = "fig7/parameter noise", "fig7/action noise"
 
@@ -467,7 +469,7 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
     summaries = {
         f"{figure}/{curve}": summarise(runs)
-        for figure in experiments.SHIPPED
+        for figure in PAPER_FIGURES
         for curve, runs in experiments.stored_runs(figure, results_dir).items()
     }
     ik = evaluate(IKController(), experiments.ENV_ID, episodes=eval_episodes)
