@@ -35,6 +35,8 @@ from twolink_edu import experiments
 from twolink_edu.runs import run_name
 
 RUNS = sorted(experiments.RESULTS_DIR.glob("*_seed*.json"))
+REPLAYED = [p for p in RUNS if p.stem.startswith(("fig6_", "fig7_")) or p.stem.endswith("_seed0")]
+"""Every run of the paper's figures, and seed 0 of each curve of the further experiments (the same code and arm)."""
 SAME_PLATFORM_EPISODES = 5
 PPO_EPISODES = 3
 # The tolerances of the cross-machine check (see the module docstring for what was measured).
@@ -70,7 +72,7 @@ def _same(name: str, again: np.ndarray, stored: np.ndarray) -> None:
     np.testing.assert_array_equal(again, stored, err_msg=f"{name} differs from the committed run")
 
 
-@pytest.mark.parametrize("path", RUNS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", REPLAYED, ids=lambda p: p.stem)
 def test_committed_runs_repeat_their_first_episodes(path):
     stored = experiments.load(path)
     meta, h = stored.meta, stored.history
