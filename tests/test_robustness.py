@@ -9,9 +9,11 @@ from test_verdicts import summary
 from twolink_edu import experiments
 from twolink_edu.algos import ddpg
 from twolink_edu.book.robustness import (
+    APPLICABILITY_CLAIM,
     ArmResult,
     Robustness,
     applicability_verdict,
+    readings_agree,
     robustness,
     sound_summaries,
     with_parameter_noise,
@@ -45,22 +47,33 @@ def test_applicability_needs_every_mismatched_arm():
     assert "physics: DDPG 75% (return 40.0), IK 100%" in numbers
     assert applicability_verdict([]) == ("-", "not measured")
     assert applicability_verdict([better], expected=2)[1] == "not measured"  # one of two arms finished
-    nominal = verdicts({"fig6/DDPG": summary(eval_success=0.97)}, IK)  # below the IK controller: does not hold
-    assert Robustness(nominal, {}, [], [better]).changes() == [
-        "model mismatch turns the task's reading (success) of 'DDPG beats traditional control.' "
-        "from does not hold to holds"
-    ]
-    assert Robustness(nominal, {}, [], [better, worse]).changes() == []
+    tie = ArmResult("links 110-90", (1.0, 1.0), 52.0, 1.0, 52.0)
+    assert applicability_verdict([tie])[1] == "does not hold"  # "more often": a tie is not stronger
 
 
 def test_the_table_has_a_row_per_claim_and_marks_what_is_not_run():
     paper = {"fig6/DDPG": summary()}
     table = Robustness(verdicts(paper, IK), {}, [], []).markdown().splitlines()
-    assert len(table) == 2 + len(CLAIMS)
+    assert len(table) == 2 + len(CLAIMS) + 1  # and "stronger applicability", which only the mismatch tests
     row = next(line for line in table if line.startswith(f"| {CLAIM_7}"))
     assert row.endswith("| not measured | not measured | not measured | not measured | - |")
     row = next(line for line in table if line.startswith("| DDPG beats traditional control."))
-    assert row.endswith("| - | not measured | not measured |")
+    assert row.endswith("| - | not measured | - |")
+    assert table[-1] == f"| {APPLICABILITY_CLAIM} | - | - | - | - | not measured |"
+    arm = ArmResult("links 90-110", (0.9, 1.0), 50.0, 0.0, -33.0)
+    assert Robustness(verdicts(paper, IK), {}, [], [arm], 1).markdown().endswith("| holds |")
+
+
+def test_changes_name_each_turned_verdict_and_nothing_unmeasured():
+    paper = verdicts({"fig6/DDPG": summary(to_90=(150.0, 120.0, 180.0))}, IK)
+    slow = verdicts({"fig6/DDPG": summary(to_90=(900.0, 800.0, 1000.0))}, IK)  # the sound reward, say: 900 episodes
+    turned = Robustness(paper, {}, slow, []).changes()
+    assert turned == [
+        "the sound reward turns the task's reading (success) of 'DDPG converges after about 150 episodes.' "
+        "from holds to does not hold"
+    ]
+    assert Robustness(paper, {}, paper, []).changes() == []  # the same verdicts: nothing turns
+    assert Robustness(paper, {}, verdicts({}, IK), []).changes() == []  # "not measured" turns nothing
 
 
 TINY_DDPG = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)
@@ -73,8 +86,14 @@ def tiny(monkeypatch):
     arm = {"task": {"l1": 90.0, "l2": 110.0}}
     monkeypatch.setitem(experiments.EXPERIMENTS, "ablation", {"Baselines settings": Curve(ddpg, param)})
     monkeypatch.setitem(experiments.EXPERIMENTS, "sound", {"DDPG": Curve(ddpg, TINY_DDPG, env=REACH_SOUND_ID)})
+    other = {"task": {"l1": 110.0, "l2": 90.0}}
     monkeypatch.setitem(
-        experiments.EXPERIMENTS, "mismatch", {"links 90-110": Curve(ddpg, TINY_DDPG, env=REACH_ID, env_kwargs=arm)}
+        experiments.EXPERIMENTS,
+        "mismatch",
+        {
+            "links 90-110": Curve(ddpg, TINY_DDPG, env=REACH_ID, env_kwargs=arm),
+            "links 110-90": Curve(ddpg, TINY_DDPG, env=REACH_ID, env_kwargs=other),  # never trained here
+        },
     )
 
 
@@ -97,10 +116,11 @@ def test_robustness_reads_finished_curves_only(tiny, tmp_path):
     assert list(found.ablations) == ["Baselines settings"]
     assert {v.claim.text for v in found.ablations["Baselines settings"]} == {CLAIM_7}
     assert [a.arm for a in found.arms] == ["links 90-110"] and found.arms[0].ik_success == 0.0  # the model is wrong
+    assert found.applicability[1] == "not measured"  # links 110-90 is not finished
     by_claim = {v.claim.text: v.verdict for v in found.sound if v.reading == "success"}
     assert by_claim["DDPG converges after about 150 episodes."] in ("holds", "does not hold")  # sound/DDPG finished
     assert by_claim["A3C trains fastest in wall-clock time."] == "not measured"  # sound/A3C is not
-    assert len(found.markdown().splitlines()) == 2 + len(CLAIMS) and found.numbers()
+    assert len(found.markdown().splitlines()) == 3 + len(CLAIMS) and found.numbers()
 
 
 def test_the_companion_figures_draw_finished_curves_only(tiny, tmp_path):
@@ -116,3 +136,20 @@ def test_the_companion_figures_draw_finished_curves_only(tiny, tmp_path):
     fig = sigma_paths(experiments.complete("ablation", tmp_path, seeds=2, episodes=3))
     (ax,) = fig.axes
     assert ax.get_title() == "Baselines settings (2 seeds)" and len(ax.lines) == 2 * 2 + 1  # σ and d per seed, δ
+
+
+def test_a_damaged_run_is_an_error_not_an_unfinished_curve(tiny, tmp_path):
+    for seed in (0, 1):
+        experiments.run("sound", "DDPG", seed, 3, out_dir=tmp_path, eval_episodes=2)
+    (tmp_path / "sound_ddpg_seed1.npz").write_bytes(b"not a history")
+    with pytest.raises(experiments.DamagedRun, match="sound_ddpg_seed1"):
+        experiments.complete("sound", tmp_path, seeds=2, episodes=3)
+
+
+def test_readings_agree_counts_claims_judged_both_ways():
+    s = {"fig6/DDPG": summary(eval_return=55.0, eval_success=0.97)}  # more return than IK, less success
+    found = verdicts(s, IK)
+    agree, judged = readings_agree(found)
+    by = {(v.claim.text, v.reading): v.verdict for v in found}
+    assert by[("DDPG beats traditional control.", "return")] != by[("DDPG beats traditional control.", "success")]
+    assert judged == 2 and agree == 1  # "converges after 150" agrees; "beats control" does not; the rest unmeasured

@@ -459,6 +459,8 @@ def complete(
     _check_figure(figure)
     try:
         found = stored_runs(figure, out_dir, seeds=seeds, episodes=episodes)
+    except DamagedRun:
+        raise  # a damaged run is an error of its own, not a curve left unfinished
     except ValueError:  # none stored
         return {}
     return {curve: runs for curve, runs in found.items() if [r.meta["seed"] for r in runs] == list(range(seeds))}

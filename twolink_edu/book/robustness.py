@@ -5,8 +5,9 @@
   delta, no LayerNorm, the Fig. 6 networks.
 * **The sound reward** (the ``sound`` runs, ``ReachSound-v0``): every claim, on the five curves
   trained with a reward that a broken hold does not pay.
-* **Model mismatch** (the ``mismatch`` runs): "DDPG beats traditional control" on arms that differ
-  from the IK controller's model, with DDPG trained on each arm itself.
+* **Model mismatch** (the ``mismatch`` runs): the paper's "stronger applicability", on arms that
+  differ from the IK controller's model, with DDPG trained on each arm itself -- a claim of its own,
+  since on the nominal arm the model is right and the claim cannot be tested.
 
 Only finished curves count (every seed, the full budget: :func:`~twolink_edu.experiments.complete`);
 a claim whose curves are not all finished is "not measured".
@@ -58,15 +59,16 @@ class ArmResult:
     ik_return: float
 
 
-def mismatch_results(mismatch: Mapping[str, list[StoredRun]], episodes: int = 100) -> list[ArmResult]:
+def mismatch_results(mismatch: Mapping[str, list[StoredRun]]) -> list[ArmResult]:
     """Each finished ``mismatch`` curve beside the IK controller (nominal model) on the same arm and episodes."""
     from twolink_edu.control import IKController
     from twolink_edu.evaluation import evaluate
 
     out = []
     for arm, runs in mismatch.items():
-        ik = evaluate(IKController(), runs[0].env, episodes=episodes)
         evaluation = [r.meta["evaluation"] for r in runs]
+        (episodes,) = {e["episodes"] for e in evaluation}  # the seeds were scored on one evaluation set
+        ik = evaluate(IKController(), runs[0].env, episodes=episodes)
         out.append(
             ArmResult(
                 arm,
@@ -79,9 +81,13 @@ def mismatch_results(mismatch: Mapping[str, list[StoredRun]], episodes: int = 10
     return out
 
 
+APPLICABILITY_CLAIM = 'DDPG has "stronger applicability" than traditional control.'
+"""The paper's conclusion, tested only where the IK controller's model is wrong: a row of its own."""
 APPLICABILITY = (
     "on every mismatched arm, DDPG trained on that arm succeeds more often on the evaluation set (seed mean) than "
-    "the IK controller given the nominal model (links of 100, no dynamics)"
+    "the IK controller given the nominal model (links of 100, no dynamics). Given the true links the IK controller "
+    "would succeed as it does on the nominal arm: this measures robustness to a wrong model, not learning against "
+    "control"
 )
 
 
@@ -103,7 +109,8 @@ def applicability_verdict(arms: list[ArmResult], expected: int | None = None) ->
     return numbers, "holds" if holds else "does not hold"
 
 
-MISMATCH_CLAIM = "DDPG beats traditional control."
+LEVEL_CLAIMS = ('DDPG\'s reward is "stable at about 75".',)
+"""Claims about a level of return that only the loophole pays: not judged on the sound reward (it pays at most 60)."""
 COLUMNS = (
     "paper's reading",
     "task's reading",
@@ -143,29 +150,31 @@ class Robustness:
         else:
             ablation = self._pair(baselines, claim)
         sound = self._pair(self.sound, claim) if self.sound else "not measured"
-        mismatch = self.applicability[1] if claim.text == MISMATCH_CLAIM else "-"
-        return [paper["return"], paper["success"], ablation, sound, mismatch]
+        return [paper["return"], paper["success"], ablation, sound, "-"]
 
     def markdown(self) -> str:
-        """The table claim x column, each cell a verdict; the numbers are in :meth:`numbers`."""
+        """The table claim x column, each cell a verdict; the numbers are in :meth:`numbers`.
+
+        The last row, "stronger applicability", has a verdict in the model-mismatch column only: on the
+        nominal arm the IK controller's model is right, so the claim cannot be tested there.
+        """
         lines = ["| claim | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
         lines += [f"| {claim.text} | " + " | ".join(self.cells(claim)) + " |" for claim in CLAIMS]
+        lines.append(
+            f"| {APPLICABILITY_CLAIM} | " + " | ".join(["-"] * (len(COLUMNS) - 1)) + f" | {self.applicability[1]} |"
+        )
         return "\n".join(lines)
 
     def changes(self) -> list[str]:
         """Each verdict that a change turns, against the paper's set-up under the same reading (none: [])."""
         paper = {(v.claim.text, v.reading): v.verdict for v in self.paper}
         changed = [(f"{curve} (parameter noise)", v) for curve, found in self.ablations.items() for v in found]
-        changed += [("the sound reward", v) for v in self.sound]
+        changed += [("the sound reward", v) for v in self.sound]  # "stronger applicability" has no set-up to turn
         out = []
         for what, v in changed:
             before = paper[(v.claim.text, v.reading)]
             if {before, v.verdict} <= {"holds", "does not hold"} and before != v.verdict:
                 out.append(f"{what} turns {READINGS[v.reading]} of {v.claim.text!r} from {before} to {v.verdict}")
-        verdict = self.applicability[1]
-        before = paper[(MISMATCH_CLAIM, "success")]
-        if verdict in ("holds", "does not hold") and verdict != before:
-            out.append(f"model mismatch turns {READINGS['success']} of {MISMATCH_CLAIM!r} from {before} to {verdict}")
         return out
 
     def numbers(self) -> list[str]:
@@ -180,8 +189,17 @@ class Robustness:
         ]
         numbers, verdict = self.applicability
         if self.arms:
-            out.append(f"model mismatch, stronger applicability: {verdict} ({numbers})")
+            out.append(f"model mismatch, {APPLICABILITY_CLAIM[:-1]}: {verdict} ({numbers})")
         return out
+
+
+def readings_agree(found: list[Verdict]) -> tuple[int, int]:
+    """Of the claims with a verdict under both readings, how many get the same one: ``(agreeing, claims)``."""
+    by: dict[str, dict[str, str]] = {}
+    for v in found:
+        by.setdefault(v.claim.text, {})[v.reading] = v.verdict
+    judged = [b for b in by.values() if all(b.get(r) in ("holds", "does not hold") for r in READINGS)]
+    return sum(b["return"] == b["success"] for b in judged), len(judged)
 
 
 def robustness(
@@ -206,6 +224,9 @@ def robustness(
     sound = []
     if sound_runs:
         ik_sound = evaluate(IKController(), REACH_SOUND_ID, episodes=len(ik.returns))
-        sound = verdicts(sound_summaries(sound_runs), ik_sound)
-    arms = mismatch_results(experiments.complete("mismatch", results_dir, seeds, episodes), len(ik.returns))
+        sound = [
+            Verdict(v.claim, v.reading, "-", "-") if v.claim.text in LEVEL_CLAIMS else v
+            for v in verdicts(sound_summaries(sound_runs), ik_sound)
+        ]
+    arms = mismatch_results(experiments.complete("mismatch", results_dir, seeds, episodes))
     return Robustness(verdicts(summaries, ik), ablations, sound, arms, len(experiments.EXPERIMENTS["mismatch"]))
