@@ -45,7 +45,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from twolink_edu.book.figures import EXPERIMENT_FIGURES, FIGURES, save_figure
 
     what = args.what or ["all"]
-    # "all": every figure whose runs ship with the package; the other experiments are drawn when named
+    # "all": every figure, Figs. 6 and 7 among them; the further experiments of chapter 10 are drawn when named
     names = [*FIGURES, *experiments.SHIPPED] if "all" in what else list(dict.fromkeys(what))
     if args.address is not None and args.executor != "ray":
         raise ValueError("--address is the address of a Ray cluster: use it with --executor ray")

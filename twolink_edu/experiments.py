@@ -107,7 +107,8 @@ EXPERIMENTS["mismatch"] = {
 }
 """DDPG (the Fig. 6 set-up) trained on each mismatched arm itself; the IK controller keeps the nominal model."""
 SHIPPED = ("fig6", "fig7")
-"""The figures whose full-scale runs ship with the package (in :data:`RESULTS_DIR`)."""
+"""The paper's figures: their full-scale runs ship complete (in :data:`RESULTS_DIR`), and ``reproduce`` draws them
+by default.  The further experiments of chapter 10 ship their finished curves and are drawn when named."""
 
 
 def _check_figure(figure: str) -> None:
