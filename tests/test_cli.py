@@ -163,3 +163,12 @@ def test_reproduce_trains_and_draws_the_chapter_10_experiments_when_named(tmp_pa
     assert main([*args, "--no-progress"]) == 0
     assert sorted(p.name for p in out.glob("*.png")) == ["ablation.png", "mismatch.png", "sound.png"]
     assert (results / "mismatch_links-90-110_seed0.json").exists()
+
+
+def test_reproduce_draws_the_shipped_mismatch_runs_without_training(tmp_path, capsys):
+    """`twolink-edu reproduce mismatch` (README): every seed of the experiment ships, so it draws without --results."""
+    from twolink_edu import experiments
+
+    assert len(experiments.complete("mismatch")) == len(experiments.EXPERIMENTS["mismatch"])
+    assert main(["reproduce", "mismatch", "--out", str(tmp_path), "--no-progress"]) == 0
+    assert (tmp_path / "mismatch.png").stat().st_size > 1000
