@@ -67,7 +67,10 @@ def mismatch_results(mismatch: Mapping[str, list[StoredRun]]) -> list[ArmResult]
     out = []
     for arm, runs in mismatch.items():
         evaluation = [r.meta["evaluation"] for r in runs]
-        (episodes,) = {e["episodes"] for e in evaluation}  # the seeds were scored on one evaluation set
+        sizes = {e["episodes"] for e in evaluation}
+        if len(sizes) != 1:
+            raise ValueError(f"the {arm} runs were evaluated on different numbers of episodes ({sorted(sizes)})")
+        (episodes,) = sizes  # every seed on one evaluation set, and the IK controller on the same
         ik = evaluate(IKController(), runs[0].env, episodes=episodes)
         out.append(
             ArmResult(
