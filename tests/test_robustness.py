@@ -121,6 +121,9 @@ def test_robustness_reads_finished_curves_only(tiny, tmp_path):
     assert by_claim["DDPG converges after about 150 episodes."] in ("holds", "does not hold")  # sound/DDPG finished
     assert by_claim["A3C trains fastest in wall-clock time."] == "not measured"  # sound/A3C is not
     assert len(found.markdown().splitlines()) == 3 + len(CLAIMS) and found.numbers()
+    read = {f: experiments.complete(f, tmp_path, 2, 3) for f in ("ablation", "sound", "mismatch")}
+    again = robustness({}, ik, finished=read)  # runs read once by the caller give the same table
+    assert again.markdown() == found.markdown() and again.numbers() == found.numbers()
 
 
 def test_the_companion_figures_draw_finished_curves_only(tiny, tmp_path):
@@ -133,6 +136,10 @@ def test_the_companion_figures_draw_finished_curves_only(tiny, tmp_path):
     assert figure_sound(tmp_path).axes  # whatever is stored, marked as a small run
     with pytest.raises(ValueError, match="no curve of sound is finished"):
         figure_sound(tmp_path, finished=True)  # two seeds of three episodes are not the paper's budget
+    with pytest.raises(ValueError, match="no curve of sound is finished"):
+        figure_sound(tmp_path, finished={})  # the same, when the caller has read the finished curves
+    read = experiments.complete("sound", tmp_path, seeds=2, episodes=3)
+    assert len(figure_sound(finished=read).axes[0].lines) >= 1  # the curves handed in, not the folder's
     fig = sigma_paths(experiments.complete("ablation", tmp_path, seeds=2, episodes=3))
     (ax,) = fig.axes
     assert ax.get_title() == "Baselines settings (2 seeds)" and len(ax.lines) == 2 * 2 + 1  # σ and d per seed, δ

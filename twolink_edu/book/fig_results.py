@@ -7,6 +7,7 @@ curves on the sound reward; and the applicability sweep with DDPG trained on eac
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from pathlib import Path
 
 from matplotlib.figure import Figure
@@ -31,15 +32,15 @@ def _experiment_figure(
     x: str,
     window: int | None,
     reference: dict | None = None,
-    finished: bool = False,
+    finished: bool | Mapping = False,
     **select: int | None,
 ) -> Figure:
     from twolink_edu.experiments import RESULTS_DIR, complete, stored_runs
     from twolink_edu.plots import band_curves
 
     store = results_dir or RESULTS_DIR
-    if finished:  # only the curves with every seed at the paper's budget
-        found = complete(figure, store)
+    if finished is not False:  # only the curves with every seed at the paper's budget
+        found = complete(figure, store) if finished is True else dict(finished)
         if not found:
             raise ValueError(f"no curve of {figure} is finished in {store}: train it with "
                              f"`twolink-edu reproduce {figure} --results DIR`")  # fmt: skip
@@ -86,12 +87,13 @@ def figure_7_ablations(
     results_dir: Path | None = None,
     x: str = "episode",
     window: int | None = None,
-    finished: bool = False,
+    finished: bool | Mapping = False,
     **select: int | None,
 ) -> Figure:
     """Fig. 7's parameter noise with one choice changed at a time (the ``ablation`` runs), beside the shipped curve.
 
-    ``finished``: only the ablations with every seed at the paper's budget (otherwise whatever is stored).
+    ``finished``: ``True`` draws only the ablations with every seed at the paper's budget (otherwise whatever is
+    stored); a mapping of curve to runs draws those, already read by :func:`~twolink_edu.experiments.complete`.
     """
     from twolink_edu.experiments import stored_runs
 
@@ -104,7 +106,7 @@ def figure_sound(
     results_dir: Path | None = None,
     x: str = "episode",
     window: int | None = None,
-    finished: bool = False,
+    finished: bool | Mapping = False,
     **select: int | None,
 ) -> Figure:
     """The five curves of Figs. 6 and 7 trained on ``ReachSound-v0``, the reward without the loophole (as above)."""

@@ -206,12 +206,19 @@ def readings_agree(found: list[Verdict]) -> tuple[int, int]:
 
 
 def robustness(
-    summaries: Mapping[str, CurveSummary], ik: Any, results_dir: Any = None, seeds: int = 5, episodes: int = 2000
+    summaries: Mapping[str, CurveSummary],
+    ik: Any,
+    results_dir: Any = None,
+    seeds: int = 5,
+    episodes: int = 2000,
+    finished: Mapping[str, Mapping[str, list[StoredRun]]] | None = None,
 ) -> Robustness:
     """The verdicts of every claim with each change, from the finished runs in ``results_dir`` (the committed ones).
 
     ``summaries`` and ``ik`` are the paper's curves and the IK controller on the evaluation set (as for
     :func:`~twolink_edu.book.verdicts.verdicts`); a curve is finished with ``seeds`` runs of ``episodes``.
+    ``finished``: the finished curves of ``ablation``, ``sound`` and ``mismatch`` by figure, when the caller has
+    read them already (with :func:`~twolink_edu.experiments.complete`); otherwise they are read here.
     """
     from twolink_edu import experiments
     from twolink_edu.control import IKController
@@ -219,17 +226,17 @@ def robustness(
     from twolink_edu.evaluation import evaluate
 
     results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
+    if finished is None:
+        finished = {f: experiments.complete(f, results_dir, seeds, episodes) for f in ("ablation", "sound", "mismatch")}
     ablations = {
-        curve: with_parameter_noise(summaries, ik, summarise(runs))
-        for curve, runs in experiments.complete("ablation", results_dir, seeds, episodes).items()
+        curve: with_parameter_noise(summaries, ik, summarise(runs)) for curve, runs in finished["ablation"].items()
     }
-    sound_runs = experiments.complete("sound", results_dir, seeds, episodes)
     sound = []
-    if sound_runs:
+    if finished["sound"]:
         ik_sound = evaluate(IKController(), REACH_SOUND_ID, episodes=len(ik.returns))
         sound = [
             Verdict(v.claim, v.reading, "-", "-") if v.claim.text in LEVEL_CLAIMS else v
-            for v in verdicts(sound_summaries(sound_runs), ik_sound)
+            for v in verdicts(sound_summaries(finished["sound"]), ik_sound)
         ]
-    arms = mismatch_results(experiments.complete("mismatch", results_dir, seeds, episodes))
+    arms = mismatch_results(finished["mismatch"])
     return Robustness(verdicts(summaries, ik), ablations, sound, arms, len(experiments.EXPERIMENTS["mismatch"]))
