@@ -20,6 +20,7 @@ dependencies:
   - pytorch>=2.2
   - pytest>=8.0
   - pytest-timeout>=2.3
+  - pytest-xdist>=3.5
   - nbval>=0.11
   - nbformat>=5.9
   - ruff>=0.6

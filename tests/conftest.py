@@ -44,3 +44,30 @@ def solved(tmp_path_factory) -> dict[str, Path]:
 def in_the_checkout(monkeypatch):
     """`twolink-edu grade` finds the instructor's tests under ./solutions, as an instructor runs it."""
     monkeypatch.chdir(ROOT)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Files longest first, by their ``slow(seconds=N)`` marks, then the others by their number of tests (cells).
+
+    Under ``-n auto --dist loadfile`` each file runs whole in one process, in this order: a long file left for the
+    end would keep the run going on one core while the others wait.
+    """
+    seconds: dict[str, float] = {}
+    count: dict[str, int] = {}
+    for item in items:
+        path = item.nodeid.split("::", 1)[0]
+        count[path] = count.get(path, 0) + 1
+        seconds[path] = seconds.get(path, 0.0) + _marked_seconds(item.own_markers)
+        module = item.getparent(pytest.Module)
+        if module is not None and count[path] == 1:  # a module's own mark counts once
+            seconds[path] += _marked_seconds(module.own_markers)
+    order = {path: i for i, path in enumerate(count)}
+    items.sort(key=lambda item: _rank(item.nodeid.split("::", 1)[0], seconds, count, order))
+
+
+def _marked_seconds(markers) -> float:
+    return sum(m.kwargs.get("seconds", 0.0) for m in markers if m.name == "slow")
+
+
+def _rank(path: str, seconds: dict[str, float], count: dict[str, int], order: dict[str, int]) -> tuple:
+    return -seconds[path], -count[path], order[path]

@@ -143,6 +143,7 @@ def test_book_build_needs_chapters_and_says_what_went_wrong(tmp_path, capsys):
     assert not (tmp_path / "s").exists()  # nothing half-built is left
 
 
+@pytest.mark.slow(seconds=45)
 def test_reproduce_trains_and_draws_the_chapter_10_experiments_when_named(tmp_path, monkeypatch):
     """`reproduce ablation sound mismatch --results DIR` trains what DIR lacks and draws each (tiny runs here)."""
     from twolink_edu import experiments
@@ -165,6 +166,7 @@ def test_reproduce_trains_and_draws_the_chapter_10_experiments_when_named(tmp_pa
     assert (results / "mismatch_links-90-110_seed0.json").exists()
 
 
+@pytest.mark.slow(seconds=20)
 def test_reproduce_draws_the_shipped_mismatch_runs_without_training(tmp_path, capsys):
     """`twolink-edu reproduce mismatch` (README): every seed of the experiment ships, so it draws without --results."""
     from twolink_edu import experiments

@@ -134,7 +134,7 @@ def test_the_cross_machine_check_holds_with_other_floating_point_kernels():
         pytest.skip(f"NumPy's BLAS is not an OpenBLAS that can switch kernels (it reports {kernels.strip()})")
     selection = " or ".join(HARDEST)
     out = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", __file__, "-k", selection],
+        [sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider", __file__, "-k", selection],
         cwd=Path(__file__).parents[1],
         env=env,
         capture_output=True,
@@ -145,6 +145,7 @@ def test_the_cross_machine_check_holds_with_other_floating_point_kernels():
     assert f"{len(HARDEST)} passed" in out.stdout, out.stdout[-2000:]
 
 
+@pytest.mark.slow(seconds=40)
 def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
     """Each committed run ships its final networks; one run per curve is re-scored on its whole evaluation set.
 
@@ -165,6 +166,7 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
             assert abs(result.success_rate - kept["success_rate"]) <= points, f"{figure} {curve}"
 
 
+@pytest.mark.slow(seconds=35)
 def test_the_readme_results_are_the_committed_runs():
     """The README's table and verdicts are what `python -m twolink_edu.book.verdicts` prints from the committed runs."""
     from twolink_edu.book.verdicts import results_markdown

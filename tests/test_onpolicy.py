@@ -164,6 +164,7 @@ def evaluate_against_random(agent, episodes=20):
     )
 
 
+@pytest.mark.slow(seconds=25)
 def test_a3c_learns_on_a_small_budget():
     """Learning test: 100 episodes of single-process A3C (2 workers) beat random actions clearly."""
     agent = a3c.train("twolink_edu/Reach-v0", a3c.Config(workers=2, parallel=False), seed=0, episodes=100)
@@ -171,6 +172,7 @@ def test_a3c_learns_on_a_small_budget():
     assert learned.mean_return > random.mean_return + 100
 
 
+@pytest.mark.slow(seconds=25)
 def test_ppo_learns_on_a_small_budget():
     """Learning test: about 60 episodes of single-process PPO (2 workers) beat random actions clearly."""
     agent = ppo.train("twolink_edu/Reach-v0", ppo.Config(workers=2, parallel=False), seed=0, episodes=60)

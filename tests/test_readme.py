@@ -5,7 +5,9 @@ Four kinds need a rule, each stated in the README: the test command (``pytest``)
 CI runs, so it is checked to be CI's command rather than run inside itself; ``jupyter lab DIR``
 starts a server, which must answer and list ``DIR``, and is then stopped; a command marked
 "full scale" runs with ``--seeds 1 --episodes 3``, and one marked "full edition" with ``--quick``,
-as the README says they can.
+as the README says they can. The web edition's command is the one of these run elsewhere: the
+site test (``test_site.py``) runs it as written, with ``--quick``, and then checks every page it
+built, so it is checked here to be that test's command rather than built a second time.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from pathlib import Path
 
 import pytest
 from newcomer import ROOT, make_venv, run_in, venv_env
+from test_site import BUILD as SITE_BUILD
 
 FULL_SCALE_MARK = "full scale"
 SMALL_BUDGET = "--seeds 1 --episodes 3"
@@ -110,12 +113,17 @@ def _jupyter_lab_answers(command: str, cwd: Path, venv: Path, folder: str) -> No
                 server.wait()
 
 
+@pytest.mark.slow(seconds=330)
 def test_every_readme_command_runs_as_written(newcomer):
     checkout, venv = newcomer
     ran = []
     for command, comment in readme_commands()[1:]:
         if command == "pytest":
             continue  # the test command: CI runs it (see the test above)
+        if command.startswith("twolink-edu book build"):
+            # the site test runs it as written, with --quick, and checks its pages (see the docstring)
+            assert f"{command} --quick" == SITE_BUILD and FULL_EDITION_MARK in comment, (command, SITE_BUILD)
+            continue
         if command.startswith("jupyter lab "):
             folder = command.split()[-1].strip("/")
             _jupyter_lab_answers(command, checkout, venv, folder)

@@ -1,4 +1,5 @@
-"""The static HTML edition (``twolink-edu book build``): built in quick mode, opened in Chromium with no network.
+"""The static HTML edition: built by the README's ``twolink-edu book build`` with ``--quick``, opened in Chromium
+with no network.
 
 Every page loads without console errors or failed requests, with nothing fetched from outside the
 site; its maths is typeset; its figures have loaded; the chapter navigation reaches every chapter;
@@ -14,18 +15,23 @@ import functools
 import http.server
 import os
 import shutil
+import subprocess
+import sysconfig
 import threading
 from pathlib import Path
 
 import pytest
 
-from twolink_edu.book.site import build, chapters
+from twolink_edu.book.site import chapters
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if not CHROMIUM and os.environ.get("TWOLINK_EDU_REQUIRE_BROWSER"):
     raise RuntimeError("the browser test needs Chromium: apt-get install chromium")
-pytestmark = pytest.mark.skipif(not CHROMIUM, reason="Chromium is not installed (apt-get install chromium)")
+pytestmark = [
+    pytest.mark.skipif(not CHROMIUM, reason="Chromium is not installed (apt-get install chromium)"),
+    pytest.mark.slow(seconds=220),  # the build, then the browser
+]
 
 
 class _QuietHandler(http.server.SimpleHTTPRequestHandler):
@@ -33,15 +39,30 @@ class _QuietHandler(http.server.SimpleHTTPRequestHandler):
         pass
 
 
+BUILD = "twolink-edu book build --quick"
+"""The README's command for the web edition, with ``--quick`` as the README allows; the README test leaves it to us."""
+
+
+def build_as_the_readme_says(checkout: Path) -> Path:
+    """Run :data:`BUILD` as written, in a shell in ``checkout``, with this environment's commands; the site's index."""
+    scripts = sysconfig.get_path("scripts")  # where this environment's `twolink-edu` is
+    env = {k: v for k, v in os.environ.items() if k != "TWOLINK_EDU_QUICK"}  # --quick alone must say it
+    env["PATH"] = f"{scripts}{os.pathsep}{env.get('PATH', '')}"
+    shell, quiet = ["bash", "-c", BUILD], subprocess.DEVNULL
+    out = subprocess.run(shell, cwd=checkout, env=env, capture_output=True, text=True, timeout=900, stdin=quiet)
+    assert out.returncode == 0, f"`{BUILD}` exited with {out.returncode}:\n{out.stdout[-2000:]}{out.stderr[-3000:]}"
+    return checkout / "site-quick" / "index.html"
+
+
 @pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    """The quick edition, built from this checkout, or the site ``TWOLINK_EDU_SITE`` names; served on 127.0.0.1."""
+def site(fresh_checkout):
+    """The quick edition, built by :data:`BUILD` in a fresh copy of the checkout, or the site ``TWOLINK_EDU_SITE``
+    names; served on 127.0.0.1."""
     if os.environ.get("TWOLINK_EDU_SITE"):  # check an edition built before, e.g. the full one
         index = Path(os.environ["TWOLINK_EDU_SITE"]) / "index.html"
         assert index.is_file(), f"no site at {index.parent}"
     else:
-        out = tmp_path_factory.mktemp("edition") / "site"
-        index = build(out, quick=True, book_dir=ROOT / "book", exercises_dir=ROOT / "exercises", jobs=2)
+        index = build_as_the_readme_says(fresh_checkout)
     out = index.parent
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_QuietHandler, directory=out))
     thread = threading.Thread(target=server.serve_forever, daemon=True)
