@@ -49,7 +49,7 @@ def in_the_checkout(monkeypatch):
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Files longest first, by their ``slow(seconds=N)`` marks, then the others by their number of tests (cells).
 
-    Under ``-n auto --dist loadfile`` each file runs whole in one process, in this order: a long file left for the
+    Under ``-n logical --dist loadfile`` each file runs whole in one process, in this order: a long file left for the
     end would keep the run going on one core while the others wait.
     """
     seconds: dict[str, float] = {}
