@@ -93,3 +93,26 @@ def test_install_instructions_agree_with_the_project():
             assert python in version, f"{name} says Python {version}, the project needs {python}"
         for pin in re.findall(r"torch==([\d.]+)", text):
             assert pin == torch, f"{name} pins torch {pin}, CI installs {torch}"
+
+
+def test_the_longest_files_are_collected_first_and_each_notebook_stays_whole():
+    """`pytest` hands out whole files, longest first (their ``slow(seconds=N)`` marks), so none is left for the end."""
+    import subprocess
+    import sys
+
+    picked = ["tests/test_kinematics.py", "book/00_how_to_read.ipynb", "tests/test_site.py", "tests/test_readme.py"]
+    out = subprocess.run(
+        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-n", "0", *picked],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    files = [line.split("::", 1)[0] for line in out.stdout.splitlines() if "::" in line]
+    order = list(dict.fromkeys(files))
+    assert order[:2] == ["tests/test_readme.py", "tests/test_site.py"], order
+    assert set(order[2:]) == {"tests/test_kinematics.py", "book/00_how_to_read.ipynb"}, order
+    assert len(order) == len([i for i, f in enumerate(files) if i == 0 or f != files[i - 1]]), "a file was split"
+    addopts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]["addopts"]
+    assert "--dist loadfile" in addopts and "--no-loadscope-reorder" in addopts, addopts
