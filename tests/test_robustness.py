@@ -72,7 +72,13 @@ def test_changes_name_each_turned_verdict_and_nothing_unmeasured():
         "the sound reward turns the task's reading (success) of 'DDPG converges after about 150 episodes.' "
         "from holds to does not hold"
     ]
+    claim = "DDPG converges after about 150 episodes."
+    assert Robustness(paper, {}, slow, []).turned() == {(claim, "success"): [("the sound reward", "does not hold")]}
+    table = Robustness(paper, {}, slow, []).markdown().splitlines()
+    row = next(line for line in table if line.startswith(f"| {claim}"))
+    assert row.startswith(f"| {claim} | holds | holds (turned by the sound reward) | - | holds / does not hold |"), row
     assert Robustness(paper, {}, paper, []).changes() == []  # the same verdicts: nothing turns
+    assert "turned" not in Robustness(paper, {}, paper, []).markdown()
     assert Robustness(paper, {}, verdicts({}, IK), []).changes() == []  # "not measured" turns nothing
 
 

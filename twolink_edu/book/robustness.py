@@ -143,8 +143,13 @@ class Robustness:
         return " / ".join(by.get(r, "-") for r in READINGS) if by else "-"
 
     def cells(self, claim: Claim) -> list[str]:
-        """The table row of one claim: a verdict per column."""
-        paper = {v.reading: v.verdict for v in self.paper if v.claim is claim}
+        """The table row of one claim: a verdict per column; a paper's-set-up verdict that a change turns says so."""
+        turned = self.turned()
+        paper = {
+            v.reading: v.verdict + "".join(f" (turned by {c})" for c, _ in turned.get((claim.text, v.reading), []))
+            for v in self.paper
+            if v.claim is claim
+        }
         baselines = self.ablations.get("Baselines settings")
         if PARAM not in claim.needs:
             ablation = "-"
@@ -168,17 +173,30 @@ class Robustness:
         )
         return "\n".join(lines)
 
-    def changes(self) -> list[str]:
-        """Each verdict that a change turns, against the paper's set-up under the same reading (none: [])."""
+    def turned(self) -> dict[tuple[str, str], list[tuple[str, str]]]:
+        """``(claim, reading)`` of each paper's-set-up verdict that a change turns -> ``[(change, its verdict)]``.
+
+        A change is an ablation's curve (in Fig. 7's parameter noise's place) or "the sound reward".
+        """
         paper = {(v.claim.text, v.reading): v.verdict for v in self.paper}
-        changed = [(f"{curve} (parameter noise)", v) for curve, found in self.ablations.items() for v in found]
+        changed = [(curve, v) for curve, found in self.ablations.items() for v in found]
         changed += [("the sound reward", v) for v in self.sound]  # "stronger applicability" has no set-up to turn
-        out = []
+        out: dict[tuple[str, str], list[tuple[str, str]]] = {}
         for what, v in changed:
             before = paper[(v.claim.text, v.reading)]
             if {before, v.verdict} <= {"holds", "does not hold"} and before != v.verdict:
-                out.append(f"{what} turns {READINGS[v.reading]} of {v.claim.text!r} from {before} to {v.verdict}")
+                out.setdefault((v.claim.text, v.reading), []).append((what, v.verdict))
         return out
+
+    def changes(self) -> list[str]:
+        """Each verdict that a change turns, against the paper's set-up under the same reading (none: [])."""
+        paper = {(v.claim.text, v.reading): v.verdict for v in self.paper}
+        return [
+            f"{what}{' (parameter noise)' * (what in self.ablations)} turns {READINGS[reading]} of {claim!r} "
+            f"from {paper[(claim, reading)]} to {verdict}"
+            for (claim, reading), found in self.turned().items()
+            for what, verdict in found
+        ]
 
     def numbers(self) -> list[str]:
         """One line per measured verdict of the changed set-ups: what was measured."""

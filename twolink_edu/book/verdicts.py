@@ -483,18 +483,19 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
         "by the smoothed return the paper's figures plot, and by success, the verdict the book holds to:",
         "",
     ]
-    found = verdicts(summaries, ik)
-    for claim in CLAIMS:
-        by = {v.reading: v for v in found if v.claim is claim}
-        parts = [
-            f"{READINGS[name].split(' (')[0].removeprefix('the ')} **{v.verdict}**"
-            + (f" ({v.numbers})" if v.numbers != "-" else "")
-            for name, v in by.items()
-        ]
-        lines.append(f"- {claim.text} -> " + "; ".join(parts))
     from twolink_edu.book.robustness import robustness
 
     robust = robustness(summaries, ik, results_dir)
+    turned = robust.turned()
+    for claim in CLAIMS:
+        by = {v.reading: v for v in robust.paper if v.claim.text == claim.text}  # as __main__, CLAIMS are copies
+        parts = [
+            f"{READINGS[name].split(' (')[0].removeprefix('the ')} **{v.verdict}**"
+            + (f" ({v.numbers})" if v.numbers != "-" else "")
+            + "".join(f", but {after} with {what} (below)" for what, after in turned.get((claim.text, name), []))
+            for name, v in by.items()
+        ]
+        lines.append(f"- {claim.text} -> " + "; ".join(parts))
     lines += [
         "",
         "Each claim judged again with one set-up changed (chapter 10, §10.5), from the finished curves of the "
