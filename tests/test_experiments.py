@@ -78,6 +78,21 @@ def test_reproduce_keeps_finished_runs_and_never_overwrites(tiny, tmp_path):
         experiments.reproduce(["fig9"], out_dir=tmp_path)
 
 
+def test_a_resumed_run_records_its_whole_training_time(tiny, tmp_path, monkeypatch):
+    cfg = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40, checkpoint_every=1)
+    monkeypatch.setitem(experiments.EXPERIMENTS["fig6"], "DDPG", Curve(ddpg, cfg))
+    checkpoint = tmp_path / ".checkpoints" / "fig6_ddpg_seed0_4.npz"
+    checkpoint.parent.mkdir()
+    before = ddpg.train(experiments.ENV_ID, cfg, seed=0, episodes=2, checkpoint=checkpoint)  # interrupted after 2
+    stored = experiments.load(experiments.run("fig6", "DDPG", seed=0, episodes=4, out_dir=tmp_path, eval_episodes=1))
+    assert stored.meta["provenance"]["resumed_from_checkpoint"]
+    np.testing.assert_array_equal(stored.history["wall_time"][:2], before.history["wall_time"])
+    assert stored.meta["wall_time_s"] == stored.wall_time_s == stored.history["wall_time"][-1]
+    assert stored.wall_time_s > before.history["wall_time"][-1]
+    stored.meta["wall_time_s"] = 0.1  # as an earlier version stored a resumed run: the history still has the whole
+    assert stored.wall_time_s == stored.history["wall_time"][-1]
+
+
 def test_an_interrupted_run_needs_resume(tiny, tmp_path):
     checkpoints = tmp_path / ".checkpoints"
     checkpoints.mkdir()

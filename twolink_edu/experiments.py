@@ -177,10 +177,10 @@ def run_seeds(
     paths = []
     for seed in seeds:
         checkpoint = out_dir / ".checkpoints" / f"{run_name(figure, curve, seed)}_{episodes}.npz"
-        resumed, start = checkpoint.exists(), time.perf_counter()
+        resumed = checkpoint.exists()
         agent = spec.learner.train(env_spec(spec.env, spec.env_kwargs), spec.cfg, seed=seed, episodes=episodes,
                                    checkpoint=checkpoint, progress=progress)  # fmt: skip
-        wall = time.perf_counter() - start
+        wall = agent.history["wall_time"][-1]  # the whole training's, before the interruption too when resumed
         paths.append(_store(figure, curve, seed, episodes, agent, wall, out_dir, eval_episodes, commit, dirty,
                             resumed=resumed))  # fmt: skip
         checkpoint.unlink(missing_ok=True)

@@ -150,6 +150,16 @@ class StoredRun:
     path: Path | None = None
 
     @property
+    def wall_time_s(self) -> float:
+        """Seconds of training: the history's last ``wall_time``, which a resumed run carries on from its checkpoint.
+
+        A run resumed by an earlier version of the package has only the time since the resume in
+        ``meta["wall_time_s"]``; its history holds the whole.
+        """
+        wall = self.history["wall_time"] if "wall_time" in self.history.keys() else ()
+        return float(wall[-1]) if len(wall) else float(self.meta["wall_time_s"])
+
+    @property
     def env_record(self) -> dict:
         """The environment the run trained and was evaluated on (runs stored before this was kept: the paper's arm)."""
         return self.meta.get("env", {"id": REACH_ID, "kwargs": {}})

@@ -67,7 +67,7 @@ def report(figure: str, curve: str) -> str:
     train_success = 100 * np.mean([r.history["success"][-100:].mean() for r in runs])
     lines = [
         f"{curve}, committed runs: {len(runs)} seeds x {runs[0].meta['episodes']} episodes, "
-        f"{np.mean([r.meta['wall_time_s'] for r in runs]):.0f} s of training per seed on the machine that made them",
+        f"{np.mean([r.wall_time_s for r in runs]):.0f} s of training per seed on the machine that made them",
         f"  first episode with 90% success over the last 100, per seed: {first} "
         + (f"(median {median:.0f})" if np.isfinite(median) else "(median: never, most seeds did not get there)"),
         f"  success over the last 100 training episodes: {train_success:.0f}% (with exploration noise)",

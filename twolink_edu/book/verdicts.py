@@ -144,7 +144,7 @@ def summarise(runs: list[StoredRun]) -> CurveSummary:
         eval_success=float(np.mean([e["success_rate"] for e in ev])),
         eval_return=float(np.mean([e["mean_return"] for e in ev])),
         eval_steps=float(np.mean(steps)) if steps else float("nan"),
-        wall_time_s=float(np.mean([r.meta["wall_time_s"] for r in runs])),
+        wall_time_s=float(np.mean([r.wall_time_s for r in runs])),
         fluctuation=float(np.mean([late_fluctuation(x) for x in h])),
         to_return=bootstrap_ci(to_return),
         reached_return=int(np.isfinite(to_return).sum()),
