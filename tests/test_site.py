@@ -15,12 +15,12 @@ import functools
 import http.server
 import os
 import shutil
-import subprocess
-import sysconfig
+import sys
 import threading
 from pathlib import Path
 
 import pytest
+from newcomer import run_in
 
 from twolink_edu.book.site import chapters
 
@@ -44,12 +44,8 @@ BUILD = "twolink-edu book build --quick"
 
 
 def build_as_the_readme_says(checkout: Path) -> Path:
-    """Run :data:`BUILD` as written, in a shell in ``checkout``, with this environment's commands; the site's index."""
-    scripts = sysconfig.get_path("scripts")  # where this environment's `twolink-edu` is
-    env = {k: v for k, v in os.environ.items() if k != "TWOLINK_EDU_QUICK"}  # --quick alone must say it
-    env["PATH"] = f"{scripts}{os.pathsep}{env.get('PATH', '')}"
-    shell, quiet = ["bash", "-c", BUILD], subprocess.DEVNULL
-    out = subprocess.run(shell, cwd=checkout, env=env, capture_output=True, text=True, timeout=900, stdin=quiet)
+    """Run :data:`BUILD` as written, in a shell in ``checkout`` in this environment; the site's index."""
+    out = run_in(Path(sys.prefix), ["bash", "-c", BUILD], checkout, timeout=900)  # --quick alone makes it quick
     assert out.returncode == 0, f"`{BUILD}` exited with {out.returncode}:\n{out.stdout[-2000:]}{out.stderr[-3000:]}"
     return checkout / "site-quick" / "index.html"
 

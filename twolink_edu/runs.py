@@ -156,8 +156,7 @@ class StoredRun:
         A run resumed by an earlier version of the package has only the time since the resume in
         ``meta["wall_time_s"]``; its history holds the whole.
         """
-        wall = self.history["wall_time"] if "wall_time" in self.history.keys() else ()
-        return float(wall[-1]) if len(wall) else float(self.meta["wall_time_s"])
+        return float(self.history["wall_time"][-1])
 
     @property
     def env_record(self) -> dict:

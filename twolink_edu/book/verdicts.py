@@ -488,7 +488,7 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     robust = robustness(summaries, ik, results_dir)
     turned = robust.turned()
     for claim in CLAIMS:
-        by = {v.reading: v for v in robust.paper if v.claim.text == claim.text}  # as __main__, CLAIMS are copies
+        by = {v.reading: v for v in robust.paper if v.claim is claim}
         parts = [
             f"{READINGS[name].split(' (')[0].removeprefix('the ')} **{v.verdict}**"
             + (f" ({v.numbers})" if v.numbers != "-" else "")
@@ -509,5 +509,7 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     return "\n".join(lines).rstrip()
 
 
-if __name__ == "__main__":
-    print(results_markdown())
+if __name__ == "__main__":  # run as a script this file is a second module: print from the package's own
+    from twolink_edu.book import verdicts as package
+
+    print(package.results_markdown())
