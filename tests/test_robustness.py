@@ -82,6 +82,25 @@ def test_changes_name_each_turned_verdict_and_nothing_unmeasured():
     assert Robustness(paper, {}, verdicts({}, IK), []).changes() == []  # "not measured" turns nothing
 
 
+def test_two_changes_that_turn_one_verdict_are_named_together():
+    flat = np.linspace(-100, 55, 2000)
+    above = summary(return_curve=np.where(np.arange(2000) >= 400, flat + 30, flat - 1))  # crosses for good at 401
+    paper = verdicts({"fig7/action noise": summary(return_curve=flat), PARAM: above}, IK)
+    below = summary(return_curve=flat - 1, to_90=(900.0, 800.0, 1000.0))  # the return curve ends below
+    turning = with_parameter_noise({"fig7/action noise": summary(return_curve=flat)}, IK, below)
+    robust = Robustness(paper, {"Fig6-sized networks": turning}, turning, [])
+    assert robust.turned()[(CLAIM_7, "return")] == [
+        ("Fig6-sized networks", "does not hold"),
+        ("the sound reward", "does not hold"),
+    ]
+    row = next(line for line in robust.markdown().splitlines() if line.startswith(f"| {CLAIM_7}"))
+    assert row.startswith(f"| {CLAIM_7} | holds (turned by Fig6-sized networks and the sound reward) |"), row
+    assert len(robust.changes()) == 2  # one line per change
+    numbers = [line for line in robust.numbers() if line.startswith("sound reward, after about 400 episodes")]
+    assert len(numbers) == 2, robust.numbers()  # the claim in the sentence, its first word in lower case
+    assert "parameter noise's return curve ends below action noise's;" in numbers[0]  # not "from episode nan"
+
+
 TINY_DDPG = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)
 
 

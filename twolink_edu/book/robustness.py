@@ -30,6 +30,7 @@ from twolink_edu.book.verdicts import (
     CurveSummary,
     Verdict,
     summarise,
+    turned_by,
     verdicts,
 )
 from twolink_edu.runs import StoredRun
@@ -146,7 +147,8 @@ class Robustness:
         """The table row of one claim: a verdict per column; a paper's-set-up verdict that a change turns says so."""
         turned = self.turned()
         paper = {
-            v.reading: v.verdict + "".join(f" (turned by {c})" for c, _ in turned.get((claim.text, v.reading), []))
+            v.reading: v.verdict
+            + "".join(f" (turned by {what})" for what in turned_by(turned.get((claim.text, v.reading), [])).values())
             for v in self.paper
             if v.claim is claim
         }
@@ -204,7 +206,7 @@ class Robustness:
         for curve, found in self.ablations.items():
             out += [f"{curve}, {v.reading} reading: {v.verdict} ({v.numbers})" for v in found]
         out += [
-            f"sound reward, {v.claim.text[:-1]}, {v.reading} reading: {v.verdict} ({v.numbers})"
+            f"sound reward, {_in_a_sentence(v.claim.text[:-1])}, {v.reading} reading: {v.verdict} ({v.numbers})"
             for v in self.sound
             if v.verdict not in ("-", "not measured")
         ]
@@ -212,6 +214,11 @@ class Robustness:
         if self.arms:
             out.append(f"model mismatch, {APPLICABILITY_CLAIM[:-1]}: {verdict} ({numbers})")
         return out
+
+
+def _in_a_sentence(text: str) -> str:
+    """A claim's text after a comma: its first word in lower case, unless it is an acronym ("DDPG", "A3C")."""
+    return text[0].lower() + text[1:] if text[1:2].islower() else text
 
 
 def readings_agree(found: list[Verdict]) -> tuple[int, int]:

@@ -250,6 +250,20 @@ def crossing(s: Mapping[str, CurveSummary], above: str, below: str) -> float:
     return float(not_above[-1] + 2) if len(not_above) else 1.0
 
 
+def _crossing_text(episode: float) -> str:
+    if np.isnan(episode):
+        return "parameter noise's return curve ends below action noise's"
+    return f"parameter noise's return curve above action noise's for good from episode {episode:.0f}"
+
+
+def turned_by(changes: list[tuple[str, str]]) -> dict[str, str]:
+    """The changes that turn one verdict, ``[(change, its verdict)]``, as ``{verdict: "A and B"}``."""
+    by: dict[str, list[str]] = {}
+    for what, after in changes:
+        by.setdefault(after, []).append(what)
+    return {after: " and ".join(whats) for after, whats in by.items()}
+
+
 PAPER_FIGURES = ("fig6", "fig7")
 """The paper's own experiments: the curves every claim is first judged on."""
 FIG6 = ("fig6/DDPG", "fig6/A3C", "fig6/DPPO")
@@ -383,8 +397,7 @@ CLAIMS: tuple[Claim, ...] = (
         (ACTION, PARAM),
         Reading(
             lambda s, ik: (
-                f"parameter noise's return curve above action noise's for good from episode "
-                f"{crossing(s, PARAM, ACTION):.0f}; final training return parameter noise "
+                f"{_crossing_text(crossing(s, PARAM, ACTION))}; final training return parameter noise "
                 f"{s[PARAM].final_train_return:.1f}, action noise {s[ACTION].final_train_return:.1f}",
                 200 <= crossing(s, PARAM, ACTION) <= 800,
             ),
@@ -492,7 +505,10 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
         parts = [
             f"{READINGS[name].split(' (')[0].removeprefix('the ')} **{v.verdict}**"
             + (f" ({v.numbers})" if v.numbers != "-" else "")
-            + "".join(f", but {after} with {what} (below)" for what, after in turned.get((claim.text, name), []))
+            + "".join(
+                f", but {after} with {what} (below)"
+                for after, what in turned_by(turned.get((claim.text, name), [])).items()
+            )
             for name, v in by.items()
         ]
         lines.append(f"- {claim.text} -> " + "; ".join(parts))
