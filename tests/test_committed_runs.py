@@ -177,3 +177,58 @@ def test_the_readme_results_are_the_committed_runs():
     assert block.group(1).strip() == results_markdown().strip(), (
         "the README's results differ from the committed runs: paste the output of `python -m twolink_edu.book.verdicts`"
     )
+
+
+def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure():
+    """The paragraphs after the README's results block quote the committed runs: each number is recomputed here."""
+    from twolink_edu.book.robustness import sound_summaries
+    from twolink_edu.book.verdicts import ACTION, PAPER_FIGURES, PARAM, crossing, summarise
+    from twolink_edu.control import IKController
+    from twolink_edu.evaluation import evaluate
+
+    readme = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())  # prose wraps anywhere
+    runs = {f"{f}/{c}": rs for f in PAPER_FIGURES for c, rs in experiments.stored_runs(f).items()}
+    s = {name: summarise(rs) for name, rs in runs.items()}
+
+    def rate(name: str, episode: int) -> np.ndarray:  # each seed's 100-episode success rate at ``episode``
+        return np.array([r.history["success"][episode - 100 : episode].mean() for r in runs[name]])
+
+    def loophole(name: str) -> tuple[str, str]:  # the share of episodes returning > 60, and of those that succeed
+        ret, won = (np.concatenate([r.history[f] for r in runs[name]]) for f in ("return", "success"))
+        return f"{100 * (ret > 60).mean():.0f} %", f"{100 * won[ret > 60].mean():.0f} %"
+
+    sigma = [r.history["sigma"] for r in runs[PARAM]]
+    steps = {name: [r.history["steps"][-1] / 1000 for r in runs[name]] for name in (ACTION, PARAM)}
+    length = {name: np.mean([r.history["length"].mean() for r in runs[name]]) for name in (ACTION, PARAM)}
+    minutes = {name: [r.wall_time_s / 60 for r in runs[name]] for name in (ACTION, PARAM)}
+    assert all(rate(ACTION, 400) == 1.0)  # "100 % ... by episode 400 in every seed"
+    names = list(s)
+    assert names[int(np.nanargmin([s[k].to_90[0] for k in names]))] == ACTION  # "fastest of all five curves"
+    dppo_return_highest = max(("fig6/DDPG", "fig6/A3C", "fig6/DPPO"), key=lambda k: s[k].final_train_return)
+    dppo_succeeds_least = min(("fig6/DDPG", "fig6/A3C", "fig6/DPPO"), key=lambda k: s[k].final_train_success)
+    assert dppo_return_highest == dppo_succeeds_least == "fig6/DPPO"
+    ik = evaluate(IKController(), experiments.ENV_ID, episodes=100)
+    assert 80 <= s[PARAM].return_curve[-1] <= 85 and abs(s[ACTION].return_curve[-1] - ik.mean_return) < 2
+    assert all(0.15 <= x.max() <= 0.25 for x in sigma)  # "rises from 0.10 to about 0.2"
+    sound = sound_summaries(experiments.stored_runs("sound"))
+    assert np.isnan(crossing(sound, PARAM, ACTION))  # "its return curve ends below action noise's"
+    assert sound[PARAM].reached_90 == 0
+    quoted = [
+        f"passes action noise's for good near episode {crossing(s, PARAM, ACTION):.0f}",
+        f"settles near the IK controller's {ik.mean_return:.0f}",
+        "100 % training success (100-episode rate) by episode 400 in every seed",
+        f"Parameter noise is at {100 * rate(PARAM, 400).min():.0f}–{100 * rate(PARAM, 400).max():.0f} % then",
+        f"its seed mean is {100 * rate(PARAM, 1000).mean():.0f} % at episode 1000 "
+        f"and {100 * rate(PARAM, 2000).mean():.0f} % at 2000",
+        f"then falls to {min(x[-1] for x in sigma):.3f}–{max(x[-1] for x in sigma):.3f} in every seed",
+        f"Its final training return, {s[PARAM].final_train_return:.1f}, is above the paper's",
+        f"it comes with {100 * s[PARAM].final_train_success:.0f} % success",
+        "{} of its episodes return more than 60, and only {} of those succeed".format(*loophole("fig6/DPPO")),
+        "For parameter noise the figures are {} and {}".format(*loophole(PARAM)),
+        f"action noise {np.mean(minutes[ACTION]):.0f} min (about {np.mean(steps[ACTION]):.0f}k env steps)",
+        f"parameter noise {min(minutes[PARAM]):.0f}–{max(minutes[PARAM]):.0f} min "
+        f"({min(steps[PARAM]):.0f}k–{max(steps[PARAM]):.0f}k steps",
+        f"its episodes average {length[PARAM]:.0f} steps against {length[ACTION]:.0f}",
+    ]
+    missing = [q for q in quoted if q not in readme]
+    assert not missing, f"the README's prose no longer matches the committed runs: {missing}"
