@@ -93,6 +93,9 @@ def test_two_changes_that_turn_one_verdict_are_named_together():
         ("Fig6-sized networks", "does not hold"),
         ("the sound reward", "does not hold"),
     ]
+    claim = next(c for c in CLAIMS if c.text == CLAIM_7)
+    assert robust.turned_by(claim, "return") == ("Fig6-sized networks and the sound reward", "does not hold")
+    assert robust.turned_by(claim, "success") is None
     row = next(line for line in robust.markdown().splitlines() if line.startswith(f"| {CLAIM_7}"))
     assert row.startswith(f"| {CLAIM_7} | holds (turned by Fig6-sized networks and the sound reward) |"), row
     assert len(robust.changes()) == 2  # one line per change

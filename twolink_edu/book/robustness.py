@@ -30,7 +30,6 @@ from twolink_edu.book.verdicts import (
     CurveSummary,
     Verdict,
     summarise,
-    turned_by,
     verdicts,
 )
 from twolink_edu.runs import StoredRun
@@ -145,10 +144,9 @@ class Robustness:
 
     def cells(self, claim: Claim) -> list[str]:
         """The table row of one claim: a verdict per column; a paper's-set-up verdict that a change turns says so."""
-        turned = self.turned()
         paper = {
             v.reading: v.verdict
-            + "".join(f" (turned by {what})" for what in turned_by(turned.get((claim.text, v.reading), [])).values())
+            + ("" if (turn := self.turned_by(claim, v.reading)) is None else f" (turned by {turn[0]})")
             for v in self.paper
             if v.claim is claim
         }
@@ -189,6 +187,13 @@ class Robustness:
             if {before, v.verdict} <= {"holds", "does not hold"} and before != v.verdict:
                 out.setdefault((v.claim.text, v.reading), []).append((what, v.verdict))
         return out
+
+    def turned_by(self, claim: Claim, reading: str) -> tuple[str, str] | None:
+        """``("A and B", verdict)``: the changes that turn ``claim``'s paper's-set-up verdict under ``reading``, and
+        what they turn it to (a turn goes from holds to does not hold or back, so all to the one verdict); None if none.
+        """
+        found = self.turned().get((claim.text, reading))
+        return (" and ".join(what for what, _ in found), found[0][1]) if found else None
 
     def changes(self) -> list[str]:
         """Each verdict that a change turns, against the paper's set-up under the same reading (none: [])."""

@@ -256,14 +256,6 @@ def _crossing_text(episode: float) -> str:
     return f"parameter noise's return curve above action noise's for good from episode {episode:.0f}"
 
 
-def turned_by(changes: list[tuple[str, str]]) -> dict[str, str]:
-    """The changes that turn one verdict, ``[(change, its verdict)]``, as ``{verdict: "A and B"}``."""
-    by: dict[str, list[str]] = {}
-    for what, after in changes:
-        by.setdefault(after, []).append(what)
-    return {after: " and ".join(whats) for after, whats in by.items()}
-
-
 PAPER_FIGURES = ("fig6", "fig7")
 """The paper's own experiments: the curves every claim is first judged on."""
 FIG6 = ("fig6/DDPG", "fig6/A3C", "fig6/DPPO")
@@ -499,16 +491,12 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     from twolink_edu.book.robustness import robustness
 
     robust = robustness(summaries, ik, results_dir)
-    turned = robust.turned()
     for claim in CLAIMS:
         by = {v.reading: v for v in robust.paper if v.claim is claim}
         parts = [
             f"{READINGS[name].split(' (')[0].removeprefix('the ')} **{v.verdict}**"
             + (f" ({v.numbers})" if v.numbers != "-" else "")
-            + "".join(
-                f", but {after} with {what} (below)"
-                for after, what in turned_by(turned.get((claim.text, name), [])).items()
-            )
+            + ("" if (turn := robust.turned_by(claim, name)) is None else f", but {turn[1]} with {turn[0]} (below)")
             for name, v in by.items()
         ]
         lines.append(f"- {claim.text} -> " + "; ".join(parts))
