@@ -102,6 +102,11 @@ def test_two_changes_that_turn_one_verdict_are_named_together():
     numbers = [line for line in robust.numbers() if line.startswith("sound reward, after about 400 episodes")]
     assert len(numbers) == 2, robust.numbers()  # the claim in the sentence, its first word in lower case
     assert "parameter noise's return curve ends below action noise's;" in numbers[0]  # not "from episode nan"
+    three = Robustness(paper, {"Fig6-sized networks": turning, "no LayerNorm": turning}, turning, [])
+    assert three.turned_by(claim, "return") == (
+        "Fig6-sized networks, no LayerNorm and the sound reward",
+        "does not hold",
+    )
 
 
 TINY_DDPG = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)

@@ -189,11 +189,14 @@ class Robustness:
         return out
 
     def turned_by(self, claim: Claim, reading: str) -> tuple[str, str] | None:
-        """``("A and B", verdict)``: the changes that turn ``claim``'s paper's-set-up verdict under ``reading``, and
+        """``("A, B and C", verdict)``: the changes that turn ``claim``'s paper's-set-up verdict under ``reading``, and
         what they turn it to (a turn goes from holds to does not hold or back, so all to the one verdict); None if none.
         """
         found = self.turned().get((claim.text, reading))
-        return (" and ".join(what for what, _ in found), found[0][1]) if found else None
+        if not found:
+            return None
+        *rest, last = [what for what, _ in found]
+        return (f"{', '.join(rest)} and {last}" if rest else last), found[0][1]
 
     def changes(self) -> list[str]:
         """Each verdict that a change turns, against the paper's set-up under the same reading (none: [])."""
