@@ -181,7 +181,7 @@ def test_the_readme_results_are_the_committed_runs():
 
 def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure():
     """The paragraphs after the README's results block quote the committed runs: each number is recomputed here."""
-    from twolink_edu.book.robustness import sound_summaries
+    from twolink_edu.book.robustness import mismatch_results, sound_summaries
     from twolink_edu.book.verdicts import ACTION, PAPER_FIGURES, PARAM, crossing, summarise
     from twolink_edu.control import IKController
     from twolink_edu.evaluation import evaluate
@@ -215,6 +215,10 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
     sound = sound_summaries(experiments.stored_runs("sound"))
     assert np.isnan(crossing(sound, PARAM, ACTION))  # "its return curve ends below action noise's"
     assert sound[PARAM].reached_90 == 0
+    arms = mismatch_results(experiments.complete("mismatch"))  # "one over three arms"
+    assert len(arms) == 3 and sum(a.arm.startswith("links") for a in arms) == 2
+    for a in arms:  # DDPG wins where the links differ, the IK controller on the physical arm
+        assert (np.mean(a.ddpg_success) > a.ik_success) == a.arm.startswith("links"), a
     quoted = [
         f"passes action noise's for good near episode {crossing(s, PARAM, ACTION):.0f}",
         f"settles near the IK controller's {ik.mean_return:.0f}",

@@ -230,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="draw every figure (PNG and PDF); Figs. 6 and 7 from stored runs, training what is missing",
         description="Draw the book's figures. Figs. 6 and 7 come from stored runs: by default the full-scale runs "
         "shipped with the package; with --results DIR, the runs in DIR, training the missing ones first. The "
-        "experiments of chapter 10 (ablation: parameter noise one change at a time; sound: Figs. 6-7 on the sound "
+        "experiments of chapter 10 (ablation: parameter noise set up four other ways; sound: Figs. 6-7 on the sound "
         "reward; mismatch: DDPG on arms unlike the IK controller's model) are drawn when named.",
     )
     rep.add_argument(

@@ -98,7 +98,7 @@ def figure_7_ablations(
     from twolink_edu.experiments import stored_runs
 
     paper = {"parameter noise (Fig. 7)": stored_runs("fig7")["parameter noise"]}  # the shipped runs
-    title = "Parameter noise: the paper's set-up and one change at a time"
+    title = "Parameter noise: the paper's set-up and four others"
     return _experiment_figure("ablation", title, results_dir, x, window, reference=paper, finished=finished, **select)
 
 

@@ -207,7 +207,7 @@ class Claim:
         return {"return": self.by_return, "success": self.by_success}
 
 
-READINGS = {"return": "the paper's reading (smoothed return)", "success": "the task's reading (success)"}
+READINGS = {"return": "the paper's reading (return)", "success": "the task's reading (success)"}
 
 
 def _to90(s: CurveSummary) -> float:
@@ -228,7 +228,7 @@ def _to_return_text(s: CurveSummary) -> str:
 
 
 def _seconds(value: float) -> str:
-    return f"{value:.0f} s" if np.isfinite(value) else "never (not every seed)"
+    return f"{value:.0f} s" if np.isfinite(value) else "not reached by every seed"
 
 
 def _abrupt(rises: tuple[tuple[float, float], ...], lo: float = 250, hi: float = 1000, share: float = 1 / 3) -> int:
@@ -272,7 +272,7 @@ CLAIMS: tuple[Claim, ...] = (
         ("fig6/DDPG",),
         Reading(
             lambda s, ik: (
-                f"90% of its rise in return after {_to_return_text(s['fig6/DDPG'])} episodes",
+                f"episodes to 90% of its rise in return: {_to_return_text(s['fig6/DDPG'])}",
                 75 <= s["fig6/DDPG"].to_return[0] <= 300,
             ),
             "the seed mean of episodes until the smoothed return has made 90% of its rise lies within a factor 2 "
@@ -280,7 +280,7 @@ CLAIMS: tuple[Claim, ...] = (
         ),
         Reading(
             lambda s, ik: (
-                f"90% success after {_to90_text(s['fig6/DDPG'])} episodes",
+                f"episodes to 90% success: {_to90_text(s['fig6/DDPG'])}",
                 75 <= _to90(s["fig6/DDPG"]) <= 300,
             ),
             "the seed mean of episodes to 90% success lies within a factor 2 of 150 (75-300)",
@@ -345,7 +345,7 @@ CLAIMS: tuple[Claim, ...] = (
         ("fig6/DPPO",),
         Reading(
             lambda s, ik: (
-                "smoothed return first at 50 in episodes "
+                "episodes where the smoothed return first reaches 50: "
                 + ", ".join("never" if not np.isfinite(e) else f"{e:.0f}" for e in s["fig6/DPPO"].return_50)
                 + "; largest late 100-episode rise (share of the whole rise, where it ends): "
                 + _rises_text(s["fig6/DPPO"].rises),
