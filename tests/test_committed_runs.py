@@ -177,6 +177,10 @@ def test_the_readme_results_are_the_committed_runs():
     assert block.group(1).strip() == results_markdown().strip(), (
         "the README's results differ from the committed runs: paste the output of `python -m twolink_edu.book.verdicts`"
     )
+    for figure in ("ablation", "sound", "mismatch"):  # a curve not yet finished is named as such, and only then
+        done = experiments.complete(figure)
+        for curve in experiments.EXPERIMENTS[figure]:
+            assert (curve in done) != (f"{figure} {curve!r}" in block.group(1)), (figure, curve)
 
 
 def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure():

@@ -490,7 +490,9 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     ]
     from twolink_edu.book.robustness import robustness
 
-    robust = robustness(summaries, ik, results_dir)
+    finished = {f: experiments.complete(f, results_dir) for f in ("ablation", "sound", "mismatch")}
+    robust = robustness(summaries, ik, results_dir, finished=finished)
+    unfinished = [f"{f} {c!r}" for f, done in finished.items() for c in experiments.EXPERIMENTS[f] if c not in done]
     for claim in CLAIMS:
         by = {v.reading: v for v in robust.paper if v.claim is claim}
         parts = [
@@ -503,12 +505,13 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     lines += [
         "",
         "Each claim judged again with one set-up changed (chapter 10, §10.5), from the finished curves of the "
-        "`ablation`, `sound` and `mismatch` experiments (five seeds x 2000 episodes each):",
+        "`ablation`, `sound` and `mismatch` experiments (five seeds × 2000 episodes each):",
         "",
         robust.markdown(),
         "",
         *(f"- {line}" for line in robust.numbers()),
         *(f"- **{line}**" for line in robust.changes()),
+        *([f"- not finished yet, so not judged: {', '.join(unfinished)}"] if unfinished else []),
     ]
     return "\n".join(lines).rstrip()
 
