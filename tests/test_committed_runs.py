@@ -214,8 +214,10 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
     ik = evaluate(IKController(), experiments.ENV_ID, episodes=100)
     assert 80 <= s[PARAM].return_curve[-1] <= 85 and abs(s[ACTION].return_curve[-1] - ik.mean_return) < 2
     assert all(0.15 <= x.max() <= 0.25 for x in sigma)  # "rises from 0.10 to about 0.2"
-    small = [r.history["sigma"][-1] for r in experiments.complete("ablation")["Fig6-sized networks"]]
-    assert not experiments.complete("ablation")["Fig6-sized networks"][0].meta["config"]["layer_norm"]
+    ablations = experiments.complete("ablation")
+    small, no_ln = ([r.history["sigma"][-1] for r in ablations[c]] for c in ("Fig6-sized networks", "no LayerNorm"))
+    assert not any(ablations[c][0].meta["config"]["layer_norm"] for c in ("Fig6-sized networks", "no LayerNorm"))
+    assert max(no_ln) < min(x[-1] for x in sigma)  # "Without LayerNorm σ falls further"
     sound = sound_summaries(experiments.stored_runs("sound"))
     assert np.isnan(crossing(sound, PARAM, ACTION))  # "its return curve ends below action noise's"
     assert sound[PARAM].reached_90 == 0
@@ -231,7 +233,10 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
         f"its seed mean is {100 * rate(PARAM, 1000).mean():.0f} % at episode 1000 "
         f"and {100 * rate(PARAM, 2000).mean():.0f} % at 2000",
         f"then falls to {min(x[-1] for x in sigma):.3f}–{max(x[-1] for x in sigma):.3f} in every seed",
-        f"the Fig. 6-sized networks of the ablations: σ ends at {min(small):.3f}–{max(small):.3f}",
+        f"it ends at {min(no_ln):.4f}–{max(no_ln):.4f} with Fig. 7's networks otherwise unchanged",
+        f"the Fig. 6-sized networks of the ablations σ ends at {min(small):.3f}–{max(small):.3f}",
+        f"without it, {100 * summarise(ablations['no LayerNorm']).eval_success:.0f} % evaluation success against "
+        f"{100 * s[PARAM].eval_success:.0f} %",
         f"Parameter noise's final training return, {s[PARAM].final_train_return:.1f}, is above the paper's",
         f"it comes with {100 * s[PARAM].final_train_success:.0f} % success",
         "{} of its episodes return more than 60, and only {} of those succeed".format(*loophole("fig6/DPPO")),
