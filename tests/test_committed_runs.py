@@ -225,7 +225,13 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
     assert len(arms) == 3 and sum(a.arm.startswith("links") for a in arms) == 2
     for a in arms:  # DDPG wins where the links differ, the IK controller on the physical arm
         assert (np.mean(a.ddpg_success) > a.ik_success) == a.arm.startswith("links"), a
+    speed = {name: float(x) for name, x in re.findall(r"\| (ours, one agent|ours, a stack of 5) +\| +(\d+) \|", readme)}
+    stacked = speed["ours, a stack of 5"] / speed["ours, one agent"]  # the speed section's DDPG, Fig. 6 set-up
+    ddpg_s, a3c_s = s["fig6/DDPG"].seconds_to_90, s["fig6/A3C"].seconds_to_90
+    assert ddpg_s < a3c_s and abs(ddpg_s * stacked - a3c_s) < 0.1 * a3c_s  # "too close to call"
     quoted = [
+        f"a stack of 5 DDPG agents at {stacked:.2f}× one agent's env steps per second",
+        f"DDPG's {ddpg_s:.0f} s to 90 % success would be about {ddpg_s * stacked:.0f} s, against A3C's {a3c_s:.0f} s",
         f"passes action noise's for good near episode {crossing(s, PARAM, ACTION):.0f}",
         f"settles near the IK controller's {ik.mean_return:.0f}",
         "100 % training success (100-episode rate) by episode 400 in every seed",
