@@ -80,8 +80,7 @@ def test_committed_runs_repeat_their_first_episodes(path):
     assert experiments.same_config(stored, spec.cfg), "the experiment's config changed since this run"
     if meta["learner"] == "a3c":
         pytest.skip("asynchronous A3C runs are not repeatable step for step (DDPG and synchronous DPPO are)")
-    recorded = meta["provenance"].get("platform")
-    same_platform = recorded == experiments.platform_fingerprint() and not os.environ.get(FORCE_PORTABLE)
+    same_platform = stored.trained_here and not os.environ.get(FORCE_PORTABLE)
 
     if same_platform:
         again = spec.learner.train(stored.env, spec.cfg, seed=meta["seed"], episodes=SAME_PLATFORM_EPISODES)
@@ -160,8 +159,7 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
             run, agent = runs[0], agents[0]
             kept = run.meta["evaluation"]
             result = evaluate(agent.act, run.env, episodes=kept["episodes"])
-            same = run.meta["provenance"].get("platform") == experiments.platform_fingerprint()
-            rel, points = (1e-6, 0.0) if same else (0.02, 0.03)
+            rel, points = (1e-6, 0.0) if run.trained_here else (0.02, 0.03)
             assert result.mean_return == pytest.approx(kept["mean_return"], rel=rel), f"{figure} {curve}"
             assert abs(result.success_rate - kept["success_rate"]) <= points, f"{figure} {curve}"
 
@@ -224,7 +222,7 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
     arms = mismatch_results(experiments.complete("mismatch"))  # "one over three arms"
     assert len(arms) == 3 and sum(a.arm.startswith("links") for a in arms) == 2
     for a in arms:  # DDPG wins where the links differ, the IK controller on the physical arm
-        assert (np.mean(a.ddpg_success) > a.ik_success) == a.arm.startswith("links"), a
+        assert a.ddpg_wins == a.arm.startswith("links"), a
     speed = {name: float(x) for name, x in re.findall(r"\| (ours, one agent|ours, a stack of 5) +\| +(\d+) \|", readme)}
     stacked = speed["ours, a stack of 5"] / speed["ours, one agent"]  # the speed section's DDPG, Fig. 6 set-up
     ddpg_s, a3c_s = s["fig6/DDPG"].seconds_to_90, s["fig6/A3C"].seconds_to_90

@@ -33,6 +33,9 @@ def test_a_stored_run_has_its_history_and_provenance(tiny, tmp_path):
     assert len(stored.history) == 3 and stored.meta["seed"] == 1
     prov = stored.meta["provenance"]
     assert {"twolink_edu", "git_commit", "git_dirty", "numpy", "python"} <= set(prov)
+    assert stored.trained_here  # made on this machine: it repeats bit for bit here
+    prov["platform"] = {**prov["platform"], "cpu": "another CPU"}
+    assert not stored.trained_here
     assert stored.meta["config"]["hidden_sizes"] == [16]
     assert stored.meta["wall_time_s"] > 0 and 0.0 <= stored.meta["evaluation"]["success_rate"] <= 1.0
     json.loads(path.read_text())  # strict JSON (no NaN)

@@ -159,6 +159,11 @@ class StoredRun:
         return float(self.history["wall_time"][-1])
 
     @property
+    def trained_here(self) -> bool:
+        """Whether this machine has the platform the run was trained on: then its numbers repeat bit for bit."""
+        return self.meta["provenance"].get("platform") == platform_fingerprint()
+
+    @property
     def env_record(self) -> dict:
         """The environment the run trained and was evaluated on (runs stored before this was kept: the paper's arm)."""
         return self.meta.get("env", {"id": REACH_ID, "kwargs": {}})

@@ -58,6 +58,11 @@ class ArmResult:
     ik_success: float
     ik_return: float
 
+    @property
+    def ddpg_wins(self) -> bool:
+        """Whether DDPG's seeds, on average, succeed more often on this arm than the IK controller."""
+        return float(np.mean(self.ddpg_success)) > self.ik_success
+
 
 def mismatch_results(mismatch: Mapping[str, list[StoredRun]]) -> list[ArmResult]:
     """Each finished ``mismatch`` curve beside the IK controller (nominal model) on the same arm and episodes."""
@@ -108,7 +113,7 @@ def applicability_verdict(arms: list[ArmResult], expected: int | None = None) ->
     )
     if expected is not None and len(arms) < expected:
         return numbers, "not measured"
-    holds = all(np.mean(a.ddpg_success) > a.ik_success for a in arms)
+    holds = all(a.ddpg_wins for a in arms)
     return numbers, "holds" if holds else "does not hold"
 
 
