@@ -9,6 +9,10 @@ import sysconfig
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+COMMAND_SECONDS = 900
+"""The most one command a newcomer types may take here, on a loaded 2-core machine (the build of the web edition,
+an install): every test that runs such commands has a per-test limit of several times this (``pytest.mark.timeout``),
+so that a command's own limit, with its clear message, fires first."""
 
 
 def make_venv(where: Path) -> Path:
@@ -48,7 +52,7 @@ def venv_env(venv: Path, **extra: str) -> dict[str, str]:
     return env
 
 
-def run_in(venv: Path, argv: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+def run_in(venv: Path, argv: list[str], cwd: Path, timeout: float = COMMAND_SECONDS) -> subprocess.CompletedProcess:
     """Run ``argv`` in ``venv`` from ``cwd``, as a user's shell there would, capturing its output."""
     return subprocess.run(
         argv, cwd=cwd, env=venv_env(venv), capture_output=True, text=True, timeout=timeout, stdin=subprocess.DEVNULL

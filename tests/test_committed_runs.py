@@ -120,10 +120,15 @@ HARDEST = ["fig6_ddpg_seed3", "fig7_parameter-noise_seed2", "fig7_action-noise_s
 """The runs whose early numbers moved most between kernels (fig6_ddpg_seed3 failed the old bit-for-bit test)."""
 
 
+INNER_PYTEST_SECONDS = 900
+"""The limit of the inner pytest run below, on a loaded machine; the test's own limit is twice it."""
+
+
 @pytest.mark.skipif(
     os.environ.get(FORCE_PORTABLE) is not None or __import__("platform").machine().lower() not in ("x86_64", "amd64"),
     reason="emulates another x86-64 machine by switching kernels (needs x86-64; not inside itself)",
 )
+@pytest.mark.timeout(2 * INNER_PYTEST_SECONDS)
 def test_the_cross_machine_check_holds_with_other_floating_point_kernels():
     """The portable check passes when OpenBLAS and NumPy take other code paths, as on another CPU."""
     env = {**os.environ, **OTHER_MACHINE}
@@ -138,7 +143,7 @@ def test_the_cross_machine_check_holds_with_other_floating_point_kernels():
         env=env,
         capture_output=True,
         text=True,
-        timeout=900,
+        timeout=INNER_PYTEST_SECONDS,
     )
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
     assert f"{len(HARDEST)} passed" in out.stdout, out.stdout[-2000:]

@@ -7,6 +7,7 @@ import hashlib
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -140,7 +141,7 @@ def _scores(report) -> dict[str, float]:
     return {q.name: q.score for q in report.questions}
 
 
-def test_a_cell_that_ignores_interrupts_costs_only_its_own_work(solved, tmp_path):
+def test_a_cell_that_ignores_interrupts_costs_only_its_own_work(solved, tmp_path, own_gradings):
     stubborn = (
         "import time\nwhile True:\n    try:\n        time.sleep(0.1)\n    except KeyboardInterrupt:\n        pass\n"
     )
@@ -150,10 +151,10 @@ def test_a_cell_that_ignores_interrupts_costs_only_its_own_work(solved, tmp_path
     assert time.perf_counter() - start < 60
     assert any("ignored the interrupt; skipped" in e for e in report.cell_errors), report.text()
     assert report.score == report.possible, report.text()  # the other cells ran again in a new process
-    assert not _grading_processes(), f"processes of the grading left running: {_grading_processes()}"
+    assert not _grading_processes(own_gradings), f"grading processes left: {_grading_processes(own_gradings)}"
 
 
-def test_the_total_limit_stops_the_grading(solved, tmp_path):
+def test_the_total_limit_stops_the_grading(solved, tmp_path, own_gradings):
     stubborn = (
         "import time\nwhile True:\n    try:\n        time.sleep(0.1)\n    except KeyboardInterrupt:\n        pass\n"
     )
@@ -161,21 +162,30 @@ def test_the_total_limit_stops_the_grading(solved, tmp_path):
     report = grade(nb, cell_timeout=60, timeout=8)
     assert report.problem and "longer than 8 s" in report.problem, report.text()
     assert report.questions and all(q.score == 0 for q in report.questions), report.text()
-    leftover = subprocess.run(["pgrep", "-f", "twolink_edu.grading.sandbox"], capture_output=True, text=True).stdout
-    assert not leftover.strip(), f"grading processes left running: {leftover}"
-    assert not _grading_processes(), f"processes of the grading left running: {_grading_processes()}"
+    assert not _grading_processes(own_gradings), f"grading processes left: {_grading_processes(own_gradings)}"
 
 
-def _grading_processes() -> list[str]:
-    """Processes running in a grading folder (the child, its kernel and whatever they started), any parent."""
+@pytest.fixture
+def own_gradings(tmp_path, monkeypatch) -> Path:
+    """The folder this test's gradings work in: leftovers are looked for there only, not in another grading's on the
+    machine (another test's, another user's)."""
+    where = tmp_path / "gradings"
+    where.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(where))
+    return where
+
+
+def _grading_processes(where: Path) -> list[str]:
+    """Processes running in a grading folder under ``where`` (the child, its kernel, what they started), any parent."""
     found = []
     for p in psutil.process_iter(["pid", "cwd", "cmdline"]):
-        if "twolink-grade-" in (p.info["cwd"] or "") and p.info["pid"] != psutil.Process().pid:
+        cwd = p.info["cwd"] or ""
+        if cwd.startswith(str(where)) and "twolink-grade-" in cwd and p.info["pid"] != psutil.Process().pid:
             found.append(f"{p.info['pid']}: {' '.join(p.info['cmdline'] or [])[:80]}")
     return found
 
 
-def test_a_child_that_detaches_itself_is_stopped_with_the_grading(solved, tmp_path):
+def test_a_child_that_detaches_itself_is_stopped_with_the_grading(solved, tmp_path, own_gradings):
     """A process the student's code starts in a new session, whose parent then exits, is still stopped."""
     marker = f"twolink-detached-{tmp_path.name}"
     detach = (
@@ -187,7 +197,7 @@ def test_a_child_that_detaches_itself_is_stopped_with_the_grading(solved, tmp_pa
     assert report.score == report.possible, report.text()
     left = subprocess.run(["pgrep", "-f", marker], capture_output=True, text=True).stdout
     assert not left.strip(), f"a detached child of the student's code survived grading: {left}"
-    assert not _grading_processes(), _grading_processes()
+    assert not _grading_processes(own_gradings), _grading_processes(own_gradings)
 
 
 def test_a_dying_kernel_costs_only_the_cell_that_killed_it(solved, tmp_path):

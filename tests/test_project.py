@@ -116,3 +116,66 @@ def test_the_longest_files_are_collected_first_and_each_notebook_stays_whole():
     assert len(order) == len([i for i, f in enumerate(files) if i == 0 or f != files[i - 1]]), "a file was split"
     addopts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]["addopts"]
     assert "--dist loadfile" in addopts and "--no-loadscope-reorder" in addopts, addopts
+
+
+def _default_test_limit() -> float:
+    return float(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]["ini_options"]["timeout"])
+
+
+def _seconds(node, constants: dict[str, float]) -> float | None:
+    """The value of a limit written as a number, a module constant, or a multiple of one (None if it is neither)."""
+    import ast
+
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+        return float(node.value)
+    if isinstance(node, ast.Name):
+        return constants.get(node.id)
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mult):
+        left, right = _seconds(node.left, constants), _seconds(node.right, constants)
+        return None if left is None or right is None else left * right
+    return None
+
+
+def _test_limit(decorators, constants: dict[str, float]) -> float | None:
+    import ast
+
+    for d in decorators:
+        for call in [c for c in ast.walk(d) if isinstance(c, ast.Call)]:
+            if isinstance(call.func, ast.Attribute) and call.func.attr == "timeout" and call.args:
+                return _seconds(call.args[0], constants)
+    return None
+
+
+def test_every_inner_limit_fits_inside_its_tests_limit():
+    """A command a test runs with its own limit must be stopped by that limit, with its message, before pytest-timeout
+    stops the test: on a loaded machine the reverse hides which command was slow (a limit of 900 s inside 600 s)."""
+    import ast
+
+    default = _default_test_limit()
+    constants = {"COMMAND_SECONDS": 900.0}  # tests/newcomer.py
+    problems = []
+    for path in sorted((ROOT / "tests").glob("test_*.py")):
+        tree = ast.parse(path.read_text())
+        for node in tree.body:
+            if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+                value = _seconds(node.value, constants)
+                if value is not None:
+                    constants[node.targets[0].id] = value
+        module_limit = next(
+            (_test_limit([n.value], constants) for n in tree.body
+             if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "pytestmark"),
+            None,
+        )  # fmt: skip
+        for fn in [n for n in tree.body if isinstance(n, ast.FunctionDef)]:
+            limit = _test_limit(fn.decorator_list, constants) or module_limit or default
+            calls = [c for c in ast.walk(fn) if isinstance(c, ast.Call)]
+            inner = [_seconds(k.value, constants) for c in calls for k in c.keywords if k.arg == "timeout"]
+            inner += [constants["COMMAND_SECONDS"] for c in calls if getattr(c.func, "id", "") == "run_in"]
+            names = [a.arg for a in fn.args.args][-len(fn.args.defaults) or len(fn.args.args) :]
+            inner += [_seconds(d, constants) for n, d in zip(names, fn.args.defaults, strict=False) if n == "timeout"]
+            worst = max([s for s in inner if s is not None], default=0.0)
+            if worst >= limit:
+                problems.append(
+                    f"{path.name}::{fn.name}: an inner limit of {worst:.0f} s in a test limit of {limit:.0f} s"
+                )
+    assert not problems, problems

@@ -22,13 +22,14 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from newcomer import ROOT, make_venv, run_in, venv_env
+from newcomer import COMMAND_SECONDS, ROOT, make_venv, run_in, venv_env
 from test_site import BUILD as SITE_BUILD
 
 FULL_SCALE_MARK = "full scale"
 SMALL_BUDGET = "--seeds 1 --episodes 3"
 FULL_EDITION_MARK = "full edition"
 README = (ROOT / "README.md").read_text()
+pytestmark = pytest.mark.timeout(4 * COMMAND_SECONDS)  # an install, then every command, each within its own limit
 
 
 def readme_commands(text: str = README) -> list[tuple[str, str]]:
@@ -63,14 +64,14 @@ def newcomer(fresh_checkout, tmp_path_factory):
     """The fresh copy and a fresh venv in which the README's install command has been run, as written."""
     venv = make_venv(tmp_path_factory.mktemp("venv") / "venv")
     install = readme_commands()[0][0]
-    out = _shell(install, fresh_checkout, venv, timeout=900)
+    out = _shell(install, fresh_checkout, venv)
     assert out.returncode == 0, f"`{install}` failed:\n{out.stdout[-3000:]}"
     where = _shell('python -c "import twolink_edu; print(twolink_edu.__file__)"', fresh_checkout, venv)
     assert str(fresh_checkout) in where.stdout, f"the venv imports twolink_edu from {where.stdout}"
     return fresh_checkout, venv
 
 
-def _shell(command: str, cwd: Path, venv: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+def _shell(command: str, cwd: Path, venv: Path, timeout: float = COMMAND_SECONDS) -> subprocess.CompletedProcess:
     return run_in(venv, ["bash", "-c", command], cwd, timeout)
 
 
@@ -133,7 +134,7 @@ def test_every_readme_command_runs_as_written(newcomer):
             command = f"{command} {SMALL_BUDGET}"
         elif FULL_EDITION_MARK in comment:
             command = f"{command} --quick"
-        out = _shell(command, checkout, venv, timeout=900)
+        out = _shell(command, checkout, venv)
         assert out.returncode == 0, (
             f"`{command}` exited with {out.returncode}:\n{out.stdout[-2000:]}{out.stderr[-3000:]}"
         )

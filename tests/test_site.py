@@ -20,7 +20,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from newcomer import run_in
+from newcomer import COMMAND_SECONDS, run_in
 
 from twolink_edu.book.site import chapters
 
@@ -31,6 +31,7 @@ if not CHROMIUM and os.environ.get("TWOLINK_EDU_REQUIRE_BROWSER"):
 pytestmark = [
     pytest.mark.skipif(not CHROMIUM, reason="Chromium is not installed (apt-get install chromium)"),
     pytest.mark.slow(seconds=220),  # the build, then the browser
+    pytest.mark.timeout(3 * COMMAND_SECONDS),  # the build (its own limit: one command's) and the browser's start
 ]
 
 
@@ -45,7 +46,7 @@ BUILD = "twolink-edu book build --quick"
 
 def build_as_the_readme_says(checkout: Path) -> Path:
     """Run :data:`BUILD` as written, in a shell in ``checkout`` in this environment; the site's index."""
-    out = run_in(Path(sys.prefix), ["bash", "-c", BUILD], checkout, timeout=900)  # --quick alone makes it quick
+    out = run_in(Path(sys.prefix), ["bash", "-c", BUILD], checkout)  # --quick alone makes it quick
     assert out.returncode == 0, f"`{BUILD}` exited with {out.returncode}:\n{out.stdout[-2000:]}{out.stderr[-3000:]}"
     return checkout / "site-quick" / "index.html"
 

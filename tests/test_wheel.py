@@ -14,7 +14,9 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from newcomer import ROOT, bin_dir, make_venv, run_in, venv_env
+from newcomer import COMMAND_SECONDS, ROOT, bin_dir, make_venv, run_in, venv_env
+
+pytestmark = pytest.mark.timeout(3 * COMMAND_SECONDS)  # a wheel built and installed, each within its own limit
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +27,7 @@ def installed(fresh_checkout, tmp_path_factory):
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(fresh_checkout)],
         capture_output=True,
         text=True,
-        timeout=600,
+        timeout=COMMAND_SECONDS,
     )
     assert built.returncode == 0, built.stdout[-2000:] + built.stderr[-2000:]
     (wheel,) = wheels.glob("twolink_edu-*.whl")
@@ -35,14 +37,14 @@ def installed(fresh_checkout, tmp_path_factory):
         capture_output=True,
         text=True,
         env=venv_env(venv),
-        timeout=600,
+        timeout=COMMAND_SECONDS,
     )
     assert pip.returncode == 0, pip.stderr[-2000:]
     elsewhere = tmp_path_factory.mktemp("elsewhere")
     return wheel, venv, elsewhere
 
 
-def _run(venv: Path, cwd: Path, *args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+def _run(venv: Path, cwd: Path, *args: str, timeout: float = COMMAND_SECONDS) -> subprocess.CompletedProcess:
     return run_in(venv, [str(bin_dir(venv) / "twolink-edu"), *args], cwd, timeout)
 
 

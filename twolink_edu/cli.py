@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from twolink_edu import __version__, config
+from twolink_edu.files import own_folder
 
 DESCRIPTION = """\
 The two-link arm of the book, its learners and its figures, from the command line.
@@ -26,9 +27,9 @@ DEFAULT_SEEDS, DEFAULT_EPISODES = 5, 2000
 
 
 def _figure_names() -> tuple[list[str], list[str]]:
-    from twolink_edu.book.figures import EXPERIMENT_FIGURES, FIGURES
+    from twolink_edu.book.catalogue import DRAWN, FROM_RUNS
 
-    return list(FIGURES), list(EXPERIMENT_FIGURES)
+    return list(DRAWN), list(FROM_RUNS)
 
 
 def _figure_name(value: str) -> str:
@@ -56,7 +57,8 @@ def _reproduce(args: argparse.Namespace) -> int:
             f"--quick sets {QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes: leave out --seeds and --episodes"
         )
     seeds, episodes = (QUICK_SEEDS, QUICK_EPISODES) if args.quick else (args.seeds, args.episodes)
-    out = Path(args.out or ("figures/quick" if args.quick else "figures"))
+    out = Path(args.out or _figures_folder(names, args.quick, seeds, episodes))
+    own_folder(out, "figures", example="figures/mine")  # refused now, before any training
     if args.results:
         results = Path(args.results)
     elif args.quick:
@@ -100,6 +102,16 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _figures_folder(names: list[str], quick: bool, seeds: int, episodes: int) -> str:
+    """Where figures go without ``--out``: runs smaller than the paper's never replace its full-scale figures."""
+    from twolink_edu.book.catalogue import FROM_RUNS
+
+    if quick:
+        return "figures/quick"
+    trial = any(n in FROM_RUNS for n in names) and (seeds, episodes) != (DEFAULT_SEEDS, DEFAULT_EPISODES)
+    return f"figures/trial-{seeds}x{episodes}" if trial else "figures"
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
@@ -138,8 +150,10 @@ def _evaluate_run(args: argparse.Namespace) -> int:
         )
     folder = Path(args.results) if args.results else experiments.RESULTS_DIR
     path = Path(args.run) if args.run.endswith(".json") else folder / f"{args.run}.json"
+    if path.is_dir():
+        raise ValueError(f"{path} is a folder, not a stored run: give a run's name or the path of its .json file")
     if not path.exists():
-        known = sorted(p.stem for p in folder.glob("*_seed*.json"))
+        known = sorted(p.stem for p in folder.glob("*_seed*.json")) if folder.is_dir() else []
         raise ValueError(f"no stored run {args.run!r} in {folder}: choose one of {', '.join(known) or '(none)'}")
     stored = experiments.load(path)
     kept = stored.meta["evaluation"]
@@ -150,18 +164,44 @@ def _evaluate_run(args: argparse.Namespace) -> int:
         f"{path.stem} ({meta['learner']}, seed {meta['seed']}, {meta['episodes']} episodes trained): {result.summary()}"
     )
     if episodes == kept["episodes"]:
-        same = abs(result.mean_return - kept["mean_return"]) <= 1e-6 * max(1.0, abs(kept["mean_return"]))
-        same = same and abs(result.success_rate - kept["success_rate"]) < 1e-12
-        verdict = "the same" if same else "DIFFERENT (another machine rounds differently, or the file was changed)"
         print(
             f"  stored with the run: mean return {kept['mean_return']:7.2f}   "
-            f"success {100 * kept['success_rate']:5.1f}%   -> {verdict}"
+            f"success {100 * kept['success_rate']:5.1f}%   -> {rescore_verdict(stored, result)}"
         )
     return 0
 
 
+RESCORE_RETURN_TOLERANCE, RESCORE_SUCCESS_TOLERANCE = 2.0, 0.03
+"""How far a re-score on another CPU may fall from the stored one and still be rounding: a few of the 100 episodes
+may end otherwise. Measured: the 25 runs of Figs. 6-7, trained on an Intel Xeon and re-scored on an AMD EPYC, differ
+by at most 0.68 in mean return and 1 point in success (one episode); 20 of them by less than 1e-5."""
+
+
+def rescore_verdict(stored, result) -> str:
+    """Whether a re-score agrees with the stored evaluation: bit for bit on the run's own platform, within rounding
+    on another (the run's stored platform fingerprint says which), or not at all."""
+    kept = stored.meta["evaluation"]
+    d_return = abs(result.mean_return - kept["mean_return"])
+    d_success = abs(result.success_rate - kept["success_rate"])
+    if stored.trained_here:
+        if d_return <= 1e-9 * max(1.0, abs(kept["mean_return"])) and d_success < 1e-12:
+            return "the same"
+        return "DIFFERENT (the file or the code changed: this is the CPU the run was trained on)"
+    trained_on = stored.meta["provenance"].get("platform", {}).get("cpu", "an unrecorded CPU")
+    if d_return <= RESCORE_RETURN_TOLERANCE and d_success <= RESCORE_SUCCESS_TOLERANCE + 1e-12:
+        return f"within rounding on another CPU (trained on {trained_on}; return off by {d_return:.2f})"
+    return f"DIFFERENT (the file or the code changed; beyond another CPU's rounding: trained on {trained_on})"
+
+
 def _grade(args: argparse.Namespace) -> int:
-    from twolink_edu.grading.grade import adopt_orphans, check_limits, grade, grade_class
+    for notebook in map(Path, args.notebook):  # before the grader's imports, which take seconds
+        if not notebook.is_file():
+            where = "is a folder" if notebook.is_dir() else "does not exist"
+            raise ValueError(f"{notebook} {where}: give the path of an exercise notebook (.ipynb)")
+    from twolink_edu.grading.grade import adopt_orphans, check_csv_target, check_limits, grade, grade_class
+
+    if args.csv is not None:
+        check_csv_target(Path(args.csv))
 
     check_limits(args.cell_timeout, args.timeout)
     adopt_orphans()  # this process only grades: what escapes a dying student process comes back here, to be stopped
@@ -330,7 +370,11 @@ def build_parser() -> argparse.ArgumentParser:
         "site of the book that loads nothing from the network.",
     )
     bb.add_argument("--quick", action="store_true", help="the chapters on their small budgets (as the tests run them)")
-    bb.add_argument("--out", help="the site's folder, replaced whole (default: site/, or site-quick/ with --quick)")
+    bb.add_argument(
+        "--out",
+        help="the site's folder (default: site/, or site-quick/ with --quick): a site built before is replaced "
+        "whole; a folder holding anything else is refused",
+    )
     bb.add_argument("--book", help="the chapters' folder (default: ./book)")
     bb.add_argument("--exercises", help="the exercises' folder the pages link (default: ./exercises)")
     bb.add_argument("--jobs", type=int, default=2, help="chapters run at a time (default 2)")
@@ -339,24 +383,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)  # --version and --help end here, before anything heavy is imported
+    try:
+        config.check_environment()
+        if getattr(args, "quick", False):
+            config.QUICK = True
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("twolink-edu: interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:
+        if not isinstance(err, _user_errors()):
+            raise
+        message = " ".join(str(err).split()) or type(err).__name__
+        print(f"twolink-edu: error: {message}", file=sys.stderr)
+        return 2
+
+
+def _user_errors() -> tuple[type[BaseException], ...]:
+    """The errors that are the user's to fix, reported in one line: bad input, files, a run that diverged."""
     import gymnasium as gym
 
     from twolink_edu.algos.common import TrainingDiverged
     from twolink_edu.algos.parallel import WorkerFailed
     from twolink_edu.book.site import BuildError
 
-    args = build_parser().parse_args(argv)
-    if getattr(args, "quick", False):
-        config.QUICK = True
-    try:
-        return args.func(args)
-    except (ValueError, OSError, TrainingDiverged, WorkerFailed, BuildError, gym.error.Error) as err:
-        message = " ".join(str(err).split()) or type(err).__name__
-        print(f"twolink-edu: error: {message}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("twolink-edu: interrupted", file=sys.stderr)
-        return 130
+    return (ValueError, OSError, TrainingDiverged, WorkerFailed, BuildError, gym.error.Error)
 
 
 if __name__ == "__main__":

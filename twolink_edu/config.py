@@ -28,8 +28,18 @@ def _flag(name: str) -> bool:
     raise ValueError(f"{name}={value!r} is not understood: set it to 1 (on) or 0 (off).")
 
 
-QUICK: bool = _flag("TWOLINK_EDU_QUICK")
-"""True when notebooks and commands should run small budgets (set by the tests)."""
+def check_environment() -> None:
+    """A one-line :class:`ValueError` now if an environment variable of twolink-edu holds a value it cannot read."""
+    _flag("TWOLINK_EDU_QUICK")
+
+
+def __getattr__(name: str) -> bool:
+    # QUICK: True when notebooks and commands should run small budgets (TWOLINK_EDU_QUICK=1, set by the tests). Read
+    # when asked for, so that a bad value is a clear error where it is used, not a failure to import the package.
+    if name == "QUICK":
+        return _flag("TWOLINK_EDU_QUICK")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 # --- the arm (Table 1 and §6.2) -------------------------------------------------
 LINK_LENGTHS: tuple[float, float] = (100.0, 100.0)  # paper §6.2: "the arm length of the two sections is 100"

@@ -36,6 +36,7 @@ from twolink_edu.runs import (
     platform_fingerprint,
     provenance,
     run_name,
+    set_aside,
     write,
 )
 
@@ -238,9 +239,9 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
     """The runs of ``figures`` (seeds ``0 .. seeds-1``) that ``out_dir`` lacks: ``(figure, curve, seed)`` each.
 
     Nothing stored is ever replaced: a finished run with this budget and config is kept; one with
-    another budget or config, or a damaged one, is an error naming the file (delete it, or use
-    another folder).  An interrupted run continues from its checkpoint with ``resume``; without
-    it, its checkpoint is an error too.
+    another budget or config is an error naming the file (use another folder).  With ``resume``,
+    a damaged run's files are moved into ``damaged/`` in ``out_dir`` and the run is trained anew,
+    and an interrupted run continues from its checkpoint; without it, both are errors.
     """
     out_dir = Path(out_dir)
     todo = []
@@ -251,21 +252,28 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
                 name = run_name(figure, curve, seed)
                 path = out_dir / f"{name}.json"
                 if path.exists() or path.with_suffix(".npz").exists():
-                    stored = load(path)  # a damaged run: its own clear error
+                    try:
+                        stored = load(path)  # a damaged run: its own clear error, unless resuming
+                    except DamagedRun:
+                        if not resume or out_dir.resolve() == RESULTS_DIR.resolve():
+                            raise
+                        set_aside(path)
+                        todo.append((figure, curve, seed))
+                        continue
                     same = same_config(stored, spec.cfg) and stored.env_record == spec.env_record
                     if stored.meta["episodes"] != episodes or not same:
                         raise ValueError(
                             f"{path} holds a run of {stored.meta['episodes']} episodes with "
                             f"{'the same' if same else 'another'} config, "
-                            f"not the {episodes} asked for: it is never overwritten; use another --results folder, "
-                            "or delete it to train it again"
+                            f"not the {episodes} asked for: it is never overwritten (it is kept as it is); "
+                            "use another --results folder"
                         )
                     continue
                 interrupted = out_dir / ".checkpoints" / f"{name}_{episodes}.npz"
                 if interrupted.exists() and not resume:
                     raise ValueError(
                         f"{interrupted} holds an interrupted run: pass --resume to continue it, "
-                        "or delete it to start over"
+                        "or use another --results folder to start over"
                     )
                 todo.append((figure, curve, seed))
     return todo

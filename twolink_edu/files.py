@@ -1,12 +1,16 @@
-"""Writing files safely: a file is replaced whole or not at all.
+"""Writing files safely: a file is replaced whole or not at all, and nothing a user made is replaced.
 
 :func:`atomic_write` writes into a temporary file beside the target and renames it over the
 target, so an interrupted or failed write never leaves a half-written file behind.
+:func:`own_folder` and :func:`replace_folder` write only into folders twolink-edu made (they carry
+the :data:`MARKER` file) or new, empty ones; the current folder, home and git checkouts are refused.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -27,3 +31,96 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object], mode: in
         if os.path.exists(tmp):
             os.remove(tmp)
     return path
+
+
+# --- folders we may write into ---------------------------------------------------------
+MARKER = ".twolink-edu"
+"""The file that marks a folder as made by twolink-edu: only such a folder (or an empty one) is ever replaced."""
+
+
+class NotOurs(ValueError):
+    """A folder or file that twolink-edu did not make: it is never replaced or deleted."""
+
+
+def made_by_us(folder: str | Path) -> bool:
+    """Whether ``folder`` carries the marker of an earlier ``twolink-edu`` command."""
+    marker = Path(folder) / MARKER
+    try:
+        return json.loads(marker.read_text()).get("made_by") == "twolink-edu"
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def files_we_made(folder: str | Path) -> list[str]:
+    """The files (relative paths) that the marker of ``folder`` lists as made by twolink-edu."""
+    try:
+        record = json.loads((Path(folder) / MARKER).read_text())
+    except (OSError, ValueError):
+        return []
+    files = record.get("files", []) if isinstance(record, dict) and record.get("made_by") == "twolink-edu" else []
+    inside = [f for f in files if isinstance(f, str) and f and not Path(f).is_absolute()]
+    return [f for f in inside if ".." not in Path(f).parts]  # never a path outside the folder
+
+
+def own_folder(folder: str | Path, what: str, option: str = "--out", example: str = "DIR") -> Path:
+    """Make ``folder`` ours to write ``what`` into (created and marked), or refuse in one line.
+
+    A folder is ours when it does not exist yet, is empty, or carries :data:`MARKER`. The current
+    folder, its parents, the home folder, a git checkout and a folder holding anything else are
+    refused: nothing a user made is replaced. ``option`` names the option that chooses the folder.
+    """
+    folder = Path(folder)
+    _refuse_special(folder, what, option, example)
+    if folder.exists() and not folder.is_dir():
+        raise NotOurs(f"{folder} is a file, not a folder: choose a folder for {what} with {option} DIR")
+    if folder.is_dir() and not made_by_us(folder):
+        foreign = sorted(p.name for p in folder.iterdir())
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+            raise NotOurs(
+                f"{folder} already holds files twolink-edu did not make ({shown}): it is left as it is; "
+                f"choose a new or empty folder for {what}, e.g. {option} {example}"
+            )
+    folder.mkdir(parents=True, exist_ok=True)
+    if not made_by_us(folder):
+        mark(folder, what)
+    return folder
+
+
+def mark(folder: str | Path, what: str, files: list[str] | None = None) -> None:
+    """Write the marker that says ``folder`` holds ``what``, made by twolink-edu (and which ``files``, if given)."""
+    from twolink_edu import __version__
+
+    record = {"made_by": "twolink-edu", "what": what, "version": __version__, **({"files": files} if files else {})}
+    atomic_write(Path(folder) / MARKER, lambda f: f.write(json.dumps(record).encode()))
+
+
+def replace_folder(
+    staged: str | Path, folder: str | Path, what: str, option: str = "--out", example: str = "DIR"
+) -> Path:
+    """Put the finished folder ``staged`` in place of ``folder``, if ``folder`` is ours (see :func:`own_folder`).
+
+    ``staged`` is first moved beside ``folder`` (a copy, if it is on another disk), then the two
+    are swapped by renames: ``folder`` is the old one or the new one, never half of either.
+    """
+    folder, staged = Path(folder), Path(staged)
+    own_folder(folder, what, option, example)  # refuses what is not ours, before anything moves
+    mark(staged, what)
+    new, old = (folder.with_name(f".{folder.name}.{kind}-{os.getpid()}") for kind in ("new", "old"))
+    shutil.move(str(staged), str(new))
+    os.replace(folder, old)
+    os.replace(new, folder)
+    shutil.rmtree(old)  # ours: it carried the marker, or was empty
+    return folder
+
+
+def _refuse_special(folder: Path, what: str, option: str, example: str) -> None:
+    where = folder.resolve()
+    here = Path.cwd().resolve()
+    if where == here or where in here.parents:
+        which = "the current folder" if where == here else "a folder that holds the current one"
+        raise NotOurs(f"{option} {folder} is {which}: choose a folder of its own for {what}, e.g. {option} {example}")
+    if where == Path.home().resolve():
+        raise NotOurs(f"{option} {folder} is your home folder: choose a folder of its own for {what}")
+    if (where / ".git").exists():
+        raise NotOurs(f"{option} {folder} is a git checkout: choose a folder of its own for {what}")

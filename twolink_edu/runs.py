@@ -204,14 +204,51 @@ def load(json_path: str | Path) -> StoredRun:
         meta = _read_meta(json_path)
         arrays = _read_history(json_path.with_suffix(".npz"), meta["episodes"])
     except DamagedRun as err:
-        raise DamagedRun(
-            f"stored run {json_path} cannot be read: {err}; restore the file (git checkout, or reinstall "
-            f"twolink-edu for the shipped runs) or train it again with `twolink-edu reproduce "
-            f"{json_path.stem.split('_', 1)[0]} --results {json_path.parent} --resume`, which replaces damaged runs"
-        ) from None
+        raise DamagedRun(f"stored run {json_path} cannot be read: {err}; {_remedy(json_path)}") from None
     history = History(tuple(arrays))
     history.load({f"history_{k}": v for k, v in arrays.items()})
     return StoredRun(meta, history, json_path)
+
+
+def _remedy(json_path: Path) -> str:
+    """What to do about a damaged run: a command that works where it lies, never one that deletes it."""
+    from twolink_edu.book.catalogue import FROM_RUNS
+
+    if json_path.parent.resolve() == RESULTS_DIR.resolve():
+        return (
+            "the runs shipped with twolink-edu are damaged: reinstall it (pip install --force-reinstall --no-deps "
+            "twolink-edu), or in a checkout restore them (git checkout -- twolink_edu/results)"
+        )
+    figure = json_path.stem.split("_", 1)[0]
+    if figure in FROM_RUNS and json_path.stem.rsplit("_seed", 1)[-1].isdigit():
+        return (
+            f"train it again with `twolink-edu reproduce {figure} --results {json_path.parent} --resume`, which "
+            f"moves damaged runs' files into {json_path.parent / DAMAGED}/ (nothing is deleted) and trains them anew"
+        )
+    return f"it is not one of twolink-edu's runs by its name: restore it, or move it out of {json_path.parent}"
+
+
+DAMAGED = "damaged"
+"""The folder, inside a results folder, where ``reproduce --resume`` moves a damaged run's files before training it."""
+
+
+def set_aside(json_path: Path) -> list[Path]:
+    """Move a damaged run's files (``.json``, ``.npz``, ``.weights.npz``) into ``damaged/`` beside them; never delete.
+
+    A file already there of the same name is kept too: the new one gets a numbered name.
+    """
+    into = json_path.parent / DAMAGED
+    into.mkdir(exist_ok=True)
+    moved = []
+    for path in (json_path, json_path.with_suffix(".npz"), json_path.with_suffix(".weights.npz")):
+        if not path.exists():
+            continue
+        dest, n = into / path.name, 1
+        while dest.exists():
+            dest, n = into / f"{path.name}.{n}", n + 1
+        os.replace(path, dest)
+        moved.append(dest)
+    return moved
 
 
 def _read_meta(path: Path) -> dict:

@@ -258,7 +258,10 @@ def _resume(arrays: dict[str, np.ndarray], history: History, saved: dict[str, np
     """Load a checkpoint's global arrays and history; returns the env steps done."""
     for name, target in arrays.items():
         if name not in saved or saved[name].shape != target.shape:
-            raise ValueError(f"the checkpoint lacks {name!r} of shape {target.shape}: delete it to start over")
+            raise ValueError(
+                f"the checkpoint lacks {name!r} of shape {target.shape}: "
+                "give another checkpoint path to start over (this one is left as it is)"
+            )
         target[:] = saved[name]
     history.load(saved)
     return int(run["steps"])

@@ -110,8 +110,8 @@ class Checkpoint:
             same = False
         if not same or "run" not in meta:
             raise ValueError(
-                f"checkpoint {self.path} was made with another seed or config; "
-                "use another checkpoint path, or delete it to start over"
+                f"checkpoint {self.path} was made with another seed or config: give another checkpoint path to "
+                "start this run (the checkpoint is left as it is, to resume with its own seed and config)"
             )
         return arrays, meta["run"]
 
@@ -160,6 +160,10 @@ def save_checkpoint(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[
 def check_writable(path: str | Path) -> None:
     """A clear error now, before any training, if a file cannot be written at ``path``."""
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(
+            f"checkpoint {path} is a folder: give the path of a checkpoint file in it, e.g. {path / 'run.npz'}"
+        )
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path.parent):
@@ -179,7 +183,8 @@ def load_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, 
         meta = json.loads(str(arrays.pop("__meta__")))
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
         raise ValueError(
-            f"checkpoint {path} cannot be read ({type(err).__name__}: {err}); "
-            "it may be damaged: delete it to start the run over"
+            f"checkpoint {path} cannot be read as a twolink-edu checkpoint ({type(err).__name__}: "
+            f"{' '.join(str(err).split())}); it is left as it is: give another checkpoint path to start the run "
+            "(twolink-edu writes its checkpoints whole, so a file it cannot read is not one of its own)"
         ) from err
     return arrays, meta

@@ -170,7 +170,10 @@ class Learner:
         for name, target in (("policy", self.ac.pi.theta), ("value", self.ac.value.theta),
                              ("opt_pi", self.opt_pi.state), ("opt_v", self.opt_v.state)):  # fmt: skip
             if name not in arrays or arrays[name].shape != target.shape:
-                raise ValueError(f"the checkpoint lacks {name!r} of shape {target.shape}: delete it to start over")
+                raise ValueError(
+                    f"the checkpoint lacks {name!r} of shape {target.shape}: "
+                    "give another checkpoint path to start over (this one is left as it is)"
+                )
             target[...] = arrays[name]
         set_rng_state(self.rngs[0], meta["rng"])
         self.updates = int(meta["updates"])

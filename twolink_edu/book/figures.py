@@ -11,34 +11,17 @@ from collections.abc import Callable
 from matplotlib.figure import Figure
 
 from twolink_edu.book.canvas import save_figure
+from twolink_edu.book.catalogue import DRAWN, FROM_RUNS, drawing
 from twolink_edu.book.fig_arm import alpha_erratum_3d, figure_4, figure_5, table_1
 from twolink_edu.book.fig_diagrams import figure_1, figure_3, parallel_designs
 from twolink_edu.book.fig_noise import figure_2
 from twolink_edu.book.fig_physics import WEAK_TORQUE, physics_comparison, torque_threshold
-from twolink_edu.book.fig_results import figure_6, figure_7, figure_7_ablations, figure_applicability, figure_sound
+from twolink_edu.book.fig_results import figure_6, figure_7
 
-FIGURES: dict[str, Callable[[], Figure]] = {
-    "fig1": figure_1,
-    "fig2": figure_2,
-    "fig3": figure_3,
-    "table1": table_1,
-    "fig4": figure_4,
-    "fig4_alpha3d": alpha_erratum_3d,
-    "fig5": figure_5,
-    "ch03_physics": physics_comparison,
-    "ch03_torque": torque_threshold,
-    "ch06_parallel": parallel_designs,
-}
+FIGURES: dict[str, Callable[[], Figure]] = {name: drawing(target) for name, target in DRAWN.items()}
 """Everything ``twolink-edu reproduce`` draws without training, by name."""
 
-
-EXPERIMENT_FIGURES: dict[str, Callable[..., Figure]] = {
-    "fig6": figure_6,
-    "fig7": figure_7,
-    "ablation": figure_7_ablations,
-    "sound": figure_sound,
-    "mismatch": figure_applicability,
-}
+EXPERIMENT_FIGURES: dict[str, Callable[..., Figure]] = {name: drawing(target) for name, target in FROM_RUNS.items()}
 """The figures drawn from stored experiment runs (``figure(results_dir=...)``), by experiment name."""
 
 __all__ = ["EXPERIMENT_FIGURES", "FIGURES", "WEAK_TORQUE", "alpha_erratum_3d", "figure_1", "figure_2", "figure_3",

@@ -28,6 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from twolink_edu.algos.parallel import CTX, die_with_parent
+from twolink_edu.files import own_folder, replace_folder
 
 WIDGET = "application/vnd.jupyter.widget-view+json"
 WIDGET_NOTE = (
@@ -37,6 +38,7 @@ WIDGET_NOTE = (
 CDN_LINK = re.compile(r'<link[^>]*href="https?://[^"]*"[^>]*>')
 """A stylesheet an output would fetch from the network."""
 TITLE = "twolink-edu: deep reinforcement learning on a two-link arm"
+SITE, EXAMPLE = "the book's web site", "site"
 
 
 class BuildError(RuntimeError):
@@ -57,7 +59,10 @@ def build(
     jobs: int = 2,
     timeout: float = 3600.0,
 ) -> Path:
-    """Execute every chapter and build the site into ``out_dir`` (replaced whole); returns its ``index.html``.
+    """Execute every chapter and build the site into ``out_dir``; returns its ``index.html``.
+
+    ``out_dir`` is replaced whole if it is a site built before (it carries the marker file of
+    :func:`~twolink_edu.files.own_folder`); a folder holding anything else is refused, untouched.
 
     ``book_dir`` and ``exercises_dir`` default to ``book/`` and ``exercises/`` in the current directory.
     """
@@ -69,6 +74,7 @@ def build(
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
     out_dir = Path(out_dir)
+    own_folder(out_dir, SITE, example=EXAMPLE)  # refused now, not after the chapters have run
     with tempfile.TemporaryDirectory(prefix="twolink-site-") as tmp:
         src = Path(tmp) / "src"
         (src / "_files").mkdir(parents=True)
@@ -87,10 +93,7 @@ def build(
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         if done.returncode != 0:
             raise BuildError(f"sphinx could not build the site: {(done.stderr or done.stdout).strip()[-2000:]}")
-        if out_dir.exists():
-            shutil.rmtree(out_dir)
-        out_dir.parent.mkdir(parents=True, exist_ok=True)
-        shutil.move(str(staged), str(out_dir))
+        replace_folder(staged, out_dir, SITE, example=EXAMPLE)
     return out_dir / "index.html"
 
 

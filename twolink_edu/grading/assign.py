@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import contextlib
 import io
-import shutil
 import tempfile
 import threading
 from pathlib import Path
+
+from twolink_edu.files import atomic_write, files_we_made, mark
 
 ASSIGN_LOCK = threading.Lock()
 """otter assign changes the process's working directory (and this captures its stdout): one at a time, even
@@ -94,7 +95,10 @@ def _worked_on(notebook: Path) -> bool:
 def build(solutions: Path, exercises: Path, force: bool = False) -> list[Path]:
     """(Re)write ``exercises/`` from the masters; returns the exercise notebooks written.
 
-    An exercise notebook that has been run (someone's work) is not overwritten unless ``force``.
+    Only files twolink-edu made are replaced: each exercise folder's marker lists the files an
+    earlier build wrote, and a build removes those it no longer makes; any other file there (a
+    student's notes, Jupyter's checkpoints) is left as it is. An exercise notebook that has been run
+    (someone's work) is not overwritten unless ``force``.
     """
     worked = [p for m in masters(solutions) if (p := exercises / m.stem / m.name).is_file() and _worked_on(p)]
     if worked and not force:
@@ -106,13 +110,15 @@ def build(solutions: Path, exercises: Path, force: bool = False) -> list[Path]:
     exercises.mkdir(exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:
         for master in masters(solutions):
-            folders = assign(master, Path(tmp) / master.stem)
+            made = assign(master, Path(tmp) / master.stem)["student"]
             target = exercises / master.stem
-            staging = exercises / f".{master.stem}.new"
-            shutil.rmtree(staging, ignore_errors=True)
-            shutil.copytree(folders["student"], staging)
-            shutil.rmtree(target, ignore_errors=True)
-            staging.rename(target)  # the folder is replaced whole, never left half-written
+            new = sorted(p.relative_to(made).as_posix() for p in made.rglob("*") if p.is_file())
+            for rel in new:
+                data = (made / rel).read_bytes()
+                atomic_write(target / rel, lambda f, data=data: f.write(data))
+            for rel in set(files_we_made(target)) - set(new):  # made by an earlier build, no longer made
+                (target / rel).unlink(missing_ok=True)
+            mark(target, f"the exercise {master.stem}, made from {master.name} by `twolink-edu exercises`", new)
             written.append(target / master.name)
     return written
 

@@ -862,6 +862,34 @@ def _grade_or_problem(path: str, kw: dict) -> Report:
         return Report(path, [], problem=f"grading failed ({type(err).__name__}: {one_line(err, 200)})")
 
 
+CSV_FIRST, CSV_LAST = ["notebook", "exercise"], ["total", "possible", "reasons"]
+"""The first and last columns of a class's CSV: a file that starts and ends its header so is one ``grade`` wrote."""
+
+
+def check_csv_target(path: Path) -> None:
+    """A one-line error now, before any grading, if ``path`` is not a file ``grade --csv`` may write.
+
+    It may be new, or a CSV of grades written before (its header says so); anything else is the
+    user's, and left as it is.
+    """
+    import csv
+
+    if path.is_dir():
+        raise ValueError(f"--csv {path} is a folder: give a file name, e.g. --csv {path / 'grades.csv'}")
+    if not path.exists():
+        return
+    try:
+        with path.open(newline="") as f:
+            header = next(csv.reader(f), [])
+    except (OSError, UnicodeDecodeError, csv.Error):
+        header = []
+    if header[:2] != CSV_FIRST or header[-3:] != CSV_LAST:
+        raise ValueError(
+            f"--csv {path} exists and is not a CSV of grades that twolink-edu wrote: it is left as it is; "
+            f"give a new file name, e.g. --csv {path.with_name(path.stem + '-grades.csv')}"
+        )
+
+
 def write_csv(reports: list[Report], path: Path) -> None:
     """One row per notebook, one column per question, the total, the possible points and the reasons."""
     import csv
@@ -869,10 +897,11 @@ def write_csv(reports: list[Report], path: Path) -> None:
 
     from twolink_edu.files import atomic_write
 
+    check_csv_target(path)
     names = sorted({q.name for r in reports for q in r.questions}, key=_question_order)
     out = io.StringIO()
     writer = csv.writer(out)
-    writer.writerow(["notebook", "exercise", *names, "total", "possible", "reasons"])
+    writer.writerow([*CSV_FIRST, *names, *CSV_LAST])
     for r in reports:
         scores = {q.name: q.score for q in r.questions}
         reasons = [r.problem] if r.problem else []
