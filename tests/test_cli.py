@@ -11,7 +11,13 @@ from twolink_edu.cli import main
 
 def test_reproduce_writes_figures(tmp_path, capsys):
     assert main(["reproduce", "fig4", "table1", "--out", str(tmp_path), "--no-progress"]) == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig4.pdf", "fig4.png", "table1.pdf", "table1.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        ".twolink-edu",
+        "fig4.pdf",
+        "fig4.png",
+        "table1.pdf",
+        "table1.png",
+    ]
     assert "fig4.png" in capsys.readouterr().out
 
 

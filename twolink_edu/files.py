@@ -62,12 +62,15 @@ def files_we_made(folder: str | Path) -> list[str]:
     return [f for f in inside if ".." not in Path(f).parts]  # never a path outside the folder
 
 
-def own_folder(folder: str | Path, what: str, option: str = "--out", example: str = "DIR") -> Path:
+def own_folder(
+    folder: str | Path, what: str, option: str = "--out", example: str = "DIR", create: bool = True
+) -> Path:
     """Make ``folder`` ours to write ``what`` into (created and marked), or refuse in one line.
 
     A folder is ours when it does not exist yet, is empty, or carries :data:`MARKER`. The current
     folder, its parents, the home folder, a git checkout and a folder holding anything else are
-    refused: nothing a user made is replaced. ``option`` names the option that chooses the folder.
+    refused: nothing a user made is replaced. ``option`` names the option that chooses the folder;
+    ``create=False`` only checks (nothing is made before the work is done).
     """
     folder = Path(folder)
     _refuse_special(folder, what, option, example)
@@ -81,9 +84,10 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
                 f"{folder} already holds files twolink-edu did not make ({shown}): it is left as it is; "
                 f"choose a new or empty folder for {what}, e.g. {option} {example}"
             )
-    folder.mkdir(parents=True, exist_ok=True)
-    if not made_by_us(folder):
-        mark(folder, what)
+    if create:
+        folder.mkdir(parents=True, exist_ok=True)
+        if not made_by_us(folder):
+            mark(folder, what)
     return folder
 
 

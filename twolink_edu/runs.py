@@ -222,10 +222,29 @@ def _remedy(json_path: Path) -> str:
     figure = json_path.stem.split("_", 1)[0]
     if figure in FROM_RUNS and json_path.stem.rsplit("_seed", 1)[-1].isdigit():
         return (
-            f"train it again with `twolink-edu reproduce {figure} --results {json_path.parent} --resume`, which "
-            f"moves damaged runs' files into {json_path.parent / DAMAGED}/ (nothing is deleted) and trains them anew"
+            f"train it again with `twolink-edu reproduce {figure} --results {json_path.parent} --resume"
+            f"{_budget(json_path, figure)}`, which moves damaged runs' files into {json_path.parent / DAMAGED}/ "
+            "(nothing is deleted) and trains them anew"
         )
     return f"it is not one of twolink-edu's runs by its name: restore it, or move it out of {json_path.parent}"
+
+
+def _budget(json_path: Path, figure: str) -> str:
+    """The ``--seeds``/``--episodes`` options that train a damaged run again with the budget of its folder's runs.
+
+    Its own metadata says the episodes if it can still be read, else another run of the figure beside it does;
+    the seeds cover it and every run beside it. Nothing known: the defaults (the paper's budget).
+    """
+    seeds = [int(p.stem.rsplit("_seed", 1)[1]) for p in json_path.parent.glob(f"{figure}_*_seed*.json")
+             if p.stem.rsplit("_seed", 1)[1].isdigit()] + [int(json_path.stem.rsplit("_seed", 1)[1])]  # fmt: skip
+    episodes = None
+    for path in [json_path, *sorted(json_path.parent.glob(f"{figure}_*_seed*.json"))]:
+        try:
+            episodes = int(json.loads(path.read_text())["episodes"])
+            break
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+    return f" --seeds {max(seeds) + 1}" + (f" --episodes {episodes}" if episodes else "")
 
 
 DAMAGED = "damaged"

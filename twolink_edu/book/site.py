@@ -74,7 +74,7 @@ def build(
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
     out_dir = Path(out_dir)
-    own_folder(out_dir, SITE, example=EXAMPLE)  # refused now, not after the chapters have run
+    own_folder(out_dir, SITE, example=EXAMPLE, create=False)  # refused now, not after the chapters ran
     with tempfile.TemporaryDirectory(prefix="twolink-site-") as tmp:
         src = Path(tmp) / "src"
         (src / "_files").mkdir(parents=True)
