@@ -268,7 +268,7 @@ def test_a_trained_agent_keeps_and_restores_its_state(learner):
     cfg = learner.Config(**TINY, workers=1, parallel=False, max_episode_steps=20)
     agent = learner.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=2)
     fresh = learner.Agent.new("twolink_edu/Reach-v0", cfg, seed=1)
-    fresh.load(*agent.state())
+    fresh.load_state(*agent.state())
     obs = np.random.default_rng(0).uniform(-1, 1, size=(5, 7))
     np.testing.assert_array_equal(fresh.act(obs), agent.act(obs))
     np.testing.assert_array_equal(fresh.history["return"], agent.history["return"])

@@ -18,7 +18,8 @@ def scalar_reference(n, **kwargs):
 
 @pytest.mark.parametrize("target_mode", ["random", "fixed"])
 def test_vector_env_matches_scalar_envs_through_autoresets(target_mode):
-    vec, ref = ReachVectorEnv(N, target_mode=target_mode), scalar_reference(N, target_mode=target_mode)
+    vec = ReachVectorEnv(N, target_mode=target_mode, autoreset_mode=AutoresetMode.SAME_STEP)
+    ref = scalar_reference(N, target_mode=target_mode)
     obs_v, info_v = vec.reset(seed=3)
     obs_r, info_r = ref.reset(seed=3)
     assert np.array_equal(obs_v, obs_r)
@@ -48,7 +49,24 @@ def test_vector_env_via_gym_make_vec_and_spaces():
     obs, _ = vec.reset(seed=0)
     assert obs.shape == (4, 7) and obs in vec.observation_space
     assert vec.action_space.shape == (4, 2)
-    assert vec.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP  # Gymnasium's default
+
+
+def test_gymnasiums_vector_wrappers_work_on_the_native_vector_env():
+    """Gymnasium's vector wrappers expect its default autoreset (they raise on another): ours is that default."""
+    from gymnasium.wrappers.vector import NormalizeObservation, RecordEpisodeStatistics
+
+    vec = RecordEpisodeStatistics(
+        NormalizeObservation(gym.make_vec("twolink_edu/Reach-v0", num_envs=3, vectorization_mode="vector_entry_point"))
+    )
+    obs, _ = vec.reset(seed=0)
+    ended = 0
+    for _ in range(310):  # past the 300-step limit: every arm ends an episode and restarts
+        obs, _, terminated, truncated, info = vec.step(np.ones((3, 2), dtype=np.float32))
+        ended += int(np.sum(terminated | truncated))
+        if "episode" in info:
+            assert np.all(info["episode"]["l"][info["_episode"]] == 300)
+    assert ended == 3 and obs.shape == (3, 7) and np.all(np.isfinite(obs))
 
 
 def test_reset_mask_resets_only_the_masked_arms():

@@ -31,14 +31,18 @@ class RandomPolicy:
 
 @dataclass
 class Episode:
-    """One recorded episode: states ``obs`` (T+1), actions, rewards, and the pose ``q``/``target`` (T+1)."""
+    """One recorded episode: states ``obs`` (T+1), actions, rewards, and the pose ``q``/``target`` (T+1).
+
+    ``q``, ``target`` and ``success`` come from the arm's ``info``; on an env that does not report
+    them (any other Gymnasium env) they are None.
+    """
 
     obs: np.ndarray
     actions: np.ndarray
     rewards: np.ndarray
-    q: np.ndarray
-    target: np.ndarray
-    success: bool
+    q: np.ndarray | None
+    target: np.ndarray | None
+    success: bool | None
 
     @property
     def ret(self) -> float:
@@ -50,27 +54,38 @@ class Episode:
         return len(self.rewards)
 
 
+POSE = ("q", "target")
+"""What the arms' ``info`` says of the pose, recorded with each step where the env reports it."""
+
+
 def rollout(env: gym.Env, policy: Policy, seed: int | None = None, options: dict | None = None) -> Episode:
-    """Run one episode with ``policy`` and record it (``info`` must carry ``q`` and ``target``)."""
+    """Run one episode with ``policy`` and record it (the pose and success too, where ``info`` carries them)."""
     obs, info = env.reset(seed=seed, options=options)
-    record = {"obs": [obs], "actions": [], "rewards": [], "q": [info["q"]], "target": [info["target"]]}
-    done, success = False, False
+    pose = [k for k in POSE if k in info]
+    record = {"obs": [obs], "actions": [], "rewards": [], **{k: [info[k]] for k in pose}}
+    done, success = False, None
     while not done:
         a = np.asarray(policy(obs))
         obs, r, terminated, truncated, info = env.step(a)
-        for key, value in (("obs", obs), ("actions", a), ("rewards", r), ("q", info["q"]), ("target", info["target"])):
+        for key, value in (("obs", obs), ("actions", a), ("rewards", r), *((k, info.get(k)) for k in pose)):
             record[key].append(value)
-        done, success = terminated or truncated, bool(info["is_success"])
-    return Episode(**{k: np.asarray(v) for k, v in record.items()}, success=success)
+        done = terminated or truncated
+        success = bool(info["is_success"]) if "is_success" in info else None
+    return Episode(**{k: np.asarray(v) for k, v in record.items()}, **{k: None for k in POSE if k not in pose},
+                   success=success)  # fmt: skip
 
 
 @dataclass
 class EvalResult:
-    """Returns, lengths and successes over an evaluation set, with their summaries."""
+    """Returns, lengths and successes over an evaluation set, with their summaries.
+
+    ``successes`` is None on an env whose ``info`` has no ``is_success``: then only the returns and
+    lengths are summarised (the success columns are the reaching task's).
+    """
 
     returns: np.ndarray
     lengths: np.ndarray
-    successes: np.ndarray
+    successes: np.ndarray | None
 
     @property
     def mean_return(self) -> float:
@@ -78,19 +93,25 @@ class EvalResult:
 
     @property
     def success_rate(self) -> float:
-        return float(self.successes.mean())
+        """The share of successful episodes (NaN on an env that does not report success)."""
+        return float("nan") if self.successes is None else float(self.successes.mean())
 
     @property
     def mean_steps_to_success(self) -> float:
-        """Mean episode length over the successful episodes (NaN if none succeeded)."""
-        return float(self.lengths[self.successes].mean()) if self.successes.any() else float("nan")
+        """Mean episode length over the successful episodes (NaN if none succeeded, or success is not reported)."""
+        if self.successes is None or not self.successes.any():
+            return float("nan")
+        return float(self.lengths[self.successes].mean())
 
     def summary(self) -> str:
+        episodes = f"({len(self.returns)} episodes)"
+        if self.successes is None:
+            return f"mean return {self.mean_return:7.2f}   mean length {self.lengths.mean():6.1f}   {episodes}"
         steps = self.mean_steps_to_success
         shown = f"{steps:6.1f}" if np.isfinite(steps) else "     —"  # no episode succeeded
         return (
             f"mean return {self.mean_return:7.2f}   success {100 * self.success_rate:5.1f}%   "
-            f"steps to success {shown}   ({len(self.returns)} episodes)"
+            f"steps to success {shown}   {episodes}"
         )
 
 
@@ -100,8 +121,9 @@ def evaluate(policy: Policy, env: EnvSpec, episodes: int = EVAL_EPISODES, seed: 
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     env = make_env(env)
     results = [rollout(env, policy, seed=seed + i) for i in range(episodes)]
+    reported = all(e.success is not None for e in results)
     return EvalResult(
         returns=np.array([e.ret for e in results]),
         lengths=np.array([e.length for e in results]),
-        successes=np.array([e.success for e in results]),
+        successes=np.array([e.success for e in results]) if reported else None,
     )

@@ -62,9 +62,7 @@ def files_we_made(folder: str | Path) -> list[str]:
     return [f for f in inside if ".." not in Path(f).parts]  # never a path outside the folder
 
 
-def own_folder(
-    folder: str | Path, what: str, option: str = "--out", example: str = "DIR", create: bool = True
-) -> Path:
+def own_folder(folder: str | Path, what: str, option: str = "--out", example: str = "DIR", create: bool = True) -> Path:
     """Make ``folder`` ours to write ``what`` into (created and marked), or refuse in one line.
 
     A folder is ours when it does not exist yet, is empty, or carries :data:`MARKER`. The current

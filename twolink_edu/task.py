@@ -117,7 +117,7 @@ class ReachTask:
         ``"target"`` and/or ``"q"`` for this episode (the random draws still happen, so
         the generator advances the same way).
         """
-        options = dict(options or {})
+        options = check_options(options)
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; known: {list(RESET_OPTIONS)}")
@@ -181,3 +181,15 @@ class ReachTask:
         obs = self.observe(p_elbow, p_tip, g, inside)
         info = {"distance": d, "inside": inside, "hold": hold, "is_success": success}
         return obs, reward, success, truncated, hold, info
+
+
+def check_options(options: Any) -> dict:
+    """``reset``'s options as a dict (None: none), or a clear error: Gymnasium's ``options`` is a dict."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(
+            f"reset options must be a dict such as {{'target': (x, y), 'q': (q1, q2)}}, got {type(options).__name__} "
+            f"{options!r}"
+        )
+    return dict(options)

@@ -26,14 +26,15 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from twolink_edu.algos.common import History, TrainingDiverged, box_spaces, check_finite, diverged_at
-from twolink_edu.algos.loop import Budget, Checkpoint, Training, single_blas_thread
+from twolink_edu.algos.common import History, TrainingDiverged, box_spaces, check_finite, check_seed, diverged_at
+from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, single_blas_thread
 from twolink_edu.algos.onpolicy import (
     HISTORY_FIELDS,
     ActorCritic,
@@ -45,7 +46,7 @@ from twolink_edu.algos.onpolicy import (
     value_loss_grad,
 )
 from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
-from twolink_edu.algos.settings import OnPolicySettings, check_config
+from twolink_edu.algos.settings import OnPolicySettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import OPTIMIZERS
 
@@ -157,6 +158,8 @@ def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, lo
 class A3C(OnPolicyAgent):
     """A trained A3C agent: the global actor-critic, ``act(obs)``, ``history``, ``worker_stats``."""
 
+    LEARNER, Config = "a3c", Config
+
 
 def train(
     env: EnvSpec,
@@ -166,6 +169,7 @@ def train(
     total_steps: int | None = None,
     progress: bool = False,
     checkpoint: str | Path | None = None,
+    log: str | Path | Callable[[dict], object] | None = None,
 ) -> A3C:
     """Train A3C on ``env`` for ``episodes`` (counted over all workers) or ``total_steps``.
 
@@ -178,11 +182,13 @@ def train(
     statistics and the history every ``cfg.checkpoint_every`` episodes and at the end.  A run
     started with an existing checkpoint goes on from them, but not as the uninterrupted run would:
     the workers' episodes in progress (asynchronous, each mid-way) are not saved, so the workers
-    start new episodes from generators drawn from the seed and the episodes done.
+    start new episodes from generators drawn from the seed and the episodes done.  ``log`` (a CSV
+    path, or a function of one row) receives each episode as it ends.
 
     Shown in chapter 06.
     """
-    cfg, budget = cfg or Config(), Budget(episodes, total_steps)
+    cfg, budget = config_for(cfg, Config, "a3c"), Budget(episodes, total_steps)
+    seed = check_seed(seed)
     check_parallel_env(env, cfg, "parallel A3C")
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     probe_env = make_env(env)
@@ -206,7 +212,8 @@ def train(
             copies = {k: v.copy() for k, v in arrays.items()}
         return {**copies, **history.state()}, {"steps": steps}
 
-    with Training(f"A3C ({cfg.n_workers} workers)", budget.bar_total(), progress, len(history), wall_before) as run:
+    label = f"A3C ({cfg.n_workers} workers)"
+    with Training(label, budget.bar_total(), progress, len(history), wall_before, EpisodeLog(log)) as run:
 
         def record(e: dict) -> bool:
             """Record one finished episode (checkpoint if one is due); True once the budget is reached."""
@@ -215,7 +222,7 @@ def train(
                 return True  # the budget is exact: episodes that end while the workers stop are dropped
             steps += e["length"]
             history.append(**e, steps=steps, wall_time=run.share())
-            run.recorded(1, history)
+            run.recorded(1, [history], [seed])
             done = budget.reached(len(history), steps)
             if saver and not done and saver.due(len(history) - 1, len(history)):
                 saver.write(*snapshot())

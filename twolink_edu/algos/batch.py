@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 
 from twolink_edu.envs import REACH_ID, REACH_SOUND_ID, SOUND_TASK, EnvSpec, ReachVectorEnv, make_env
 
@@ -45,7 +46,9 @@ class EnvBatch:
         self.vector = None
         if isinstance(env, str) and env in VECTOR_IDS:
             max_steps = gym.spec(env).max_episode_steps
-            self.vector = ReachVectorEnv(self.k, task=VECTOR_IDS[env], max_episode_steps=max_steps)
+            self.vector = ReachVectorEnv(
+                self.k, task=VECTOR_IDS[env], max_episode_steps=max_steps, autoreset_mode=AutoresetMode.SAME_STEP
+            )  # an ended arm restarts in the step that ended it: every step's action is an agent's
             self.envs = []
             self.single_observation_space = self.vector.single_observation_space
             self.single_action_space = self.vector.single_action_space

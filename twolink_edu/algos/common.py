@@ -42,6 +42,10 @@ class History:
     def keys(self) -> tuple[str, ...]:
         return self.fields
 
+    def row(self, i: int) -> dict[str, float]:
+        """Episode ``i``'s records, by field."""
+        return {k: self._data[k][i] for k in self.fields}
+
     def moving_mean(self, field: str = "return", window: int = 100) -> np.ndarray:
         """The mean of the last ``window`` episodes at each episode (the paper's 100-episode smoothing)."""
         x = self[field]
@@ -88,9 +92,19 @@ def diverged_at(err: TrainingDiverged, episode: int, step: int) -> TrainingDiver
     )
 
 
+def check_seed(seed: Any, name: str = "seed") -> int:
+    """A seed as an int: a whole number >= 0 (what NumPy's generators take), or an error naming it."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"{name} must be a whole number >= 0, got {seed!r}")
+    return int(seed)
+
+
 def check_seeds(seeds) -> list[int]:
     """The seeds of a stack of agents as a list of ints: at least one, all distinct, or a clear error."""
-    seeds = [int(s) for s in seeds]
+    try:
+        seeds = [check_seed(s, "each seed") for s in seeds]
+    except TypeError:
+        raise ValueError(f"seeds must be a list of whole numbers >= 0, got {seeds!r}") from None
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct whole numbers, at least one, got {seeds}")
     return seeds

@@ -17,24 +17,27 @@ does not -- the state after it still has a future.
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from twolink_edu.algos import saving
 from twolink_edu.algos.batch import EnvBatch
 from twolink_edu.algos.common import (
     History,
     TrainingDiverged,
     box_spaces,
     check_finite,
+    check_seed,
     check_seeds,
     diverged_at,
     set_weights,
 )
-from twolink_edu.algos.loop import Budget, Checkpoint, Training, rng_state, set_rng_state
-from twolink_edu.algos.settings import SharedSettings, check_config
+from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng_state, set_rng_state
+from twolink_edu.algos.settings import SharedSettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
 from twolink_edu.noise import AdaptiveParamNoise, GaussianNoise, OUNoise, policy_distance
@@ -101,6 +104,11 @@ class Config(SharedSettings):
             nonnegative_whole=("learning_starts", "param_adapt_starts"),
             flags=("layer_norm",),
         )
+        if self.replay_size < self.batch_size:
+            raise ValueError(
+                f"Config.replay_size ({self.replay_size}) must be >= batch_size ({self.batch_size}): "
+                "a minibatch is drawn from the replay buffer"
+            )
         if self.sigma_end > self.sigma_start:
             raise ValueError(f"Config.sigma_end ({self.sigma_end}) must be <= sigma_start ({self.sigma_start})")
         if not self.param_alpha > 1:
@@ -374,7 +382,28 @@ class DDPG:
         clone.histories = [self.histories[k] for k in picked]
         return clone
 
-    # --- checkpoints ------------------------------------------------------------------------
+    # --- saving, and checkpoints -------------------------------------------------------------
+    def save(self, path: str | Path, replay: bool = False) -> Path:
+        """Write this agent to ``path`` (``.npz`` + JSON, no pickle); ``replay=True`` keeps the replay buffer too.
+
+        ``DDPG.load(path)`` reads it back: the same networks, optimiser statistics, noise and
+        history (``act`` gives the same actions).
+        """
+        if self.stacked:
+            raise ValueError("save() writes one agent: take agent k out of the stack with select(k) first")
+        arrays, meta = self.state()
+        if not replay:
+            arrays = {k: v for k, v in arrays.items() if not k.startswith("replay_")}
+        return saving.save(path, "ddpg", self, arrays, {**meta, "seed": self.seeds[0]})
+
+    @classmethod
+    def load(cls, path: str | Path) -> DDPG:
+        """The agent :meth:`save` wrote to ``path``."""
+        record, arrays = saving.read(path, "ddpg")
+        agent = cls(*saving.spaces(record), Config.from_dict(record["config"]), int(record["values"]["seed"]))
+        agent.load_state(arrays, record["values"])
+        return agent
+
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Every array and value of a single agent (for a checkpoint)."""
         arrays = {
@@ -399,8 +428,8 @@ class DDPG:
         }
         return arrays, meta
 
-    def load(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
-        """Restore a single agent from :meth:`state`."""
+    def load_state(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
+        """Restore a single agent from :meth:`state` (without ``replay_*`` arrays, the replay buffer stays empty)."""
         for name, target in (
             ("actor", self.actor.net.theta),
             ("critic", self.critic.theta),
@@ -413,7 +442,8 @@ class DDPG:
             if arrays[name].shape != target.shape:
                 raise ValueError(f"checkpoint {name} has shape {arrays[name].shape}, this agent needs {target.shape}")
             target[...] = arrays[name]
-        self.replay.load(arrays)
+        if "replay_ptr_size" in arrays:
+            self.replay.load(arrays)
         self.history.load(arrays)
         self.learn_steps = int(meta["learn_steps"])
         self.last_distance[0] = float(meta["last_distance"])
@@ -434,6 +464,7 @@ def train(
     total_steps: int | None = None,
     progress: bool = False,
     checkpoint: str | Path | None = None,
+    log: str | Path | Callable[[dict], object] | None = None,
 ) -> DDPG:
     """Train DDPG on ``env`` (an id, a factory or an instance) for ``episodes`` or ``total_steps``.
 
@@ -442,13 +473,16 @@ def train(
     the episode in which it is reached.  With ``checkpoint`` (a ``.npz`` path) the run saves
     itself every ``cfg.checkpoint_every`` episodes and at the end, and a run started with an
     existing checkpoint resumes from it -- giving the numbers the uninterrupted run would have.
+    ``log`` (a CSV path, or a function of one row) receives each episode as it ends
+    (:class:`~twolink_edu.algos.loop.EpisodeLog`).
 
     Raises :class:`~twolink_edu.algos.common.TrainingDiverged` if a loss becomes NaN or inf.
     """
-    cfg, budget = cfg or Config(), Budget(episodes, total_steps)
+    cfg, budget = config_for(cfg, Config, "ddpg"), Budget(episodes, total_steps)
+    seed = check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     envs = EnvBatch(env, 1)
-    return _train(DDPG(*box_spaces(envs), cfg, seed), envs, budget, progress, saver)[0]
+    return _train(DDPG(*box_spaces(envs), cfg, seed), envs, budget, progress, saver, EpisodeLog(log))[0]
 
 
 def train_seeds(
@@ -458,6 +492,7 @@ def train_seeds(
     episodes: int | None = None,
     total_steps: int | None = None,
     progress: bool = False,
+    log: str | Path | Callable[[dict], object] | None = None,
 ) -> list[DDPG]:
     """Train one agent per seed in one process, as a stack (chapter 08); agent ``k`` as ``train(seed=seeds[k])``.
 
@@ -466,12 +501,14 @@ def train_seeds(
     separate runs (to rounding), for a fraction of the time.  Each agent stops at its own budget
     and leaves the stack; returns the trained agents as single agents, in the order of ``seeds``.
     """
-    cfg, budget, seeds = cfg or Config(), Budget(episodes, total_steps), check_seeds(seeds)
+    cfg, budget, seeds = config_for(cfg, Config, "ddpg"), Budget(episodes, total_steps), check_seeds(seeds)
     envs = EnvBatch(env, len(seeds))
-    return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None)
+    return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, EpisodeLog(log))
 
 
-def _train(agent: DDPG, envs: EnvBatch, budget: Budget, progress: bool, saver: Checkpoint | None) -> list[DDPG]:
+def _train(
+    agent: DDPG, envs: EnvBatch, budget: Budget, progress: bool, saver: Checkpoint | None, log: EpisodeLog
+) -> list[DDPG]:
     """The DDPG loop (chapter 05), for one agent or a stack of ``K`` in lockstep: act, store, learn, adapt.
 
     Every step each agent acts with its exploration policy, stores the transition and, once the
@@ -491,7 +528,7 @@ def _train(agent: DDPG, envs: EnvBatch, budget: Budget, progress: bool, saver: C
     live = list(range(n))  # positions of the agents still training
     label = f"DDPG ({cfg.noise} noise)" + (f", {n} seeds" if agent.stacked else "")
     wall_before = float(agent.histories[0]["wall_time"][-1]) if resumed and episode[0] else 0.0
-    with Training(label, budget.bar_total(n), progress, int(episode.sum()), wall_before) as run:
+    with Training(label, budget.bar_total(n), progress, int(episode.sum()), wall_before, log) as run:
         agent.begin_episode()
         ret, length, loss = np.zeros(n), np.zeros(n, dtype=int), np.full(n, np.nan)
         while live:
@@ -512,7 +549,7 @@ def _train(agent: DDPG, envs: EnvBatch, budget: Budget, progress: bool, saver: C
                 continue
             _record(agent, ended, ret, length, step.success, steps, wall, loss)
             episode[np.asarray(live)[ended]] += 1
-            run.recorded(int(ended.sum()), None if agent.stacked else agent.history)
+            run.recorded(int(ended.sum()), agent.histories, agent.seeds)
             stay = np.array([not budget.reached(episode[k], steps) for k in live])
             if saver and stay[0] and saver.due(episode[0] - 1, episode[0]):
                 saver.write(*_snapshot(agent, envs, steps))
@@ -556,7 +593,7 @@ def _snapshot(agent: DDPG, envs: EnvBatch, steps: int) -> tuple[dict[str, np.nda
 
 def _resume(agent: DDPG, envs: EnvBatch, obs: np.ndarray, arrays: dict, run: dict) -> int:
     """Load a checkpoint into a single agent; its env starts the next episode as the uninterrupted run would."""
-    agent.load(arrays, run["agent"])
+    agent.load_state(arrays, run["agent"])
     envs.set_rng_states([run["env_rng"]])
     envs.restart(np.ones(1, dtype=bool), obs)
     return int(run["steps"])

@@ -3,6 +3,7 @@
 * :class:`Budget` -- ``episodes=N`` or ``total_steps=N``, exactly one, and when it is reached.
 * :class:`Training` -- ``with Training(...) as run:`` around a loop: NumPy's BLAS on one thread,
   a progress bar and a clock, restored and closed however the loop ends.
+* :class:`EpisodeLog` -- ``log=`` of every ``train``: each finished episode as a CSV row, or to a function.
 * :class:`Checkpoint` -- a run's checkpoint file: written every ``cfg.checkpoint_every`` episodes
   and at the end (atomically: an interrupted write never leaves half a file), read back when a run
   starts with it there, refused with a clear error if it is damaged or of another run.
@@ -10,10 +11,12 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import tempfile
 import time
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,16 +55,71 @@ class Budget:
         return None if self.episodes is None else self.episodes * agents
 
 
+class EpisodeLog:
+    """Where each finished episode goes as it ends: a CSV file, a function, or nowhere (``log=`` of every ``train``).
+
+    ``log`` a path: one CSV row per episode (``seed``, ``episode``, then the history's fields),
+    written as the episodes end, so that another program can follow a run; a file that exists is
+    appended to if it is such a log (a resumed run), refused otherwise.  ``log`` a function: it is
+    called with each row as a dict (e.g. to write to TensorBoard, see the README).
+    """
+
+    def __init__(self, log: str | Path | Callable[[dict], object] | None) -> None:
+        self.path, self.call, self.header = None, None, None
+        if log is None or callable(log):
+            self.call = log
+            return
+        if not isinstance(log, (str, Path)):
+            raise ValueError(f"log must be a CSV file's path or a function of one row, got {type(log).__name__}")
+        self.path = Path(log)
+        if self.path.is_dir():
+            raise ValueError(f"log {self.path} is a folder: give a CSV file's path, e.g. {self.path / 'episodes.csv'}")
+        if self.path.exists():
+            with self.path.open(newline="") as f:
+                self.header = next(csv.reader(f), None)
+            if not self.header or self.header[:2] != ["seed", "episode"]:
+                raise ValueError(
+                    f"log {self.path} exists and is not an episode log of twolink-edu: it is left as it is; "
+                    "give a new file's path"
+                )
+        check_writable(self.path, what="log")
+
+    def __bool__(self) -> bool:
+        return self.path is not None or self.call is not None
+
+    def write(self, row: dict) -> None:
+        if self.call is not None:
+            self.call(row)
+            return
+        fresh = self.header is None
+        self.header = self.header or list(row)
+        with self.path.open("a", newline="") as f:
+            writer = csv.writer(f)
+            if fresh:
+                writer.writerow(self.header)
+            writer.writerow([row.get(k, "") for k in self.header])
+
+
 class Training:
-    """The context of a training loop: one BLAS thread, a progress bar over episodes, the clock.
+    """The context of a training loop: one BLAS thread, a progress bar over episodes, the clock, the episode log.
 
     ``run.share(k)`` is each of ``k`` agents' part of the time since the start (plus ``wall_before``,
     the time of the run before a resume): agents trained together share the machine ``k`` ways.
     """
 
-    def __init__(self, label: str, total: int | None, progress: bool, done: int = 0, wall_before: float = 0.0):
+    def __init__(
+        self,
+        label: str,
+        total: int | None,
+        progress: bool,
+        done: int = 0,
+        wall_before: float = 0.0,
+        log: EpisodeLog | None = None,
+    ):
         self.label, self.total, self.progress, self.done = label, total, progress, done
         self._share = wall_before
+        self.log = log or EpisodeLog(None)
+        self._logged: dict[int, int] = {}
 
     def __enter__(self) -> Training:
         self._blas = single_blas_thread()
@@ -84,12 +142,21 @@ class Training:
         self._share, self._last = self._share + (now - self._last) / agents, now
         return self._share
 
-    def recorded(self, episodes: int = 1, history: Any = None, **postfix: str) -> None:
-        """``episodes`` more finished; with ``history``, the bar shows its last return and recent success."""
+    def recorded(self, episodes: int, histories: list, seeds: list[int]) -> None:
+        """``episodes`` more finished, in the ``histories`` of the agents of ``seeds``: the bar shows the last return
+        and the recent success (their means, for a stack), and the new episodes go to the log."""
         self.bar.update(episodes)
-        if history is not None and len(history):
-            recent = history["success"][-100:].mean()
-            self.bar.set_postfix(ret=f"{history['return'][-1]:.1f}", success=f"{recent:.0%}", **postfix)
+        started = [h for h in histories if len(h)]
+        if started:
+            ret = np.mean([h["return"][-1] for h in started])
+            recent = np.mean([h["success"][-100:].mean() for h in started])
+            self.bar.set_postfix(ret=f"{ret:.1f}", success=f"{recent:.0%}")
+        if self.log:
+            for history, seed in zip(histories, seeds, strict=True):
+                first = self._logged.setdefault(seed, self.done if len(seeds) == 1 else 0)
+                for i in range(first, len(history)):
+                    self.log.write({"seed": seed, "episode": i + 1, **history.row(i)})
+                self._logged[seed] = len(history)
 
 
 class Checkpoint:
@@ -148,7 +215,7 @@ def progress_bar(total: int | None, enabled: bool, desc: str):
     """A tqdm progress bar over episodes (notebook-aware), or a silent stand-in."""
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, desc=desc, unit="ep", disable=not enabled, leave=False)
+    return tqdm(total=total, desc=desc, unit="ep", disable=not enabled, leave=True)  # stays, with its last summary
 
 
 # --- checkpoints ---------------------------------------------------------------------
@@ -157,20 +224,18 @@ def save_checkpoint(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[
     atomic_write(path, lambda f: np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays))
 
 
-def check_writable(path: str | Path) -> None:
+def check_writable(path: str | Path, what: str = "checkpoint") -> None:
     """A clear error now, before any training, if a file cannot be written at ``path``."""
     path = Path(path)
     if path.is_dir():
-        raise ValueError(
-            f"checkpoint {path} is a folder: give the path of a checkpoint file in it, e.g. {path / 'run.npz'}"
-        )
+        raise ValueError(f"{what} {path} is a folder: give the path of a {what} file in it, e.g. {path / 'run.npz'}")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path.parent):
             pass
     except OSError as err:
         raise ValueError(
-            f"cannot write {path} ({err.strerror or err}): choose a checkpoint path in a folder you can write to"
+            f"cannot write {path} ({err.strerror or err}): choose a {what} path in a folder you can write to"
         ) from None
 
 

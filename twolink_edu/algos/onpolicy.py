@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
+from twolink_edu.algos import saving
 from twolink_edu.algos.common import History, box_spaces, set_weights
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP
@@ -49,6 +51,7 @@ class ActorCritic:
         min_std: float = 1e-4,
     ) -> None:
         self.bounds = ActionBounds.of(action_space)
+        self.obs_dim = int(obs_dim)
         k = len(self.bounds.low)
         net = MLP([obs_dim, *hidden, 2 * k], rng, final_init=3e-3, dtype=dtype)
         self.policy = GaussianPolicy(net, self.bounds, min_std=min_std)
@@ -80,8 +83,21 @@ class ActorCritic:
 class OnPolicyAgent:
     """A trained A3C or PPO agent: the actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
 
+    LEARNER = ""
+    """The learner's module name (``a3c``, ``ppo``): what a saved agent records."""
+    Config: type = object
+    """The learner's ``Config``, to read a saved agent's back."""
+
     def __init__(self, ac: ActorCritic, cfg, history: History, worker_stats: list[dict]) -> None:
         self.ac, self.cfg, self.history, self.worker_stats = ac, cfg, history, worker_stats
+
+    @property
+    def obs_dim(self) -> int:
+        return self.ac.obs_dim
+
+    @property
+    def bounds(self) -> ActionBounds:
+        return self.ac.bounds
 
     @classmethod
     def new(cls, env: EnvSpec, cfg, seed: int = 0) -> OnPolicyAgent:
@@ -101,13 +117,27 @@ class OnPolicyAgent:
         set_weights({"policy": self.ac.pi, "value": self.ac.value}, weights)
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
-        """The agent's arrays (weights and history) and values, as :meth:`load` takes them back."""
+        """The agent's arrays (weights and history) and values, as :meth:`load_state` takes them back."""
         return {**self.weights(), **self.history.state()}, {"worker_stats": self.worker_stats}
 
-    def load(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+    def load_state(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
         self.set_weights(arrays)
         self.history.load(arrays)
         self.worker_stats = list(meta.get("worker_stats", []))
+
+    def save(self, path: str | Path) -> Path:
+        """Write this agent to ``path`` (``.npz`` + JSON, no pickle); ``<learner>.Agent.load(path)`` reads it back."""
+        return saving.save(path, self.LEARNER, self, *self.state())
+
+    @classmethod
+    def load(cls, path: str | Path) -> OnPolicyAgent:
+        """The agent :meth:`save` wrote to ``path``."""
+        record, arrays = saving.read(path, cls.LEARNER)
+        cfg = cls.Config.from_dict(record["config"])
+        agent = cls(ActorCritic.for_config(*saving.spaces(record), cfg, np.random.default_rng(0)), cfg,
+                    History(HISTORY_FIELDS), [])  # fmt: skip
+        agent.load_state(arrays, record["values"])
+        return agent
 
 
 def check_parallel_env(env: EnvSpec, cfg, name: str) -> None:

@@ -21,13 +21,30 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from twolink_edu.algos.common import History, TrainingDiverged, box_spaces, check_finite, check_seeds, diverged_at
-from twolink_edu.algos.loop import Budget, Checkpoint, Training, rng_state, set_rng_state, single_blas_thread
+from twolink_edu.algos.common import (
+    History,
+    TrainingDiverged,
+    box_spaces,
+    check_finite,
+    check_seed,
+    check_seeds,
+    diverged_at,
+)
+from twolink_edu.algos.loop import (
+    Budget,
+    Checkpoint,
+    EpisodeLog,
+    Training,
+    rng_state,
+    set_rng_state,
+    single_blas_thread,
+)
 from twolink_edu.algos.onpolicy import (
     HISTORY_FIELDS,
     ActorCritic,
@@ -40,7 +57,7 @@ from twolink_edu.algos.onpolicy import (
     value_loss_grad,
 )
 from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
-from twolink_edu.algos.settings import OnPolicySettings, check_config
+from twolink_edu.algos.settings import OnPolicySettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import Adam
 from twolink_edu.policies import gaussian_log_prob
@@ -208,6 +225,8 @@ def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, ro
 class PPO(OnPolicyAgent):
     """A trained PPO or DPPO agent: the actor-critic, ``act(obs)``, ``history``, ``worker_stats``."""
 
+    LEARNER, Config = "ppo", Config
+
 
 def train(
     env: EnvSpec,
@@ -217,6 +236,7 @@ def train(
     total_steps: int | None = None,
     progress: bool = False,
     checkpoint: str | Path | None = None,
+    log: str | Path | Callable[[dict], object] | None = None,
 ) -> PPO:
     """Train PPO (``parallel=False``) or DPPO (``parallel=True``, worker processes) on ``env``.
 
@@ -229,10 +249,12 @@ def train(
     episode ends, and at the end.  A run started with an existing checkpoint goes on from there,
     but not as the uninterrupted run would: the workers' episodes in progress are not saved, so
     the workers start new episodes, from generators drawn from the seed and the updates done.
+    ``log`` (a CSV path, or a function of one row) receives each episode as it is recorded.
     """
-    cfg, budget = cfg or Config(), Budget(episodes, total_steps)
+    cfg, budget = config_for(cfg, Config, "ppo"), Budget(episodes, total_steps)
+    seed = check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
-    return _train(env, cfg, [seed], budget, progress, stacked=False, saver=saver)[0]
+    return _train(env, cfg, [seed], budget, progress, stacked=False, saver=saver, log=EpisodeLog(log))[0]
 
 
 def train_seeds(
@@ -242,6 +264,7 @@ def train_seeds(
     episodes: int | None = None,
     total_steps: int | None = None,
     progress: bool = False,
+    log: str | Path | Callable[[dict], object] | None = None,
 ) -> list[PPO]:
     """Train one agent per seed as a stack (chapter 08), agent ``k`` as ``train(seed=seeds[k])``; returns them.
 
@@ -251,8 +274,8 @@ def train_seeds(
     the stack trains on until every seed has.  Each seed's wall time is its share, the elapsed
     time over the number of seeds.
     """
-    cfg, budget, seeds = cfg or Config(), Budget(episodes, total_steps), check_seeds(seeds)
-    return _train(env, cfg, seeds, budget, progress, stacked=True)
+    cfg, budget, seeds = config_for(cfg, Config, "ppo"), Budget(episodes, total_steps), check_seeds(seeds)
+    return _train(env, cfg, seeds, budget, progress, stacked=True, log=EpisodeLog(log))
 
 
 def _train(
@@ -263,6 +286,7 @@ def _train(
     progress: bool,
     stacked: bool,
     saver: Checkpoint | None = None,
+    log: EpisodeLog | None = None,
 ) -> list[PPO]:
     """The PPO/DPPO loop (chapter 07) for one agent or a stack: every worker collects, the learner updates.
 
@@ -284,7 +308,7 @@ def _train(
     name = f"{'DPPO' if cfg.parallel else 'PPO'} ({cfg.n_workers} workers{f', {len(seeds)} seeds' if stacked else ''})"
     wall_before = float(histories[0]["wall_time"][-1]) if resumed and len(histories[0]) else 0.0
 
-    with Training(name, budget.bar_total(len(seeds)), progress, len(histories[0]), wall_before) as run:
+    with Training(name, budget.bar_total(len(seeds)), progress, len(histories[0]), wall_before, log) as run:
 
         def learn(rollouts: list[Rollout]) -> bool:
             """Record the rollouts' finished episodes, update; True once every seed's budget is reached."""
@@ -297,7 +321,7 @@ def _train(
                         if k not in done and budget.takes(len(history)):
                             history.append(**e, worker=wid, steps=before + e["length"], wall_time=wall)
                     before += ro.rew.shape[-1]
-                run.recorded(len(history) - recorded, None if stacked else history)
+                run.recorded(len(history) - recorded, [history], [seeds[k]])
             steps = before
             try:
                 learner.update(rollouts)  # Eq. 12, epochs of minibatch steps

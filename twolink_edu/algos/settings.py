@@ -135,3 +135,23 @@ def check_config(
     if cfg.dtype not in ("float32", "float64"):
         fail("dtype", "'float32' or 'float64'")
     object.__setattr__(cfg, "hidden_sizes", tuple(int(x) for x in h))
+
+
+def config_for(cfg: Any, config_class: type, learner: str) -> Any:
+    """The learner's ``Config`` to train with: ``cfg``, or the defaults for None; a one-line error for anything else.
+
+    A dict, or another learner's config, is refused with what to pass instead (their fields differ,
+    so one could not stand for the other without silently dropping or inventing values).
+    """
+    if cfg is None:
+        return config_class()
+    if isinstance(cfg, config_class):
+        return cfg
+    if isinstance(cfg, dict):
+        raise ValueError(
+            f"cfg is a dict: pass {learner}.Config(**cfg) (or {learner}.Config.from_dict(cfg) for a saved one)"
+        )
+    raise ValueError(
+        f"cfg is a {type(cfg).__module__}.{type(cfg).__qualname__}: "
+        f"{learner} trains with twolink_edu.algos.{learner}.Config(...)"
+    )

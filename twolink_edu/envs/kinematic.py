@@ -19,7 +19,7 @@ from gymnasium.vector.utils import batch_space
 
 from twolink_edu.envs.base import ArmEnv, Arms, action_space, observation_space
 from twolink_edu.kinematics import forward_kinematics, wrap_angle
-from twolink_edu.task import ReachTask
+from twolink_edu.task import ReachTask, check_options
 
 
 class KinematicArms(Arms):
@@ -77,13 +77,14 @@ class ReachEnv(ArmEnv):
 class ReachVectorEnv(VectorEnv):
     """``num_envs`` kinematic arms stepped as arrays (Gymnasium ``VectorEnv`` conventions).
 
-    ``autoreset_mode`` is ``AutoresetMode.SAME_STEP`` (the default) or ``NEXT_STEP``.
-    ``SAME_STEP``: an arm whose episode ends is reset within the same ``step``; the observation
-    returned is the new episode's first one and the last one of the old episode is in
-    ``info["final_obs"]`` (a float array of shape ``(num_envs, 7)``, valid where
-    ``info["_final_obs"]``), its info in ``info["final_info"]``.  ``NEXT_STEP`` (Gymnasium's
-    default for ``SyncVectorEnv``): the step that ends an episode returns its last observation,
-    and the next ``step`` resets that arm (ignoring its action) with reward 0.
+    ``autoreset_mode`` is ``AutoresetMode.NEXT_STEP`` (the default, as Gymnasium's own vector
+    envs and wrappers expect) or ``SAME_STEP``.  ``NEXT_STEP``: the step that ends an episode
+    returns its last observation, and the next ``step`` resets that arm (ignoring its action)
+    with reward 0.  ``SAME_STEP`` (what the learners use, :class:`~twolink_edu.algos.batch.EnvBatch`):
+    an arm whose episode ends is reset within the same ``step``; the observation returned is the
+    new episode's first one and the last one of the old episode is in ``info["final_obs"]`` (a
+    float array of shape ``(num_envs, 7)``, valid where ``info["_final_obs"]``), its info in
+    ``info["final_info"]``.
     ``reset(seed=s)`` seeds arm ``i`` with ``s + i``, as ``SyncVectorEnv`` does, so arm
     ``i`` repeats a scalar :class:`ReachEnv` reset with seed ``s + i`` number for number.
     ``options={"reset_mask": mask}`` resets only the masked arms.  ``max_episode_steps``
@@ -91,7 +92,7 @@ class ReachVectorEnv(VectorEnv):
     ``"rgb_array"`` makes ``render()`` return one frame per arm.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.SAME_STEP}
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
     AUTORESET_MODES = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
 
     def __init__(
@@ -102,7 +103,7 @@ class ReachVectorEnv(VectorEnv):
         task: ReachTask | None = None,
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
-        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
         if isinstance(num_envs, bool) or not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
@@ -133,7 +134,7 @@ class ReachVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict | None = None
     ) -> tuple[np.ndarray, dict]:
-        options = dict(options or {})
+        options = check_options(options)
         mask = options.pop("reset_mask", None)
         if mask is None:
             mask = np.ones(self.num_envs, dtype=bool)
