@@ -200,7 +200,7 @@ def test_checkpoint_errors(tmp_path):
     with pytest.raises(ValueError, match="another seed or config"):
         ddpg.train("twolink_edu/Reach-v0", cfg, seed=1, episodes=2, checkpoint=path)
     path.write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="damaged"):
+    with pytest.raises(ValueError, match="cannot be read as a twolink-edu checkpoint.*left as it is"):
         ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=2, checkpoint=path)
     assert path.read_bytes() == b"not a checkpoint"  # left as it was
 

@@ -71,12 +71,13 @@ def test_reproduce_keeps_finished_runs_and_never_overwrites(tiny, tmp_path):
         experiments.reproduce(["fig7"], seeds=2, episodes=3, out_dir=tmp_path, progress=False)
     assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first
     (tmp_path / "fig7_parameter-noise_seed1.npz").write_bytes(b"damaged")
-    with pytest.raises(experiments.DamagedRun, match="fig7_parameter-noise_seed1"):
-        experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, resume=True, progress=False)
-    for p in tmp_path.glob("fig7_parameter-noise_seed1.*"):
-        p.unlink()  # what the message says to do
-    experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False, eval_episodes=1)
+    with pytest.raises(experiments.DamagedRun, match="fig7_parameter-noise_seed1.*--resume"):
+        experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False)
+    # what the message says to do: --resume moves the damaged run's files aside, then trains it again
+    experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, resume=True, progress=False, eval_episodes=1)
     experiments.load(tmp_path / "fig7_parameter-noise_seed1.json")  # trained again
+    assert (tmp_path / "damaged" / "fig7_parameter-noise_seed1.npz").read_bytes() == b"damaged"  # kept
+    assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first  # the sound run untouched
     with pytest.raises(ValueError, match="unknown experiment"):
         experiments.reproduce(["fig9"], out_dir=tmp_path)
 

@@ -125,3 +125,15 @@ def test_small_validation_gaps():
     vec = gym.make_vec(REACH, num_envs=2, vectorization_mode="vector_entry_point")
     with pytest.raises(ValueError, match="reset options must be a dict"):
         vec.reset(options="target")
+
+
+def test_the_readmes_save_load_and_log_example_runs_as_written(tmp_path, monkeypatch, capsys):
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    (block,) = [b for b in re.findall(r"```python\n(.*?)```", readme, flags=re.S) if "Agent.load(" in b]
+    monkeypatch.chdir(tmp_path)
+    exec(compile(block, "README.md", "exec"), {})
+    assert "mean return" in capsys.readouterr().out
+    assert (tmp_path / "pendulum.npz").is_file() and len((tmp_path / "pendulum.csv").read_text().splitlines()) == 6

@@ -1,8 +1,11 @@
 """Every command the README shows runs, as written, on a fresh copy of the checkout in a fresh venv.
 
 The commands are read from the README's ``bash`` blocks, so a command added there is tried here.
-Four kinds need a rule, each stated in the README: the test command (``pytest``) is the one
-CI runs, so it is checked to be CI's command rather than run inside itself; ``jupyter lab DIR``
+Five kinds need a rule, each stated in the README: the venv step (``python3 -m venv .venv && ...``)
+is run as written in a folder of its own and checked to make and activate a venv, while the other
+commands run in a venv the test makes, which sees this environment's packages so that nothing is
+downloaded; the test command (``pytest``) is the one CI runs, so it is checked to be CI's command
+rather than run inside itself; ``jupyter lab DIR``
 starts a server, which must answer and list ``DIR``, and is then stopped; a command marked
 "full scale" runs with ``--seeds 1 --episodes 3``, and one marked "full edition" with ``--quick``,
 as the README says they can. The web edition's command is the one of these run elsewhere: the
@@ -45,25 +48,42 @@ def readme_commands(text: str = README) -> list[tuple[str, str]]:
     return commands
 
 
-def test_the_readme_shows_the_four_quick_start_commands():
+VENV_STEP = "python3 -m venv .venv && . .venv/bin/activate"
+
+
+def test_the_readme_shows_a_venv_then_the_four_quick_start_commands():
     quick = re.search(r"## Quick start\n(.*?)\n## ", README, flags=re.S).group(1)
     first = [c for c, _ in readme_commands(quick)]
-    assert len(first) == 4, first
-    assert first[0].startswith("pip install") and first[1] == "pytest", first
-    assert first[2] == "jupyter lab book/" and first[3].startswith("twolink-edu reproduce"), first
+    assert len(first) == 5 and first[0] == VENV_STEP, first
+    assert first[1].startswith("pip install torch") and "download.pytorch.org/whl/cpu" in first[1], first
+    assert first[2] == "pytest" and first[3] == "jupyter lab book/", first
+    assert first[4].startswith("twolink-edu reproduce"), first
+
+
+def test_the_venv_step_makes_and_activates_a_venv(tmp_path):
+    out = subprocess.run(
+        ["bash", "-c", f'{VENV_STEP} && python -c "import sys; print(sys.prefix)"'],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=COMMAND_SECONDS,
+    )
+    assert out.returncode == 0, out.stderr
+    assert Path(out.stdout.strip()) == (tmp_path / ".venv").resolve()
 
 
 def test_the_readme_test_command_is_the_one_ci_runs():
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert ci[-1].strip() == "python3 -m pytest", "CI must end by running the README's test command, `pytest`"
-    assert ("pytest", readme_commands()[1][1]) == readme_commands()[1]
+    assert ("pytest", readme_commands()[2][1]) == readme_commands()[2]
 
 
 @pytest.fixture(scope="module")
 def newcomer(fresh_checkout, tmp_path_factory):
     """The fresh copy and a fresh venv in which the README's install command has been run, as written."""
     venv = make_venv(tmp_path_factory.mktemp("venv") / "venv")
-    install = readme_commands()[0][0]
+    assert readme_commands()[0][0] == VENV_STEP  # made by make_venv above, and tried on its own (see above)
+    install = readme_commands()[1][0]
     out = _shell(install, fresh_checkout, venv)
     assert out.returncode == 0, f"`{install}` failed:\n{out.stdout[-3000:]}"
     where = _shell('python -c "import twolink_edu; print(twolink_edu.__file__)"', fresh_checkout, venv)
@@ -118,7 +138,7 @@ def _jupyter_lab_answers(command: str, cwd: Path, venv: Path, folder: str) -> No
 def test_every_readme_command_runs_as_written(newcomer):
     checkout, venv = newcomer
     ran = []
-    for command, comment in readme_commands()[1:]:
+    for command, comment in readme_commands()[2:]:
         if command == "pytest":
             continue  # the test command: CI runs it (see the test above)
         if command.startswith("twolink-edu book build"):

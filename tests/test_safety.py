@@ -302,3 +302,13 @@ def test_a_rescore_knows_the_machine(monkeypatch):
     assert cli.rescore_verdict(stored, _Result(50.86, 0.96)) == "the same"
     assert cli.rescore_verdict(stored, _Result(50.85, 0.96)).startswith("DIFFERENT (the file or the code changed")
     assert np.isclose(cli.RESCORE_SUCCESS_TOLERANCE, 0.03)
+
+
+def test_a_folder_that_holds_only_folders_we_made_is_ours(tmp_path):
+    own_folder(tmp_path / "figures" / "quick", "figures")  # figures/ made for it: marked too
+    own_folder(tmp_path / "figures", "figures")
+    (tmp_path / "mixed" / "quick").mkdir(parents=True)
+    own_folder(tmp_path / "mixed" / "quick", "figures")
+    (tmp_path / "mixed" / "notes.txt").write_text("mine")
+    with pytest.raises(NotOurs, match=r"notes.txt"):
+        own_folder(tmp_path / "mixed", "figures")

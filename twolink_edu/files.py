@@ -65,7 +65,8 @@ def files_we_made(folder: str | Path) -> list[str]:
 def own_folder(folder: str | Path, what: str, option: str = "--out", example: str = "DIR", create: bool = True) -> Path:
     """Make ``folder`` ours to write ``what`` into (created and marked), or refuse in one line.
 
-    A folder is ours when it does not exist yet, is empty, or carries :data:`MARKER`. The current
+    A folder is ours when it does not exist yet, carries :data:`MARKER`, or holds nothing but folders
+    that carry it (it is then marked, as are the folders made for it). The current
     folder, its parents, the home folder, a git checkout and a folder holding anything else are
     refused: nothing a user made is replaced. ``option`` names the option that chooses the folder;
     ``create=False`` only checks (nothing is made before the work is done).
@@ -75,7 +76,7 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
     if folder.exists() and not folder.is_dir():
         raise NotOurs(f"{folder} is a file, not a folder: choose a folder for {what} with {option} DIR")
     if folder.is_dir() and not made_by_us(folder):
-        foreign = sorted(p.name for p in folder.iterdir())
+        foreign = sorted(p.name for p in folder.iterdir() if not (p.is_dir() and made_by_us(p)))
         if foreign:
             shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
             raise NotOurs(
@@ -83,7 +84,10 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
                 f"choose a new or empty folder for {what}, e.g. {option} {example}"
             )
     if create:
+        made = [p for p in [folder, *folder.parents] if not p.exists()]
         folder.mkdir(parents=True, exist_ok=True)
+        for p in made:  # the folders made for it are ours too (figures/ for figures/quick/)
+            mark(p, what)
         if not made_by_us(folder):
             mark(folder, what)
     return folder
