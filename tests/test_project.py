@@ -63,6 +63,13 @@ def test_pyproject_and_environment_yml_list_the_same_dependencies():
     )
 
 
+def test_environment_yml_says_which_extras_it_carries():
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    header = "".join(line for line in (ROOT / "environment.yml").read_text().splitlines() if line.startswith("#"))
+    missing = [name for name in extras if not re.search(rf"\b{name}\b", header)]
+    assert not missing, f"environment.yml carries these extras but its header does not say so: {missing}"
+
+
 def _readers_text() -> dict[str, str]:
     """What a reader sees: the README and every markdown cell of the book and the exercises."""
     texts = {"README.md": (ROOT / "README.md").read_text()}

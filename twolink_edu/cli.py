@@ -194,7 +194,7 @@ def rescore_verdict(stored, result) -> str:
 
 
 def _grade(args: argparse.Namespace) -> int:
-    for notebook in map(Path, args.notebook):  # before the grader's imports, which take seconds
+    for notebook in map(Path, args.notebook):  # said at once, before the grader starts anything
         if not notebook.is_file():
             where = "is a folder" if notebook.is_dir() else "does not exist"
             raise ValueError(f"{notebook} {where}: give the path of an exercise notebook (.ipynb)")

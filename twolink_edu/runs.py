@@ -216,8 +216,9 @@ def _remedy(json_path: Path) -> str:
 
     if json_path.parent.resolve() == RESULTS_DIR.resolve():
         return (
-            "the runs shipped with twolink-edu are damaged: reinstall it (pip install --force-reinstall --no-deps "
-            "twolink-edu), or in a checkout restore them (git checkout -- twolink_edu/results)"
+            "the runs shipped with twolink-edu are damaged: reinstall it from where you installed it "
+            "(pip install --force-reinstall --no-deps followed by that wheel or folder), or in a git checkout "
+            "restore them (git checkout -- twolink_edu/results)"
         )
     figure = json_path.stem.split("_", 1)[0]
     if figure in FROM_RUNS and json_path.stem.rsplit("_seed", 1)[-1].isdigit():
