@@ -114,7 +114,7 @@ def test_evaluate_a_stored_run_rescores_its_policy(tmp_path, capsys, monkeypatch
     out = capsys.readouterr().out
     assert "fig6_ddpg_seed0 (ddpg, seed 0, 2 episodes trained)" in out and "-> the same" in out
     assert main(["evaluate", "--run", "fig6_ddpg_seed9", "--results", str(tmp_path)]) == 2
-    assert "choose one of fig6_ddpg_seed0" in capsys.readouterr().err
+    assert "give one of its runs, e.g. fig6_ddpg_seed0" in capsys.readouterr().err
     assert main(["evaluate", "--run", "fig6_ddpg_seed0", "--policy", "ik", "--results", str(tmp_path)]) == 2
     assert main(["evaluate", "--results", str(tmp_path)]) == 2
 
@@ -146,6 +146,7 @@ def test_book_build_needs_chapters_and_says_what_went_wrong(tmp_path, capsys):
     assert main(["book", "build", "--quick", "--book", str(broken), "--out", str(tmp_path / "s")]) == 2
     err = capsys.readouterr().err
     assert "01_broken.ipynb failed to execute" in err and "ZeroDivisionError" in err and "Traceback" not in err
+    assert "\x1b[" not in err  # no terminal colour codes in the message
     assert not (tmp_path / "s").exists()  # nothing half-built is left
 
 

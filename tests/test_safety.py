@@ -312,3 +312,48 @@ def test_a_folder_that_holds_only_folders_we_made_is_ours(tmp_path):
     (tmp_path / "mixed" / "notes.txt").write_text("mine")
     with pytest.raises(NotOurs, match=r"notes.txt"):
         own_folder(tmp_path / "mixed", "figures")
+
+
+# --- what a newcomer hit: missing extras, argparse's errors, the shipped runs' budget -----------------------------
+def test_grade_without_the_grading_extra_says_what_to_install(capsys, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "otter" else real(name, *a))
+    notebook = ROOT / "exercises" / "01_two_link_arm" / "01_two_link_arm.ipynb"
+    assert main(["grade", str(notebook)]) == 2
+    assert "pip install 'twolink-edu[grading]'" in _one_line_error(capsys)
+
+
+def test_book_build_checks_what_it_needs_before_running_any_chapter(tmp_path, capsys, monkeypatch):
+    from twolink_edu.book import site
+
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setitem(site.SITE_MODULES, "no_such_module_here", "no-such-package")
+    monkeypatch.setattr(site, "_execute", lambda *a: pytest.fail("a chapter ran before the check"))
+    assert main(["book", "build", "--quick", "--out", str(tmp_path / "site")]) == 2
+    assert "needs no-such-package: pip install 'twolink-edu[site]'" in _one_line_error(capsys)
+    assert not (tmp_path / "site").exists()
+
+
+def test_argparse_errors_are_one_line_too(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["reproduce", "fig99"])
+    assert exit_.value.code == 2
+    err = _one_line_error(capsys)
+    assert "unknown figure 'fig99'" in err and "twolink-edu reproduce --help" in err
+
+
+def test_a_trial_budget_without_results_says_to_pass_results(capsys):
+    assert main(["reproduce", "fig6", "--seeds", "1", "--episodes", "3"]) == 2
+    err = _one_line_error(capsys)
+    assert "shipped with twolink-edu are 5 seeds x 2000 episodes" in err and "pass --results DIR" in err
+    assert "another --results" not in err and "never overwritten" not in err
+    assert main(["reproduce", "fig6", "--seeds", "0"]) == 2
+    assert _one_line_error(capsys).endswith("--seeds must be >= 1, got 0")
+
+
+def test_an_unknown_run_is_named_in_a_short_line(capsys):
+    assert main(["evaluate", "--run", "nonexistent"]) == 2
+    err = _one_line_error(capsys)
+    assert "no stored run 'nonexistent'" in err and "in all)" in err and len(err) < 400

@@ -1,4 +1,4 @@
-"""The command line: ``twolink-edu reproduce|evaluate|grade|exercises`` (also ``python -m twolink_edu``)."""
+"""The command line: ``twolink-edu reproduce|evaluate|grade|exercises|book build`` (also ``python -m twolink_edu``)."""
 
 from __future__ import annotations
 
@@ -50,8 +50,9 @@ def _reproduce(args: argparse.Namespace) -> int:
     names = [*FIGURES, *experiments.SHIPPED] if "all" in what else list(dict.fromkeys(what))
     if args.address is not None and args.executor != "ray":
         raise ValueError("--address is the address of a Ray cluster: use it with --executor ray")
-    if args.seeds < 1 or args.episodes < 1 or args.jobs < 1:
-        raise ValueError(f"--seeds, --episodes and --jobs must be >= 1, got {args.seeds}, {args.episodes}, {args.jobs}")
+    for option, value in (("--seeds", args.seeds), ("--episodes", args.episodes), ("--jobs", args.jobs)):
+        if value < 1:
+            raise ValueError(f"{option} must be >= 1, got {value}")
     if args.quick and (args.seeds, args.episodes) != (DEFAULT_SEEDS, DEFAULT_EPISODES):
         raise ValueError(
             f"--quick sets {QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes: leave out --seeds and --episodes"
@@ -69,7 +70,15 @@ def _reproduce(args: argparse.Namespace) -> int:
     if trained and results is None:
         for figure in trained:
             experiments.stored_runs(figure, experiments.RESULTS_DIR)  # a damaged shipped run: say which, stop
-        missing = experiments.pending(trained, seeds, episodes, experiments.RESULTS_DIR, resume=True)
+        try:
+            missing = experiments.pending(trained, seeds, episodes, experiments.RESULTS_DIR, resume=True)
+        except experiments.DamagedRun:
+            raise
+        except ValueError:  # a shipped run of another budget
+            raise ValueError(
+                f"the runs shipped with twolink-edu are {DEFAULT_SEEDS} seeds x {DEFAULT_EPISODES} episodes, not the "
+                f"{seeds} x {episodes} asked for: pass --results DIR to train those into a folder of yours"
+            ) from None
         if missing:
             figure, curve, seed = missing[0]
             raise ValueError(
@@ -154,7 +163,8 @@ def _evaluate_run(args: argparse.Namespace) -> int:
         raise ValueError(f"{path} is a folder, not a stored run: give a run's name or the path of its .json file")
     if not path.exists():
         known = sorted(p.stem for p in folder.glob("*_seed*.json")) if folder.is_dir() else []
-        raise ValueError(f"no stored run {args.run!r} in {folder}: choose one of {', '.join(known) or '(none)'}")
+        shown = ", ".join(known[:4]) + (f", ... ({len(known)} in all)" if len(known) > 4 else "")
+        raise ValueError(f"no stored run {args.run!r} in {folder}: give one of its runs, e.g. {shown or '(none)'}")
     stored = experiments.load(path)
     kept = stored.meta["evaluation"]
     episodes = args.episodes or kept["episodes"]
@@ -189,7 +199,7 @@ def rescore_verdict(stored, result) -> str:
         return "DIFFERENT (the file or the code changed: this is the CPU the run was trained on)"
     trained_on = stored.meta["provenance"].get("platform", {}).get("cpu", "an unrecorded CPU")
     if d_return <= RESCORE_RETURN_TOLERANCE and d_success <= RESCORE_SUCCESS_TOLERANCE + 1e-12:
-        return f"within rounding on another CPU (trained on {trained_on}; return off by {d_return:.2f})"
+        return f"within rounding on another CPU (trained on {trained_on}; return off by {d_return:.2g})"
     return f"DIFFERENT (the file or the code changed; beyond another CPU's rounding: trained on {trained_on})"
 
 
@@ -198,6 +208,10 @@ def _grade(args: argparse.Namespace) -> int:
         if not notebook.is_file():
             where = "is a folder" if notebook.is_dir() else "does not exist"
             raise ValueError(f"{notebook} {where}: give the path of an exercise notebook (.ipynb)")
+    import importlib.util
+
+    if importlib.util.find_spec("otter") is None:
+        raise ValueError("grading needs otter-grader: pip install 'twolink-edu[grading]' (or the project's dev extra)")
     from twolink_edu.grading.grade import adopt_orphans, check_csv_target, check_limits, grade, grade_class
 
     if args.csv is not None:
@@ -257,13 +271,18 @@ def _book(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors in the command line's one-line form (and its exit code, 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"twolink-edu: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     drawn, trained = _figure_names()
-    parser = argparse.ArgumentParser(
-        prog="twolink-edu", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
+    parser = _Parser(prog="twolink-edu", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"twolink-edu {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
 
     rep = sub.add_parser(
         "reproduce",
@@ -362,7 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
     ex.set_defaults(func=_exercises)
 
     bk = sub.add_parser("book", help="the book as a static web site (twolink-edu book build)")
-    bk_sub = bk.add_subparsers(dest="book_command", required=True, metavar="ACTION")
+    bk_sub = bk.add_subparsers(dest="book_command", required=True, metavar="ACTION", parser_class=_Parser)
     bb = bk_sub.add_parser(
         "build",
         help="run every chapter and build the site: full scale (default) or --quick",

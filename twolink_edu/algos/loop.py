@@ -97,7 +97,12 @@ class EpisodeLog:
             writer = csv.writer(f)
             if fresh:
                 writer.writerow(self.header)
-            writer.writerow([row.get(k, "") for k in self.header])
+            writer.writerow([_cell(row.get(k, "")) for k in self.header])
+
+
+def _cell(value: object) -> object:
+    """A CSV cell: a whole number without its ``.0`` (lengths, steps, successes), anything else as it is."""
+    return int(value) if isinstance(value, float) and value.is_integer() else value
 
 
 class Training:

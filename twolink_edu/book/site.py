@@ -75,6 +75,7 @@ def build(
         raise ValueError(f"jobs must be >= 1, got {jobs}")
     out_dir = Path(out_dir)
     own_folder(out_dir, SITE, example=EXAMPLE, create=False)  # refused now, not after the chapters ran
+    check_requirements()
     with tempfile.TemporaryDirectory(prefix="twolink-site-") as tmp:
         src = Path(tmp) / "src"
         (src / "_files").mkdir(parents=True)
@@ -95,6 +96,22 @@ def build(
             raise BuildError(f"sphinx could not build the site: {(done.stderr or done.stdout).strip()[-2000:]}")
         replace_folder(staged, out_dir, SITE, example=EXAMPLE)
     return out_dir / "index.html"
+
+
+SITE_MODULES = {"sphinx": "sphinx", "myst_nb": "myst-nb", "sphinx_book_theme": "sphinx-book-theme",
+                "nbclient": "nbclient", "mathjax": "django-static-mathjax", "torch": "torch"}  # fmt: skip
+"""What building the site needs beyond the package (module: its PyPI name); the chapters use PyTorch too (A1, 04)."""
+ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def check_requirements() -> None:
+    """A one-line error before any chapter runs if a package the build needs is missing."""
+    missing = [name for module, name in SITE_MODULES.items() if importlib.util.find_spec(module) is None]
+    if missing:
+        raise BuildError(
+            f"building the site needs {', '.join(missing)}: pip install 'twolink-edu[site]' and PyTorch "
+            "(the CPU build is enough), or install the project with its dev extra"
+        )
 
 
 def _execute(path: Path, quick: bool, timeout: float) -> dict:
@@ -121,7 +138,8 @@ def _execute(path: Path, quick: bool, timeout: float) -> dict:
     try:
         client.execute()
     except CellExecutionError as err:
-        raise BuildError(f"{path.name} failed to execute: {str(err).strip().splitlines()[-1]}") from None
+        last = ANSI.sub("", str(err).strip().splitlines()[-1])
+        raise BuildError(f"{path.name} failed to execute: {last}") from None
     finally:
         shutil.rmtree(sockets, ignore_errors=True)
     print(f"executed {path.name} in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
