@@ -30,6 +30,7 @@ def make_venv(where: Path) -> Path:
         check=True,
     ).stdout.strip()
     ours = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
+    ours |= {p for p in sys.path if Path(p).name in ("site-packages", "dist-packages")}  # a venv's system packages
     (Path(site) / "outer-environment.pth").write_text("\n".join(sorted(ours)) + "\n")
     return where
 
