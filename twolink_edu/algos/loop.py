@@ -151,7 +151,7 @@ class Training:
         """``episodes`` more finished, in the ``histories`` of the agents of ``seeds``: the bar shows the last return
         and the recent success (their means, for a stack), and the new episodes go to the log."""
         self.bar.update(episodes)
-        started = [h for h in histories if len(h)]
+        started = [h for h in histories if len(h)] if self.progress else []
         if started:
             ret = np.mean([h["return"][-1] for h in started])
             recent = np.mean([h["success"][-100:].mean() for h in started])
