@@ -75,3 +75,22 @@ def test_the_prose_check_catches_a_measured_number(tmp_path):
     stated = {n for _, n, _ in numbers_in_prose(path)}
     assert stated == {"96 %", "241"}
     assert "241" not in fixed_values() and "96" not in fixed_values()
+
+
+PROMISED_DURATION = re.compile(
+    r"\bin\s+seconds\b|\bunder\s+a\s+minute\b|\babout\s+a\s+minute\b|\ba\s+few\s+(?:seconds|minutes)\b"
+    r"|\bwithin\s+(?:seconds|a\s+minute)\b",
+    re.IGNORECASE,
+)
+"""A duration promised in words: the machine does not keep such promises; a measured time (with the machine) does."""
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "book").glob("*.ipynb")), ids=lambda p: p.stem)
+def test_no_chapter_promises_a_duration_in_words(path):
+    found = [
+        (i, m.group(0))
+        for i, cell in enumerate(nbformat.read(path, as_version=4).cells)
+        if cell.cell_type == "markdown"
+        for m in PROMISED_DURATION.finditer(cell.source)
+    ]
+    assert not found, f"{path.name} promises durations: {found} -- state a measured time and its machine instead"

@@ -69,16 +69,27 @@ def test_a_folder_we_made_is_replaced_whole_and_nothing_else(tmp_path):
     staged = tmp_path / "staged"
     staged.mkdir()
     (staged / "index.html").write_text("one")
+    (staged / "old-page.html").write_text("from the first build")
     replace_folder(staged, site, "the site")
     assert (site / MARKER).is_file() and (site / "index.html").read_text() == "one"
-    (site / "old-page.html").write_text("from the first build")
     again = tmp_path / "again"
     again.mkdir()
     (again / "index.html").write_text("two")
-    replace_folder(again, site, "the site")  # ours: replaced whole
+    replace_folder(again, site, "the site")  # ours, every file listed by its marker: replaced whole
     assert sorted(p.name for p in site.iterdir()) == [MARKER, "index.html"]
     assert (site / "index.html").read_text() == "two"
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no staging left beside it
+    (site / "my-notes.txt").write_text("written into the site after it was built")
+    third = tmp_path / "third"
+    third.mkdir()
+    with pytest.raises(NotOurs, match=r"holds files added since twolink-edu made it \(my-notes.txt\)"):
+        replace_folder(third, site, "the site")
+    assert (site / "my-notes.txt").is_file() and (site / "index.html").read_text() == "two"
+    figures = own_folder(tmp_path / "figures", "figures")
+    (figures / "fig4.png").write_bytes(b"png")
+    with pytest.raises(NotOurs, match="did not make for the site"):
+        replace_folder(third, figures, "the site")  # ours, but made for something else
+    assert (figures / "fig4.png").read_bytes() == b"png"
     foreign = tmp_path / "foreign"
     work = _someones_work(foreign)
     with pytest.raises(NotOurs):

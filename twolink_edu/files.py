@@ -2,8 +2,9 @@
 
 :func:`atomic_write` writes into a temporary file beside the target and renames it over the
 target, so an interrupted or failed write never leaves a half-written file behind.
-:func:`own_folder` and :func:`replace_folder` write only into folders twolink-edu made (they carry
-the :data:`MARKER` file) or new, empty ones; the current folder, home and git checkouts are refused.
+:func:`own_folder` writes only into folders twolink-edu made (they carry the :data:`MARKER` file) or
+new, empty ones; :func:`replace_folder` replaces only a folder whose marker lists every file in it.
+The current folder, home and git checkouts are refused.
 """
 
 from __future__ import annotations
@@ -42,24 +43,29 @@ class NotOurs(ValueError):
     """A folder or file that twolink-edu did not make: it is never replaced or deleted."""
 
 
+def _marker(folder: str | Path) -> dict:
+    """The record of ``folder``'s marker (empty if it has none, or one not written by twolink-edu)."""
+    try:
+        record = json.loads((Path(folder) / MARKER).read_text())
+    except (OSError, ValueError):
+        return {}
+    return record if isinstance(record, dict) and record.get("made_by") == "twolink-edu" else {}
+
+
 def made_by_us(folder: str | Path) -> bool:
     """Whether ``folder`` carries the marker of an earlier ``twolink-edu`` command."""
-    marker = Path(folder) / MARKER
-    try:
-        return json.loads(marker.read_text()).get("made_by") == "twolink-edu"
-    except (OSError, ValueError, AttributeError):
-        return False
+    return bool(_marker(folder))
 
 
 def files_we_made(folder: str | Path) -> list[str]:
     """The files (relative paths) that the marker of ``folder`` lists as made by twolink-edu."""
-    try:
-        record = json.loads((Path(folder) / MARKER).read_text())
-    except (OSError, ValueError):
-        return []
-    files = record.get("files", []) if isinstance(record, dict) and record.get("made_by") == "twolink-edu" else []
+    files = _marker(folder).get("files", [])
     inside = [f for f in files if isinstance(f, str) and f and not Path(f).is_absolute()]
     return [f for f in inside if ".." not in Path(f).parts]  # never a path outside the folder
+
+
+def _files_in(folder: Path) -> list[str]:
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file() and p.name != MARKER)
 
 
 def own_folder(folder: str | Path, what: str, option: str = "--out", example: str = "DIR", create: bool = True) -> Path:
@@ -68,8 +74,7 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
     A folder is ours when it does not exist yet, carries :data:`MARKER`, or holds nothing but folders
     that carry it (it is then marked, as are the folders made for it). The current
     folder, its parents, the home folder, a git checkout and a folder holding anything else are
-    refused: nothing a user made is replaced. ``option`` names the option that chooses the folder;
-    ``create=False`` only checks (nothing is made before the work is done).
+    refused: nothing a user made is replaced. ``option`` names the option that chooses the folder.
     """
     folder = Path(folder)
     _refuse_special(folder, what, option, example)
@@ -83,13 +88,12 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
                 f"{folder} already holds files twolink-edu did not make ({shown}): it is left as it is; "
                 f"choose a new or empty folder for {what}, e.g. {option} {example}"
             )
-    if create:
-        made = [p for p in [folder, *folder.parents] if not p.exists()]
-        folder.mkdir(parents=True, exist_ok=True)
-        for p in made:  # the folders made for it are ours too (figures/ for figures/quick/)
-            mark(p, what)
-        if not made_by_us(folder):
-            mark(folder, what)
+    made = [p for p in [folder, *folder.parents] if not p.exists()]
+    folder.mkdir(parents=True, exist_ok=True)
+    for p in made:  # the folders made for it are ours too (figures/ for figures/quick/)
+        mark(p, what)
+    if not made_by_us(folder):
+        mark(folder, what)
     return folder
 
 
@@ -101,22 +105,54 @@ def mark(folder: str | Path, what: str, files: list[str] | None = None) -> None:
     atomic_write(Path(folder) / MARKER, lambda f: f.write(json.dumps(record).encode()))
 
 
+def check_replaceable(folder: str | Path, what: str, option: str = "--out", example: str = "DIR") -> None:
+    """A one-line :class:`NotOurs` unless :func:`replace_folder` may replace ``folder`` with ``what``.
+
+    It may if it does not exist, is empty, or is ``what`` made by an earlier command whose marker
+    lists every file it holds: a file added to it since (someone's notes) keeps it, as does a
+    folder made for something else. Nothing is made or moved.
+    """
+    folder = Path(folder)
+    _refuse_special(folder, what, option, example)
+    if folder.exists() and not folder.is_dir():
+        raise NotOurs(f"{folder} is a file, not a folder: choose a folder for {what} with {option} DIR")
+    if not folder.is_dir() or not any(folder.iterdir()):
+        return
+    record = _marker(folder)
+    if record.get("what") != what:
+        foreign = sorted(p.name for p in folder.iterdir())
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise NotOurs(
+            f"{folder} already holds files twolink-edu did not make for {what} ({shown}): it is left as it is; "
+            f"choose a new or empty folder for {what}, e.g. {option} {example}"
+        )
+    added = sorted(set(_files_in(folder)) - set(files_we_made(folder)))
+    if added:
+        shown = ", ".join(added[:3]) + (", ..." if len(added) > 3 else "")
+        raise NotOurs(
+            f"{folder} holds files added since twolink-edu made it ({shown}): it is left as it is; move them "
+            f"out of it, or choose a new or empty folder for {what}, e.g. {option} {example}"
+        )
+
+
 def replace_folder(
     staged: str | Path, folder: str | Path, what: str, option: str = "--out", example: str = "DIR"
 ) -> Path:
-    """Put the finished folder ``staged`` in place of ``folder``, if ``folder`` is ours (see :func:`own_folder`).
+    """Put the finished folder ``staged`` in place of ``folder``, if :func:`check_replaceable` allows it.
 
-    ``staged`` is first moved beside ``folder`` (a copy, if it is on another disk), then the two
-    are swapped by renames: ``folder`` is the old one or the new one, never half of either.
+    The new folder's marker lists every file in it, so that the next build knows what it may
+    remove. ``staged`` is first moved beside ``folder`` (a copy, if it is on another disk), then the
+    two are swapped by renames: ``folder`` is the old one or the new one, never half of either.
     """
     folder, staged = Path(folder), Path(staged)
-    own_folder(folder, what, option, example)  # refuses what is not ours, before anything moves
-    mark(staged, what)
+    check_replaceable(folder, what, option, example)
+    mark(staged, what, _files_in(staged))
+    folder.mkdir(parents=True, exist_ok=True)
     new, old = (folder.with_name(f".{folder.name}.{kind}-{os.getpid()}") for kind in ("new", "old"))
     shutil.move(str(staged), str(new))
     os.replace(folder, old)
     os.replace(new, folder)
-    shutil.rmtree(old)  # ours: it carried the marker, or was empty
+    shutil.rmtree(old)  # empty, or every file in it listed by its marker (check_replaceable): ours
     return folder
 
 

@@ -236,10 +236,12 @@ def _budget(json_path: Path, figure: str) -> str:
     Its own metadata says the episodes if it can still be read, else another run of the figure beside it does;
     the seeds cover it and every run beside it. Nothing known: the defaults (the paper's budget).
     """
-    seeds = [int(p.stem.rsplit("_seed", 1)[1]) for p in json_path.parent.glob(f"{figure}_*_seed*.json")
-             if p.stem.rsplit("_seed", 1)[1].isdigit()] + [int(json_path.stem.rsplit("_seed", 1)[1])]  # fmt: skip
+    beside = sorted(
+        p for p in json_path.parent.glob(f"{figure}_*_seed*.json") if p.stem.rsplit("_seed", 1)[1].isdigit()
+    )
+    seeds = [int(p.stem.rsplit("_seed", 1)[1]) for p in [json_path, *beside]]
     episodes = None
-    for path in [json_path, *sorted(json_path.parent.glob(f"{figure}_*_seed*.json"))]:
+    for path in [json_path, *beside]:
         try:
             episodes = int(json.loads(path.read_text())["episodes"])
             break

@@ -72,8 +72,7 @@ class EpisodeLog:
         if not isinstance(log, (str, Path)):
             raise ValueError(f"log must be a CSV file's path or a function of one row, got {type(log).__name__}")
         self.path = Path(log)
-        if self.path.is_dir():
-            raise ValueError(f"log {self.path} is a folder: give a CSV file's path, e.g. {self.path / 'episodes.csv'}")
+        check_writable(self.path, what="log", example="episodes.csv")  # a folder, or one we cannot write: refused
         if self.path.exists():
             with self.path.open(newline="") as f:
                 self.header = next(csv.reader(f), None)
@@ -82,7 +81,6 @@ class EpisodeLog:
                     f"log {self.path} exists and is not an episode log of twolink-edu: it is left as it is; "
                     "give a new file's path"
                 )
-        check_writable(self.path, what="log")
 
     def __bool__(self) -> bool:
         return self.path is not None or self.call is not None
@@ -229,11 +227,11 @@ def save_checkpoint(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[
     atomic_write(path, lambda f: np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays))
 
 
-def check_writable(path: str | Path, what: str = "checkpoint") -> None:
-    """A clear error now, before any training, if a file cannot be written at ``path``."""
+def check_writable(path: str | Path, what: str = "checkpoint", example: str = "run.npz") -> None:
+    """A clear error now, before any training, if a file cannot be written at ``path`` (a folder, say)."""
     path = Path(path)
     if path.is_dir():
-        raise ValueError(f"{what} {path} is a folder: give the path of a {what} file in it, e.g. {path / 'run.npz'}")
+        raise ValueError(f"{what} {path} is a folder: give the path of a {what} file in it, e.g. {path / example}")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path.parent):

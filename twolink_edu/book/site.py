@@ -28,7 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from twolink_edu.algos.parallel import CTX, die_with_parent
-from twolink_edu.files import own_folder, replace_folder
+from twolink_edu.files import check_replaceable, replace_folder
 
 WIDGET = "application/vnd.jupyter.widget-view+json"
 WIDGET_NOTE = (
@@ -61,8 +61,8 @@ def build(
 ) -> Path:
     """Execute every chapter and build the site into ``out_dir``; returns its ``index.html``.
 
-    ``out_dir`` is replaced whole if it is a site built before (it carries the marker file of
-    :func:`~twolink_edu.files.own_folder`); a folder holding anything else is refused, untouched.
+    ``out_dir`` is replaced whole if it is a site built before and holds only what that build wrote (its
+    marker file lists it, :func:`~twolink_edu.files.check_replaceable`); anything else is refused, untouched.
 
     ``book_dir`` and ``exercises_dir`` default to ``book/`` and ``exercises/`` in the current directory.
     """
@@ -74,7 +74,7 @@ def build(
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
     out_dir = Path(out_dir)
-    own_folder(out_dir, SITE, example=EXAMPLE, create=False)  # refused now, not after the chapters ran
+    check_replaceable(out_dir, SITE, example=EXAMPLE)  # refused now, not after the chapters ran
     check_requirements()
     with tempfile.TemporaryDirectory(prefix="twolink-site-") as tmp:
         src = Path(tmp) / "src"
