@@ -234,7 +234,7 @@ def test_grade_command_line(tmp_path):
     missing = subprocess.run(
         [sys.executable, "-m", "twolink_edu.cli", "grade", str(tmp_path / "nope.ipynb")], capture_output=True, text=True
     )
-    assert missing.returncode == 2 and "nope.ipynb does not exist" in missing.stderr
+    assert missing.returncode == 2 and "nope.ipynb: no such file" in missing.stderr
 
 
 # --- the checks the exercise tests use (no kernel) ------------------------------------------

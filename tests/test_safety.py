@@ -281,7 +281,7 @@ def test_version_help_and_a_missing_notebook_do_not_load_the_figure_code():
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout
-    assert "nowhere.ipynb does not exist" in out.stderr
+    assert "nowhere.ipynb: no such file" in out.stderr
 
 
 def test_the_catalogue_names_every_figure_the_figures_module_draws():

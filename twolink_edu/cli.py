@@ -204,21 +204,18 @@ def rescore_verdict(stored, result) -> str:
 
 
 def _grade(args: argparse.Namespace) -> int:
-    for notebook in map(Path, args.notebook):  # said at once, before the grader starts anything
-        if not notebook.is_file():
-            where = "is a folder" if notebook.is_dir() else "does not exist"
-            raise ValueError(f"{notebook} {where}: give the path of an exercise notebook (.ipynb)")
     import importlib.util
 
+    from twolink_edu.grading import grade as grading
+
+    for notebook in map(Path, args.notebook):  # said at once, before the grader starts anything
+        grading.check_notebook_path(notebook)
     if importlib.util.find_spec("otter") is None:
         raise ValueError("grading needs otter-grader: pip install 'twolink-edu[grading]' (or the project's dev extra)")
-    from twolink_edu.grading.grade import adopt_orphans, check_csv_target, check_limits, grade, grade_class
-
     if args.csv is not None:
-        check_csv_target(Path(args.csv))
-
-    check_limits(args.cell_timeout, args.timeout)
-    adopt_orphans()  # this process only grades: what escapes a dying student process comes back here, to be stopped
+        grading.check_csv_target(Path(args.csv))
+    grading.check_limits(args.cell_timeout, args.timeout)
+    grading.adopt_orphans()  # this process only grades: what escapes a dying student process comes back, to be stopped
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     options = {
@@ -230,9 +227,9 @@ def _grade(args: argparse.Namespace) -> int:
         "seed": args.seed,
     }
     if len(args.notebook) == 1 and args.csv is None:
-        reports = [grade(args.notebook[0], **options)]
+        reports = [grading.grade(args.notebook[0], **options)]
     else:
-        reports = grade_class(args.notebook, csv_path=args.csv, jobs=args.jobs, **options)
+        reports = grading.grade_class(args.notebook, csv_path=args.csv, jobs=args.jobs, **options)
     for report in reports:
         print(report.text(verbose=not args.quiet))
     if args.csv:
@@ -392,7 +389,7 @@ def build_parser() -> argparse.ArgumentParser:
     bb.add_argument(
         "--out",
         help="the site's folder (default: site/, or site-quick/ with --quick): a site built before is replaced "
-        "whole; a folder holding anything else is refused",
+        "whole if it holds only what that build wrote; a folder holding anything else is refused",
     )
     bb.add_argument("--book", help="the chapters' folder (default: ./book)")
     bb.add_argument("--exercises", help="the exercises' folder the pages link (default: ./exercises)")

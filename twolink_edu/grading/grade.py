@@ -107,14 +107,19 @@ class Report:
 
 
 # --- the notebook and its tests -------------------------------------------------------------
-def read_notebook(path: Path):
-    """The notebook at ``path``, or a :class:`GradingError` saying what is wrong with the file."""
-    import nbformat
-
+def check_notebook_path(path: Path) -> None:
+    """A :class:`GradingError` if ``path`` is a folder or no file (the command line checks every notebook at once)."""
     if path.is_dir():
         raise GradingError(f"{path} is a folder: give the path of an exercise notebook (.ipynb) inside it")
     if not path.is_file():
         raise GradingError(f"{path}: no such file; give the path of an exercise notebook (.ipynb)")
+
+
+def read_notebook(path: Path):
+    """The notebook at ``path``, or a :class:`GradingError` saying what is wrong with the file."""
+    import nbformat
+
+    check_notebook_path(path)
     try:
         nb = nbformat.read(path, as_version=4)
     except Exception as err:  # nbformat raises several kinds for a damaged file
