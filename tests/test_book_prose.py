@@ -20,7 +20,7 @@ RESULTS_CHAPTERS = sorted(p for p in (ROOT / "book").glob("*.ipynb") if re.match
 CODE_AND_MATHS = re.compile(r"\$\$.*?\$\$|\$[^$]*\$|```.*?```|`[^`]*`", re.S)
 NUMBER = re.compile(r"(?<![\w.§-])(\d+\.\d+|\d+ ?%|\d+(?= (?:episodes?|steps?|seconds?|s\b|minutes?)))(?![\w.]\d)")
 CRITERION_LEVELS = {"90", "95", "100"}
-"""Percent levels the book's criteria and bands use: 90 % success, 95 % bootstrap bands, 100 %."""
+"""Percent levels the book's criteria and bands use: 90 % success, 95 % bands and intervals, 100 %."""
 
 
 def fixed_values() -> set[str]:
@@ -34,6 +34,9 @@ def fixed_values() -> set[str]:
     values |= {n for claim in CLAIMS for n in re.findall(r"\d+(?:\.\d+)?", claim.text)}  # "about 150 episodes"
     values |= {"2000", "300", "100", "0.1", "2", "1"}  # the budget, the episode cap, the evaluation set, schedule ends
     values |= {"20", "60"}  # quick mode's budget; the most a reach-and-hold earns (also Fig. 2's 60-step runs)
+    from twolink_edu.stats import ALPHA
+
+    values |= {f"{100 * ALPHA:g}", f"{100 * (1 - 2 * 0.5**5):g}"}  # the tests' level; 5 seeds' interval of a median
     return values
 
 

@@ -172,7 +172,7 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
 @pytest.mark.slow(seconds=35)
 def test_the_readme_results_are_the_committed_runs():
     """The README's table and verdicts are what `python -m twolink_edu.book.verdicts` prints from the committed runs."""
-    from twolink_edu.book.verdicts import results_markdown
+    from twolink_edu.book.report import results_markdown
 
     readme = (Path(__file__).parents[1] / "README.md").read_text()
     block = re.search(r"<!-- results: begin -->\n(.*?)\n<!-- results: end -->", readme, flags=re.S)
@@ -188,8 +188,9 @@ def test_the_readme_results_are_the_committed_runs():
 
 def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure():
     """The paragraphs after the README's results block quote the committed runs: each number is recomputed here."""
+    from twolink_edu import timing
     from twolink_edu.book.robustness import mismatch_results, sound_summaries
-    from twolink_edu.book.verdicts import ACTION, PAPER_FIGURES, PARAM, crossing, summarise
+    from twolink_edu.book.verdicts import ACTION, PAPER_FIGURES, PARAM, Context, controlled_seconds, crossing, summarise
     from twolink_edu.control import IKController
     from twolink_edu.evaluation import evaluate
 
@@ -210,7 +211,7 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
     minutes = {name: [r.wall_time_s / 60 for r in runs[name]] for name in (ACTION, PARAM)}
     assert all(rate(ACTION, 400) == 1.0)  # "100 % ... by episode 400 in every seed"
     names = list(s)
-    assert names[int(np.nanargmin([s[k].to_90[0] for k in names]))] == ACTION  # "fastest of all five curves"
+    assert names[int(np.argmin([s[k].to_90.median()[0] for k in names]))] == ACTION  # "fastest of all five curves"
     dppo_return_highest = max(("fig6/DDPG", "fig6/A3C", "fig6/DPPO"), key=lambda k: s[k].final_train_return)
     dppo_succeeds_least = min(("fig6/DDPG", "fig6/A3C", "fig6/DPPO"), key=lambda k: s[k].final_train_success)
     assert dppo_return_highest == dppo_succeeds_least == "fig6/DPPO"
@@ -228,13 +229,29 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
     assert len(arms) == 3 and sum(a.arm.startswith("links") for a in arms) == 2
     for a in arms:  # DDPG wins where the links differ, the IK controller on the physical arm
         assert a.ddpg_wins == a.arm.startswith("links"), a
-    speed = {name: float(x) for name, x in re.findall(r"\| (ours, one agent|ours, a stack of 5) +\| +(\d+) \|", readme)}
-    stacked = speed["ours, a stack of 5"] / speed["ours, one agent"]  # the speed section's DDPG, Fig. 6 set-up
-    ddpg_s, a3c_s = s["fig6/DDPG"].seconds_to_90, s["fig6/A3C"].seconds_to_90
-    assert ddpg_s < a3c_s and abs(ddpg_s * stacked - a3c_s) < 0.1 * a3c_s  # "too close to call"
+    record = timing.read()
+    cost = {c: 1e6 * timing.per_step(record, c) for c in timing.CURVES}
+    ctx = Context({}, record)
+
+    def seconds(key: str, steps: str) -> float:  # the median seed's controlled seconds to a level
+        return controlled_seconds(s, ctx, key, steps, "wall_s").median()[0]
+
+    to_return = {k: seconds(f"fig6/{k}", "steps_to_return") for k in timing.CURVES}
+    to_90 = {k: seconds(f"fig6/{k}", "steps_to_90") for k in ("DDPG", "A3C")}
+    core = controlled_seconds(s, ctx, "fig6/A3C", "steps_to_90", "core_s").median()[0]
+    assert 1.8 < core / to_90["A3C"] < 2.2  # "about twice its wall seconds in core-seconds"
+    ddpg_curve = s["fig6/DDPG"].return_curve
+    peak = int(np.argmax(ddpg_curve[99:200])) + 100
     quoted = [
-        f"a stack of 5 DDPG agents at {stacked:.2f}× one agent's env steps per second",
-        f"DDPG's {ddpg_s:.0f} s to 90 % success would be about {ddpg_s * stacked:.0f} s, against A3C's {a3c_s:.0f} s",
+        f"step (DDPG {cost['DDPG']:.0f} µs, A3C {cost['A3C']:.0f} µs with its two worker processes, DPPO "
+        f"{cost['DPPO']:.0f} µs)",
+        f"(median {to_return['A3C']:.0f} s, against DDPG's {to_return['DDPG']:.0f} s and DPPO's "
+        f"{to_return['DPPO']:.0f} s)",
+        f"(median {to_90['A3C']:.0f} s against {to_90['DDPG']:.0f} s, the seeds overlapping)",
+        f"parameter noise takes a median of {s[PARAM].to_return.median()[0]:.0f} episodes, action noise "
+        f"{s[ACTION].to_return.median()[0]:.0f}",
+        f"peaks at {ddpg_curve[peak - 1]:.1f} at episode {peak}, where the paper",
+        f"and ends at {s['fig6/DDPG'].final_train_return:.1f}",
         f"passes action noise's for good near episode {crossing(s, PARAM, ACTION):.0f}",
         f"settles near the IK controller's {ik.mean_return:.0f}",
         "100 % training success (100-episode rate) by episode 400 in every seed",

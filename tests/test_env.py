@@ -273,3 +273,33 @@ def test_the_sound_reward_is_the_same_in_the_vector_env():
         r = [env.step(a[k])[1] for k, env in enumerate(scalar)]
         np.testing.assert_allclose(r_vec, r, rtol=1e-6)
         assert not (term.any() or trunc.any())
+
+
+def test_a_delayed_arm_applies_each_command_late_and_starts_each_episode_with_none_in_flight():
+    env = ReachEnv(task=ReachTask(action_delay=2))
+    env.reset(seed=0, options={"q": (0.0, 0.0)})
+    seen = [env.step(np.array([1.0, -1.0]))[4]["q"].copy() for _ in range(3)]
+    np.testing.assert_allclose(seen, [[0.0, 0.0], [0.0, 0.0], [0.1, -0.1]])  # two steps late
+    env.reset(seed=1, options={"q": (0.5, 0.5)})
+    np.testing.assert_allclose(env.step(np.array([1.0, 1.0]))[4]["q"], [0.5, 0.5])  # nothing left from before
+    with pytest.raises(ValueError, match="action_delay"):
+        ReachTask(action_delay=-1)
+    with pytest.raises(ValueError, match="physics arm has no action_delay"):
+        from twolink_edu.envs import ReachPhysicsEnv
+
+        ReachPhysicsEnv(task=ReachTask(action_delay=1))
+
+
+def test_a_delayed_vector_env_steps_as_the_scalar_ones():
+    from twolink_edu.envs import REACH_ID, ReachVectorEnv
+
+    task = ReachTask(action_delay=1)
+    vec, scalar = ReachVectorEnv(3, task=task), [gym.make(REACH_ID, task=task) for _ in range(3)]
+    vec.reset(seed=[5, 6, 7])
+    for k, env in enumerate(scalar):
+        env.reset(seed=5 + k)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        a = rng.uniform(-1, 1, size=(3, 2))
+        obs_vec = vec.step(a)[0]
+        np.testing.assert_allclose(obs_vec, [env.step(a[k])[0] for k, env in enumerate(scalar)], rtol=1e-6)

@@ -4,7 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from test_verdicts import summary
+from test_verdicts import CTX, summary, times
 
 from twolink_edu import experiments
 from twolink_edu.algos import ddpg
@@ -12,61 +12,73 @@ from twolink_edu.book.robustness import (
     APPLICABILITY_CLAIM,
     ArmResult,
     Robustness,
-    applicability_verdict,
+    applicability,
     readings_agree,
     robustness,
     sound_summaries,
     with_parameter_noise,
 )
-from twolink_edu.book.verdicts import CLAIMS, PARAM, verdicts
-from twolink_edu.control import IKController
+from twolink_edu.book.verdicts import CLAIMS, PARAM, Context, control_results, verdicts
 from twolink_edu.envs import REACH_ID, REACH_SOUND_ID
-from twolink_edu.evaluation import evaluate
 from twolink_edu.experiments import Curve
 
-IK = SimpleNamespace(success_rate=1.0, mean_return=52.9, returns=np.zeros(4))
+FAST, SLOW, SLOWER = times(100, 110, 90, 105, 95), times(300, 310, 290, 305, 295), times(900, 910, 890, 905, 895)
 CLAIM_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
 
 
 def test_an_ablation_replaces_fig7s_parameter_noise_in_its_claims_only():
-    paper = {"fig7/action noise": summary(to_90=(300.0, 250.0, 350.0)), PARAM: summary(to_90=(900.0, 800.0, 1000.0))}
-    found = with_parameter_noise(paper, IK, summary(to_90=(100.0, 90.0, 110.0)))
+    paper = {"fig7/action noise": summary(to_90=SLOW), PARAM: summary(to_90=SLOWER)}
+    found = with_parameter_noise(paper, CTX, summary(to_90=FAST))
     assert {v.claim.text for v in found} == {CLAIM_7}
     assert {v.reading: v.verdict for v in found}["success"] == "holds"  # the ablation is faster: the verdict turns
-    assert {v.reading: v.verdict for v in verdicts(paper, IK) if v.claim.text == CLAIM_7}["success"] == "does not hold"
-    turned = Robustness(verdicts(paper, IK), {"Baselines settings": found}, [], []).changes()
+    assert {v.reading: v.verdict for v in verdicts(paper, CTX) if v.claim.text == CLAIM_7}["success"] == "does not hold"
+    turned = Robustness(verdicts(paper, CTX), {"Baselines settings": found}, [], []).changes()
     assert any(line.startswith("Baselines settings (parameter noise) turns the task's reading") for line in turned)
 
 
-def test_applicability_needs_every_mismatched_arm():
-    better = ArmResult("links 90-110", (0.9, 1.0), 50.0, 0.0, -33.0)
-    worse = ArmResult("physics", (0.8, 0.7), 40.0, 1.0, 52.0)
-    assert applicability_verdict([better])[1] == "holds"
-    numbers, verdict = applicability_verdict([better, worse])
-    assert verdict == "does not hold" and "links 90-110: DDPG 95%" in numbers
-    assert "physics: DDPG 75% (return 40.0), IK 100%" in numbers
-    assert applicability_verdict([]) == ("-", "not measured")
-    assert applicability_verdict([better], expected=2)[1] == "not measured"  # one of two arms finished
-    tie = ArmResult("links 110-90", (1.0, 1.0), 52.0, 1.0, 52.0)
-    assert applicability_verdict([tie])[1] == "does not hold"  # "more often": a tie is not stronger
+def control(ik, task_space):
+    return {"IK controller": SimpleNamespace(success_rate=ik, mean_return=0.0),
+            "task-space controller": SimpleNamespace(success_rate=task_space, mean_return=50.0)}  # fmt: skip
+
+
+def test_applicability_is_judged_against_each_controller_on_every_arm():
+    better = ArmResult("links 90-110", (0.9, 1.0, 0.95), 50.0, control(0.0, 1.0))
+    worse = ArmResult("physics", (0.8, 0.7, 0.75), 40.0, control(1.0, 1.0))
+    assert applicability([better]) == {"IK controller": "holds", "task-space controller": "does not hold"}
+    assert set(applicability([better, worse]).values()) == {"does not hold"}
+    assert applicability([]) == {}
+    assert set(applicability([better], expected=2).values()) == {"not measured"}  # one of two arms finished
+    tie = ArmResult("links 110-90", (1.0, 1.0), 52.0, control(1.0, 0.5))
+    assert applicability([tie])["IK controller"] == "does not hold"  # "more often": a tie is not stronger
+    close = ArmResult("links 110-90", (0.6, 1.0, 0.8), 52.0, control(0.7, 0.7))  # 80% [30, 100] against 70%
+    assert applicability([close])["IK controller"] == "inconclusive"
+    from twolink_edu.book.robustness import arms_text
+
+    (line,) = arms_text([better])
+    assert line.startswith("links 90-110: DDPG 95% [")
+    assert "IK controller 0% (return 0.0): holds; task-space controller 100% (return 50.0): does not hold" in line
 
 
 def test_the_table_has_a_row_per_claim_and_marks_what_is_not_run():
     paper = {"fig6/DDPG": summary()}
-    table = Robustness(verdicts(paper, IK), {}, [], []).markdown().splitlines()
+    table = Robustness(verdicts(paper, CTX), {}, [], []).markdown().splitlines()
     assert len(table) == 2 + len(CLAIMS) + 1  # and "stronger applicability", which only the mismatch tests
     row = next(line for line in table if line.startswith(f"| {CLAIM_7}"))
     assert row.endswith("| not measured | not measured | not measured | not measured | - |")
     row = next(line for line in table if line.startswith("| DDPG beats traditional control."))
     assert row.endswith("| - | not measured | - |")
     assert table[-1] == f"| {APPLICABILITY_CLAIM} | - | - | - | - | not measured |"
-    arm = ArmResult("links 90-110", (0.9, 1.0), 50.0, 0.0, -33.0)
-    assert Robustness(verdicts(paper, IK), {}, [], [arm], 1).markdown().endswith("| holds |")
+    arm = ArmResult("links 90-110", (0.9, 1.0), 50.0, control(0.0, 0.0))
+    assert (
+        Robustness(verdicts(paper, CTX), {}, [], [arm], 1)
+        .markdown()
+        .endswith("| against the IK controller: holds; against the task-space controller: holds |")
+    )
 
 
 def test_changes_name_each_turned_verdict_and_nothing_unmeasured():
-    paper = verdicts({"fig6/DDPG": summary(to_90=(150.0, 120.0, 180.0))}, IK)
-    slow = verdicts({"fig6/DDPG": summary(to_90=(900.0, 800.0, 1000.0))}, IK)  # the sound reward, say: 900 episodes
+    paper = verdicts({"fig6/DDPG": summary(to_90=times(150, 120, 180, 160, 170))}, CTX)
+    slow = verdicts({"fig6/DDPG": summary(to_90=SLOWER)}, CTX)  # the sound reward, say: 900 episodes
     turned = Robustness(paper, {}, slow, []).changes()
     assert turned == [
         "the sound reward turns the task's reading (success) of 'DDPG converges after about 150 episodes.' "
@@ -79,15 +91,17 @@ def test_changes_name_each_turned_verdict_and_nothing_unmeasured():
     assert row.startswith(f"| {claim} | holds | holds (turned by the sound reward) | - | holds / does not hold |"), row
     assert Robustness(paper, {}, paper, []).changes() == []  # the same verdicts: nothing turns
     assert "turned" not in Robustness(paper, {}, paper, []).markdown()
-    assert Robustness(paper, {}, verdicts({}, IK), []).changes() == []  # "not measured" turns nothing
+    assert Robustness(paper, {}, verdicts({}, CTX), []).changes() == []  # "not measured" turns nothing
+    vague = verdicts({"fig6/DDPG": summary(to_90=times(150, 200, 250, 290, 340))}, CTX)  # inconclusive
+    assert Robustness(paper, {}, vague, []).changes() == []  # a verdict that becomes inconclusive is not turned
 
 
 def test_two_changes_that_turn_one_verdict_are_named_together():
     flat = np.linspace(-100, 55, 2000)
-    above = summary(return_curve=np.where(np.arange(2000) >= 400, flat + 30, flat - 1))  # crosses for good at 401
-    paper = verdicts({"fig7/action noise": summary(return_curve=flat), PARAM: above}, IK)
-    below = summary(return_curve=flat - 1, to_90=(900.0, 800.0, 1000.0))  # the return curve ends below
-    turning = with_parameter_noise({"fig7/action noise": summary(return_curve=flat)}, IK, below)
+    paper = verdicts({"fig7/action noise": summary(return_curve=flat, to_return=SLOW),
+                      PARAM: summary(to_return=FAST)}, CTX)  # fmt: skip
+    below = summary(return_curve=flat - 1, to_return=SLOWER)  # slower, and its return curve ends below
+    turning = with_parameter_noise({"fig7/action noise": summary(return_curve=flat, to_return=SLOW)}, CTX, below)
     robust = Robustness(paper, {"Fig6-sized networks": turning}, turning, [])
     assert robust.turned()[(CLAIM_7, "return")] == [
         ("Fig6-sized networks", "does not hold"),
@@ -101,7 +115,7 @@ def test_two_changes_that_turn_one_verdict_are_named_together():
     assert len(robust.changes()) == 2  # one line per change
     numbers = [line for line in robust.numbers() if line.startswith("sound reward, after about 400 episodes")]
     assert len(numbers) == 2, robust.numbers()  # the claim in the sentence, its first word in lower case
-    assert "parameter noise's return curve ends below action noise's;" in numbers[0]  # not "from episode nan"
+    assert "parameter noise's return curve ends below action noise's" in numbers[0]  # not "from episode nan"
     three = Robustness(paper, {"Fig6-sized networks": turning, "no LayerNorm": turning}, turning, [])
     assert three.turned_by(claim, "return") == (
         "Fig6-sized networks, no LayerNorm and the sound reward",
@@ -144,18 +158,19 @@ def test_robustness_reads_finished_curves_only(tiny, tmp_path):
 
     assert list(sound_summaries(experiments.complete("sound", tmp_path, 2, 3))) == ["fig6/DDPG"]  # the paper's key
 
-    ik = evaluate(IKController(), REACH_ID, episodes=2)
-    found = robustness({}, ik, tmp_path, seeds=2, episodes=3)
+    ctx = Context(control_results(REACH_ID, episodes=2))
+    found = robustness({}, ctx, tmp_path, seeds=2, episodes=3)
     assert list(found.ablations) == ["Baselines settings"]
     assert {v.claim.text for v in found.ablations["Baselines settings"]} == {CLAIM_7}
-    assert [a.arm for a in found.arms] == ["links 90-110"] and found.arms[0].ik_success == 0.0  # the model is wrong
-    assert found.applicability[1] == "not measured"  # links 110-90 is not finished
+    assert [a.arm for a in found.arms] == ["links 90-110"]
+    assert found.arms[0].control["IK controller"].success_rate == 0.0  # the model is wrong
+    assert set(found.applicability.values()) == {"not measured"}  # links 110-90 is not finished
     by_claim = {v.claim.text: v.verdict for v in found.sound if v.reading == "success"}
-    assert by_claim["DDPG converges after about 150 episodes."] in ("holds", "does not hold")  # sound/DDPG finished
+    assert by_claim["DDPG converges after about 150 episodes."] in ("holds", "does not hold", "inconclusive")
     assert by_claim["A3C trains fastest in wall-clock time."] == "not measured"  # sound/A3C is not
     assert len(found.markdown().splitlines()) == 3 + len(CLAIMS) and found.numbers()
     read = {f: experiments.complete(f, tmp_path, 2, 3) for f in ("ablation", "sound", "mismatch")}
-    again = robustness({}, ik, finished=read)  # runs read once by the caller give the same table
+    again = robustness({}, ctx, finished=read)  # runs read once by the caller give the same table
     assert again.markdown() == found.markdown() and again.numbers() == found.numbers()
 
 
@@ -187,8 +202,8 @@ def test_a_damaged_run_is_an_error_not_an_unfinished_curve(tiny, tmp_path):
 
 
 def test_readings_agree_counts_claims_judged_both_ways():
-    s = {"fig6/DDPG": summary(eval_return=55.0, eval_success=0.97)}  # more return than IK, less success
-    found = verdicts(s, IK)
+    s = {"fig6/DDPG": summary(eval_returns=(55.0, 55.5, 54.5, 55.2, 54.8))}  # more return than IK, less success
+    found = verdicts(s, CTX)
     agree, judged = readings_agree(found)
     by = {(v.claim.text, v.reading): v.verdict for v in found}
     assert by[("DDPG beats traditional control.", "return")] != by[("DDPG beats traditional control.", "success")]

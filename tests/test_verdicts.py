@@ -1,4 +1,4 @@
-"""Chapter 10's measurements: episodes to success, bands, and the claim verdicts."""
+"""Chapter 10's measurements: episodes to success, censored times, the claims' verdicts in three states."""
 
 from types import SimpleNamespace
 
@@ -8,14 +8,19 @@ import pytest
 from twolink_edu.algos.common import History
 from twolink_edu.book.verdicts import (
     CLAIMS,
+    Context,
     CurveSummary,
+    Rise,
     bootstrap_ci,
     episodes_to_return,
     episodes_to_success,
     first_reaching,
     late_rise,
+    rise_against_gradual,
+    steps_at,
     verdicts,
 )
+from twolink_edu.stats import Times
 
 
 def history(success):
@@ -48,23 +53,25 @@ def test_the_return_readings_of_converging_and_of_an_abrupt_change():
     share, end = late_rise(jump)
     assert end == pytest.approx(700, abs=1) and share == pytest.approx(50 / 250)  # 50 of the whole rise of 250
     share, _ = late_rise(steady)
-    assert share < 0.15  # a steady climb makes about a tenth of its rise in any 100 episodes
+    assert share < 0.15  # a noise-free steady climb makes about a tenth of its rise in any 100 episodes
 
 
-def test_the_dppo_claim_needs_both_the_timing_and_the_jump():
-    ik = SimpleNamespace(success_rate=1.0, mean_return=52.9)
+def test_a_jump_in_success_is_abrupt_against_gradual_learning_and_a_noisy_ramp_is_not():
+    rng = np.random.default_rng(0)
+    jump = history((rng.random(2000) < np.where(np.arange(2000) < 600, 0.05, 0.8)).astype(int))
+    rise = rise_against_gradual(jump, "success", seed=0)
+    assert rise.p <= 0.05 and 600 <= rise.end <= 720 and rise.share > rise.null_95
+    assert rise_against_gradual(jump, "success", seed=0) == rise  # seeded: the same p-value again
+    ramp = history((rng.random(2000) < np.linspace(0, 1, 2000)).astype(int))
+    assert rise_against_gradual(ramp, "success", seed=0).p > 0.05
+    assert np.isnan(rise_against_gradual(history([1] * 300), "success", seed=0).p)  # too short to say
 
-    def verdict(**kw):
-        found = verdicts({"fig6/DPPO": summary(**kw)}, ik)
-        return {v.reading: v.verdict for v in found if v.claim.text.startswith("DPPO changes abruptly")}
 
-    around_500 = dict(return_50=(500.0, 520.0, 480.0, 900.0, 1500.0))
-    jumps = ((0.5, 600.0),) * 3 + ((0.1, 1500.0),) * 2
-    assert verdict(**around_500, rises=jumps, rises_success=jumps) == {"return": "holds", "success": "holds"}
-    creeping = ((0.1, 600.0),) * 5
-    assert verdict(**around_500, rises=creeping, rises_success=jumps)["return"] == "does not hold"
-    late = ((0.5, 1500.0),) * 5
-    assert verdict(**around_500, rises=jumps, rises_success=late)["success"] == "does not hold"
+def test_steps_at_reads_each_seeds_env_steps_and_censors_the_rest():
+    h = History(("return", "success", "steps"))
+    for i in range(1, 11):
+        h.append(**{"return": 0.0, "success": 0.0, "steps": 100.0 * i})
+    assert steps_at([h, h], [3.0, np.nan]) == Times((300.0, 1000.0), (False, True))
 
 
 def test_bootstrap_ci():
@@ -73,27 +80,40 @@ def test_bootstrap_ci():
     assert np.isnan(bootstrap_ci(np.array([np.nan]))[0])
 
 
+def times(*values):
+    return Times.of(values, 2000)
+
+
+STEADY = (0.3, 1500.0, 0.5, 0.5)  # a seed's largest rise: small, late, and no more than gradual learning gives
+
+
 def summary(**kw):
     base = dict(
         seeds=5,
         episodes=2000,
-        to_90=(150.0, 120.0, 180.0),
-        reached_90=5,
-        final_train_success=1.0,
-        final_train_return=56.0,
-        eval_success=0.97,
-        eval_return=52.0,
+        to_90=times(140, 150, 160, 170, 180),
+        to_return=times(110, 120, 130, 140, 150),
+        steps_to_90=times(14e3, 15e3, 16e3, 17e3, 18e3),
+        steps_to_return=times(11e3, 12e3, 13e3, 14e3, 15e3),
+        train_success=(1.0,) * 5,
+        train_return=(55.0, 56.0, 57.0, 56.0, 56.0),
+        eval_successes=(0.97, 0.96, 0.98, 0.97, 0.97),
+        eval_returns=(52.0, 51.5, 52.5, 52.2, 51.8),
         eval_steps=66.0,
         wall_time_s=500.0,
-        fluctuation=0.5,
-        to_return=(120.0, 100.0, 140.0),
-        reached_return=5,
-        fluctuation_success=0.01,
-        seconds_to_90=100.0,
-        seconds_to_return=80.0,
+        fluctuations=(0.5, 0.6, 0.4, 0.5, 0.55),
+        fluctuations_success=(0.01, 0.012, 0.011, 0.009, 0.01),
+        rises=(Rise(*STEADY),) * 5,
+        rises_success=(Rise(*STEADY),) * 5,
+        early_peaks=(60.0, 61.0, 59.0, 60.5, 60.0),
         return_curve=np.linspace(-100, 55, 2000),
     )
     return CurveSummary(**{**base, **kw})
+
+
+IK = SimpleNamespace(success_rate=1.0, mean_return=52.9, returns=np.zeros(4))
+TIMING = {"timings": [{"curve": c, "steps": 1000, "wall_s": 1.0, "core_s": 2.0} for c in ("DDPG", "A3C", "DPPO")]}
+CTX = Context({"IK controller": IK}, TIMING)
 
 
 def by_success(found):
@@ -107,40 +127,107 @@ def by_return(found):
 def test_verdicts_follow_their_criteria():
     s = {
         "fig6/DDPG": summary(),
-        "fig6/A3C": summary(wall_time_s=200.0, eval_success=0.5, seconds_to_90=50.0, seconds_to_return=40.0),
-        "fig6/DPPO": summary(to_90=(900.0, 800.0, 1000.0)),
+        "fig6/A3C": summary(
+            eval_successes=(0.5, 0.6, 0.55, 0.5, 0.6),
+            steps_to_90=times(5e3, 6e3, 7e3, 8e3, 9e3),
+            steps_to_return=times(4e3, 5e3, 6e3, 7e3, 8e3),
+            fluctuations=(3.0, 4.0, 5.0, 6.0, 7.0),
+            fluctuations_success=(0.1,) * 5,
+        ),
+        "fig6/DPPO": summary(
+            to_90=times(900, 950, 1000, 1100, np.nan), fluctuations=(8.0,) * 5, fluctuations_success=(0.2,) * 5
+        ),  # fmt: skip
     }
-    ik = SimpleNamespace(success_rate=1.0, mean_return=52.9)
-    result = by_success(verdicts(s, ik))
+    result, returns = by_success(verdicts(s, CTX)), by_return(verdicts(s, CTX))
     assert result["DDPG converges after about 150 episodes."] == "holds"
-    assert by_return(verdicts(s, ik))['DDPG\'s reward is "stable at about 75".'] == "does not hold"
+    assert returns['DDPG\'s reward is "stable at about 75".'] == "does not hold"
     assert result['DDPG\'s reward is "stable at about 75".'] == "-"  # a claim about the reward's level only
-    assert result["A3C trains fastest in wall-clock time."] == "holds"
+    assert result["A3C trains fastest in wall-clock time."] == "holds"  # every A3C seed faster than every other
+    assert result["A3C converges less well than DDPG."] == "holds"
+    assert result["DDPG is the most stable of the three."] == "holds"
     assert result["DDPG beats traditional control."] == "does not hold"
-    better_return = {**s, "fig6/DDPG": summary(eval_return=55.0)}  # more return, less success: the loophole
-    assert by_return(verdicts(better_return, ik))["DDPG beats traditional control."] == "holds"
-    assert by_success(verdicts(better_return, ik))["DDPG beats traditional control."] == "does not hold"
+    assert returns["DDPG beats traditional control."] == "does not hold"  # 52.0 [51.5, 52.5], all below 52.9
+    better_return = {**s, "fig6/DDPG": summary(eval_returns=(55.0, 55.5, 54.5, 55.2, 54.8))}  # the loophole
+    assert by_return(verdicts(better_return, CTX))["DDPG beats traditional control."] == "holds"
+    assert by_success(verdicts(better_return, CTX))["DDPG beats traditional control."] == "does not hold"
     claim_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
     assert result[claim_7] == "not measured"
-    assert len(result) == len(CLAIMS) and len(verdicts(s, ik)) == 2 * len(CLAIMS)
+    assert len(result) == len(CLAIMS) and len(verdicts(s, CTX)) == 2 * len(CLAIMS)
 
 
-def test_parameter_noise_claim():
-    ik = SimpleNamespace(success_rate=1.0, mean_return=52.9)
+def test_returns_below_the_controller_by_their_whole_interval_do_not_beat_it():
+    found = verdicts({"fig6/DDPG": summary(eval_returns=(50.0, 50.5, 50.2, 50.1, 49.9))}, CTX)
+    assert by_return(found)["DDPG beats traditional control."] == "does not hold"
+    two = Context({"IK controller": IK, "other": SimpleNamespace(success_rate=0.5, mean_return=10.0)}, TIMING)
+    numbers = next(v.numbers for v in verdicts({"fig6/DDPG": summary()}, two) if v.reading == "success"
+                   and v.claim.text == "DDPG beats traditional control.")  # fmt: skip
+    assert "IK controller 100%, other 50%" in numbers  # against every controller
+
+
+def test_converging_is_inconclusive_when_the_seeds_straddle_the_range():
+    found = verdicts({"fig6/DDPG": summary(to_90=times(150, 200, 250, 290, 340))}, CTX)
+    assert by_success(found)["DDPG converges after about 150 episodes."] == "inconclusive"
+    found = verdicts({"fig6/DDPG": summary(to_90=times(400, 500, np.nan, 600, 700))}, CTX)
+    (v,) = [v for v in found if v.reading == "success" and v.claim.text.startswith("DDPG converges")]
+    assert v.verdict == "does not hold" and ">=2000" in v.numbers  # the seed that never got there is shown
+
+
+def test_stable_at_75_needs_both_windows_and_says_when_only_the_paper_window_has_it():
+    peaks = (74.0, 73.0, 75.0, 76.0, 72.0)
+    found = verdicts({"fig6/DDPG": summary(early_peaks=peaks)}, CTX)
+    (v,) = [v for v in found if v.reading == "return" and "stable at" in v.claim.text]
+    assert v.verdict == "does not hold" and "about 75 only transiently" in v.numbers
+    found = verdicts({"fig6/DDPG": summary(early_peaks=peaks, train_return=(75.0, 74.0, 76.0, 75.0, 73.0))}, CTX)
+    assert by_return(found)['DDPG\'s reward is "stable at about 75".'] == "holds"
+
+
+def test_the_dppo_claim_counts_seeds_abrupt_against_gradual_learning():
+    def verdict(rises):
+        found = verdicts({"fig6/DPPO": summary(rises=rises, rises_success=rises)}, CTX)
+        return {v.reading: v.verdict for v in found if v.claim.text.startswith("DPPO changes abruptly")}
+
+    abrupt, steady = Rise(0.45, 700.0, 0.38, 0.01), Rise(*STEADY)
+    assert verdict((abrupt,) * 3 + (steady,) * 2) == {"return": "holds", "success": "holds"}
+    assert verdict((abrupt,) * 2 + (steady,) * 3)["return"] == "inconclusive"
+    assert verdict((abrupt,) + (steady,) * 4)["return"] == "does not hold"
+    late = Rise(0.45, 1500.0, 0.38, 0.01)  # abrupt, but not "after about 500"
+    assert verdict((late,) * 5)["success"] == "does not hold"
+    at_the_noise_floor = Rise(0.34, 700.0, 0.40, 0.3)  # a third of the rise, as gradual learning gives
+    assert verdict((at_the_noise_floor,) * 5)["success"] == "does not hold"
+
+
+def test_the_wall_clock_claim_uses_controlled_costs_per_step_and_is_inconclusive_without_them():
+    s = {
+        "fig6/DDPG": summary(steps_to_90=times(30e3, 35e3, 40e3, 45e3, 50e3)),
+        "fig6/A3C": summary(steps_to_90=times(200e3, 250e3, 300e3, 220e3, 240e3)),
+        "fig6/DPPO": summary(steps_to_90=Times.of([np.nan, np.nan, 400e3, np.nan, np.nan], 420e3)),
+    }
+    timing = {"timings": [{"curve": "DDPG", "steps": 1000, "wall_s": 1.0, "core_s": 1.0},
+                          {"curve": "A3C", "steps": 1000, "wall_s": 0.15, "core_s": 0.3},
+                          {"curve": "DPPO", "steps": 1000, "wall_s": 0.6, "core_s": 0.7}]}  # fmt: skip
+    (v,) = [v for v in verdicts(s, Context({"IK controller": IK}, timing)) if v.reading == "success"
+            and v.claim.text.startswith("A3C trains fastest")]  # fmt: skip
+    # A3C: 30-45 s; DDPG 30-50 s; DPPO at least 252 s (censored at its whole run): A3C is not surely faster than DDPG
+    assert v.verdict == "inconclusive" and "DDPG median 40 [30, 50]" in v.numbers and "core-seconds" in v.numbers
+    assert "DPPO median >=252 [240, >=252]" in v.numbers
+    (v,) = [v for v in verdicts(s, Context({"IK controller": IK})) if v.claim.text.startswith("A3C trains fastest")
+            and v.reading == "success"]  # fmt: skip
+    assert (v.numbers, v.verdict) == ("no controlled timing", "inconclusive")
+
+
+def test_parameter_noise_claim_is_about_speed():
     claim_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
 
-    def verdict(param, action):
-        found = verdicts({"fig7/parameter noise": param, "fig7/action noise": action}, ik)
-        return next((v.numbers, v.verdict) for v in found if v.claim.text == claim_7 and v.reading == "success")
+    def verdict(param, action, reading="success"):
+        found = verdicts({"fig7/parameter noise": param, "fig7/action noise": action}, CTX)
+        return next((v.numbers, v.verdict) for v in found if v.claim.text == claim_7 and v.reading == reading)
 
-    faster = verdict(summary(to_90=(100.0, 90.0, 110.0)), summary(to_90=(300.0, 250.0, 350.0)))
-    assert faster[1] == "holds"
-    overlapping = verdict(summary(to_90=(200.0, 150.0, 260.0)), summary(to_90=(300.0, 250.0, 350.0)))
-    assert overlapping[1] == "does not hold"
-    fewer_seeds = verdict(summary(to_90=(100.0, 90.0, 110.0), reached_90=2), summary(to_90=(300.0, 250.0, 350.0)))
-    assert fewer_seeds[1] == "does not hold"  # fast in the seeds that got there, but most never did
-    never = verdict(summary(to_90=(np.nan,) * 3, reached_90=0), summary())
-    assert never == (
-        "episodes to 90% success: parameter noise never (0/5 seeds), action noise 150 (5/5 seeds)",
-        "does not hold",
-    )
+    fast, slow = times(100, 110, 90, 105, 95), times(300, 310, 290, 305, 295)
+    assert verdict(summary(to_90=fast), summary(to_90=slow))[1] == "holds"
+    assert verdict(summary(to_90=slow), summary(to_90=fast))[1] == "does not hold"
+    overlapping = times(100, 320, 90, 305, 280)
+    assert verdict(summary(to_90=overlapping), summary(to_90=slow))[1] == "inconclusive"
+    never = verdict(summary(to_90=times(*[np.nan] * 5)), summary(to_90=slow))
+    assert never[1] == "does not hold" and "parameter noise median >=2000" in never[0]
+    numbers, state = verdict(summary(to_return=slow), summary(to_return=fast), "return")
+    assert state == "does not hold" and "return curve ends below action noise's" in numbers  # the crossing too

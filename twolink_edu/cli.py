@@ -125,7 +125,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     import twolink_edu  # noqa: F401  (registers the environments)
-    from twolink_edu.control import IKController
+    from twolink_edu.control import IKController, TaskSpaceController
     from twolink_edu.envs.base import ArmEnv
     from twolink_edu.evaluation import RandomPolicy, evaluate
 
@@ -142,9 +142,11 @@ def _evaluate(args: argparse.Namespace) -> int:
     env = gym.make(args.env)
     if not isinstance(env.unwrapped, ArmEnv):
         raise ValueError(f"{args.env} is not one of twolink-edu's arms: choose from {', '.join(ours)}")
-    policy = IKController(env.unwrapped.task) if args.policy == "ik" else RandomPolicy(env.action_space, seed=0)
+    task = env.unwrapped.task
+    policy = {"ik": lambda: IKController(task), "taskspace": lambda: TaskSpaceController(task),
+              "random": lambda: RandomPolicy(env.action_space, seed=0)}[args.policy]()  # fmt: skip
     result = evaluate(policy, env, episodes=args.episodes or config.EVAL_EPISODES, seed=args.seed)
-    print(f"{args.policy:6s} on {args.env}: {result.summary()}")
+    print(f"{args.policy:9s} on {args.env}: {result.summary()}")
     return 0
 
 
@@ -335,7 +337,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.set_defaults(func=_reproduce)
 
     ev = sub.add_parser("evaluate", help="a baseline policy, or a stored run's trained policy, on the evaluation set")
-    ev.add_argument("--policy", choices=["ik", "random"], help="IK controller (default) or random actions")
+    ev.add_argument("--policy", choices=["ik", "taskspace", "random"],
+                    help="IK controller (default), the task-space controller, or random actions")  # fmt: skip
     ev.add_argument(
         "--run",
         metavar="NAME",

@@ -71,3 +71,5 @@ EVAL_SEED: int = 10_000  # ours: evaluation seeds 10000, 10001, ... never used f
 
 # --- the traditional controller (chapter 02) -------------------------------------------
 IK_GAIN: float = 1.0  # ours: a = clip(K * (q* - q) / DELTA_Q); K = 1 moves at full speed until within one step
+TASK_SPACE_GAIN: float = 0.5  # ours: the task-space controller closes half the tip's error per step
+TASK_SPACE_DAMPING: float = 10.0  # ours: its damped least squares, in units of length (a tenth of a link)

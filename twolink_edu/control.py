@@ -1,21 +1,28 @@
-"""Traditional control (chapter 02): inverse kinematics plus a saturated joint-space P controller.
+"""Traditional control (chapter 02): inverse kinematics plus a saturated joint-space P controller, and a
+closed-loop task-space controller.
 
-The paper says DDPG beats "traditional control" but shows no such controller; this is
-one.  It reads only the 7-value state, so it runs unchanged on every environment with
-that state (the kinematic arm and the physics arm):
+The paper says DDPG beats "traditional control" but shows no such controller; these are two.
+Both read only the 7-value state, so they run unchanged on every environment with that state
+(the kinematic arm and the physics arm).  :class:`IKController`:
 
 1. recover the target ``g``, the elbow and the tip from the state, hence ``q``;
 2. solve inverse kinematics for the tip at ``g`` (two elbow solutions) and aim for the one
    whose joints need the least time to get there (smallest largest joint error);
 3. command ``a = clip(K * wrap(q* - q) / delta_q, -1, 1)``: full speed until within one
    step of ``q*``, then exactly onto it.
+
+It closes its loop in joint space on a target it computed once from the model: given wrong link
+lengths it steers, exactly, to the wrong place.  :class:`TaskSpaceController` closes its loop on
+the measured tip instead (resolved-rate control): each step it moves the joints by the damped
+least-squares inverse of the model's Jacobian applied to the tip's error, so a wrong model only
+bends its path.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from twolink_edu.config import IK_GAIN
+from twolink_edu.config import IK_GAIN, TASK_SPACE_DAMPING, TASK_SPACE_GAIN
 from twolink_edu.kinematics import inverse_kinematics, joint_angles, wrap_angle
 from twolink_edu.task import OBS_SIZE, ReachTask
 
@@ -57,3 +64,42 @@ class IKController:
         p_elbow, p_tip, _ = decode_state(obs, self.task)
         error = wrap_angle(self.target_angles(obs) - joint_angles(p_elbow, p_tip))
         return np.clip(self.gain * error / self.task.delta_q, -1.0, 1.0)
+
+
+def jacobian(q: np.ndarray, l1: float, l2: float) -> np.ndarray:
+    """d p_tip / d q of the planar arm, shape (..., 2, 2): columns for q1 and q2 (chapter 01's kinematics)."""
+    q = np.asarray(q, dtype=float)
+    s1, c1 = np.sin(q[..., 0]), np.cos(q[..., 0])
+    s12, c12 = np.sin(q[..., 0] + q[..., 1]), np.cos(q[..., 0] + q[..., 1])
+    return np.stack(
+        [np.stack([-l1 * s1 - l2 * s12, -l2 * s12], axis=-1), np.stack([l1 * c1 + l2 * c12, l2 * c12], axis=-1)],
+        axis=-2,
+    )
+
+
+class TaskSpaceController:
+    """Resolved-rate control on the measured tip: ``dq = J^T (J J^T + lambda^2 I)^-1 K (g - p_tip)``.
+
+    ``J`` is the Jacobian of the *model* (the task's links, by default the nominal 100 and 100) at the
+    joint angles measured from the state; ``K`` the share of the tip's error closed per step; ``lambda``
+    damps the inverse near a stretched or folded arm.  The rates are scaled down together (the
+    direction kept) to at most full speed.  Call it like a policy, on one state or a batch.
+    """
+
+    def __init__(
+        self, task: ReachTask | None = None, gain: float = TASK_SPACE_GAIN, damping: float = TASK_SPACE_DAMPING
+    ) -> None:
+        if not (np.isfinite(gain) and 0 < gain <= 1):
+            raise ValueError(f"gain must be in (0, 1] (the share of the error closed per step), got {gain!r}")
+        if not (np.isfinite(damping) and damping >= 0):
+            raise ValueError(f"damping must be a number >= 0, got {damping!r}")
+        self.task, self.gain, self.damping = task or ReachTask(), gain, damping
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        p_elbow, p_tip, g = decode_state(obs, self.task)
+        J = jacobian(joint_angles(p_elbow, p_tip), self.task.l1, self.task.l2)
+        e = self.gain * (g - p_tip)
+        JJt = J @ np.swapaxes(J, -1, -2) + self.damping**2 * np.eye(2)
+        dq = (np.swapaxes(J, -1, -2) @ np.linalg.solve(JJt, e[..., None]))[..., 0]
+        a = dq / self.task.delta_q
+        return a / np.maximum(1.0, np.max(np.abs(a), axis=-1, keepdims=True))

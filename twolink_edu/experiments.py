@@ -100,8 +100,13 @@ MISMATCHED_ARMS = {
     "links 90-110": (REACH_ID, {"task": {"l1": 90.0, "l2": 110.0}}),
     "links 110-90": (REACH_ID, {"task": {"l1": 110.0, "l2": 90.0}}),
     "physics with gravity and weak motors": (REACH_PHYSICS_ID, {"gravity": 981.0, "max_torque": 1.5e5}),
+    "commands 3 steps late": (REACH_ID, {"task": {"action_delay": 3}}),
 }
-"""Arms that differ from the IK controller's nominal model (links of 100, no dynamics), for "applicability"."""
+"""Arms that differ from the controllers' nominal model (links of 100, no dynamics, no delay), for "applicability".
+
+Two with wrong links (a kinematic error the IK controller cannot absorb, the task-space controller can),
+the physical arm (dynamics: gravity and motors too weak to turn at full speed), and commands applied three
+steps late (a delay: the error that makes a feedback loop tuned without it overshoot; both controllers feel it)."""
 EXPERIMENTS["mismatch"] = {
     name: Curve(ddpg, ddpg.Config(), minutes=8 if env == REACH_PHYSICS_ID else 2, env=env, env_kwargs=kwargs)
     for name, (env, kwargs) in MISMATCHED_ARMS.items()

@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.algos.common import History
+from twolink_edu.stats import t_band
 
 
 def learning_curves(
@@ -61,23 +62,17 @@ def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None, ce
 
 
 def seed_band(
-    histories: list[History], field: str = "return", window: int = 100, n_boot: int = 1000, seed: int = 0
+    histories: list[History], field: str = "return", window: int = 100
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean over seeds of the ``window``-episode moving mean, and a bootstrap 95% band of that mean.
+    """Mean over seeds of the ``window``-episode moving mean, and the 95% t-interval of that mean at each episode.
 
-    At each episode the seeds' smoothed values are resampled with replacement ``n_boot`` times;
-    the band is the 2.5th to 97.5th percentile of the resampled means.  Runs are cut to the
-    shortest one.
+    Over a handful of seeds a t-interval (Student's t with seeds - 1 degrees of freedom) is the fair
+    band; a percentile bootstrap of five values is too narrow.  Runs are cut to the shortest one.
     """
     if not histories:
         raise ValueError("no runs to summarise")
     n = min(len(h) for h in histories)
-    curves = np.array([h.moving_mean(field, window)[:n] for h in histories])  # (seeds, episodes)
-    rng = np.random.default_rng(seed)
-    picks = rng.integers(0, len(curves), size=(n_boot, len(curves)))
-    boot_means = curves[picks].mean(axis=1)  # (n_boot, episodes)
-    lo, hi = np.percentile(boot_means, [2.5, 97.5], axis=0)
-    return curves.mean(axis=0), lo, hi
+    return t_band(np.array([h.moving_mean(field, window)[:n] for h in histories]))  # (seeds, episodes)
 
 
 def band_curves(
@@ -88,7 +83,7 @@ def band_curves(
     title: str = "",
     ceiling_success: float | None = None,
 ) -> Figure:
-    """Return and success rate per curve: the seed mean of the moving mean, with its bootstrap 95% band.
+    """Return and success rate per curve: the seed mean of the moving mean, with its 95% t-interval band.
 
     ``x="episode"`` or ``x="wall_time"`` (the seeds' mean wall-clock time at each episode).  The
     curves start at episode ``window``, the first full window; ``ceiling``/``ceiling_success`` as in

@@ -52,6 +52,12 @@ class ReachTask:
     With the refund, an episode that never breaks a hold earns exactly what Eqs. 14-16 pay, and no
     episode can earn more than reaching and holding does.
     """
+    action_delay: int = 0
+    """Ours, a dynamics error (chapter 10): the joints move by the rates commanded this many steps earlier.
+
+    0 is the paper's arm.  A command that reaches the motors late (a slow bus, a filtered drive) is the
+    classic way a feedback loop tuned without it overshoots; the state does not show the commands in flight.
+    """
 
     def __post_init__(self) -> None:
         for name in ("l1", "l2", "delta_q", "target_size", "target_range", "reach_scale"):
@@ -62,6 +68,10 @@ class ReachTask:
                 raise ValueError(f"ReachTask.{name} must be a positive finite number, got {value!r}")
         if not isinstance(self.refund_broken_holds, (bool, np.bool_)):
             raise ValueError(f"ReachTask.refund_broken_holds must be True or False, got {self.refund_broken_holds!r}")
+        if isinstance(self.action_delay, bool) or not (
+            isinstance(self.action_delay, (int, np.integer)) and 0 <= self.action_delay <= 100
+        ):
+            raise ValueError(f"ReachTask.action_delay must be 0-100 (whole steps), got {self.action_delay!r}")
         for name in ("hold_steps", "max_episode_steps"):
             value = getattr(self, name)
             if name == "max_episode_steps" and value is None:

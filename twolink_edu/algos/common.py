@@ -15,6 +15,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from twolink_edu.stats import moving_means
+
 
 class TrainingDiverged(FloatingPointError):
     """A loss or a parameter became NaN or infinite."""
@@ -48,10 +50,7 @@ class History:
 
     def moving_mean(self, field: str = "return", window: int = 100) -> np.ndarray:
         """The mean of the last ``window`` episodes at each episode (the paper's 100-episode smoothing)."""
-        x = self[field]
-        c = np.cumsum(np.insert(x, 0, 0.0))
-        n = np.minimum(np.arange(1, len(x) + 1), window)
-        return (c[1:] - c[np.arange(1, len(x) + 1) - n]) / n
+        return moving_means(self[field], window)
 
     def head(self, n: int) -> History:
         """The first ``n`` episodes, as a history of their own (e.g. to set beside a shorter run)."""

@@ -79,6 +79,12 @@ class ActorCritic:
         a = self.policy.mean_action(np.atleast_2d(obs))
         return a[0] if obs.ndim == 1 else a
 
+    def act_sampled(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """An action drawn from the policy as in training: ``a ~ pi(.|s)``, clipped to the bounds as the workers do."""
+        obs = np.asarray(obs)
+        a = np.clip(self.policy.sample(np.atleast_2d(obs), rng), self.bounds.low, self.bounds.high)
+        return a[0] if obs.ndim == 1 else a
+
 
 class OnPolicyAgent:
     """A trained A3C or PPO agent: the actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
@@ -107,6 +113,11 @@ class OnPolicyAgent:
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         return self.ac.act(obs)
+
+    def sampling(self, seed: int = 0):
+        """A policy that acts as the agent trained, drawing ``a ~ pi(.|s)`` from a generator seeded by ``seed``."""
+        rng = np.random.default_rng(seed)
+        return lambda obs: self.ac.act_sampled(obs, rng)
 
     def weights(self) -> dict[str, np.ndarray]:
         """The trained networks' parameters, flat: what a stored run keeps of the agent (``policy``, ``value``)."""

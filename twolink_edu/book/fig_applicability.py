@@ -1,11 +1,12 @@
-""" "Stronger applicability" (chapter 10): the IK controller and DDPG on arms that differ from the nominal model.
+""" "Stronger applicability" (chapter 10): traditional control and DDPG on arms that differ from the nominal model.
 
 The IK controller computes its joint targets from the nominal model (links of 100, a kinematic
-arm).  On an arm whose true links are ``100 + e`` and ``100 - e`` it aims at the wrong angles; a
-learned policy has no model to be wrong about, only the arm it was trained on.  Three policies on
-each arm:
+arm).  On an arm whose true links are ``100 + e`` and ``100 - e`` it aims at the wrong angles; the
+task-space controller closes its loop on the measured tip, so the same wrong model only bends its
+path; a learned policy has no model to be wrong about, only the arm it was trained on.  Four
+policies on each arm:
 
-* the IK controller with the nominal model;
+* the IK controller and the task-space controller, both with the nominal model;
 * DDPG trained on the nominal arm (the committed Fig. 6 runs), deployed as it is;
 * DDPG trained on the true arm (the ``mismatch`` experiment), where those runs exist.
 """
@@ -18,8 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from matplotlib.figure import Figure
 
+from twolink_edu import stats
 from twolink_edu.book.canvas import new_figure
-from twolink_edu.control import IKController
+from twolink_edu.control import IKController, TaskSpaceController
 from twolink_edu.envs import REACH_ID, env_spec
 from twolink_edu.evaluation import EvalResult, evaluate
 from twolink_edu.runs import StoredRun
@@ -37,17 +39,24 @@ class Sweep:
     errors: np.ndarray
     ik: list[EvalResult]
     ddpg_nominal: list[list[EvalResult]]  # per error, per seed
+    task_space: list[EvalResult]
+
+    @property
+    def control(self) -> dict[str, list[EvalResult]]:
+        """Each traditional controller's results per error, by the name the verdicts print."""
+        return {"IK controller": self.ik, "task-space controller": self.task_space}
 
 
 def model_error_sweep(errors=(-20, -10, -5, 0, 5, 10, 20), seeds: int = 5, episodes: int = 100) -> Sweep:
-    """The IK controller (nominal model) and the committed nominal-trained DDPG seeds on arms of each link error."""
+    """The controllers (nominal model) and the committed nominal-trained DDPG seeds on arms of each link error."""
     from twolink_edu.book.trained import committed
 
     agents = [run.agent() for run in committed("fig6", "DDPG")[:seeds]]
     errors = np.asarray(errors, dtype=float)
     ik = [evaluate(IKController(), arm(e), episodes=episodes) for e in errors]
     ddpg = [[evaluate(a.act, arm(e), episodes=episodes) for a in agents] for e in errors]
-    return Sweep(errors, ik, ddpg)
+    task_space = [evaluate(TaskSpaceController(), arm(e), episodes=episodes) for e in errors]
+    return Sweep(errors, ik, ddpg, task_space)
 
 
 def applicability_figure(sweep: Sweep, retrained: dict[float, list[float]] | None = None) -> Figure:
@@ -60,6 +69,8 @@ def applicability_figure(sweep: Sweep, retrained: dict[float, list[float]] | Non
     ax.plot(
         sweep.errors, [100 * r.success_rate for r in sweep.ik], "o-", color="k", label="IK controller, nominal model"
     )
+    ax.plot(sweep.errors, [100 * r.success_rate for r in sweep.task_space], "^--", color="0.45",
+            label="task-space controller, nominal model")  # fmt: skip
     per_seed = np.array([[100 * r.success_rate for r in rs] for rs in sweep.ddpg_nominal])
     ax.plot(
         sweep.errors,
@@ -82,21 +93,27 @@ def applicability_figure(sweep: Sweep, retrained: dict[float, list[float]] | Non
     return fig
 
 
-def applicability(sweep: Sweep, error: float = 10.0) -> tuple[str, bool]:
-    """The verdict on "stronger applicability" at link errors of ``±error``: ``(numbers, holds)``.
+def applicability(sweep: Sweep, error: float = 10.0) -> dict[str, tuple[str, str]]:
+    """Controller -> ``(numbers, state)`` of "stronger applicability" at link errors of ``±error``.
 
-    Criterion: on both arms, DDPG trained on the nominal arm (seed mean) succeeds more often than
-    the IK controller with the nominal model.
+    Criterion: on both arms, DDPG trained on the nominal arm succeeds more often than the controller
+    with the nominal model: the 95% t-interval of the seeds' mean success above the controller's rate
+    on both (holds), below it on one (does not hold), otherwise inconclusive.
     """
-    parts, holds = [], True
-    for e in (-error, error):
-        k = int(np.flatnonzero(sweep.errors == e)[0])
-        ddpg = float(np.mean([r.success_rate for r in sweep.ddpg_nominal[k]]))
-        parts.append(
-            f"links {100 + e:.0f}/{100 - e:.0f}: DDPG {100 * ddpg:.0f}%, IK {100 * sweep.ik[k].success_rate:.0f}%"
-        )
-        holds = holds and ddpg > sweep.ik[k].success_rate
-    return "; ".join(parts), holds
+    out = {}
+    for name, results in sweep.control.items():
+        parts, states = [], []
+        for e in (-error, error):
+            k = int(np.flatnonzero(sweep.errors == e)[0])
+            rates = [r.success_rate for r in sweep.ddpg_nominal[k]]
+            m, lo, hi = stats.t_interval(rates)
+            parts.append(
+                f"links {100 + e:.0f}/{100 - e:.0f}: DDPG {100 * m:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}], "
+                f"{name} {100 * results[k].success_rate:.0f}%"
+            )
+            states.append(stats.state_in(max(lo, 0.0), min(hi, 1.0), results[k].success_rate + 1e-9))
+        out[name] = ("; ".join(parts), stats.all_of(states))
+    return out
 
 
 def retrained_success(mismatch: Mapping[str, list[StoredRun]]) -> dict[float, list[float]]:

@@ -55,9 +55,7 @@ def _experiment_figure(
     episodes = min(len(h) for hs in histories.values() for h in hs)
     ik = _ik()
     window = window or min(100, max(1, episodes // 5))
-    title += (
-        f"\nlines: mean over the seeds of the {window}-episode moving mean; bands: bootstrap 95% interval of that mean"
-    )
+    title += f"\nlines: mean over the seeds of the {window}-episode moving mean; bands: 95% t-interval of that mean"
     return band_curves(
         histories, window=window, x=x, ceiling=ik.mean_return, ceiling_success=100 * ik.success_rate, title=title
     )
@@ -66,7 +64,7 @@ def _experiment_figure(
 def figure_6(
     results_dir: Path | None = None, x: str = "episode", window: int | None = None, **select: int | None
 ) -> Figure:
-    """Fig. 6: DDPG, A3C and DPPO, from the stored runs (seed mean and bootstrap 95% band).
+    """Fig. 6: DDPG, A3C and DPPO, from the stored runs (seed mean and 95% t-interval band).
 
     ``window``: the moving mean's (default 100, the paper's; less for short runs).  ``select``:
     ``seeds=`` and ``episodes=`` of :func:`~twolink_edu.experiments.stored_runs`.

@@ -6,8 +6,10 @@
 * **The sound reward** (the ``sound`` runs, ``ReachSound-v0``): every claim, on the five curves
   trained with a reward that a broken hold does not pay.
 * **Model mismatch** (the ``mismatch`` runs): the paper's "stronger applicability", on arms that
-  differ from the IK controller's model, with DDPG trained on each arm itself -- a claim of its own,
-  since on the nominal arm the model is right and the claim cannot be tested.
+  differ from the traditional controllers' model, with DDPG trained on each arm itself -- a claim of
+  its own, since on the nominal arm the model is right and the claim cannot be tested.  It is judged
+  against each controller apart: the IK controller (its loop closed in joint space) and the
+  task-space controller (its loop closed on the measured tip).
 
 Only finished curves count (every seed, the full budget: :func:`~twolink_edu.experiments.complete`);
 a claim whose curves are not all finished is "not measured".
@@ -16,105 +18,119 @@ a claim whose curves are not all finished is "not measured".
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
+from twolink_edu import stats
 from twolink_edu.book.verdicts import (
     CLAIMS,
     PAPER_FIGURES,
     PARAM,
     READINGS,
     Claim,
+    Context,
     CurveSummary,
     Verdict,
+    control_results,
+    mean_within,
+    per_seed,
     summarise,
     verdicts,
+    with_sampled,
 )
 from twolink_edu.runs import StoredRun
+from twolink_edu.stats import FAILS, HOLDS
 
 
 def sound_summaries(sound: Mapping[str, list[StoredRun]]) -> dict[str, CurveSummary]:
-    """The ``sound`` curves' summaries under the keys of the paper's curves ("fig6/DDPG", "fig7/action noise", ...)."""
+    """The ``sound`` curves' summaries under the keys of the paper's curves ("fig6/DDPG", "fig7/action noise", ...),
+    the on-policy ones sampled."""
     from twolink_edu.experiments import EXPERIMENTS
 
     key = {curve: f"{figure}/{curve}" for figure in PAPER_FIGURES for curve in EXPERIMENTS[figure]}
-    return {key[curve]: summarise(runs) for curve, runs in sound.items()}
+    runs = {key[curve]: stored for curve, stored in sound.items()}
+    summaries = {k: summarise(stored) for k, stored in runs.items()}
+    with_sampled(summaries, runs)
+    return summaries
 
 
-def with_parameter_noise(summaries: Mapping[str, CurveSummary], ik: Any, param: CurveSummary) -> list[Verdict]:
+def with_parameter_noise(summaries: Mapping[str, CurveSummary], ctx: Context, param: CurveSummary) -> list[Verdict]:
     """The claims about Fig. 7's parameter noise (both readings), with ``param`` in place of its runs."""
-    return [v for v in verdicts({**summaries, PARAM: param}, ik) if PARAM in v.claim.needs]
+    return [v for v in verdicts({**summaries, PARAM: param}, ctx) if PARAM in v.claim.needs]
 
 
 @dataclass(frozen=True)
 class ArmResult:
-    """One mismatched arm: DDPG trained on it (its seeds' evaluation success and return) and the IK controller."""
+    """One mismatched arm: DDPG trained on it (its seeds' evaluation success and return) and each controller."""
 
     arm: str
     ddpg_success: tuple[float, ...]
     ddpg_return: float
-    ik_success: float
-    ik_return: float
+    control: Mapping[str, Any]  # controller name -> its EvalResult on this arm (the nominal model)
 
-    @property
-    def ddpg_wins(self) -> bool:
-        """Whether DDPG's seeds, on average, succeed more often on this arm than the IK controller."""
-        return float(np.mean(self.ddpg_success)) > self.ik_success
+    def state(self, controller: str) -> str:
+        """Whether DDPG's seeds succeed more often on this arm than ``controller``: the 95% t-interval of their
+        mean (cut to 0-100%) above its success rate (holds), below it (does not hold), or straddling it (inconclusive).
+        """
+        return mean_within(self.ddpg_success, self.control[controller].success_rate + 1e-9, rate=True)
 
 
 def mismatch_results(mismatch: Mapping[str, list[StoredRun]]) -> list[ArmResult]:
-    """Each finished ``mismatch`` curve beside the IK controller (nominal model) on the same arm and episodes."""
-    from twolink_edu.control import IKController
-    from twolink_edu.evaluation import evaluate
-
+    """Each finished ``mismatch`` curve beside the traditional controllers (nominal model) on the same arm."""
     out = []
     for arm, runs in mismatch.items():
         evaluation = [r.meta["evaluation"] for r in runs]
         sizes = {e["episodes"] for e in evaluation}
         if len(sizes) != 1:
             raise ValueError(f"the {arm} runs were evaluated on different numbers of episodes ({sorted(sizes)})")
-        (episodes,) = sizes  # every seed on one evaluation set, and the IK controller on the same
-        ik = evaluate(IKController(), runs[0].env, episodes=episodes)
+        (episodes,) = sizes  # every seed on one evaluation set, and the controllers on the same
         out.append(
             ArmResult(
                 arm,
                 tuple(e["success_rate"] for e in evaluation),
                 float(np.mean([e["mean_return"] for e in evaluation])),
-                ik.success_rate,
-                ik.mean_return,
+                control_results(runs[0].env, episodes),
             )
         )
     return out
 
 
 APPLICABILITY_CLAIM = 'DDPG has "stronger applicability" than traditional control.'
-"""The paper's conclusion, tested only where the IK controller's model is wrong: a row of its own."""
+"""The paper's conclusion, tested only where the controllers' model is wrong: a row of its own."""
 APPLICABILITY = (
-    "on every mismatched arm, DDPG trained on that arm succeeds more often on the evaluation set (seed mean) than "
-    "the IK controller given the nominal model (links of 100, no dynamics). Given the true links the IK controller "
-    "would succeed as it does on the nominal arm: this measures robustness to a wrong model, not learning against "
-    "control"
+    "on every mismatched arm, DDPG trained on that arm succeeds more often on the evaluation set than the "
+    "controller given the nominal model (links of 100, no dynamics, no delay): the 95% t-interval of its seeds' "
+    "mean above the controller's success rate on every arm (holds), below it on some arm (does not hold), "
+    "otherwise inconclusive; judged against each controller apart. Given the true arm a model-based "
+    "controller would do as on the nominal one: this measures robustness to a wrong model, not learning "
+    "against control"
 )
 
 
-def applicability_verdict(arms: list[ArmResult], expected: int | None = None) -> tuple[str, str]:
-    """``(numbers, verdict)`` of "stronger applicability" on the mismatched arms (criterion: :data:`APPLICABILITY`).
+def applicability(arms: list[ArmResult], expected: int | None = None) -> dict[str, str]:
+    """Controller -> the state of "stronger applicability" against it on the arms (:data:`APPLICABILITY`).
 
     ``expected``: how many arms the experiment has; with fewer finished the verdict is "not measured".
     """
     if not arms:
-        return "-", "not measured"
-    numbers = "; ".join(
-        f"{a.arm}: DDPG {100 * np.mean(a.ddpg_success):.0f}% (return {a.ddpg_return:.1f}), "
-        f"IK {100 * a.ik_success:.0f}% (return {a.ik_return:.1f})"
-        for a in arms
-    )
+        return {}
     if expected is not None and len(arms) < expected:
-        return numbers, "not measured"
-    holds = all(a.ddpg_wins for a in arms)
-    return numbers, "holds" if holds else "does not hold"
+        return {name: "not measured" for name in arms[0].control}
+    return {name: stats.all_of(a.state(name) for a in arms) for name in arms[0].control}
+
+
+def arms_text(arms: list[ArmResult]) -> list[str]:
+    """One line per arm: DDPG's seeds and each controller, with the state against each."""
+    return [
+        f"{a.arm}: DDPG {per_seed(a.ddpg_success, '%', 100, 0)} (return {a.ddpg_return:.1f}); "
+        + "; ".join(
+            f"{name} {100 * c.success_rate:.0f}% (return {c.mean_return:.1f}): {a.state(name)}"
+            for name, c in a.control.items()
+        )
+        for a in arms
+    ]
 
 
 LEVEL_CLAIMS = ('DDPG\'s reward is "stable at about 75".',)
@@ -139,9 +155,9 @@ class Robustness:
     arms_expected: int | None = None  # the mismatch experiment's arms: fewer finished, no verdict yet
 
     @property
-    def applicability(self) -> tuple[str, str]:
-        """``(numbers, verdict)`` of "stronger applicability" on the finished mismatched arms."""
-        return applicability_verdict(self.arms, self.arms_expected)
+    def applicability(self) -> dict[str, str]:
+        """Controller -> the state of "stronger applicability" against it on the finished mismatched arms."""
+        return applicability(self.arms, self.arms_expected)
 
     def _pair(self, found: list[Verdict], claim: Claim) -> str:
         by = {v.reading: v.verdict for v in found if v.claim is claim}
@@ -168,20 +184,22 @@ class Robustness:
     def markdown(self) -> str:
         """The table claim x column, each cell a verdict; the numbers are in :meth:`numbers`.
 
-        The last row, "stronger applicability", has a verdict in the model-mismatch column only: on the
-        nominal arm the IK controller's model is right, so the claim cannot be tested there.
+        The last row, "stronger applicability", has a verdict in the model-mismatch column only (one per
+        controller): on the nominal arm the controllers' model is right, so the claim cannot be tested there.
         """
         lines = ["| claim | " + " | ".join(COLUMNS) + " |", "|---" * (len(COLUMNS) + 1) + "|"]
         lines += [f"| {claim.text} | " + " | ".join(self.cells(claim)) + " |" for claim in CLAIMS]
+        found = "; ".join(f"against the {name}: {state}" for name, state in self.applicability.items())
         lines.append(
-            f"| {APPLICABILITY_CLAIM} | " + " | ".join(["-"] * (len(COLUMNS) - 1)) + f" | {self.applicability[1]} |"
+            f"| {APPLICABILITY_CLAIM} | " + " | ".join(["-"] * (len(COLUMNS) - 1)) + f" | {found or 'not measured'} |"
         )
         return "\n".join(lines)
 
     def turned(self) -> dict[tuple[str, str], list[tuple[str, str]]]:
         """``(claim, reading)`` of each paper's-set-up verdict that a change turns -> ``[(change, its verdict)]``.
 
-        A change is an ablation's curve (in Fig. 7's parameter noise's place) or "the sound reward".
+        A change is an ablation's curve (in Fig. 7's parameter noise's place) or "the sound reward"; a turn goes
+        from holds to does not hold or back (a verdict that becomes inconclusive is not turned).
         """
         paper = {(v.claim.text, v.reading): v.verdict for v in self.paper}
         changed = [(curve, v) for curve, found in self.ablations.items() for v in found]
@@ -189,7 +207,7 @@ class Robustness:
         out: dict[tuple[str, str], list[tuple[str, str]]] = {}
         for what, v in changed:
             before = paper[(v.claim.text, v.reading)]
-            if {before, v.verdict} <= {"holds", "does not hold"} and before != v.verdict:
+            if {before, v.verdict} <= {HOLDS, FAILS} and before != v.verdict:
                 out.setdefault((v.claim.text, v.reading), []).append((what, v.verdict))
         return out
 
@@ -223,9 +241,7 @@ class Robustness:
             for v in self.sound
             if v.verdict not in ("-", "not measured")
         ]
-        numbers, verdict = self.applicability
-        if self.arms:
-            out.append(f"model mismatch, {APPLICABILITY_CLAIM[:-1]}: {verdict} ({numbers})")
+        out += [f"model mismatch, {line}" for line in arms_text(self.arms)]
         return out
 
 
@@ -235,17 +251,17 @@ def _in_a_sentence(text: str) -> str:
 
 
 def readings_agree(found: list[Verdict]) -> tuple[int, int]:
-    """Of the claims with a verdict under both readings, how many get the same one: ``(agreeing, claims)``."""
+    """Of the claims with a decided verdict under both readings, how many get the same one: ``(agreeing, claims)``."""
     by: dict[str, dict[str, str]] = {}
     for v in found:
         by.setdefault(v.claim.text, {})[v.reading] = v.verdict
-    judged = [b for b in by.values() if all(b.get(r) in ("holds", "does not hold") for r in READINGS)]
+    judged = [b for b in by.values() if all(b.get(r) in (HOLDS, FAILS) for r in READINGS)]
     return sum(b["return"] == b["success"] for b in judged), len(judged)
 
 
 def robustness(
     summaries: Mapping[str, CurveSummary],
-    ik: Any,
+    ctx: Context,
     results_dir: Any = None,
     seeds: int = 5,
     episodes: int = 2000,
@@ -253,28 +269,27 @@ def robustness(
 ) -> Robustness:
     """The verdicts of every claim with each change, from the finished runs in ``results_dir`` (the committed ones).
 
-    ``summaries`` and ``ik`` are the paper's curves and the IK controller on the evaluation set (as for
+    ``summaries`` and ``ctx`` are the paper's curves and what the claims read besides (as for
     :func:`~twolink_edu.book.verdicts.verdicts`); a curve is finished with ``seeds`` runs of ``episodes``.
     ``finished``: the finished curves of ``ablation``, ``sound`` and ``mismatch`` by figure, when the caller has
     read them already (with :func:`~twolink_edu.experiments.complete`); otherwise they are read here.
     """
     from twolink_edu import experiments
-    from twolink_edu.control import IKController
     from twolink_edu.envs import REACH_SOUND_ID
-    from twolink_edu.evaluation import evaluate
 
     results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
     if finished is None:
         finished = {f: experiments.complete(f, results_dir, seeds, episodes) for f in ("ablation", "sound", "mismatch")}
     ablations = {
-        curve: with_parameter_noise(summaries, ik, summarise(runs)) for curve, runs in finished["ablation"].items()
+        curve: with_parameter_noise(summaries, ctx, summarise(runs)) for curve, runs in finished["ablation"].items()
     }
     sound = []
     if finished["sound"]:
-        ik_sound = evaluate(IKController(), REACH_SOUND_ID, episodes=len(ik.returns))
+        episodes_eval = len(next(iter(ctx.control.values())).returns)
+        sound_ctx = replace(ctx, control=control_results(REACH_SOUND_ID, episodes_eval))
         sound = [
             Verdict(v.claim, v.reading, "-", "-") if v.claim.text in LEVEL_CLAIMS else v
-            for v in verdicts(sound_summaries(finished["sound"]), ik_sound)
+            for v in verdicts(sound_summaries(finished["sound"]), sound_ctx)
         ]
     arms = mismatch_results(finished["mismatch"])
-    return Robustness(verdicts(summaries, ik), ablations, sound, arms, len(experiments.EXPERIMENTS["mismatch"]))
+    return Robustness(verdicts(summaries, ctx), ablations, sound, arms, len(experiments.EXPERIMENTS["mismatch"]))

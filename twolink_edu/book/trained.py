@@ -48,7 +48,7 @@ def curves(figure: str, curve: str, ik: EvalResult | None = None, window: int = 
     runs = committed(figure, curve)
     title = (
         f"{curve}: the committed runs ({len(runs)} seeds x {runs[0].meta['episodes']} episodes)\n"
-        f"line: mean over the seeds of the {window}-episode moving mean; band: bootstrap 95% interval of that mean"
+        f"line: mean over the seeds of the {window}-episode moving mean; band: 95% t-interval of that mean"
     )
     ceilings = {} if ik is None else {"ceiling": ik.mean_return, "ceiling_success": 100 * ik.success_rate}
     return band_curves({curve: [r.history for r in runs]}, window=window, title=title, **ceilings)

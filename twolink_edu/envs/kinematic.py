@@ -28,11 +28,15 @@ class KinematicArms(Arms):
     def __init__(self, n: int, task: ReachTask, target_mode: str = "random", target: Any = None) -> None:
         super().__init__(n, task, target_mode, target)
         self.q = np.zeros((n, 2))
+        self.in_flight = np.zeros((task.action_delay, n, 2))  # commands not yet applied, oldest first
 
     def place(self, i: int, q: np.ndarray) -> None:
         self.q[i] = q
+        self.in_flight[:, i] = 0.0  # a new episode starts with no command in flight
 
     def move(self, a: np.ndarray) -> None:
+        if len(self.in_flight):  # a delayed arm applies the oldest command and queues the new one
+            a, self.in_flight = self.in_flight[0], np.concatenate([self.in_flight[1:], a[None]])
         self.q = wrap_angle(self.q + a * self.task.delta_q)
 
     def positions(self) -> tuple[np.ndarray, np.ndarray]:

@@ -66,6 +66,8 @@ class PhysicsArms(Arms):
         step_time: float = config.STEP_TIME,
     ) -> None:
         super().__init__(n, task, target_mode, target)
+        if task.action_delay:
+            raise ValueError("the physics arm has no action_delay (a kinematic arm's dynamics error): use Reach-v0")
         if not np.isfinite(gravity):
             raise ValueError(f"gravity must be a finite number, got {gravity!r}")
         if not (np.isfinite(max_torque) and max_torque > 0):

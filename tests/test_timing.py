@@ -1,0 +1,86 @@
+"""The controlled timings behind the wall-clock claim, and the sampled evaluations behind the A3C claims."""
+
+import json
+
+import numpy as np
+import pytest
+
+from twolink_edu import experiments, timing
+from twolink_edu.book import sampled
+from twolink_edu.cli import RESCORE_RETURN_TOLERANCE, RESCORE_SUCCESS_TOLERANCE
+from twolink_edu.runs import platform_fingerprint
+
+
+def test_a_small_timing_measures_each_learner_alone_and_interleaved(tmp_path):
+    record = timing.measure(repeats=2, steps={"DDPG": 400, "A3C": 600, "DPPO": 600}, report=lambda line: None)
+    order = [(t["repeat"], t["curve"]) for t in record["timings"]]
+    assert order == [(0, "DDPG"), (0, "A3C"), (0, "DPPO"), (1, "A3C"), (1, "DPPO"), (1, "DDPG")]  # rotated
+    for t in record["timings"]:
+        assert t["steps"] >= {"DDPG": 400, "A3C": 600, "DPPO": 600}[t["curve"]] and t["wall_s"] > 0
+    a3c = [t for t in record["timings"] if t["curve"] == "A3C"]
+    assert all(t["core_s"] > 0 for t in a3c)  # the worker processes' time is counted
+    assert record["schema"] == timing.SCHEMA and record["provenance"]["platform"] == platform_fingerprint()
+    path = tmp_path / "timing.json"
+    path.write_text(json.dumps(record))
+    again = timing.read(path)
+    cost = timing.per_step(again, "DDPG")
+    assert cost == pytest.approx(
+        np.median([t["wall_s"] / t["steps"] for t in record["timings"] if t["curve"] == "DDPG"])
+    )
+    assert timing.seconds_at(1000, again, "DDPG") == pytest.approx(1000 * cost)
+
+
+def test_a_damaged_timing_record_says_how_to_make_one(tmp_path):
+    bad = tmp_path / "timing.json"
+    bad.write_text("{not json")
+    with pytest.raises(ValueError, match=r"python -m twolink_edu.timing --out .*timing.json"):
+        timing.read(bad)
+    bad.write_text(json.dumps({"schema": "something else"}))
+    with pytest.raises(ValueError, match="not a timing record"):
+        timing.read(bad)
+    with pytest.raises(ValueError, match="no timings of 'SAC'"):
+        timing.per_step({"timings": []}, "SAC")
+
+
+def test_the_timing_command_refuses_a_folder_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        timing.main(["--out", str(tmp_path)])
+    assert err.value.code == 2 and "is a folder" in capsys.readouterr().err
+
+
+def test_the_shipped_timing_is_complete_and_says_how_it_was_taken():
+    record = timing.read()
+    assert {t["curve"] for t in record["timings"]} == set(timing.CURVES)
+    assert len(record["timings"]) == 5 * len(timing.CURVES)  # five repeats of each
+    assert "alone" in record["how"] and "interleaved" in record["how"] and "idle" in record["how"]
+    made = record["provenance"]
+    assert made["git_commit"] != "unknown" and made["platform"]["cpu"] and made["finished"]
+    for curve in timing.CURVES:  # the repeats agree: a quiet machine
+        costs = [t["wall_s"] / t["steps"] for t in record["timings"] if t["curve"] == curve]
+        assert max(costs) / min(costs) < 1.25, curve
+
+
+def test_the_shipped_sampled_evaluations_cover_every_on_policy_run():
+    record = sampled.read()
+    runs = sampled.on_policy_runs()
+    assert len(runs) == 20 and sorted(record) == sorted(sampled.key(r) for r in runs)  # fig6 and sound: A3C, DPPO
+    assert all(sampled.of(r, record) is not None for r in runs)
+
+
+def test_a_sampled_evaluation_scores_again_as_recorded():
+    record = sampled.read()
+    run = experiments.stored_runs("fig6")["A3C"][0]
+    kept, again = sampled.of(run, record), sampled.score(run)
+    made = json.loads((experiments.RESULTS_DIR / "sampled.json").read_text())["provenance"]
+    if made["platform"] == platform_fingerprint():
+        assert again == kept
+    else:  # another CPU rounds differently: within the re-score's calibrated tolerance
+        assert abs(again["mean_return"] - kept["mean_return"]) <= RESCORE_RETURN_TOLERANCE
+        assert abs(again["success_rate"] - kept["success_rate"]) <= RESCORE_SUCCESS_TOLERANCE + 1e-12
+
+
+def test_a_record_of_another_run_of_the_same_name_is_not_used():
+    record = sampled.read()
+    run = experiments.stored_runs("fig6")["A3C"][0]
+    other = {sampled.key(run): {**sampled.of(run, record), "finished": "some other day"}}
+    assert sampled.of(run, other) is None

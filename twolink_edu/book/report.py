@@ -1,0 +1,59 @@
+"""The README's results section (and chapter 10's): every curve's table and every claim's verdict, from stored runs.
+
+``python -m twolink_edu.book.verdicts`` prints it; a test keeps the README's section equal to it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from twolink_edu.book.robustness import APPLICABILITY_CLAIM, robustness
+from twolink_edu.book.verdicts import CLAIMS, READINGS, TABLE_HEADER, Context, control_results, paper_summaries
+
+
+def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
+    """The table of every curve and the verdict of every claim, with each change, from the runs in ``results_dir``
+    (the committed ones by default), the controllers on ``eval_episodes`` and the shipped controlled timing."""
+    from twolink_edu import experiments, timing
+
+    results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
+    summaries = paper_summaries(results_dir)
+    ctx = Context(control_results(experiments.ENV_ID, eval_episodes), timing.read())
+    lines = [TABLE_HEADER, *(s.row(name) for name, s in summaries.items())]
+    lines += [
+        f"| {name} (chapter 02) | — | — | — | — | {100 * c.success_rate:.0f}% | {c.mean_return:.1f} | — |"
+        for name, c in ctx.control.items()
+    ]
+    lines += [
+        "",
+        "The paper's claims, each read two ways with the criteria in `twolink_edu/book/verdicts.py` (chapter 10): "
+        "by the smoothed return the paper's figures plot, and by success, the verdict the book holds to. Each "
+        "verdict is holds, does not hold or inconclusive, with the per-seed values or the interval it rests on:",
+        "",
+    ]
+    finished = {f: experiments.complete(f, results_dir) for f in ("ablation", "sound", "mismatch")}
+    robust = robustness(summaries, ctx, results_dir, finished=finished)
+    unfinished = [f"{f} {c!r}" for f, done in finished.items() for c in experiments.EXPERIMENTS[f] if c not in done]
+    for claim in CLAIMS:
+        by = {v.reading: v for v in robust.paper if v.claim is claim}
+        parts = [
+            f"{READINGS[name].split(' (')[0].removeprefix('the ')} **{v.verdict}**"
+            + (f" ({v.numbers})" if v.numbers != "-" else "")
+            + ("" if (turn := robust.turned_by(claim, name)) is None else f", but {turn[1]} with {turn[0]} (below)")
+            for name, v in by.items()
+        ]
+        lines.append(f"- {claim.text} -> " + "; ".join(parts))
+    found = "; ".join(f"against the {name} **{state}**" for name, state in robust.applicability.items())
+    lines.append(f"- {APPLICABILITY_CLAIM} -> {found or 'not measured'} (the model-mismatch arms, below)")
+    lines += [
+        "",
+        "Each claim judged again with one set-up changed (chapter 10, §10.5), from the finished curves of the "
+        "`ablation`, `sound` and `mismatch` experiments (five seeds × 2000 episodes each):",
+        "",
+        robust.markdown(),
+        "",
+        *(f"- {line}" for line in robust.numbers()),
+        *(f"- **{line}**" for line in robust.changes()),
+        *([f"- not finished yet, so not judged: {', '.join(unfinished)}"] if unfinished else []),
+    ]
+    return "\n".join(lines).rstrip()

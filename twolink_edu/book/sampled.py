@@ -1,0 +1,108 @@
+"""A3C and DPPO evaluated as they act in training (chapter 10): sampled actions beside the mean action.
+
+An on-policy learner trains with actions drawn from its Gaussian policy; every run's recorded
+evaluation scores the policy's mean instead (the deterministic policy, as for DDPG).  The two can
+differ a great deal, so the claims about A3C read both.  Sampling is seeded (each run's seed), so
+the numbers repeat on one machine; another CPU rounds a little differently and an episode near a
+threshold can end the other way, so the scores are kept here, with where they were made, and a test
+scores them again (exactly on the same platform, within rounding elsewhere).
+
+``python -m twolink_edu.book.sampled --out FILE`` scores every committed A3C and DPPO run
+(``fig6`` and ``sound``); the shipped record is ``twolink_edu/results/sampled.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+SCHEMA = "twolink-edu/sampled/1"
+FIGURES = ("fig6", "sound")
+LEARNERS = ("a3c", "ppo")
+
+
+def key(run: Any) -> str:
+    """``"fig6/A3C seed 0"``: how the record names a run."""
+    return f"{run.meta['figure']}/{run.meta['curve']} seed {run.meta['seed']}"
+
+
+def score(run: Any) -> dict[str, float]:
+    """One on-policy run's agent acting as it trained (``a ~ pi(.|s)``, seeded by the run's seed) on its evaluation
+    set: success rate and mean return."""
+    from twolink_edu.evaluation import evaluate
+
+    episodes = run.meta["evaluation"]["episodes"]
+    found = evaluate(run.agent().sampling(int(run.meta["seed"])), run.env, episodes=episodes)
+    return {"episodes": episodes, "success_rate": found.success_rate, "mean_return": found.mean_return,
+            "finished": run.meta.get("finished")}  # fmt: skip
+
+
+def on_policy_runs(results_dir: Any = None) -> list[Any]:
+    """Every stored A3C and DPPO run of :data:`FIGURES` in ``results_dir`` (the committed runs)."""
+    from twolink_edu import experiments
+
+    results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
+    return [
+        run
+        for figure in FIGURES
+        for runs in experiments.stored_runs(figure, results_dir).values()
+        for run in runs
+        if run.meta["learner"] in LEARNERS
+    ]
+
+
+def measure(results_dir: Any = None) -> dict[str, Any]:
+    """Score every on-policy run with sampled actions; the record :func:`read` reads."""
+    from twolink_edu.runs import git_commit, git_dirty, provenance
+
+    return {
+        "schema": SCHEMA,
+        "how": "each run's final policy acting as in training (actions sampled from a generator seeded by the run's "
+        "seed, clipped to the action bounds) on the run's evaluation set",
+        "runs": {key(run): score(run) for run in on_policy_runs(results_dir)},
+        "provenance": {k: v for k, v in provenance(git_commit(), git_dirty(), None).items() if k != "trained_with"},
+    }
+
+
+def of(run: Any, record: dict[str, dict[str, Any]]) -> dict[str, Any] | None:
+    """The record's score of ``run``, or None if it holds none of this very run (another one of the same name)."""
+    found = record.get(key(run))
+    return found if found is not None and found.get("finished") == run.meta.get("finished") else None
+
+
+def read(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
+    """The scores by run name (:func:`key`), from a record (the shipped one by default); a clear error if damaged."""
+    from twolink_edu.runs import RESULTS_DIR
+
+    path = Path(RESULTS_DIR) / "sampled.json" if path is None else Path(path)
+    try:
+        record = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path} is not a readable record of sampled evaluations ({err}); make one with "
+                         f"python -m twolink_edu.book.sampled --out {path}") from None  # fmt: skip
+    if not isinstance(record, dict) or record.get("schema") != SCHEMA:
+        raise ValueError(f"{path} is not a record of sampled evaluations of this version (schema {SCHEMA!r})")
+    return record["runs"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m twolink_edu.book.sampled", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", required=True, help="the JSON file to write (e.g. sampled.json)")
+    args = parser.parse_args(argv)
+    from twolink_edu.algos.loop import check_writable
+    from twolink_edu.files import atomic_write
+
+    try:
+        check_writable(args.out, "record", "sampled.json")
+    except ValueError as err:
+        parser.exit(2, f"error: {err}\n")
+    record = measure()
+    atomic_write(args.out, lambda f: f.write((json.dumps(record, indent=1) + "\n").encode()))
+    print(f"wrote {args.out} ({len(record['runs'])} runs)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

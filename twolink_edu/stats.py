@@ -1,0 +1,268 @@
+"""Statistics for a handful of seeds (chapters 08 and 10): intervals, censored times, a rank test, a verdict's state.
+
+Five seeds are few.  A percentile bootstrap of their mean is too narrow (it resamples five values
+and so never sees more spread than they show); the t-interval is the textbook answer for a mean
+of few roughly normal values.  A time to reach a level is *censored*: a seed that never gets there
+within the budget took at least the budget, and dropping it flatters the rest.  So:
+
+* :func:`t_interval` -- a mean and its 95% t-interval (Student's t with ``n - 1`` degrees of freedom);
+* :class:`Times` -- per-seed times with censoring, their median (the Kaplan-Meier median when every
+  seed has the same budget) and the interval between the smallest and largest seed (for 5 seeds a
+  93.75% interval of the median: the widest distribution-free one 5 values give);
+* :func:`rank_test` -- Gehan's generalisation of the Wilcoxon-Mann-Whitney test to censored values,
+  exact over all relabelings of the seeds: is one curve's value smaller than another's?
+* :func:`state_in`, :func:`state_of_test` -- the three states of a verdict: "holds", "does not hold"
+  or "inconclusive" (the interval straddles the criterion's bound, or the test is significant
+  neither way).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+HOLDS, FAILS, INCONCLUSIVE = "holds", "does not hold", "inconclusive"
+STATES = (HOLDS, FAILS, INCONCLUSIVE)
+ALPHA = 0.05
+"""One-sided level of :func:`rank_test` in :func:`state_of_test`; intervals are 95% (two-sided)."""
+
+
+def t_cdf(t: float, df: int) -> float:
+    """Student's t distribution function with a whole number ``df`` of degrees of freedom (closed form).
+
+    With ``theta = atan(t / sqrt(df))``, P(|T| <= t) is a finite sum in ``cos(theta)`` (Abramowitz and Stegun
+    26.7.3-4): odd ``df`` adds the terms to ``theta``, even ``df`` sums them times ``sin(theta)``.
+    """
+    if df < 1 or int(df) != df:
+        raise ValueError(f"degrees of freedom must be a whole number >= 1, got {df!r}")
+    theta = math.atan(abs(t) / math.sqrt(df))
+    c2, s = math.cos(theta) ** 2, math.sin(theta)
+    if df % 2:  # odd: (2/pi) (theta + sin cos (1 + 2/3 cos^2 + 2*4/(3*5) cos^4 + ...))
+        term, total = 1.0, 1.0 if df > 1 else 0.0
+        for k in range(1, (df - 3) // 2 + 1):
+            term *= c2 * (2 * k) / (2 * k + 1)
+            total += term
+        within = 2 / math.pi * (theta + s * math.cos(theta) * total)
+    else:  # even: sin (1 + 1/2 cos^2 + 1*3/(2*4) cos^4 + ...)
+        term, total = 1.0, 1.0
+        for k in range(1, (df - 2) // 2 + 1):
+            term *= c2 * (2 * k - 1) / (2 * k)
+            total += term
+        within = s * total
+    return 0.5 + math.copysign(within / 2, t)
+
+
+def t_quantile(p: float, df: int) -> float:
+    """The ``p`` quantile of Student's t with ``df`` degrees of freedom (bisection on :func:`t_cdf`)."""
+    if not 0 < p < 1:
+        raise ValueError(f"p must be in (0, 1), got {p!r}")
+    lo, hi = -1e6, 1e6
+    for _ in range(200):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if t_cdf(mid, df) < p else (lo, mid)
+    return (lo + hi) / 2
+
+
+def t_interval(values, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean of ``values`` (NaNs dropped) and its ``level`` t-interval; the interval is NaN with fewer than 2."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return (float("nan"),) * 3
+    m = float(v.mean())
+    if len(v) < 2:
+        return m, float("nan"), float("nan")
+    half = t_quantile(0.5 + level / 2, len(v) - 1) * float(v.std(ddof=1)) / math.sqrt(len(v))
+    return m, m - half, m + half
+
+
+def t_band(curves: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`t_interval` at every point of ``curves`` (seeds x points): the mean curve and its band."""
+    curves = np.asarray(curves, dtype=float)
+    n = curves.shape[0]
+    mean = curves.mean(axis=0)
+    if n < 2:
+        return mean, mean.copy(), mean.copy()
+    half = t_quantile(0.5 + level / 2, n - 1) * curves.std(axis=0, ddof=1) / math.sqrt(n)
+    return mean, mean - half, mean + half
+
+
+@dataclass(frozen=True)
+class Times:
+    """Per-seed times to a level, censored: ``values[i]`` is seed ``i``'s time, or its budget if ``censored[i]``."""
+
+    values: tuple[float, ...]
+    censored: tuple[bool, ...]
+
+    @classmethod
+    def of(cls, times, budgets) -> Times:
+        """From times with NaN where a seed never got there, and each seed's budget (the same for all, or one each)."""
+        times = np.asarray(times, dtype=float)
+        budgets = np.broadcast_to(np.asarray(budgets, dtype=float), times.shape)
+        never = ~np.isfinite(times)
+        return cls(tuple(np.where(never, budgets, times).tolist()), tuple(never.tolist()))
+
+    @property
+    def n(self) -> int:
+        return len(self.values)
+
+    @property
+    def reached(self) -> int:
+        return self.n - sum(self.censored)
+
+    def _ordered(self) -> list[tuple[float, bool]]:
+        return sorted(zip(self.values, self.censored, strict=True), key=lambda x: (x[0], x[1]))
+
+    def median(self) -> tuple[float, bool]:
+        """The median seed's time and whether it is only a lower bound (at most half the seeds got there: ``>=``).
+
+        With one budget for every seed this is the Kaplan-Meier median; an even count takes the upper middle.
+        """
+        value, censored = self._ordered()[self.n // 2]
+        return value, censored
+
+    def interval(self) -> tuple[tuple[float, bool], tuple[float, bool]]:
+        """The smallest and the largest seed's time, each with its censoring: for 5 seeds a 93.75% interval."""
+        ordered = self._ordered()
+        return ordered[0], ordered[-1]
+
+    @staticmethod
+    def show(value: float, censored: bool) -> str:
+        return f">={value:.0f}" if censored else f"{value:.0f}"
+
+    def text(self) -> str:
+        """``"241 [172, 338] (5/5 reached; seeds 172, 198, ...)"``: median, interval, count, per seed."""
+        (lo, lo_c), (hi, hi_c) = self.interval()
+        seeds = ", ".join(self.show(v, c) for v, c in zip(self.values, self.censored, strict=True))
+        return f"median {self.show(*self.median())} [{self.show(lo, lo_c)}, {self.show(hi, hi_c)}] " \
+               f"({self.reached}/{self.n} reached; seeds {seeds})"  # fmt: skip
+
+
+def _pair_scores(values: np.ndarray, censored: np.ndarray) -> np.ndarray:
+    """Gehan's scores: ``u[i, j]`` = +1 if value ``i`` is certainly below ``j``, -1 if certainly above, else 0.
+
+    A censored value is "at least" its number, so ``i < j`` is certain when ``i`` is observed and below ``j``.
+    """
+    x, c = values[:, None], censored[:, None]
+    below = ~c & (x < values[None, :])
+    above = ~censored[None, :] & (values[None, :] < x)
+    return below.astype(int) - above.astype(int)
+
+
+def rank_test(a, b, a_censored=None, b_censored=None) -> float:
+    """One-sided exact p-value of "``a``'s values are smaller than ``b``'s" (Gehan's test; Mann-Whitney if none
+    is censored).  The statistic sums the pair scores of every ``a`` against every ``b``; the p-value is the share
+    of all relabelings of the pooled seeds into groups of the same sizes that score at least as high.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    ac = np.zeros(len(a), bool) if a_censored is None else np.asarray(a_censored, bool)
+    bc = np.zeros(len(b), bool) if b_censored is None else np.asarray(b_censored, bool)
+    if len(a) == 0 or len(b) == 0 or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        raise ValueError("a rank test needs finite values in both groups (a censored one at its budget)")
+    u = _pair_scores(np.concatenate([a, b]), np.concatenate([ac, bc]))
+    n, k = len(a) + len(b), len(a)
+
+    def score(group: tuple[int, ...]) -> int:
+        rest = [j for j in range(n) if j not in group]
+        return int(u[np.ix_(group, rest)].sum())
+
+    observed = score(tuple(range(k)))
+    scores = [score(g) for g in combinations(range(n), k)]
+    return sum(s >= observed for s in scores) / len(scores)
+
+
+def state_of_test(p_claimed: float, p_reverse: float, alpha: float = ALPHA) -> str:
+    """A comparison's state: holds if the claimed direction is significant, does not hold if the reverse is."""
+    return HOLDS if p_claimed <= alpha else FAILS if p_reverse <= alpha else INCONCLUSIVE
+
+
+def compare(a: Times | np.ndarray, b: Times | np.ndarray) -> tuple[str, float, float]:
+    """``(state, p, p_reverse)`` of "``a`` is smaller than ``b``", for per-seed values or censored :class:`Times`."""
+    ta = a if isinstance(a, Times) else Times.of(a, np.inf)
+    tb = b if isinstance(b, Times) else Times.of(b, np.inf)
+    p = rank_test(ta.values, tb.values, ta.censored, tb.censored)
+    q = rank_test(tb.values, ta.values, tb.censored, ta.censored)
+    return state_of_test(p, q), p, q
+
+
+def state_in(lo: float, hi: float, low: float = -np.inf, high: float = np.inf) -> str:
+    """Whether an interval ``[lo, hi]`` lies inside the criterion's range ``[low, high]`` (holds), outside it
+    (does not hold), or straddles one of its bounds (inconclusive).  A NaN bound (too few seeds): inconclusive."""
+    if np.isnan(lo) or np.isnan(hi):
+        return INCONCLUSIVE
+    if low <= lo and hi <= high:
+        return HOLDS
+    if hi < low or lo > high:
+        return FAILS
+    return INCONCLUSIVE
+
+
+def all_of(states) -> str:
+    """The state of "every part holds": does not hold if any part fails, holds if all hold, else inconclusive."""
+    states = list(states)
+    return FAILS if FAILS in states else HOLDS if all(s == HOLDS for s in states) else INCONCLUSIVE
+
+
+def moving_means(y: np.ndarray, window: int) -> np.ndarray:
+    """The mean of the last ``window`` points at each point, along the last axis (fewer at the start)."""
+    y = np.asarray(y, dtype=float)
+    c = np.cumsum(np.concatenate([np.zeros(y.shape[:-1] + (1,)), y], axis=-1), axis=-1)
+    n = np.minimum(np.arange(1, y.shape[-1] + 1), window)
+    return (c[..., 1:] - c[..., np.arange(1, y.shape[-1] + 1) - n]) / n
+
+
+def largest_rise(m: np.ndarray, after: int, span: int, window: int) -> tuple[np.ndarray, np.ndarray]:
+    """Along the last axis of moving means ``m``: the largest rise over ``span`` points after point ``after``, as a
+    share of the whole rise (first full window to the highest point), and the (1-based) point where it ends."""
+    rises = m[..., after + span :] - m[..., after : m.shape[-1] - span]
+    k = np.argmax(rises, axis=-1)
+    biggest = np.take_along_axis(rises, k[..., None], axis=-1)[..., 0]
+    whole = m[..., window - 1 :].max(axis=-1) - m[..., window - 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = np.where(whole > 0, biggest / whole, np.nan)
+    return share, (after + span + k + 1).astype(float)
+
+
+def gradual_trend(y: np.ndarray, taus: np.ndarray | None = None) -> np.ndarray:
+    """The best-fitting gradual learning curve through ``y``: ``a + b (1 - exp(-t / tau))`` with ``b >= 0``.
+
+    An exponential approach to a plateau, the usual model of steady learning; as ``tau`` grows it
+    becomes a straight line.  ``a`` and ``b`` by least squares for each ``tau`` of a log grid from
+    10 to 100 times the length (``taus``), the best of them kept; a falling curve gets a flat line.
+    """
+    y = np.asarray(y, dtype=float)
+    t = np.arange(len(y), dtype=float)
+    taus = np.geomspace(10, 100 * len(y), 80) if taus is None else taus
+    best, best_err = np.full_like(y, y.mean()), float(np.sum((y - y.mean()) ** 2))
+    for tau in taus:
+        x = 1 - np.exp(-t / tau)
+        xc, yc = x - x.mean(), y - y.mean()
+        b = float(xc @ yc / (xc @ xc))
+        if b <= 0:
+            continue
+        fit = y.mean() + b * xc
+        err = float(np.sum((y - fit) ** 2))
+        if err < best_err:
+            best, best_err = fit, err
+    return best
+
+
+def gradual_null(
+    y: np.ndarray, binary: bool, rng: np.random.Generator, resamples: int = 200, **rise: int
+) -> np.ndarray:
+    """:func:`largest_rise` shares of ``resamples`` curves like ``y`` (one value per episode) but learning gradually.
+
+    Each resample is :func:`gradual_trend` of ``y`` plus noise like ``y``'s: Bernoulli draws at the
+    trend's level for a 0/1 ``y`` (success), else the residuals ``y - trend`` resampled with
+    replacement (the return).  ``rise``: ``after``, ``span`` and ``window`` of :func:`largest_rise`.
+    """
+    y = np.asarray(y, dtype=float)
+    trend = gradual_trend(y)
+    if binary:
+        curves = (rng.random((resamples, len(y))) < np.clip(trend, 0, 1)).astype(float)
+    else:
+        curves = trend + rng.choice(y - trend, size=(resamples, len(y)))
+    return largest_rise(moving_means(curves, rise["window"]), rise["after"], rise["span"], rise["window"])[0]

@@ -1,0 +1,147 @@
+"""Controlled timings (chapter 10): each Fig. 6 learner trained alone and timed, to judge "A3C trains fastest".
+
+The seconds a stored run records depend on how it was trained: a DDPG or DPPO run's are its share
+of a five-seed stack, and a run trained beside other work is slower by whatever the machine was
+doing.  Such seconds cannot carry a claim about speed.  This module measures each learner's
+**cost per env step** under controlled conditions instead:
+
+* each learner of Fig. 6, with its own config, trains **alone** (one seed, no stack) for a fixed
+  number of env steps from the start of a run, on a machine with nothing else running;
+* the learners are **interleaved** (DDPG, A3C, DPPO, then again in a rotated order), ``repeats``
+  times, so a slow spell of the machine falls on all of them;
+* each timing keeps **wall seconds and core-seconds** (CPU time of this process and of the worker
+  processes it started: A3C and DPPO use two) and the load average before and after.
+
+The wall-clock claim then reads each stored run's own env steps (its history's ``steps``, which
+the machine does not change) at the episode where it reached a level, at the median cost per step
+measured here: :func:`seconds_at`.
+
+Run ``python -m twolink_edu.timing --out FILE`` on an idle machine; the shipped measurement is
+``twolink_edu/results/timing.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCHEMA = "twolink-edu/timing/1"
+CURVES = ("DDPG", "A3C", "DPPO")
+"""The learners of Fig. 6, timed with their Fig. 6 configs."""
+STEPS = {"DDPG": 40_000, "A3C": 250_000, "DPPO": 200_000}
+"""Env steps per timing: about as many as each learner needs to reach 90% success (DDPG, A3C) or more."""
+SEED = 0
+
+
+def time_alone(curve: str, steps: int, seed: int = SEED) -> dict[str, float]:
+    """Train ``curve`` of Fig. 6 alone for ``steps`` env steps; its wall seconds, core-seconds and steps done."""
+    from twolink_edu.experiments import EXPERIMENTS
+
+    spec = EXPERIMENTS["fig6"][curve]
+    load = os.getloadavg()[0]
+    before, start = os.times(), time.perf_counter()
+    agent = spec.learner.train(spec.env, spec.cfg, seed=seed, total_steps=steps)
+    wall, after = time.perf_counter() - start, os.times()
+    cpu = sum(after[:4]) - sum(before[:4])  # user and system time, of this process and its finished children
+    return {
+        "curve": curve,
+        "steps": int(agent.history["steps"][-1]),
+        "wall_s": wall,
+        "core_s": cpu,
+        "load_before": load,
+        "load_after": os.getloadavg()[0],
+    }
+
+
+def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = SEED, report=print) -> dict[str, Any]:
+    """Time each learner ``repeats`` times, interleaved in rotated orders; the record :func:`seconds_at` reads."""
+    from twolink_edu.runs import git_commit, git_dirty, platform_fingerprint
+
+    steps = dict(STEPS if steps is None else steps)
+    timings = []
+    for r in range(repeats):
+        for curve in CURVES[r % len(CURVES) :] + CURVES[: r % len(CURVES)]:
+            timings.append({"repeat": r, **time_alone(curve, steps[curve], seed)})
+            t = timings[-1]
+            report(f"repeat {r}: {curve:4s} {t['steps']} steps in {t['wall_s']:.1f} s ({t['core_s']:.1f} core-s)")
+    return {
+        "schema": SCHEMA,
+        "how": (
+            f"each Fig. 6 learner trained alone (seed {seed}, its Fig. 6 config) for a fixed number of env steps from "
+            f"the start of a run, {repeats} repeats interleaved in rotated orders, on an otherwise idle machine; "
+            "wall seconds by time.perf_counter, core-seconds by os.times (this process and its worker processes)"
+        ),
+        "steps": steps,
+        "timings": timings,
+        "provenance": {
+            "twolink_edu": __import__("twolink_edu").__version__,
+            "git_commit": git_commit(),
+            "git_dirty": git_dirty(),
+            "numpy": np.__version__,
+            "python": platform.python_version(),
+            "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
+            "platform": platform_fingerprint(),
+            "finished": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S%z"),
+        },
+    }
+
+
+def read(path: str | Path | None = None) -> dict[str, Any]:
+    """A timing record (the shipped one by default); a clear error if it is missing or not one."""
+    from twolink_edu.runs import RESULTS_DIR
+
+    path = Path(RESULTS_DIR) / "timing.json" if path is None else Path(path)
+    try:
+        record = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path} is not a readable timing record ({err}); make one with "
+                         f"python -m twolink_edu.timing --out {path}") from None  # fmt: skip
+    if not isinstance(record, dict) or record.get("schema") != SCHEMA:
+        raise ValueError(f"{path} is not a timing record of this version (schema {SCHEMA!r})")
+    return record
+
+
+def per_step(record: dict[str, Any], curve: str, what: str = "wall_s") -> float:
+    """The median over repeats of ``curve``'s seconds (``wall_s``) or core-seconds (``core_s``) per env step."""
+    found = [t[what] / t["steps"] for t in record["timings"] if t["curve"] == curve]
+    if not found:
+        raise ValueError(f"the timing record has no timings of {curve!r}")
+    return float(np.median(found))
+
+
+def seconds_at(steps: float, record: dict[str, Any], curve: str, what: str = "wall_s") -> float:
+    """Controlled seconds (or core-seconds) ``curve`` alone takes for ``steps`` env steps (NaN stays NaN)."""
+    return float(steps) * per_step(record, curve, what)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m twolink_edu.timing", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", required=True, help="the JSON file to write (e.g. timing.json)")
+    parser.add_argument("--repeats", type=int, default=3, help="timings of each learner (default 3)")
+    parser.add_argument("--scale", type=float, default=1.0, help="multiply every learner's env steps (default 1)")
+    args = parser.parse_args(argv)
+    if args.repeats < 1 or not args.scale > 0:
+        parser.error("--repeats must be at least 1 and --scale positive")
+    from twolink_edu.algos.loop import check_writable
+    from twolink_edu.files import atomic_write
+
+    try:
+        check_writable(args.out, "timing record", "timing.json")
+    except ValueError as err:
+        parser.exit(2, f"error: {err}\n")
+    record = measure(args.repeats, {c: max(1, round(n * args.scale)) for c, n in STEPS.items()})
+    atomic_write(args.out, lambda f: f.write((json.dumps(record, indent=1) + "\n").encode()))
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
