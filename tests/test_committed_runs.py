@@ -169,7 +169,7 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
             assert abs(result.success_rate - kept["success_rate"]) <= points, f"{figure} {curve}"
 
 
-@pytest.mark.slow(seconds=35)
+@pytest.mark.slow(seconds=45)
 def test_the_readme_results_are_the_committed_runs():
     """The README's table and verdicts are what `python -m twolink_edu.book.verdicts` prints from the committed runs."""
     from twolink_edu.book.report import results_markdown
@@ -186,6 +186,7 @@ def test_the_readme_results_are_the_committed_runs():
             assert (curve in done) != (f"{figure} {curve!r}" in block.group(1)), (figure, curve)
 
 
+@pytest.mark.slow(seconds=45)
 def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure():
     """The paragraphs after the README's results block quote the committed runs: each number is recomputed here."""
     from twolink_edu import timing
@@ -225,10 +226,15 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
     sound = sound_summaries(experiments.stored_runs("sound"))
     assert np.isnan(crossing(sound, PARAM, ACTION))  # "its return curve ends below action noise's"
     assert sound[PARAM].reached_90 == 0
-    arms = mismatch_results(experiments.complete("mismatch"))  # "one over three arms"
-    assert len(arms) == 3 and sum(a.arm.startswith("links") for a in arms) == 2
-    for a in arms:  # DDPG wins where the links differ, the IK controller on the physical arm
-        assert a.ddpg_wins == a.arm.startswith("links"), a
+    arms = {a.arm: a for a in mismatch_results(experiments.complete("mismatch"))}  # "over four arms"
+    assert len(arms) == 4 and sum(name.startswith("links") for name in arms) == 2
+    links = [a for name, a in arms.items() if name.startswith("links")]
+    for a in links:  # DDPG beats the IK controller where the links differ, not the task-space one
+        assert (a.state("IK controller"), a.state("task-space controller")) == ("holds", "does not hold"), a.arm
+        assert a.control["task-space controller"].success_rate == 1.0 == 1 - a.control["IK controller"].success_rate
+    physics, late = arms["physics with gravity and weak motors"], arms["commands 3 steps late"]
+    assert all(c.success_rate == 1.0 for c in physics.control.values()) and np.mean(physics.ddpg_success) < 1.0
+    assert max(late.ddpg_success) == 0.0 and all(c.success_rate == 0.0 for c in late.control.values())
     record = timing.read()
     cost = {c: 1e6 * timing.per_step(record, c) for c in timing.CURVES}
     ctx = Context({}, record)
@@ -271,6 +277,8 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
         f"parameter noise {min(minutes[PARAM]):.0f}–{max(minutes[PARAM]):.0f} min "
         f"({min(steps[PARAM]):.0f}k–{max(steps[PARAM]):.0f}k steps",
         f"its episodes average {length[PARAM]:.0f} steps against {length[ACTION]:.0f}",
+        "({:.0f} % and {:.0f} % against 0 %)".format(*(100 * np.mean(a.ddpg_success) for a in links)),
+        f"both controllers succeed every time and DDPG does not quite ({100 * np.mean(physics.ddpg_success):.0f} %)",
     ]
     missing = [q for q in quoted if q not in readme]
     assert not missing, f"the README's prose no longer matches the committed runs: {missing}"

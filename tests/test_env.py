@@ -258,21 +258,27 @@ def test_an_episode_that_never_breaks_a_hold_earns_the_same_under_both_rewards()
     np.testing.assert_allclose(sound.returns, plain.returns)  # the IK controller reaches and holds: no refunds
 
 
-def test_the_sound_reward_is_the_same_in_the_vector_env():
-    from twolink_edu.envs import REACH_SOUND_ID
-
-    vec = gym.make_vec(REACH_SOUND_ID, num_envs=3, vectorization_mode="vector_entry_point")
-    scalar = [gym.make(REACH_SOUND_ID) for _ in range(3)]
+def step_alike(vec, scalar, steps: int) -> None:
+    """Step a vector env of 3 and 3 scalar ones (seeds 5-7) with the same random actions: the same states and
+    rewards, and no episode ending."""
     vec.reset(seed=[5, 6, 7])
     for k, env in enumerate(scalar):
         env.reset(seed=5 + k)
     rng = np.random.default_rng(0)
-    for _ in range(120):
+    for _ in range(steps):
         a = rng.uniform(-1, 1, size=(3, 2))
-        _, r_vec, term, trunc, _ = vec.step(a)
-        r = [env.step(a[k])[1] for k, env in enumerate(scalar)]
+        obs_vec, r_vec, term, trunc, _ = vec.step(a)
+        obs, r = zip(*(env.step(a[k])[:2] for k, env in enumerate(scalar)), strict=True)
         np.testing.assert_allclose(r_vec, r, rtol=1e-6)
+        np.testing.assert_allclose(obs_vec, obs, rtol=1e-6)
         assert not (term.any() or trunc.any())
+
+
+def test_the_sound_reward_is_the_same_in_the_vector_env():
+    from twolink_edu.envs import REACH_SOUND_ID
+
+    vec = gym.make_vec(REACH_SOUND_ID, num_envs=3, vectorization_mode="vector_entry_point")
+    step_alike(vec, [gym.make(REACH_SOUND_ID) for _ in range(3)], 120)
 
 
 def test_a_delayed_arm_applies_each_command_late_and_starts_each_episode_with_none_in_flight():
@@ -294,12 +300,4 @@ def test_a_delayed_vector_env_steps_as_the_scalar_ones():
     from twolink_edu.envs import REACH_ID, ReachVectorEnv
 
     task = ReachTask(action_delay=1)
-    vec, scalar = ReachVectorEnv(3, task=task), [gym.make(REACH_ID, task=task) for _ in range(3)]
-    vec.reset(seed=[5, 6, 7])
-    for k, env in enumerate(scalar):
-        env.reset(seed=5 + k)
-    rng = np.random.default_rng(0)
-    for _ in range(50):
-        a = rng.uniform(-1, 1, size=(3, 2))
-        obs_vec = vec.step(a)[0]
-        np.testing.assert_allclose(obs_vec, [env.step(a[k])[0] for k, env in enumerate(scalar)], rtol=1e-6)
+    step_alike(ReachVectorEnv(3, task=task), [gym.make(REACH_ID, task=task) for _ in range(3)], 50)

@@ -166,3 +166,20 @@ def _refuse_special(folder: Path, what: str, option: str, example: str) -> None:
         raise NotOurs(f"{option} {folder} is your home folder: choose a folder of its own for {what}")
     if (where / ".git").exists():
         raise NotOurs(f"{option} {folder} is a git checkout: choose a folder of its own for {what}")
+
+
+def read_record(path: str | Path, schema: str, what: str, remedy: str) -> dict:
+    """A JSON record of the given ``schema`` from ``path``; one clear error, saying to run ``remedy``, if it is
+    missing, damaged or of another kind."""
+    try:
+        record = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path} is not a readable {what} ({err}); make one with {remedy}") from None
+    if not isinstance(record, dict) or record.get("schema") != schema:
+        raise ValueError(f"{path} is not a {what} of this version (schema {schema!r}); make one with {remedy}")
+    return record
+
+
+def write_record(path: str | Path, record: dict) -> Path:
+    """Write a JSON record whole or not at all (:func:`atomic_write`)."""
+    return atomic_write(path, lambda f: f.write((json.dumps(record, indent=1) + "\n").encode()))

@@ -23,7 +23,6 @@ Run ``python -m twolink_edu.timing --out FILE`` on an idle machine; the shipped 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -96,17 +95,11 @@ def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = S
 
 def read(path: str | Path | None = None) -> dict[str, Any]:
     """A timing record (the shipped one by default); a clear error if it is missing or not one."""
+    from twolink_edu.files import read_record
     from twolink_edu.runs import RESULTS_DIR
 
     path = Path(RESULTS_DIR) / "timing.json" if path is None else Path(path)
-    try:
-        record = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as err:
-        raise ValueError(f"{path} is not a readable timing record ({err}); make one with "
-                         f"python -m twolink_edu.timing --out {path}") from None  # fmt: skip
-    if not isinstance(record, dict) or record.get("schema") != SCHEMA:
-        raise ValueError(f"{path} is not a timing record of this version (schema {SCHEMA!r})")
-    return record
+    return read_record(path, SCHEMA, "timing record", f"python -m twolink_edu.timing --out {path}")
 
 
 def per_step(record: dict[str, Any], curve: str, what: str = "wall_s") -> float:
@@ -131,14 +124,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.repeats < 1 or not args.scale > 0:
         parser.error("--repeats must be at least 1 and --scale positive")
     from twolink_edu.algos.loop import check_writable
-    from twolink_edu.files import atomic_write
+    from twolink_edu.files import write_record
 
     try:
         check_writable(args.out, "timing record", "timing.json")
     except ValueError as err:
         parser.exit(2, f"error: {err}\n")
     record = measure(args.repeats, {c: max(1, round(n * args.scale)) for c, n in STEPS.items()})
-    atomic_write(args.out, lambda f: f.write((json.dumps(record, indent=1) + "\n").encode()))
+    write_record(args.out, record)
     print(f"wrote {args.out}")
     return 0
 

@@ -107,11 +107,12 @@ def applicability(sweep: Sweep, error: float = 10.0) -> dict[str, tuple[str, str
             k = int(np.flatnonzero(sweep.errors == e)[0])
             rates = [r.success_rate for r in sweep.ddpg_nominal[k]]
             m, lo, hi = stats.t_interval(rates)
+            lo, hi = max(lo, 0.0), min(hi, 1.0)  # a rate's interval, cut to the rates that can be
             parts.append(
                 f"links {100 + e:.0f}/{100 - e:.0f}: DDPG {100 * m:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}], "
                 f"{name} {100 * results[k].success_rate:.0f}%"
             )
-            states.append(stats.state_in(max(lo, 0.0), min(hi, 1.0), results[k].success_rate + 1e-9))
+            states.append(stats.state_in(lo, hi, results[k].success_rate + 1e-9))
         out[name] = ("; ".join(parts), stats.all_of(states))
     return out
 
@@ -120,11 +121,11 @@ def retrained_success(mismatch: Mapping[str, list[StoredRun]]) -> dict[float, li
     """Link error -> evaluation success of each seed of the ``mismatch`` runs trained on that kinematic arm.
 
     ``mismatch``: curve -> stored runs, as :func:`~twolink_edu.experiments.complete` gives them (the
-    curves on the physical arm are left out: it has no link error).
+    curves on the physical arm and on the delayed one are left out: they have no link error).
     """
     out: dict[float, list[float]] = {}
     for runs in mismatch.values():
         task = runs[0].env_record["kwargs"].get("task")
-        if task and runs[0].env_record["id"] == REACH_ID:
+        if task and "l1" in task and runs[0].env_record["id"] == REACH_ID:
             out[task["l1"] - 100.0] = [r.meta["evaluation"]["success_rate"] for r in runs]
     return out

@@ -14,7 +14,6 @@ scores them again (exactly on the same platform, within rounding elsewhere).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
@@ -74,17 +73,12 @@ def of(run: Any, record: dict[str, dict[str, Any]]) -> dict[str, Any] | None:
 
 def read(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
     """The scores by run name (:func:`key`), from a record (the shipped one by default); a clear error if damaged."""
+    from twolink_edu.files import read_record
     from twolink_edu.runs import RESULTS_DIR
 
     path = Path(RESULTS_DIR) / "sampled.json" if path is None else Path(path)
-    try:
-        record = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as err:
-        raise ValueError(f"{path} is not a readable record of sampled evaluations ({err}); make one with "
-                         f"python -m twolink_edu.book.sampled --out {path}") from None  # fmt: skip
-    if not isinstance(record, dict) or record.get("schema") != SCHEMA:
-        raise ValueError(f"{path} is not a record of sampled evaluations of this version (schema {SCHEMA!r})")
-    return record["runs"]
+    remedy = f"python -m twolink_edu.book.sampled --out {path}"
+    return read_record(path, SCHEMA, "record of sampled evaluations", remedy)["runs"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -92,14 +86,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, help="the JSON file to write (e.g. sampled.json)")
     args = parser.parse_args(argv)
     from twolink_edu.algos.loop import check_writable
-    from twolink_edu.files import atomic_write
+    from twolink_edu.files import write_record
 
     try:
         check_writable(args.out, "record", "sampled.json")
     except ValueError as err:
         parser.exit(2, f"error: {err}\n")
     record = measure()
-    atomic_write(args.out, lambda f: f.write((json.dumps(record, indent=1) + "\n").encode()))
+    write_record(args.out, record)
     print(f"wrote {args.out} ({len(record['runs'])} runs)")
     return 0
 

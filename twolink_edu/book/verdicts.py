@@ -319,8 +319,11 @@ def _name(key: str) -> str:
 
 
 def per_seed(values, unit: str = "", scale: float = 1.0, digits: int = 1) -> str:
-    """``"57.8 [52.0, 63.6] (seeds 55.0, 60.1, ...)"``: the mean, its 95% t-interval and every seed's value."""
+    """``"57.8 [52.0, 63.6] (seeds 55.0, 60.1, ...)"``: the mean, its 95% t-interval and every seed's value
+    (an interval of percentages is cut to 0-100: a rate cannot leave them)."""
     m, lo, hi = (scale * v for v in stats.t_interval(values))
+    if unit == "%":
+        lo, hi = max(lo, 0.0), min(hi, 100.0)
     each = ", ".join(f"{scale * v:.{digits}f}" for v in values)
     return f"{m:.{digits}f}{unit} [{lo:.{digits}f}, {hi:.{digits}f}] (seeds {each})"
 
