@@ -290,7 +290,7 @@ def test_a_delayed_arm_applies_each_command_late_and_starts_each_episode_with_no
     np.testing.assert_allclose(env.step(np.array([1.0, 1.0]))[4]["q"], [0.5, 0.5])  # nothing left from before
     with pytest.raises(ValueError, match="action_delay"):
         ReachTask(action_delay=-1)
-    with pytest.raises(ValueError, match="physics arm has no action_delay"):
+    with pytest.raises(ValueError, match="does not model a command delay"):
         from twolink_edu.envs import ReachPhysicsEnv
 
         ReachPhysicsEnv(task=ReachTask(action_delay=1))

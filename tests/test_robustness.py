@@ -204,7 +204,10 @@ def test_a_damaged_run_is_an_error_not_an_unfinished_curve(tiny, tmp_path):
 def test_readings_agree_counts_claims_judged_both_ways():
     s = {"fig6/DDPG": summary(eval_returns=(55.0, 55.5, 54.5, 55.2, 54.8))}  # more return than IK, less success
     found = verdicts(s, CTX)
-    agree, judged = readings_agree(found)
+    agree, judged, measured = readings_agree(found)
     by = {(v.claim.text, v.reading): v.verdict for v in found}
     assert by[("DDPG beats traditional control.", "return")] != by[("DDPG beats traditional control.", "success")]
     assert judged == 2 and agree == 1  # "converges after 150" agrees; "beats control" does not; the rest unmeasured
+    assert measured == 2
+    vague = verdicts({"fig6/DDPG": summary(to_90=times(150, 200, 250, 290, 340))}, CTX)  # success inconclusive
+    assert readings_agree(vague)[1:] == (1, 2)  # measured both ways, but decided both ways only once

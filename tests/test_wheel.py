@@ -72,6 +72,7 @@ def test_the_wheel_carries_the_committed_runs(installed):
     wheel, _, _ = installed
     names = zipfile.ZipFile(wheel).namelist()
     shipped = sorted(p.name for p in (ROOT / "twolink_edu" / "results").glob("*_seed*.*"))
+    shipped = sorted([*shipped, "sampled.json", "timing.json"])  # and the records the verdicts read beside the runs
     assert sorted(n.split("/")[-1] for n in names if n.startswith("twolink_edu/results/")) == shipped
 
 

@@ -175,8 +175,10 @@ def read_record(path: str | Path, schema: str, what: str, remedy: str) -> dict:
         record = json.loads(Path(path).read_text())
     except (OSError, ValueError) as err:
         raise ValueError(f"{path} is not a readable {what} ({err}); make one with {remedy}") from None
-    if not isinstance(record, dict) or record.get("schema") != schema:
-        raise ValueError(f"{path} is not a {what} of this version (schema {schema!r}); make one with {remedy}")
+    found = record.get("schema") if isinstance(record, dict) else None
+    if found != schema:
+        raise ValueError(f"{path} is not a {what} of this version (its schema is {found!r}, this version reads "
+                         f"{schema!r}); make one with {remedy}")  # fmt: skip
     return record
 
 

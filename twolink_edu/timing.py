@@ -65,9 +65,12 @@ def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = S
     from twolink_edu.runs import git_commit, git_dirty, platform_fingerprint
 
     steps = dict(STEPS if steps is None else steps)
-    timings = []
+    timings, cores = [], os.cpu_count() or 1
     for r in range(repeats):
         for curve in CURVES[r % len(CURVES) :] + CURVES[: r % len(CURVES)]:
+            if (load := os.getloadavg()[0]) > 0.75 * cores + (1.5 if timings else 0):  # after a timing: its own load
+                report(f"warning: the load average is {load:.1f} on {cores} cores: other work is running, so these "
+                       "timings are not controlled (the record keeps the load of each)")  # fmt: skip
             timings.append({"repeat": r, **time_alone(curve, steps[curve], seed)})
             t = timings[-1]
             report(f"repeat {r}: {curve:4s} {t['steps']} steps in {t['wall_s']:.1f} s ({t['core_s']:.1f} core-s)")
@@ -75,10 +78,11 @@ def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = S
         "schema": SCHEMA,
         "how": (
             f"each Fig. 6 learner trained alone (seed {seed}, its Fig. 6 config) for a fixed number of env steps from "
-            f"the start of a run, {repeats} repeats interleaved in rotated orders, on an otherwise idle machine; "
-            "wall seconds by time.perf_counter, core-seconds by os.times (this process and its worker processes)"
+            f"the start of a run, {repeats} repeat{'s' * (repeats != 1)} interleaved in rotated orders, on a machine "
+            "meant to be otherwise idle (the load average before and after each timing is kept); wall seconds by "
+            "time.perf_counter, core-seconds by os.times (this process and its worker processes)"
         ),
-        "steps": steps,
+        "steps": steps,  # asked for; each timing keeps the steps done (a learner stops at the end of an episode)
         "timings": timings,
         "provenance": {
             "twolink_edu": __import__("twolink_edu").__version__,

@@ -28,7 +28,8 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
         "",
         "The paper's claims, each read two ways with the criteria in `twolink_edu/book/verdicts.py` (chapter 10): "
         "by the smoothed return the paper's figures plot, and by success, the verdict the book holds to. Each "
-        "verdict is holds, does not hold or inconclusive, with the per-seed values or the interval it rests on:",
+        "verdict is holds, does not hold or inconclusive, with the per-seed values or the interval it rests on; a dash "
+        "marks a reading a claim does not have (a level of return has no success reading):",
         "",
     ]
     finished = {f: experiments.complete(f, results_dir) for f in ("ablation", "sound", "mismatch")}
@@ -48,7 +49,9 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     lines += [
         "",
         "Each claim judged again with one set-up changed (chapter 10, §10.5), from the finished curves of the "
-        "`ablation`, `sound` and `mismatch` experiments (five seeds × 2000 episodes each):",
+        "`ablation`, `sound` and `mismatch` experiments (five seeds × 2000 episodes each). The ablation column is "
+        "OpenAI Baselines' set-up of parameter noise, and the lines under the table give every ablation; the sound "
+        "reward does not judge the level of return only the loophole pays (a dash):",
         "",
         robust.markdown(),
         "",

@@ -41,7 +41,7 @@ from twolink_edu.book.verdicts import (
     with_sampled,
 )
 from twolink_edu.runs import StoredRun
-from twolink_edu.stats import FAILS, HOLDS
+from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE
 
 
 def sound_summaries(sound: Mapping[str, list[StoredRun]]) -> dict[str, CurveSummary]:
@@ -250,13 +250,15 @@ def _in_a_sentence(text: str) -> str:
     return text[0].lower() + text[1:] if text[1:2].islower() else text
 
 
-def readings_agree(found: list[Verdict]) -> tuple[int, int]:
-    """Of the claims with a decided verdict under both readings, how many get the same one: ``(agreeing, claims)``."""
+def readings_agree(found: list[Verdict]) -> tuple[int, int, int]:
+    """``(agreeing, decided, claims)``: of the ``claims`` measured under both readings, the ``decided`` ones (holds or
+    does not hold under both), and how many of those get the same verdict under both."""
     by: dict[str, dict[str, str]] = {}
     for v in found:
         by.setdefault(v.claim.text, {})[v.reading] = v.verdict
-    judged = [b for b in by.values() if all(b.get(r) in (HOLDS, FAILS) for r in READINGS)]
-    return sum(b["return"] == b["success"] for b in judged), len(judged)
+    measured = [b for b in by.values() if all(b.get(r) in (HOLDS, FAILS, INCONCLUSIVE) for r in READINGS)]
+    judged = [b for b in measured if all(b[r] in (HOLDS, FAILS) for r in READINGS)]
+    return sum(b["return"] == b["success"] for b in judged), len(judged), len(measured)
 
 
 def robustness(

@@ -108,12 +108,6 @@ def rise_against_gradual(history: History, field: str, seed: int, resamples: int
     return Rise(share, end, float(np.percentile(null, 95)) if len(null) else float("nan"), p)
 
 
-def wall_time_at(histories: list[History], episodes) -> np.ndarray:
-    """Each seed's recorded wall-clock seconds at the given episode of it (NaN where it never got there)."""
-    pairs = zip(histories, episodes, strict=True)
-    return np.array([h["wall_time"][int(e) - 1] if np.isfinite(e) else np.nan for h, e in pairs])
-
-
 def steps_at(histories: list[History], episodes) -> Times:
     """Each seed's env steps up to the given episode of it, censored at its whole run's steps where it never got
     there: what :mod:`twolink_edu.timing` turns into controlled seconds."""
@@ -160,7 +154,6 @@ class CurveSummary:
     rises: tuple[Rise, ...] = ()  # rise_against_gradual of the return, per seed
     rises_success: tuple[Rise, ...] = ()
     early_peaks: tuple[float, ...] = ()  # highest 100-episode mean return within PAPER_WINDOW, per seed
-    seconds_to_90: np.ndarray = field(default_factory=lambda: np.zeros(0))  # recorded wall time there, per seed
     return_curve: np.ndarray = field(default_factory=lambda: np.zeros(0))  # seed mean of the 100-episode mean
     sampled: tuple[tuple[float, float], ...] = ()  # on-policy learners: (success, return) acting as trained
 
@@ -231,7 +224,6 @@ def summarise(runs: list[StoredRun]) -> CurveSummary:
         rises=tuple(rise_against_gradual(x, "return", s) for x, s in zip(h, seeds, strict=True)),
         rises_success=tuple(rise_against_gradual(x, "success", s) for x, s in zip(h, seeds, strict=True)),
         early_peaks=tuple(float(x.moving_mean("return", 100)[lo - 1 : hi].max()) for x in h if len(x) >= hi),
-        seconds_to_90=wall_time_at(h, to90),
         return_curve=np.mean([x.moving_mean("return", 100)[:n] for x in h], axis=0),
     )
 

@@ -67,7 +67,8 @@ class PhysicsArms(Arms):
     ) -> None:
         super().__init__(n, task, target_mode, target)
         if task.action_delay:
-            raise ValueError("the physics arm has no action_delay (a kinematic arm's dynamics error): use Reach-v0")
+            raise ValueError("ReachPhysics-v0 does not model a command delay: use twolink_edu/Reach-v0 with "
+                             "ReachTask(action_delay=N)")  # fmt: skip
         if not np.isfinite(gravity):
             raise ValueError(f"gravity must be a finite number, got {gravity!r}")
         if not (np.isfinite(max_torque) and max_torque > 0):
