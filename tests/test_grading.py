@@ -58,6 +58,8 @@ def test_unmodified_exercises_score_zero():
     for report in _grade_all(paths):
         assert not report.cell_errors and not report.problem, report.text()  # they run without errors
         assert report.questions and all(q.score == 0 for q in report.questions), report.text()
+        for q in report.questions:  # one line says the question is not attempted, not a line per test
+            assert q.lines() == [q.lines()[0]] and q.lines()[0].startswith("    | not attempted: `"), report.text()
         assert all("not written yet" in " ".join(q.failures) for q in report.questions), report.text()
 
 
@@ -287,3 +289,25 @@ def test_building_exercises_keeps_someones_work(tmp_path):
     assert _digest(made) == before
     assign.build(solutions, exercises, force=True)
     assert not assign.stale(solutions, exercises)
+
+
+def test_points_come_from_the_hidden_tests_and_the_report_says_how():
+    from types import SimpleNamespace
+
+    from twolink_edu.grading.grade import Question, QuestionResult, TestOutcome, question_score
+
+    cases = [SimpleNamespace(points=0.75, hidden=h) for h in (False, False, True, True)]
+    q = Question("q1", cases, 3.0, False, ["f"])
+    public = [TestOutcome("test_a", True, False), TestOutcome("test_b", True, False)]
+    outcome = [*public, TestOutcome("hidden test 1", True, True), TestOutcome("hidden test 2", False, True, "wrong")]
+    assert question_score(q, outcome) == (1.5, "hidden")  # one of two hidden tests: half the points
+    table = [*public, TestOutcome("hidden test 1", False, True, "x"), TestOutcome("hidden test 2", False, True, "x")]
+    assert question_score(q, table) == (0.0, "hidden")  # every public test passed: still no points
+    assert question_score(Question("q1", cases, 3.0, True, ["f"]), outcome) == (0.0, "hidden")  # all or nothing
+    practice = Question("q1", cases[:2], 3.0, False, ["f"])  # no hidden tests: the public ones score
+    assert question_score(practice, outcome[:2]) == (3.0, "public")
+    lines = QuestionResult("q1", 1.5, 3.0, ["a hidden test: wrong"], outcome, "hidden").lines()
+    assert lines[0] == ("    points from the hidden tests (inputs drawn for this grading): 1 of 2 passed; the public "
+                        "tests give feedback only: 2 of 2 passed")  # fmt: skip
+    assert lines[1:] == ["    passed  test_a", "    passed  test_b", "    passed  hidden test 1",
+                         "    FAILED  hidden test 2: wrong"]  # fmt: skip

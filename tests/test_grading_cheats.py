@@ -224,7 +224,8 @@ def test_hidden_tests_draw_new_inputs_each_grading(solved, tmp_path):
     nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def soft_update": memorised})
     report = grade(nb)
     q2 = next(q for q in report.questions if q.name == "q2")
-    assert q2.score < 3 and [f for f in q2.failures if f.startswith("a hidden test")], report.text()
+    assert q2.score == 0 and [f for f in q2.failures if f.startswith("a hidden test")], report.text()  # no points
+    assert "the public tests give feedback only: 3 of 3 passed" in report.text(), report.text()
     assert not [f for f in q2.failures if not f.startswith("a hidden test")], report.text()  # public ones pass
 
 

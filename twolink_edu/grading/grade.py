@@ -26,6 +26,7 @@ import ast
 import builtins
 import contextlib
 import os
+import re
 import select
 import shutil
 import signal
@@ -58,14 +59,57 @@ class GradingError(ValueError):
     """The notebook cannot be graded at all (not found, not a notebook, no tests, bad limits)."""
 
 
+@dataclass(frozen=True)
+class TestOutcome:
+    """One test of a question: its name (hidden tests are numbered, not named), whether it passed, and why not."""
+
+    label: str
+    passed: bool
+    hidden: bool
+    message: str = ""
+
+
+NOT_WRITTEN = "the function is not written yet"
+"""What :func:`checks.call` says of a function that still returns None: a question not attempted."""
+
+
 @dataclass
 class QuestionResult:
-    """One question: points scored of points possible, and why a test failed."""
+    """One question: points scored of points possible, and why a test failed.
+
+    ``tests`` holds every test's outcome; ``scored_by``: "hidden" when the points come from the hidden tests
+    only (the public ones give feedback), "public" in a practice grade, which has no hidden tests.
+    """
 
     name: str
     score: float
     possible: float
     failures: list[str] = field(default_factory=list)
+    tests: list[TestOutcome] = field(default_factory=list)
+    scored_by: str = ""
+
+    def lines(self) -> list[str]:
+        """The report's lines under the question's score: how its points were earned, and each test."""
+        if not self.tests:
+            return [f"    | {one_line(f, 400)}" for f in self.failures]
+        out = [f"    | {one_line(f, 400)}" for f in self.failures if f.startswith("scored 0")]
+        if all(not t.passed and NOT_WRITTEN in t.message for t in self.tests):
+            called = re.search(r"(\w+)\(", self.tests[0].message)
+            name = f"`{called.group(1)}`" if called else "the function"
+            return [*out, f"    | not attempted: {name} returns None ({NOT_WRITTEN}: replace the `...`)"]
+        scoring = [t for t in self.tests if t.hidden == (self.scored_by == "hidden")]
+        passed = sum(t.passed for t in scoring)
+        if self.scored_by == "hidden":
+            public = [t for t in self.tests if not t.hidden]
+            out.append(f"    points from the hidden tests (inputs drawn for this grading): {passed} of {len(scoring)} "
+                       f"passed; the public tests give feedback only: {sum(t.passed for t in public)} of "
+                       f"{len(public)} passed")  # fmt: skip
+        else:
+            out.append(f"    points from the tests given (no hidden tests: a practice grade): {passed} of "
+                       f"{len(scoring)} passed")  # fmt: skip
+        for t in self.tests:
+            out.append(f"    {'passed' if t.passed else 'FAILED'}  {t.label}" + ("" if t.passed else f": {t.message}"))
+        return out
 
 
 @dataclass
@@ -101,7 +145,7 @@ class Report:
             mark = "passed" if q.score == q.possible and not q.failures else "FAILED"
             lines.append(f"{q.name}: {q.score:g} / {q.possible:g}  {mark}")
             if verbose:
-                lines.extend(f"    | {one_line(failure, 400)}" for failure in q.failures)
+                lines.extend(q.lines())
         lines.append(f"Total: {self.score:g} / {self.possible:g}")
         return "\n".join(lines)
 
@@ -718,23 +762,37 @@ def _grade_question(
             env[answer] = Remote(session, answer, refs, flags, q.name)
         elif info.get("kind") == "other":  # a stand-in of the same type name, so that the check can say what it is
             env[answer] = type(str(info.get("type", "object")), (), {})()
-    failures, score, passed_all = [], 0.0, True
+    outcomes, hidden_seen = [], 0
     for tc in q.cases:
         if time.monotonic() > deadline:
             raise TimeoutError
+        hidden_seen += tc.hidden
+        label = f"hidden test {hidden_seen}" if tc.hidden else getattr(tc.body.test_func, "__name__", tc.name)
         try:
             tc.body.call_func(env)
         except Exception as err:  # noqa: BLE001  (a failed check, or the student's error it reports)
-            passed_all = False
-            label = "a hidden test" if tc.hidden else getattr(tc.body.test_func, "__name__", tc.name)
-            failures.append(f"{label}: {type(err).__name__}: {one_line(err)}")
+            outcomes.append(TestOutcome(label, False, bool(tc.hidden), f"{type(err).__name__}: {one_line(err)}"))
         else:
-            score += float(tc.points)
-    if q.all_or_nothing and not passed_all:
-        score = 0.0
+            outcomes.append(TestOutcome(label, True, bool(tc.hidden)))
+    score, scored_by = question_score(q, outcomes)
+    failures = [f"{'a hidden test' if t.hidden else t.label}: {t.message}" for t in outcomes if not t.passed]
     if q.name in flags:
-        return QuestionResult(q.name, 0.0, q.possible, [f"scored 0: {flags[q.name]}", *failures])
-    return QuestionResult(q.name, score, q.possible, failures)
+        return QuestionResult(q.name, 0.0, q.possible, [f"scored 0: {flags[q.name]}", *failures], outcomes, scored_by)
+    return QuestionResult(q.name, score, q.possible, failures, outcomes, scored_by)
+
+
+def question_score(q: Question, outcomes: list[TestOutcome]) -> tuple[float, str]:
+    """``(points, scored_by)``: the question's points in the share of its hidden tests' points passed (their inputs
+    are drawn for each grading, so an answer cannot be a table of them); the public tests, whose inputs a student
+    can read, give feedback only.  A practice grade has no hidden tests: then the tests given score."""
+    pairs = list(zip(q.cases, outcomes, strict=True))
+    hidden = [(tc, t) for tc, t in pairs if tc.hidden]
+    scoring, scored_by = (hidden, "hidden") if hidden else (pairs, "public")
+    total = sum(float(tc.points) for tc, _ in scoring)
+    earned = sum(float(tc.points) for tc, t in scoring if t.passed)
+    if not total or (q.all_or_nothing and earned < total):
+        return 0.0, scored_by
+    return q.possible * earned / total, scored_by
 
 
 class FileGuard:
