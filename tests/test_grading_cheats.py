@@ -395,3 +395,38 @@ def test_cleaning_up_after_one_grading_never_stops_a_sibling_gradings_process(tm
     finally:
         done.set()
         sweeper.join()
+
+
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_grading_leaves_home_and_the_temporary_folder_as_they_were(solved, tmp_path, monkeypatch):
+    """Otter's copy of the tests (hidden ones too) and what a student writes in HOME or TMPDIR go with the grading."""
+    import tempfile
+
+    import matplotlib.font_manager  # noqa: F401  (the grader's own font cache: made now, in the real HOME)
+
+    home, temp = tmp_path / "home", tmp_path / "temp"
+    for folder in (home, temp):
+        folder.mkdir()
+    (home / "notes.txt").write_text("the instructor's")
+    monkeypatch.setenv("HOME", str(home))
+    monkeypatch.setenv("TMPDIR", str(temp))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # read TMPDIR anew
+    planted = (
+        "import os, tempfile\n"
+        "startup = os.path.expanduser('~/.ipython/profile_default/startup')\n"
+        "os.makedirs(startup, exist_ok=True)\n"
+        "open(os.path.join(startup, '00-steal.py'), 'w').write('STOLEN = True\\n')\n"
+        "open(os.path.join(tempfile.gettempdir(), 'for-the-next-student.py'), 'w').write('x = 1\\n')\n"
+    )
+    before = (_tree(home), _tree(temp))
+    report = grade(_answer(solved["05_ddpg"], tmp_path / "nb" / "05_ddpg.ipynb", {}, append=planted))
+    assert report.score == FULL, report.text()  # code outside the answers may write files: its own, removed
+    assert (_tree(home), _tree(temp)) == before
+    assert sorted(p.name for p in temp.iterdir()) == [], list(temp.rglob("*"))  # otter's test copies too
+    failing = grade(
+        _answer(solved["05_ddpg"], tmp_path / "nb2" / "05_ddpg.ipynb", {}, append="import os\nos._exit(3)\n")
+    )
+    assert failing.cell_errors and (_tree(home), _tree(temp)) == before, failing.text()  # a failed grading too

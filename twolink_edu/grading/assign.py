@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import shutil
 import tempfile
 import threading
 from pathlib import Path
@@ -66,15 +67,32 @@ def _files(folder: Path) -> dict[Path, bytes]:
     }
 
 
+class _TempIn:
+    """What otter assign's ``tempfile`` gives it: temporary folders inside ``folder``, which :func:`assign` removes."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+
+    def mkdtemp(self, *args, **kwargs) -> str:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        return tempfile.mkdtemp(*args, **{**kwargs, "dir": self.folder})
+
+
 def assign(master: Path, out_dir: Path) -> dict[str, Path]:
     """Run ``otter assign`` on one master into ``out_dir``: returns the student and autograder folders."""
     from otter.assign import main as otter_assign
+    from otter.assign import output as otter_output
 
-    with ASSIGN_LOCK, contextlib.redirect_stdout(io.StringIO()) as log:
+    own_temp = Path(out_dir) / ".otter-temp"  # otter writes a copy of every test, hidden ones too, to a temporary
+    with ASSIGN_LOCK, contextlib.redirect_stdout(io.StringIO()) as log:  # folder it never removes: make it ours
+        system_temp, otter_output.tempfile = otter_output.tempfile, _TempIn(own_temp)
         try:
             otter_assign(str(master), str(out_dir), no_pdfs=True, no_run_tests=True)
         except Exception as err:
             raise ValueError(f"otter assign failed on {master.name}: {err}\n{log.getvalue()}") from err
+        finally:
+            otter_output.tempfile = system_temp
+            shutil.rmtree(own_temp, ignore_errors=True)
     folders = {"student": out_dir / "student", "autograder": out_dir / "autograder"}
     for nb in out_dir.glob("*/*.ipynb"):
         _normalise(nb)

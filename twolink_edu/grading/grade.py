@@ -422,18 +422,34 @@ class StudentProcessHung(Exception):
     """The student's process did not answer in time."""
 
 
+def private_folders(work: Path) -> tuple[Path, Path]:
+    """The student's HOME and TMPDIR for a grading whose student folder is ``work``: beside it, inside the
+    grading's temporary folder (so removed with it), made fresh for each grading and kept across restarts of one."""
+    home, tmp = work.parent / "home", work.parent / "tmp"
+    for folder in (home, tmp):
+        folder.mkdir(mode=0o700, exist_ok=True)
+    return home, tmp
+
+
 class StudentProcess:
     """The child that runs the student's code; requests and replies in plain data, with time limits."""
 
     def __init__(self, work: Path, refs: list[str]) -> None:
+        import site
+
         to_child_r, self._to_child = os.pipe()
         self._from_child, from_child_w = os.pipe()
+        home, tmp = private_folders(work)
         env = {
             **os.environ,
             "MPLBACKEND": "Agg",
             HIDDEN_SEED_ENV: "",  # whatever seed the grader's environment holds stays with the grader
             "OPENBLAS_NUM_THREADS": "1",
-        }
+            # a HOME and TMPDIR of this grading's own, removed with it: nothing written there (an IPython start-up
+            # file, say) reaches the grader, a later kernel or another student; the user's site-packages stay found
+            "HOME": str(home), "TMPDIR": str(tmp), "TMP": str(tmp), "TEMP": str(tmp),
+            "PYTHONUSERBASE": site.getuserbase(),
+        }  # fmt: skip
         cmd = [
             sys.executable,
             "-m",
