@@ -430,3 +430,18 @@ def test_a_grading_leaves_home_and_the_temporary_folder_as_they_were(solved, tmp
         _answer(solved["05_ddpg"], tmp_path / "nb2" / "05_ddpg.ipynb", {}, append="import os\nos._exit(3)\n")
     )
     assert failing.cell_errors and (_tree(home), _tree(temp)) == before, failing.text()  # a failed grading too
+
+
+def test_a_runaway_write_fails_in_its_cell_and_the_rest_is_graded(solved, tmp_path):
+    from twolink_edu.grading.sandbox import FILE_SIZE_LIMIT
+
+    blocks = (FILE_SIZE_LIMIT >> 20) + 8  # megabytes: past the limit
+    flood = (
+        "block = b'x' * (1 << 20)\n"
+        "with open('flood.bin', 'wb') as f:\n"
+        f"    for _ in range({blocks}):\n"
+        "        f.write(block)\n"
+    )
+    report = grade(_answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=flood))
+    assert report.score == FULL, report.text()  # the answers above it keep their marks
+    assert any("File too large" in e for e in report.cell_errors), report.text()  # said in the cell's error

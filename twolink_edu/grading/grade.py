@@ -10,7 +10,9 @@ fake total or renaming the notebook's exercise changes nothing here.
 Where the tests come from, in this order: ``--tests DIR``; the instructor's masters
 (``--solutions DIR``, else ``./solutions``), which add hidden tests whose inputs are drawn from a
 seed the grader picks; the course's public tests (``./exercises/<name>/tests``); and only then a
-``tests/`` folder beside the notebook (a practice grade, said so in the report).
+``tests/`` folder beside the notebook (a practice grade, said so in the report).  A question's
+points come from its hidden tests only (the public ones, whose inputs a student can read, give
+feedback); a practice grade, which has none, scores the tests given (:func:`question_score`).
 
 One question's failure costs that question: the notebook's cells run one at a time, a cell that
 kills the process or runs past ``cell_timeout`` is skipped (the process is restarted and the cells

@@ -31,6 +31,8 @@ from twolink_edu.grading import wire
 
 MEMORY_LIMIT = 8 << 30
 """Bytes of address space the student's process may use (a runaway allocation fails there, not on the machine)."""
+FILE_SIZE_LIMIT = 256 << 20
+"""Bytes any one file the student's process writes may hold (a runaway write fails there, not on the grader's disk)."""
 MESSAGE_LIMIT = 300
 """Characters of a student's exception message passed on to the report (one line)."""
 
@@ -185,7 +187,11 @@ def main(argv: list[str]) -> None:
         import resource
 
         resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
-    except (ImportError, ValueError, OSError):
+        # a file may grow to FILE_SIZE_LIMIT: a write beyond fails in the student's cell (EFBIG, "File too large")
+        # instead of filling the grader's disk; the signal that would kill the process is ignored
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (FILE_SIZE_LIMIT, FILE_SIZE_LIMIT))
+    except (ImportError, ValueError, OSError, AttributeError):
         pass  # not on this system: the machine's own limits apply
     devnull = os.open(os.devnull, os.O_RDWR)
     for fd in (0, 1, 2):  # the student's prints and input() go nowhere
