@@ -368,3 +368,24 @@ def test_an_unknown_run_is_named_in_a_short_line(capsys):
     assert main(["evaluate", "--run", "nonexistent"]) == 2
     err = _one_line_error(capsys)
     assert "no stored run 'nonexistent'" in err and "in all)" in err and len(err) < 400
+
+
+def test_replacing_a_folder_deletes_only_what_its_marker_lists(tmp_path, capsys):
+    """The swapped-out folder goes file by file from its marker's list: a file that appears there between the check
+    and the swap (the check cannot see the future) is kept, with its folder, and said so."""
+    from twolink_edu.files import _remove_ours, mark
+
+    ours = tmp_path / "site"
+    (ours / "sub").mkdir(parents=True)
+    for name in ("index.html", "sub/page.html"):
+        (ours / name).write_text("made by a build")
+    mark(ours, "the web edition", ["index.html", "sub/page.html"])
+    _remove_ours(ours)
+    assert not ours.exists()  # all of it ours: gone
+    (ours / "sub").mkdir(parents=True)
+    (ours / "index.html").write_text("made by a build")
+    (ours / "sub" / "notes.txt").write_text("a reader's")
+    mark(ours, "the web edition", ["index.html"])
+    _remove_ours(ours)
+    assert sorted(p.relative_to(ours).as_posix() for p in ours.rglob("*")) == ["sub", "sub/notes.txt"]
+    assert f"kept {ours}" in capsys.readouterr().err

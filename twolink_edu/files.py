@@ -9,9 +9,11 @@ The current folder, home and git checkouts are refused.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
+import sys
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -152,8 +154,22 @@ def replace_folder(
     shutil.move(str(staged), str(new))
     os.replace(folder, old)
     os.replace(new, folder)
-    shutil.rmtree(old)  # empty, or every file in it listed by its marker (check_replaceable): ours
+    _remove_ours(old)
     return folder
+
+
+def _remove_ours(folder: Path) -> None:
+    """Delete the files ``folder``'s marker lists, the marker, and the folders left empty; anything else (a file
+    added since :func:`check_replaceable` looked) keeps ``folder`` where it is, and says so."""
+    for name in [*files_we_made(folder), MARKER]:
+        (folder / name).unlink(missing_ok=True)
+    for sub in sorted((p for p in folder.rglob("*") if p.is_dir()), key=lambda p: len(p.parts), reverse=True):
+        with contextlib.suppress(OSError):  # not empty: someone's files, kept
+            sub.rmdir()
+    try:
+        folder.rmdir()
+    except OSError:
+        print(f"kept {folder}: it holds files twolink-edu did not make", file=sys.stderr)
 
 
 def _refuse_special(folder: Path, what: str, option: str, example: str) -> None:

@@ -79,6 +79,11 @@ def provenance(commit: str, dirty: bool | None, stack: tuple[list[int], float] |
     }
 
 
+def made_here() -> dict[str, Any]:
+    """Where and with what a record that is not a run (a timing, a set of evaluations) was made, now."""
+    return {k: v for k, v in provenance(git_commit(), git_dirty(), None).items() if k != "trained_with"}
+
+
 def git_commit() -> str:
     """The commit of the package's checkout, or "unknown" outside a git checkout."""
     try:

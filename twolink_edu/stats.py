@@ -66,8 +66,11 @@ def t_quantile(p: float, df: int) -> float:
     return (lo + hi) / 2
 
 
-def t_interval(values, level: float = 0.95) -> tuple[float, float, float]:
-    """Mean of ``values`` (NaNs dropped) and its ``level`` t-interval; the interval is NaN with fewer than 2."""
+def t_interval(values, level: float = 0.95, bounds: tuple[float, float] | None = None) -> tuple[float, float, float]:
+    """Mean of ``values`` (NaNs dropped) and its ``level`` t-interval; the interval is NaN with fewer than 2.
+
+    ``bounds``: the values a quantity can take (``(0, 1)`` for a rate): the interval is cut to them.
+    """
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     if len(v) == 0:
@@ -76,7 +79,8 @@ def t_interval(values, level: float = 0.95) -> tuple[float, float, float]:
     if len(v) < 2:
         return m, float("nan"), float("nan")
     half = t_quantile(0.5 + level / 2, len(v) - 1) * float(v.std(ddof=1)) / math.sqrt(len(v))
-    return m, m - half, m + half
+    lo, hi = bounds if bounds is not None else (-math.inf, math.inf)
+    return m, max(m - half, lo), min(m + half, hi)
 
 
 def t_band(curves: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

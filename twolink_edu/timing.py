@@ -24,9 +24,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import time
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +60,7 @@ def time_alone(curve: str, steps: int, seed: int = SEED) -> dict[str, float]:
 
 def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = SEED, report=print) -> dict[str, Any]:
     """Time each learner ``repeats`` times, interleaved in rotated orders; the record :func:`seconds_at` reads."""
-    from twolink_edu.runs import git_commit, git_dirty, platform_fingerprint
+    from twolink_edu.runs import made_here
 
     steps = dict(STEPS if steps is None else steps)
     timings, cores = [], os.cpu_count() or 1
@@ -84,16 +82,7 @@ def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = S
         ),
         "steps": steps,  # asked for; each timing keeps the steps done (a learner stops at the end of an episode)
         "timings": timings,
-        "provenance": {
-            "twolink_edu": __import__("twolink_edu").__version__,
-            "git_commit": git_commit(),
-            "git_dirty": git_dirty(),
-            "numpy": np.__version__,
-            "python": platform.python_version(),
-            "machine": f"{platform.system()} {platform.machine()}, {os.cpu_count()} cores",
-            "platform": platform_fingerprint(),
-            "finished": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S%z"),
-        },
+        "provenance": made_here(),
     }
 
 

@@ -106,8 +106,7 @@ def applicability(sweep: Sweep, error: float = 10.0) -> dict[str, tuple[str, str
         for e in (-error, error):
             k = int(np.flatnonzero(sweep.errors == e)[0])
             rates = [r.success_rate for r in sweep.ddpg_nominal[k]]
-            m, lo, hi = stats.t_interval(rates)
-            lo, hi = max(lo, 0.0), min(hi, 1.0)  # a rate's interval, cut to the rates that can be
+            m, lo, hi = stats.t_interval(rates, bounds=(0.0, 1.0))  # a rate's interval, cut to the rates that can be
             parts.append(
                 f"links {100 + e:.0f}/{100 - e:.0f}: DDPG {100 * m:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}], "
                 f"{name} {100 * results[k].success_rate:.0f}%"

@@ -54,14 +54,14 @@ def on_policy_runs(results_dir: Any = None) -> list[Any]:
 
 def measure(results_dir: Any = None) -> dict[str, Any]:
     """Score every on-policy run with sampled actions; the record :func:`read` reads."""
-    from twolink_edu.runs import git_commit, git_dirty, provenance
+    from twolink_edu.runs import made_here
 
     return {
         "schema": SCHEMA,
         "how": "each run's final policy acting as in training (actions sampled from a generator seeded by the run's "
         "seed, clipped to the action bounds) on the run's evaluation set",
         "runs": {key(run): score(run) for run in on_policy_runs(results_dir)},
-        "provenance": {k: v for k, v in provenance(git_commit(), git_dirty(), None).items() if k != "trained_with"},
+        "provenance": made_here(),
     }
 
 

@@ -129,6 +129,8 @@ def bootstrap_ci(values: np.ndarray, n_boot: int = 2000, seed: int = 0) -> tuple
     return float(values.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
+RATE = (0.0, 1.0)
+"""The values a success rate can take: its intervals are cut to them."""
 PAPER_WINDOW = (100, 200)
 """Where the paper places DDPG's "about 75" ("when converging", after about 150 episodes)."""
 
@@ -313,9 +315,7 @@ def _name(key: str) -> str:
 def per_seed(values, unit: str = "", scale: float = 1.0, digits: int = 1) -> str:
     """``"57.8 [52.0, 63.6] (seeds 55.0, 60.1, ...)"``: the mean, its 95% t-interval and every seed's value
     (an interval of percentages is cut to 0-100: a rate cannot leave them)."""
-    m, lo, hi = (scale * v for v in stats.t_interval(values))
-    if unit == "%":
-        lo, hi = max(lo, 0.0), min(hi, 100.0)
+    m, lo, hi = (scale * v for v in stats.t_interval(values, bounds=RATE if unit == "%" else None))
     each = ", ".join(f"{scale * v:.{digits}f}" for v in values)
     return f"{m:.{digits}f}{unit} [{lo:.{digits}f}, {hi:.{digits}f}] (seeds {each})"
 
@@ -330,9 +330,7 @@ def within(times: Times, low: float, high: float) -> str:
 def mean_within(values, low: float = -np.inf, high: float = np.inf, rate: bool = False) -> str:
     """Whether the 95% t-interval of the seeds' mean lies within ``[low, high]``; for a ``rate`` (a success rate)
     the interval is cut to the rates that can be, 0-1."""
-    _, lo, hi = stats.t_interval(values)
-    if rate:
-        lo, hi = max(lo, 0.0), min(hi, 1.0)
+    _, lo, hi = stats.t_interval(values, bounds=RATE if rate else None)
     return stats.state_in(lo, hi, low, high)
 
 

@@ -74,7 +74,6 @@ class _TempIn:
         self.folder = folder
 
     def mkdtemp(self, *args, **kwargs) -> str:
-        self.folder.mkdir(parents=True, exist_ok=True)
         return tempfile.mkdtemp(*args, **{**kwargs, "dir": self.folder})
 
 
@@ -83,8 +82,9 @@ def assign(master: Path, out_dir: Path) -> dict[str, Path]:
     from otter.assign import main as otter_assign
     from otter.assign import output as otter_output
 
-    own_temp = Path(out_dir) / ".otter-temp"  # otter writes a copy of every test, hidden ones too, to a temporary
-    with ASSIGN_LOCK, contextlib.redirect_stdout(io.StringIO()) as log:  # folder it never removes: make it ours
+    Path(out_dir).mkdir(parents=True, exist_ok=True)  # otter writes a copy of every test, hidden ones too, to a
+    own_temp = Path(tempfile.mkdtemp(prefix=".otter-temp-", dir=out_dir))  # temporary folder it never removes: ours
+    with ASSIGN_LOCK, contextlib.redirect_stdout(io.StringIO()) as log:
         system_temp, otter_output.tempfile = otter_output.tempfile, _TempIn(own_temp)
         try:
             otter_assign(str(master), str(out_dir), no_pdfs=True, no_run_tests=True)
