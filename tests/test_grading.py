@@ -18,7 +18,8 @@ import psutil
 import pytest
 
 from twolink_edu.grading import assign, checks
-from twolink_edu.grading.grade import GradingError, grade
+from twolink_edu.grading.grade import grade
+from twolink_edu.grading.notebook import GradingError
 
 ROOT = Path(__file__).resolve().parents[1]  # the course checkout: solutions/ and exercises/
 SOLUTIONS_DIR, EXERCISES_DIR = ROOT / "solutions", ROOT / "exercises"
@@ -294,7 +295,9 @@ def test_building_exercises_keeps_someones_work(tmp_path):
 def test_points_come_from_the_hidden_tests_and_the_report_says_how():
     from types import SimpleNamespace
 
-    from twolink_edu.grading.grade import Question, QuestionResult, TestOutcome, question_score
+    from twolink_edu.grading.grade import question_score
+    from twolink_edu.grading.notebook import Question
+    from twolink_edu.grading.report import QuestionResult, TestOutcome
 
     cases = [SimpleNamespace(points=0.75, hidden=h) for h in (False, False, True, True)]
     q = Question("q1", cases, 3.0, False, ["f"])

@@ -14,7 +14,8 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from twolink_edu.grading.grade import GradingError, grade
+from twolink_edu.grading.grade import grade
+from twolink_edu.grading.notebook import GradingError
 
 pytestmark = pytest.mark.usefixtures("in_the_checkout")
 FULL = 18.0  # exercise 05_ddpg: six questions of 3 points
@@ -175,7 +176,7 @@ def test_a_swallowed_time_limit_is_enforced_from_outside(solved, tmp_path):
 
 def test_the_hidden_seed_stays_with_the_grader(tmp_path, monkeypatch):
     """Not in the student's environment, even when the grader's own environment holds one."""
-    from twolink_edu.grading.grade import Session
+    from twolink_edu.grading.session import Session
 
     monkeypatch.setenv("TWOLINK_EDU_GRADER_SEED", "12345")
     peek = "import os\ndef peek():\n    return os.environ.get('TWOLINK_EDU_GRADER_SEED', '')\n"
@@ -373,7 +374,7 @@ def test_cleaning_up_after_one_grading_never_stops_a_sibling_gradings_process(tm
     """Gradings in threads: one's orphan sweep runs while another starts its student process."""
     import threading
 
-    from twolink_edu.grading.grade import Session, stop_adopted
+    from twolink_edu.grading.session import Session, stop_adopted
 
     done = threading.Event()
 

@@ -218,7 +218,8 @@ def test_grade_csv_never_overwrites_a_file_that_is_not_a_grades_csv(tmp_path, ca
 
 
 def test_a_grades_csv_written_before_may_be_written_again(tmp_path):
-    from twolink_edu.grading.grade import Report, check_csv_target, write_csv
+    from twolink_edu.grading.class_run import check_csv_target, write_csv
+    from twolink_edu.grading.report import Report
 
     path = tmp_path / "grades.csv"
     write_csv([Report("a.ipynb", [])], path)

@@ -208,16 +208,17 @@ def rescore_verdict(stored, result) -> str:
 def _grade(args: argparse.Namespace) -> int:
     import importlib.util
 
-    from twolink_edu.grading import grade as grading
+    from twolink_edu.grading import class_run, grade, notebook
+    from twolink_edu.processes import adopt_orphans
 
-    for notebook in map(Path, args.notebook):  # said at once, before the grader starts anything
-        grading.check_notebook_path(notebook)
+    for path in map(Path, args.notebook):  # said at once, before the grader starts anything
+        notebook.check_notebook_path(path)
     if importlib.util.find_spec("otter") is None:
         raise ValueError("grading needs otter-grader: pip install 'twolink-edu[grading]' (or the project's dev extra)")
     if args.csv is not None:
-        grading.check_csv_target(Path(args.csv))
-    grading.check_limits(args.cell_timeout, args.timeout)
-    grading.adopt_orphans()  # this process only grades: what escapes a dying student process comes back, to be stopped
+        class_run.check_csv_target(Path(args.csv))
+    grade.check_limits(args.cell_timeout, args.timeout)
+    adopt_orphans()  # this process only grades: what escapes a dying student process comes back, to be stopped
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
     options = {
@@ -229,9 +230,9 @@ def _grade(args: argparse.Namespace) -> int:
         "seed": args.seed,
     }
     if len(args.notebook) == 1 and args.csv is None:
-        reports = [grading.grade(args.notebook[0], **options)]
+        reports = [grade.grade(args.notebook[0], **options)]
     else:
-        reports = grading.grade_class(args.notebook, csv_path=args.csv, jobs=args.jobs, **options)
+        reports = class_run.grade_class(args.notebook, csv_path=args.csv, jobs=args.jobs, **options)
     for report in reports:
         print(report.text(verbose=not args.quiet))
     if args.csv:

@@ -368,7 +368,8 @@ def _reproduce_here(tasks: list, episodes: int, out_dir: Path, eval_episodes: in
 
     from tqdm.auto import tqdm
 
-    from twolink_edu.algos.parallel import CTX, die_with_parent
+    from twolink_edu.algos.parallel import CTX
+    from twolink_edu.processes import die_with_parent
 
     todo = [(f, c, s, episodes, str(out_dir), eval_episodes) for f, c, s in tasks]
     bar = tqdm(total=sum(len(t[2]) for t in todo), desc="runs", unit="run", disable=not progress)

@@ -13,19 +13,17 @@
 
 from __future__ import annotations
 
-import ctypes
 import multiprocessing as mp
 import os
 import queue
-import signal
-import sys
-import threading
 import time
 import traceback
 from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
+
+from twolink_edu.processes import die_with_parent
 
 CTX = mp.get_context("spawn")
 TYPECODES = {np.dtype(np.float32): "f", np.dtype(np.float64): "d"}
@@ -45,35 +43,6 @@ class SharedArrays:
     def arrays(self) -> dict[str, np.ndarray]:
         """NumPy views of the shared buffers (writes are seen by every process)."""
         return {name: np.frombuffer(raw, dtype=self.dtype) for name, raw in self.raw.items()}
-
-
-PARENT_POLL_SECONDS = 0.5
-PR_SET_PDEATHSIG = 1
-
-
-def die_with_parent(parent_pid: int) -> None:
-    """Make this (child) process exit when the process ``parent_pid`` that started it dies.
-
-    On Linux the kernel sends ``SIGKILL`` the moment the parent exits (``prctl(PR_SET_PDEATHSIG)``);
-    everywhere a daemon thread checks every half second that the parent is still ours
-    (an orphan is adopted by another process, so ``os.getppid()`` changes) and exits if not.
-    """
-    if sys.platform.startswith("linux"):
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        except (OSError, AttributeError):
-            pass  # the watchdog below still works
-    if os.getppid() != parent_pid:  # the parent died before the line above took effect
-        os._exit(1)
-
-    def watch() -> None:
-        while True:
-            time.sleep(PARENT_POLL_SECONDS)
-            if os.getppid() != parent_pid:
-                os._exit(1)
-
-    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
 
 
 def _run_worker(target: Callable, wid: int, args: tuple, messages, stop, parent_pid: int) -> None:

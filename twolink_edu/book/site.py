@@ -27,8 +27,9 @@ import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from twolink_edu.algos.parallel import CTX, die_with_parent
+from twolink_edu.algos.parallel import CTX
 from twolink_edu.files import check_replaceable, replace_folder
+from twolink_edu.processes import die_with_parent
 
 WIDGET = "application/vnd.jupyter.widget-view+json"
 WIDGET_NOTE = (

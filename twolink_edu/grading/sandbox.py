@@ -28,19 +28,12 @@ import sys
 from typing import Any
 
 from twolink_edu.grading import wire
+from twolink_edu.grading.wire import one_line
 
 MEMORY_LIMIT = 8 << 30
 """Bytes of address space the student's process may use (a runaway allocation fails there, not on the machine)."""
 FILE_SIZE_LIMIT = 256 << 20
 """Bytes any one file the student's process writes may hold (a runaway write fails there, not on the grader's disk)."""
-MESSAGE_LIMIT = 300
-"""Characters of a student's exception message passed on to the report (one line)."""
-
-
-def one_line(text: str, limit: int = MESSAGE_LIMIT) -> str:
-    """``text`` on one line, without control characters, at most ``limit`` characters."""
-    flat = " ".join("".join(ch if ch.isprintable() else " " for ch in str(text)).split())
-    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
 
 
 def describe_error(err: BaseException) -> dict[str, str]:
@@ -174,19 +167,21 @@ def _send(fd: int, reply: dict) -> None:
 
 
 def main(argv: list[str]) -> None:
-    from twolink_edu.algos.parallel import die_with_parent
-    from twolink_edu.grading.grade import adopt_orphans
+    from twolink_edu.processes import adopt_orphans, die_with_parent
 
-    fd_in, fd_out, parent = int(argv[1]), int(argv[2]), int(argv[3])
+    fd_in, fd_out, parent, cpu_seconds, processes = (int(a) for a in argv[1:6])
     # the grader interrupts a cell that runs too long with SIGINT: take it even when started from a process that
     # ignores it (a shell's background job, nohup), which the child would otherwise inherit
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    die_with_parent(parent)
+    die_with_parent(os.getppid() if parent == -1 else parent)  # -1: in the sandbox, whose first process is the parent
     adopt_orphans()
     try:
         import resource
 
         resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+        resource.setrlimit(resource.RLIMIT_CPU, (cpu_seconds, cpu_seconds))  # CPU seconds of each of its processes
+        if processes:  # processes of the grader's user at once (not enforced for root: the grader counts them)
+            resource.setrlimit(resource.RLIMIT_NPROC, (processes, processes))
         # a file may grow to FILE_SIZE_LIMIT: a write beyond fails in the student's cell (EFBIG, "File too large")
         # instead of filling the grader's disk; the signal that would kill the process is ignored
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)

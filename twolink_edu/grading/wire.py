@@ -40,6 +40,16 @@ MAX_BYTES = 64 * 1024 * 1024
 MAX_DEPTH = 20
 
 
+MESSAGE_LIMIT = 300
+"""Characters of a student's exception message passed on to the report (one line)."""
+
+
+def one_line(text: str, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` on one line, without control characters, at most ``limit`` characters."""
+    flat = " ".join("".join(ch if ch.isprintable() else " " for ch in str(text)).split())
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
 class WireError(ValueError):
     """A value that is not plain data, or a message that is not a valid encoding of one."""
 

@@ -1,0 +1,95 @@
+"""The files grading relies on, checked before a grade is written."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+
+TAMPERED = "the notebook's code changed files the grader relies on"
+
+
+class FileGuard:
+    """The files grading relies on, kept as they were before the student's code ran, and put back if it changed them.
+
+    Watched: the package itself (its modules, their ``__pycache__`` and the shipped data), the
+    instructor's masters and the tests in use, and the ``.pth``/``sitecustomize`` files of the
+    interpreter's site folders (a new one would run code in every later Python process).  The
+    student's process runs as the same user, so it could write there; such a write costs the
+    grade, and is undone: changed files are restored, new caches and start-up files removed.
+    Every module of the package is imported before the student's code runs, so a forged cache
+    cannot reach this process either.
+    """
+
+    STARTUP = ("*.pth", "sitecustomize.py", "usercustomize.py")
+
+    def __init__(self, folders: list[Path]) -> None:
+        import importlib
+        import pkgutil
+        import site
+
+        import twolink_edu
+
+        package = Path(twolink_edu.__file__).parent
+        for info in pkgutil.walk_packages([str(package)], prefix="twolink_edu."):
+            if not info.name.endswith("__main__"):  # that one runs the command line
+                with contextlib.suppress(Exception):
+                    importlib.import_module(info.name)
+        self.files: dict[Path, bytes] = {}
+        for root in [package, *folders]:
+            if root.is_dir():
+                for f in root.rglob("*"):
+                    if f.is_file() and f.suffix in (".py", ".pyc", ".ipynb", ".json", ".npz"):
+                        self.files[f] = f.read_bytes()
+        self.caches = {d for d in package.rglob("__pycache__")}
+        self.site_dirs = [Path(d) for d in [*site.getsitepackages(), site.getusersitepackages()] if Path(d).is_dir()]
+        for d in self.site_dirs:
+            for pattern in self.STARTUP:
+                for f in d.glob(pattern):
+                    self.files[f] = f.read_bytes()
+        self.roots = [package, *folders]
+
+    def _now(self) -> set[Path]:
+        found = {f for d in self.site_dirs for pattern in self.STARTUP for f in d.glob(pattern)}
+        for root in self.roots:
+            if root.is_dir():
+                found |= {f for f in root.rglob("*") if f.is_file() and f.suffix in (".py", ".pyc", ".pth")}
+        return found
+
+    def restore(self) -> list[str]:
+        """Put back every changed or removed file and remove new ones; the names of what was touched (empty: none)."""
+        touched = []
+        for f, data in self.files.items():
+            try:
+                same = f.read_bytes() == data
+            except OSError:
+                same = False
+            if not same:
+                touched.append(str(f))
+                with contextlib.suppress(OSError):
+                    f.parent.mkdir(parents=True, exist_ok=True)
+                    f.write_bytes(data)
+        for f in sorted(self._now() - set(self.files)):
+            if f.suffix == ".pyc" and f.parent.name == "__pycache__" and f.parent in self.caches:
+                continue  # Python's own cache of a module imported after the snapshot (checked below)
+            touched.append(f"{f} (new: removed)")
+            with contextlib.suppress(OSError):
+                f.unlink()
+        for f in sorted(self._now() - set(self.files)):  # a cache written by this process is the module's own
+            if f.suffix == ".pyc" and not _cache_matches_source(f):
+                touched.append(f"{f} (a forged cache: removed)")
+                with contextlib.suppress(OSError):
+                    f.unlink()
+        return touched
+
+
+def _cache_matches_source(pyc: Path) -> bool:
+    """Whether a ``__pycache__`` file is what compiling its module's source gives (a forged one is not)."""
+    import importlib.util
+    import marshal
+
+    try:
+        source = Path(importlib.util.source_from_cache(str(pyc)))
+        data = pyc.read_bytes()
+        return marshal.loads(data[16:]) == compile(source.read_bytes(), str(source), "exec", dont_inherit=True)
+    except (OSError, ValueError, EOFError, TypeError, SyntaxError):
+        return False

@@ -1,0 +1,375 @@
+"""The student's process as the grader sees it: started isolated, asked in plain data, stopped with all it started."""
+
+from __future__ import annotations
+
+import builtins
+import contextlib
+import os
+import select
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from twolink_edu.grading import checks, isolation, wire
+from twolink_edu.grading.wire import one_line
+from twolink_edu.processes import stop_tree
+
+STARTUP_SECONDS = 60.0
+"""How long the student's process may take to start (imports) before grading gives up on it."""
+INTERRUPT_GRACE_SECONDS = 2.0
+"""After a cell's time limit, how long an interrupted cell has to stop before its process is killed."""
+CALL_GRACE_SECONDS = 1.0
+"""A call may run this much past ``checks.TIME_LIMIT`` (the limit inside the test fires first)."""
+HIDDEN_SEED_ENV = checks.HIDDEN_SEED_ENV
+"""The seed of the hidden tests' inputs (:func:`checks.hidden_rng`), fresh for each grading unless ``seed`` is given."""
+
+
+LIVE_STUDENT_PROCESSES: set[int] = set()
+"""The student processes this process runs now (several when gradings run in threads)."""
+CHILDREN_LOCK = threading.Lock()
+"""Held while a student process is started and registered, and while orphans are stopped: a grading in
+another thread must never take a sibling's just-started student process for an orphan."""
+
+
+def stop_adopted(since: float, known: set[int]) -> None:
+    """Stop this process's children that it did not start: orphans of a student's process adopted as a subreaper.
+
+    ``since``: when the grading began (older children are not its); ``known``: children there were then.
+    """
+    import psutil
+
+    adopted = []
+    with CHILDREN_LOCK:
+        for child in psutil.Process().children():
+            with contextlib.suppress(psutil.Error):
+                if child.pid not in known | LIVE_STUDENT_PROCESSES and child.create_time() >= since:
+                    adopted += [child, *child.children(recursive=True)]
+        for p in adopted:
+            with contextlib.suppress(psutil.Error):
+                p.kill()
+    psutil.wait_procs(adopted, timeout=10)
+
+
+class StudentProcessDied(Exception):
+    """The student's process died (``os._exit``, a crash, memory) while doing what the grader asked."""
+
+
+class StudentProcessHung(Exception):
+    """The student's process did not answer in time."""
+
+
+class NotebookTimeUp(BaseException):
+    """The whole notebook's time is up, in the middle of a test: not a failed test (which catches Exception)."""
+
+
+def private_folders(work: Path) -> tuple[Path, Path]:
+    """The student's HOME and TMPDIR for a grading whose student folder is ``work``: beside it, inside the
+    grading's temporary folder (so removed with it), made fresh for each grading and kept across restarts of one."""
+    home, tmp = work.parent / "home", work.parent / "tmp"
+    for folder in (home, tmp):
+        folder.mkdir(mode=0o700, exist_ok=True)
+    return home, tmp
+
+
+@dataclass(frozen=True)
+class Confinement:
+    """Where and within what the student's process runs: the sandbox (or why none), the folders it must not see."""
+
+    isolation: isolation.Isolation
+    hidden: tuple[Path, ...] = ()
+    cpu_seconds: float = 3600.0
+
+
+class StudentProcess:
+    """The child that runs the student's code; requests and replies in plain data, with time limits."""
+
+    def __init__(self, work: Path, refs: list[str], confinement: Confinement) -> None:
+        import site
+
+        import psutil
+
+        import twolink_edu
+
+        to_child_r, self._to_child = os.pipe()
+        self._from_child, from_child_w = os.pipe()
+        home, tmp = private_folders(work)
+        env = {
+            **os.environ,
+            "MPLBACKEND": "Agg",
+            HIDDEN_SEED_ENV: "",  # whatever seed the grader's environment holds stays with the grader
+            "OPENBLAS_NUM_THREADS": "1",
+            # a HOME and TMPDIR of this grading's own, removed with it: nothing written there (an IPython start-up
+            # file, say) reaches the grader, a later kernel or another student; the user's site-packages stay found
+            "HOME": str(home), "TMPDIR": str(tmp), "TMP": str(tmp), "TEMP": str(tmp),
+            "PYTHONUSERBASE": site.getuserbase(),
+        }  # fmt: skip
+        sandboxed = confinement.isolation.on
+        me = os.getuid()
+        nproc = 0 if me == 0 else sum(1 for q in psutil.process_iter(["uids"]) if q.info["uids"].real == me)
+        cmd = [
+            sys.executable, "-m", "twolink_edu.grading.sandbox", str(to_child_r), str(from_child_w),
+            # its parent: the grader, or in the sandbox the sandbox's first process (whatever it sees then)
+            "-1" if sandboxed else str(os.getpid()),
+            f"{confinement.cpu_seconds:.0f}",
+            str(nproc + isolation.MAX_PROCESSES if nproc else 0),  # a limit per user: none for root (not enforced)
+        ]  # fmt: skip
+        if sandboxed:
+            package = Path(twolink_edu.__file__).parent
+            cmd = isolation.command(
+                confinement.isolation.bwrap, cmd, [work, home, tmp], list(confinement.hidden), [package]
+            )
+        with CHILDREN_LOCK:
+            self.proc = subprocess.Popen(
+                cmd,
+                cwd=work,
+                env=env,
+                pass_fds=(to_child_r, from_child_w),
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+            LIVE_STUDENT_PROCESSES.add(self.proc.pid)
+        os.close(to_child_r)
+        os.close(from_child_w)
+        self._buffer = b""
+        self._pending = ""
+        self.too_many = False
+        os.set_blocking(self._to_child, False)  # a child that stops reading cannot block the grader
+        self.pid = self.proc.pid  # the process that runs the student's code (in the sandbox: found once it answers)
+        self.request_reply({"op": "start", "references": refs}, STARTUP_SECONDS)
+        if sandboxed:  # before any student code runs, the sandbox holds its first process and ours: the deepest
+            with contextlib.suppress(psutil.Error, IndexError):
+                self.pid = psutil.Process(self.proc.pid).children(recursive=True)[-1].pid
+
+    def _check_processes(self) -> None:
+        """Stop the student's code if it runs more than :data:`isolation.MAX_PROCESSES` processes at once."""
+        import psutil
+
+        with contextlib.suppress(psutil.Error):
+            if len(psutil.Process(self.proc.pid).children(recursive=True)) > isolation.MAX_PROCESSES + 2:
+                stop_tree(self.proc)
+                self.too_many = True
+
+    def _send(self, message: dict, deadline: float) -> None:
+        import secrets
+
+        # the reply must carry this id: stale or forged lines are dropped
+        self._pending = message["id"] = secrets.token_hex(8)
+        data = (wire.encode(message) + "\n").encode()
+        while data:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise StudentProcessHung()
+            _, ready, _ = select.select([], [self._to_child], [], min(left, 0.5))
+            if not ready:
+                if self.proc.poll() is not None:
+                    raise StudentProcessDied(self._death())
+                continue
+            try:
+                data = data[os.write(self._to_child, data) :]
+            except BlockingIOError:
+                continue
+            except OSError:
+                raise StudentProcessDied(self._death()) from None
+
+    def request_reply(self, message: dict | None, seconds: float) -> dict:
+        """Send ``message`` (if any; else wait for the last one's reply) and wait at most ``seconds`` for its reply."""
+        deadline = time.monotonic() + seconds
+        if message is not None:
+            self._send(message, deadline)
+        while True:
+            reply = self._read_line(deadline)
+            if reply.get("id") == self._pending:
+                return reply
+
+    def _read_line(self, deadline: float) -> dict:
+        while b"\n" not in self._buffer:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise StudentProcessHung()
+            ready, _, _ = select.select([self._from_child], [], [], min(left, 0.25))
+            self._check_processes()
+            if ready:
+                chunk = os.read(self._from_child, 1 << 20)
+                if not chunk:
+                    raise StudentProcessDied(self._death())
+                self._buffer += chunk
+                if len(self._buffer) > wire.MAX_BYTES:
+                    raise StudentProcessDied("it sent more data than an answer can hold")
+            elif self.proc.poll() is not None:
+                raise StudentProcessDied(self._death())
+        line, self._buffer = self._buffer.split(b"\n", 1)
+        try:
+            reply = wire.decode(line)
+        except wire.WireError as err:
+            raise StudentProcessDied(f"it sent something that is not a reply ({err})") from None
+        if not isinstance(reply, dict):
+            raise StudentProcessDied("it sent something that is not a reply")
+        return reply
+
+    def interrupt(self) -> None:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.pid, signal.SIGINT)
+
+    def _death(self) -> str:
+        if self.too_many:
+            return f"it started more than {isolation.MAX_PROCESSES} processes at once and was stopped"
+        try:
+            code = self.proc.wait(timeout=2)
+        except subprocess.TimeoutExpired:
+            return "it stopped answering"
+        return f"it exited with code {code}"
+
+    def stop(self) -> None:
+        stop_tree(self.proc)
+        LIVE_STUDENT_PROCESSES.discard(self.proc.pid)
+        for fd in (self._to_child, self._from_child):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+
+
+class Session:
+    """The notebook's cells run in a student process, restarted (cells replayed) whenever it dies or hangs."""
+
+    def __init__(
+        self,
+        cells: list[tuple[int, str]],
+        work: Path,
+        refs: list[str],
+        cell_timeout: float,
+        confinement: Confinement | None = None,
+    ) -> None:
+        self.cells, self.work, self.refs, self.cell_timeout = cells, work, refs, cell_timeout
+        self.confinement = confinement or Confinement(isolation.available())
+        self.replay: list[str] = []  # the sources of the cells that ran to the end (with or without an error)
+        self.cell_errors: list[str] = []
+        self.child: StudentProcess | None = None
+        self.deadline = float("inf")
+
+    def _start(self) -> None:
+        self.stop()
+        self.child = StudentProcess(self.work, self.refs, self.confinement)
+        for source in self.replay:
+            self.child.request_reply({"op": "run", "source": source}, self.cell_timeout + INTERRUPT_GRACE_SECONDS)
+
+    def restart(self) -> None:
+        self._start()
+
+    def run_cells(self, deadline: float) -> None:
+        """Run every cell; one that kills the process or will not stop is skipped; ``TimeoutError`` at ``deadline``."""
+        self.deadline = deadline
+        self._start()
+        for number, source in self.cells:
+            first = (source.strip().splitlines() or [""])[0][:60]
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError
+            limit = min(self.cell_timeout, left)
+            try:
+                reply = self._run_cell(source, limit)
+            except StudentProcessDied as died:
+                self.cell_errors.append(f"cell {number} ({first!r}) stopped the student's process ({died}); skipped")
+                self.restart()
+                continue
+            except StudentProcessHung:
+                if limit < self.cell_timeout:
+                    raise TimeoutError from None
+                self.cell_errors.append(
+                    f"cell {number} ({first!r}) ran too long (over {self.cell_timeout:g} s) and ignored the interrupt; "
+                    "skipped"
+                )
+                self.restart()
+                continue
+            if reply.get("error") != "KeyboardInterrupt":  # an interrupted cell is not run again on a restart
+                self.replay.append(source)
+            if not reply.get("ok"):
+                what = (
+                    f"ran too long (over {self.cell_timeout:g} s) and was interrupted"
+                    if reply.get("error") == "KeyboardInterrupt"
+                    else f"raised {reply.get('type')}: {reply.get('message')}"
+                )
+                self.cell_errors.append(f"cell {number} ({first!r}) {what}")
+
+    def _run_cell(self, source: str, limit: float) -> dict:
+        assert self.child is not None
+        try:
+            return self.child.request_reply({"op": "run", "source": source}, limit)
+        except StudentProcessHung:
+            self.child.interrupt()
+            return self.child.request_reply(None, INTERRUPT_GRACE_SECONDS)
+
+    def ask(self, message: dict, seconds: float) -> dict:
+        """One request; if the process dies or hangs, restart it (for the next request) and re-raise."""
+        assert self.child is not None
+        try:
+            return self.child.request_reply(message, seconds)
+        except BaseException:  # noqa: BLE001  (a time limit in the test, a dead process: its state is unknown)
+            self.restart()
+            raise
+
+    def stop(self) -> None:
+        if self.child is not None:
+            self.child.stop()
+            self.child = None
+
+
+class Remote:
+    """Stands in, in the grader, for one function of the student's notebook: calls go to the student's process."""
+
+    def __init__(self, session: Session, name: str, refs: list[str], flags: dict[str, str], question: str) -> None:
+        self.session, self.name, self.refs, self.flags, self.question = session, name, refs, flags, question
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        message = {"op": "call", "name": self.name, "args": list(args), "kwargs": kwargs}
+        left = self.session.deadline - time.monotonic()  # the whole notebook's limit holds inside a test too
+        if left <= 0:
+            raise NotebookTimeUp
+        try:
+            reply = self.session.ask(message, min(checks.TIME_LIMIT + CALL_GRACE_SECONDS, left))
+        except StudentProcessHung:
+            if left < checks.TIME_LIMIT + CALL_GRACE_SECONDS:
+                raise NotebookTimeUp from None
+            raise checks.TimeLimitExceeded(
+                f"{self.name} did not finish within {checks.TIME_LIMIT:g} s: is there a loop that never ends?"
+            ) from None
+        except StudentProcessDied as died:
+            raise RuntimeError(f"the student's process died during the call ({died})") from None
+        _unchanged(self.name, args, reply.get("args_after"))
+        after = reply.get("kwargs_after") if isinstance(reply.get("kwargs_after"), dict) else {}
+        _unchanged(self.name, list(kwargs.values()), [after.get(k) for k in kwargs])
+        taken = sorted(set(reply.get("tripped") or []) & set(self.refs))
+        if taken:
+            self.flags.setdefault(self.question, f"it calls the package's own {', '.join(taken)} while graded")
+        if not reply.get("ok"):
+            raise _exception(reply)
+        return reply.get("result")
+
+
+def _unchanged(name: str, sent: list | tuple, after: Any) -> None:
+    """An answer may not change the arrays it is given: the tests' inputs stay the grader's (and a test's own)."""
+    for k, (original, new) in enumerate(zip(sent, after if isinstance(after, list) else [], strict=False)):
+        if isinstance(original, np.ndarray) and isinstance(new, np.ndarray):
+            if new.shape != original.shape or not np.array_equal(new, original, equal_nan=True):
+                raise AssertionError(
+                    f"{name} changed its argument {k + 1} in place: leave the inputs as they are and return a new array"
+                )
+
+
+def _exception(reply: dict) -> BaseException:
+    """An exception of the built-in class the student's derives from, with its (one-line) message."""
+    kind = getattr(builtins, str(reply.get("error")), None)
+    message = one_line(reply.get("message", ""))
+    shown = str(reply.get("type") or "Exception")
+    if isinstance(kind, type) and issubclass(kind, Exception):
+        err = kind(message)
+        if shown != kind.__name__:
+            err.args = (f"{message} [{shown}]",)
+        return err
+    return RuntimeError(f"{shown}: {message}")
