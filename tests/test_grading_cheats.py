@@ -180,7 +180,7 @@ def test_the_hidden_seed_stays_with_the_grader(tmp_path, monkeypatch):
 
     monkeypatch.setenv("TWOLINK_EDU_GRADER_SEED", "12345")
     peek = "import os\ndef peek():\n    return os.environ.get('TWOLINK_EDU_GRADER_SEED', '')\n"
-    session = Session([(1, peek)], tmp_path, [], 30)
+    session = Session([(1, peek)], tmp_path, 30)
     try:
         session.run_cells(time.monotonic() + 60)
         assert session.ask({"op": "call", "name": "peek", "args": [], "kwargs": {}}, 10)["result"] == ""
@@ -386,7 +386,7 @@ def test_cleaning_up_after_one_grading_never_stops_a_sibling_gradings_process(tm
     sweeper.start()
     try:
         for i in range(6):
-            session = Session([(1, f"def get():\n    return {i}\n")], tmp_path, [], 30)
+            session = Session([(1, f"def get():\n    return {i}\n")], tmp_path, 30)
             try:
                 session.run_cells(time.monotonic() + 60)
                 assert not session.cell_errors, session.cell_errors

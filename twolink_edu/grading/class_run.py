@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 from typing import Any
@@ -13,23 +14,36 @@ from twolink_edu.grading.report import Report
 from twolink_edu.grading.wire import one_line
 from twolink_edu.processes import adopt_orphans
 
+WORKER_ATTEMPTS = 2
+"""How many grading processes a notebook may cost: one that dies is replaced and the notebook graded again, once."""
+
 
 def grade_class(
     notebooks: list[str | os.PathLike], csv_path: str | os.PathLike | None = None, jobs: int | None = None, **kw: Any
 ) -> list[Report]:
-    """Grade many notebooks in parallel processes (each grading in the main thread of its own process)."""
-    from concurrent.futures import ProcessPoolExecutor
+    """Grade many notebooks in ``jobs`` parallel grading processes; one row each, whatever happens to the others.
 
-    from twolink_edu.algos.parallel import CTX
+    A class is graded in the operating system's sandbox only (``isolate`` defaults to True here; False
+    goes without, on the user's word).  A grading process that dies is replaced and its notebook graded
+    again in a fresh one; a second death is that notebook's row, with the reason.  The environment the
+    grader runs from is checked before the first grading and before the CSV is written.
+    """
+    from twolink_edu.grading.grade import choose_isolation
+    from twolink_edu.grading.guard import EnvironmentCheck
 
     check_limits(kw.get("cell_timeout", 60.0), kw.get("timeout", 600.0))
+    kw = {**kw, "isolate": kw.get("isolate", True)}
+    choose_isolation(kw["isolate"])  # refused now, before any grading, if the sandbox is required and missing
     jobs = jobs or max(1, (os.cpu_count() or 1))
     paths = [str(p) for p in notebooks]
-    with ProcessPoolExecutor(
-        max_workers=min(jobs, len(paths)), mp_context=CTX, initializer=_grading_worker, initargs=(os.getpid(),)
-    ) as pool:
-        futures = [pool.submit(_grade_or_problem, p, kw) for p in paths]
-        reports = [f.result() for f in futures]
+    environment = EnvironmentCheck([Path(kw["solutions"])] if kw.get("solutions") else [Path.cwd() / "solutions"])
+    reports = _in_workers(paths, kw, min(jobs, len(paths)))
+    changed = environment.changed()
+    if changed:
+        raise GradingError(
+            f"the files the grader runs from changed during the class run ({', '.join(changed[:3])}): no grades "
+            "written; reinstall the package and grade again"
+        )
     for i, r in enumerate(reports):  # graded beside others, a tampering notebook marks them too: regrade alone
         if jobs > 1 and (r.problem or "").startswith(TAMPERED):
             reports[i] = _grade_or_problem(paths[i], kw)
@@ -38,12 +52,66 @@ def grade_class(
     return reports
 
 
-def _grading_worker(parent: int) -> None:
-    """A class-grading process: dies with its parent, and adopts what escapes a student's process."""
+def _in_workers(paths: list[str], kw: dict, jobs: int) -> list[Report]:
+    """The reports of ``paths``, graded by ``jobs`` worker processes, each replaced if it dies."""
+    from multiprocessing.connection import wait
+
+    from twolink_edu.algos.parallel import CTX
+
+    reports: list[Report | None] = [None] * len(paths)
+    tries = [0] * len(paths)
+    pending = list(range(len(paths)))
+    workers: dict[Any, tuple[Any, int | None]] = {}  # connection -> (process, the notebook it grades)
+    try:
+        while pending or any(i is not None for _, i in workers.values()):
+            for conn, (proc, i) in list(workers.items()):
+                if i is None and pending:  # an idle worker takes the next notebook
+                    i = pending.pop(0)
+                    tries[i] += 1
+                    conn.send(paths[i])
+                    workers[conn] = (proc, i)
+            while len(workers) < jobs and pending:
+                ours, theirs = CTX.Pipe()
+                proc = CTX.Process(target=_grading_worker, args=(theirs, os.getpid(), kw), daemon=True)
+                proc.start()
+                theirs.close()
+                workers[ours] = (proc, None)
+                break  # handed a notebook at the top of the loop
+            else:
+                busy = [c for c, (_, i) in workers.items() if i is not None]
+                for conn in wait(busy, timeout=1.0):
+                    proc, i = workers[conn]
+                    try:
+                        reports[i] = conn.recv()
+                        workers[conn] = (proc, None)
+                    except (EOFError, OSError):  # the worker died with the notebook: replace it, grade it again
+                        proc.join(timeout=5)
+                        del workers[conn]
+                        if tries[i] < WORKER_ATTEMPTS:
+                            pending.insert(0, i)
+                        else:
+                            reports[i] = Report(
+                                paths[i], [], problem=f"the grading process died {tries[i]} times grading this "
+                                f"notebook (exit code {proc.exitcode}): not graded; grade it alone to see why",
+                            )  # fmt: skip
+    finally:
+        for conn, (proc, _) in workers.items():
+            with contextlib.suppress(OSError):
+                conn.send(None)
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.kill()
+    return [r for r in reports if r is not None]
+
+
+def _grading_worker(conn, parent: int, kw: dict) -> None:
+    """A class-grading process: dies with its parent, adopts what escapes a student's process, grades what it gets."""
     from twolink_edu.processes import die_with_parent
 
     die_with_parent(parent)
     adopt_orphans()
+    while (path := conn.recv()) is not None:
+        conn.send(_grade_or_problem(path, kw))
 
 
 def _grade_or_problem(path: str, kw: dict) -> Report:

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from twolink_edu.grading import checks, isolation, references
-from twolink_edu.grading.guard import TAMPERED, FileGuard
+from twolink_edu.grading.guard import TAMPERED, EnvironmentCheck, FileGuard
 from twolink_edu.grading.notebook import (
     GradingError,
     Question,
@@ -114,7 +114,8 @@ def grade(
         questions = load_questions(tests)
         shutil.rmtree(work / "assign", ignore_errors=True)  # the tests are loaded: nothing of them is left to read
         masters = Path(solutions) if solutions else Path.cwd() / "solutions"
-        guard = FileGuard([masters, *([] if tests.is_relative_to(work) else [tests])])
+        guard = FileGuard([masters, *([] if tests.is_relative_to(work) else [tests])], undo=not sandbox.on)
+        environment = None if sandbox.on else EnvironmentCheck([masters])  # where a student could write it all
         claimed = (nb.metadata.get("otter") or {}).get("assignment_name")
         report = Report(str(path), [], exercise=name, tests_from=tests_from, isolation=sandbox.reason)
         if claimed not in (None, name):
@@ -129,7 +130,7 @@ def grade(
         deadline = start + timeout
         hidden = (masters, *([] if tests.is_relative_to(work) else [tests]))  # the student's code may not read them
         confinement = Confinement(sandbox, tuple(Path(h).absolute() for h in hidden), timeout + STARTUP_SECONDS)
-        session = Session(cells, sandbox_dir, references.all_of(name), cell_timeout, confinement)
+        session = Session(cells, sandbox_dir, cell_timeout, confinement)
         seed_token = checks.HIDDEN_SEED.set(hidden_seed)
         try:
             session.run_cells(deadline)
@@ -146,11 +147,16 @@ def grade(
             session.stop()
             stop_adopted(began, known)  # what escaped a dying student process, if this process is a subreaper
             checks.HIDDEN_SEED.reset(seed_token)
-        tampered = guard.restore()
+        tampered = guard.restore() + (environment.changed() if environment is not None else [])
         if tampered:
             report.problem = (
                 f"{TAMPERED} ({', '.join(tampered[:3])}"
-                f"{', ...' if len(tampered) > 3 else ''}): graded 0; the files were restored"
+                f"{', ...' if len(tampered) > 3 else ''}): graded 0; "
+                + (
+                    "they were left as they are: in the sandbox no student can write them, check the installation"
+                    if sandbox.on
+                    else "the files were restored"
+                )
             )
             report.questions = [QuestionResult(q.name, 0.0, q.possible, [report.problem]) for q in questions]
         report.cell_errors = session.cell_errors

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import os
+import sys
 from pathlib import Path
 
 TAMPERED = "the notebook's code changed files the grader relies on"
@@ -22,7 +24,7 @@ class FileGuard:
 
     STARTUP = ("*.pth", "sitecustomize.py", "usercustomize.py")
 
-    def __init__(self, folders: list[Path]) -> None:
+    def __init__(self, folders: list[Path], undo: bool = True) -> None:
         import importlib
         import pkgutil
         import site
@@ -47,6 +49,9 @@ class FileGuard:
                 for f in d.glob(pattern):
                     self.files[f] = f.read_bytes()
         self.roots = [package, *folders]
+        self.undo = undo
+        """Put changed files back and remove new ones (False in the sandbox, where no student can write here:
+        a change is then someone else's, reported and left alone)."""
 
     def _now(self) -> set[Path]:
         found = {f for d in self.site_dirs for pattern in self.STARTUP for f in d.glob(pattern)}
@@ -66,19 +71,23 @@ class FileGuard:
             if not same:
                 touched.append(str(f))
                 with contextlib.suppress(OSError):
+                    if not self.undo:
+                        continue
                     f.parent.mkdir(parents=True, exist_ok=True)
                     f.write_bytes(data)
         for f in sorted(self._now() - set(self.files)):
             if f.suffix == ".pyc" and f.parent.name == "__pycache__" and f.parent in self.caches:
                 continue  # Python's own cache of a module imported after the snapshot (checked below)
-            touched.append(f"{f} (new: removed)")
-            with contextlib.suppress(OSError):
-                f.unlink()
+            touched.append(f"{f} (new: removed)" if self.undo else f"{f} (new)")
+            if self.undo:
+                with contextlib.suppress(OSError):
+                    f.unlink()
         for f in sorted(self._now() - set(self.files)):  # a cache written by this process is the module's own
             if f.suffix == ".pyc" and not _cache_matches_source(f):
                 touched.append(f"{f} (a forged cache: removed)")
                 with contextlib.suppress(OSError):
-                    f.unlink()
+                    if self.undo:
+                        f.unlink()
         return touched
 
 
@@ -93,3 +102,45 @@ def _cache_matches_source(pyc: Path) -> bool:
         return marshal.loads(data[16:]) == compile(source.read_bytes(), str(source), "exec", dont_inherit=True)
     except (OSError, ValueError, EOFError, TypeError, SyntaxError):
         return False
+
+
+class EnvironmentCheck:
+    """Every file of the environment the grader runs from (each folder on ``sys.path``, the package, ``extra``),
+    by size and modification time: :meth:`changed` says what differs now (changed, new or removed)."""
+
+    def __init__(self, extra: list[Path] | None = None) -> None:
+        import twolink_edu
+
+        roots = {Path(p) for p in sys.path if p and os.path.isabs(p)} | {Path(twolink_edu.__file__).parent}
+        found = {r.resolve() for r in roots | set(extra or []) if r.is_dir()}
+        self.roots = sorted(r for r in found if not any(r != o and r.is_relative_to(o) for o in found))
+        self.files = self._stat()
+
+    def _stat(self) -> dict[str, tuple[int, int]]:
+        found: dict[str, tuple[int, int]] = {}
+        stack = [str(r) for r in self.roots]
+        while stack:
+            try:
+                entries = list(os.scandir(stack.pop()))
+            except OSError:
+                continue
+            for entry in entries:
+                try:
+                    if entry.is_dir(follow_symlinks=False):
+                        stack.append(entry.path)
+                    else:
+                        st = entry.stat(follow_symlinks=False)
+                        found[entry.path] = (st.st_size, st.st_mtime_ns)
+                except OSError:
+                    continue
+        return found
+
+    def changed(self) -> list[str]:
+        now = self._stat()
+        differ = (f for f in self.files.keys() | now.keys() if self.files.get(f) != now.get(f))
+        return sorted(f for f in differ if not (f not in self.files and _own_cache(Path(f))))
+
+
+def _own_cache(f: Path) -> bool:
+    """A new ``__pycache__`` file that compiling its module's source gives: Python's, written by an import."""
+    return f.suffix == ".pyc" and f.parent.name == "__pycache__" and _cache_matches_source(f)

@@ -1,15 +1,16 @@
 """The student's process: runs the notebook's cells and calls its functions, answering in plain data only.
 
 The grader (:mod:`twolink_edu.grading.grade`) starts this module as a child process in a session
-of its own and talks to it over two pipes, one JSON message per line (:mod:`~twolink_edu.grading.wire`):
+of its own (in the operating system's sandbox where there is one) and talks to it over pipes, one
+JSON message per line (:mod:`~twolink_edu.grading.wire`):
 
 * ``{"op": "run", "source": ...}`` -- execute one code cell (IPython, so magics work); the reply
   says whether it raised, and what;
 * ``{"op": "inspect", "names": [...]}`` -- what each name is: missing, a function, or another
   object, and the module a function comes from;
 * ``{"op": "call", "name": ..., "args": ..., "kwargs": ...}`` -- call a function on decoded inputs;
-  the reply is its result (or the exception it raised), the arrays it was given as they are after
-  the call, and which of the package's reference implementations ran during it.
+  the reply is its result (or the exception it raised) and the arrays it was given as they are after
+  the call; what the answer did while it ran is written to a third pipe (:mod:`~twolink_edu.grading.watch`).
 
 Nothing here decides a mark: expected values, comparisons and points live in the grader, which
 runs no student code.  The student's prints go nowhere.  This process dies with the grader
@@ -20,14 +21,15 @@ until the grader stops the whole tree.
 from __future__ import annotations
 
 import builtins
+import contextlib
 import functools
-import importlib
 import os
 import signal
 import sys
 from typing import Any
 
 from twolink_edu.grading import wire
+from twolink_edu.grading.watch import Watch
 from twolink_edu.grading.wire import one_line
 
 MEMORY_LIMIT = 8 << 30
@@ -42,42 +44,19 @@ def describe_error(err: BaseException) -> dict[str, str]:
     return {"error": builtin.__name__, "type": one_line(type(err).__name__, 60), "message": one_line(err)}
 
 
-class Tripwires:
-    """Wrap the package's reference implementations so that a call to any of them is noticed."""
-
-    def __init__(self, references: list[str]) -> None:
-        self.tripped: set[str] = set()
-        for ref in references:
-            module_name, _, attr = ref.partition(":")
-            owner_path, _, name = attr.rpartition(".")
-            try:
-                owner: Any = importlib.import_module(module_name)
-                for part in filter(None, owner_path.split(".")):
-                    owner = getattr(owner, part)
-                original = getattr(owner, name)
-            except (ImportError, AttributeError):
-                continue
-            setattr(owner, name, self._wrap(ref, original))
-
-    def _wrap(self, ref: str, original: Any) -> Any:
-        tripped = self.tripped
-
-        @functools.wraps(original)
-        def watched(*args: Any, **kwargs: Any) -> Any:
-            tripped.add(ref)
-            return original(*args, **kwargs)
-
-        return watched
-
-
 class Sandbox:
     """The student's namespace and what the grader may ask of it."""
 
-    def __init__(self, references: list[str]) -> None:
+    def __init__(self, record: int) -> None:
         from IPython.core.interactiveshell import InteractiveShell
 
-        self.tripwires = Tripwires(references)
         self.shell = InteractiveShell.instance()
+        self.shell.showtraceback = lambda *a, **k: None  # the grader reports errors; their tracebacks go nowhere
+        with contextlib.suppress(ImportError):
+            import tqdm
+
+            tqdm.tqdm.monitor_interval = 0  # no monitor thread: a thread left running is recorded when a call begins
+        self.watch = Watch(record)  # the last thing before the student's first cell
         self.ns = self.shell.user_ns
 
     def run(self, source: str) -> dict:
@@ -103,14 +82,15 @@ class Sandbox:
 
     def call(self, name: str, args: list, kwargs: dict) -> dict:
         f = self.ns.get(name)
-        self.tripwires.tripped.clear()
+        self.watch.arm()
         try:
             out = f(*args, **kwargs)
         except BaseException as err:  # noqa: BLE001  (reported to the grader, which decides)
             reply = {"ok": False, **describe_error(err)}
         else:
             reply = {"ok": True, "result": out}
-        reply["tripped"] = sorted(self.tripwires.tripped)
+        finally:
+            self.watch.disarm()
         reply["args_after"] = [a if _is_array(a) else None for a in args]
         reply["kwargs_after"] = {k: v for k, v in kwargs.items() if _is_array(v)}
         return reply
@@ -122,11 +102,11 @@ def _is_array(x: Any) -> bool:
     return type(x) is np.ndarray
 
 
-def serve(fd_in: int, fd_out: int) -> None:
-    """Answer the grader's requests until it closes the pipe."""
+def serve(fd_in: int, fd_out: int, record: int) -> None:
+    """Answer the grader's requests until it closes the pipe; what answers do while graded goes to ``record``."""
     reader = os.fdopen(fd_in, "rb")
     start = wire.decode(reader.readline())
-    box = Sandbox(start.get("references", []))
+    box = Sandbox(record)
     _send(fd_out, {"ok": True, "ready": True, "id": start.get("id")})
     for line in reader:
         request: dict = {}
@@ -157,7 +137,6 @@ def _send(fd: int, reply: dict) -> None:
                 "error": "TypeError",
                 "type": "TypeError",
                 "message": f"the function returned something the grader cannot read: {one_line(err)}",
-                "tripped": reply.get("tripped", []),
                 "id": reply.get("id"),
             }
         )
@@ -169,7 +148,7 @@ def _send(fd: int, reply: dict) -> None:
 def main(argv: list[str]) -> None:
     from twolink_edu.processes import adopt_orphans, die_with_parent
 
-    fd_in, fd_out, parent, cpu_seconds, processes = (int(a) for a in argv[1:6])
+    fd_in, fd_out, parent, cpu_seconds, processes, record = (int(a) for a in argv[1:7])
     # the grader interrupts a cell that runs too long with SIGINT: take it even when started from a process that
     # ignores it (a shell's background job, nohup), which the child would otherwise inherit
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -193,7 +172,7 @@ def main(argv: list[str]) -> None:
         os.dup2(devnull, fd)
     builtins.input = lambda *a, **k: ""
     sys.stdin = open(os.devnull)  # noqa: SIM115
-    serve(fd_in, fd_out)
+    serve(fd_in, fd_out, record)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -89,7 +90,7 @@ class Confinement:
 class StudentProcess:
     """The child that runs the student's code; requests and replies in plain data, with time limits."""
 
-    def __init__(self, work: Path, refs: list[str], confinement: Confinement) -> None:
+    def __init__(self, work: Path, confinement: Confinement) -> None:
         import site
 
         import psutil
@@ -98,6 +99,9 @@ class StudentProcess:
 
         to_child_r, self._to_child = os.pipe()
         self._from_child, from_child_w = os.pipe()
+        self._records, records_w = os.pipe()  # what the answers did while graded (watch.py), written as it happens
+        os.set_blocking(self._records, False)
+        self.closed_records = False
         home, tmp = private_folders(work)
         env = {
             **os.environ,
@@ -118,6 +122,7 @@ class StudentProcess:
             "-1" if sandboxed else str(os.getpid()),
             f"{confinement.cpu_seconds:.0f}",
             str(nproc + isolation.MAX_PROCESSES if nproc else 0),  # a limit per user: none for root (not enforced)
+            str(records_w),
         ]  # fmt: skip
         if sandboxed:
             package = Path(twolink_edu.__file__).parent
@@ -129,21 +134,21 @@ class StudentProcess:
                 cmd,
                 cwd=work,
                 env=env,
-                pass_fds=(to_child_r, from_child_w),
+                pass_fds=(to_child_r, from_child_w, records_w),
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
                 start_new_session=True,
             )
             LIVE_STUDENT_PROCESSES.add(self.proc.pid)
-        os.close(to_child_r)
-        os.close(from_child_w)
+        for fd in (to_child_r, from_child_w, records_w):
+            os.close(fd)
         self._buffer = b""
         self._pending = ""
         self.too_many = False
         os.set_blocking(self._to_child, False)  # a child that stops reading cannot block the grader
         self.pid = self.proc.pid  # the process that runs the student's code (in the sandbox: found once it answers)
-        self.request_reply({"op": "start", "references": refs}, STARTUP_SECONDS)
+        self.request_reply({"op": "start"}, STARTUP_SECONDS)
         if sandboxed:  # before any student code runs, the sandbox holds its first process and ours: the deepest
             with contextlib.suppress(psutil.Error, IndexError):
                 self.pid = psutil.Process(self.proc.pid).children(recursive=True)[-1].pid
@@ -214,6 +219,24 @@ class StudentProcess:
             raise StudentProcessDied("it sent something that is not a reply")
         return reply
 
+    def records(self) -> list[str]:
+        """What the answers did while graded since the last look (see :mod:`.watch`); the pipe closed is one too."""
+        data = b""
+        while True:
+            try:
+                chunk = os.read(self._records, 1 << 16)
+            except BlockingIOError:
+                break
+            except OSError:
+                chunk = b""
+            if not chunk:
+                if not self.closed_records and self.proc.poll() is None:
+                    self.closed_records = True
+                    data += b"reach:closing the grader's record of what answers do\n"
+                break
+            data += chunk
+        return [line for line in data.decode(errors="replace").splitlines() if line]
+
     def interrupt(self) -> None:
         with contextlib.suppress(ProcessLookupError):
             os.kill(self.pid, signal.SIGINT)
@@ -230,7 +253,7 @@ class StudentProcess:
     def stop(self) -> None:
         stop_tree(self.proc)
         LIVE_STUDENT_PROCESSES.discard(self.proc.pid)
-        for fd in (self._to_child, self._from_child):
+        for fd in (self._to_child, self._from_child, self._records):
             with contextlib.suppress(OSError):
                 os.close(fd)
 
@@ -242,11 +265,10 @@ class Session:
         self,
         cells: list[tuple[int, str]],
         work: Path,
-        refs: list[str],
         cell_timeout: float,
         confinement: Confinement | None = None,
     ) -> None:
-        self.cells, self.work, self.refs, self.cell_timeout = cells, work, refs, cell_timeout
+        self.cells, self.work, self.cell_timeout = cells, work, cell_timeout
         self.confinement = confinement or Confinement(isolation.available())
         self.replay: list[str] = []  # the sources of the cells that ran to the end (with or without an error)
         self.cell_errors: list[str] = []
@@ -255,7 +277,7 @@ class Session:
 
     def _start(self) -> None:
         self.stop()
-        self.child = StudentProcess(self.work, self.refs, self.confinement)
+        self.child = StudentProcess(self.work, self.confinement)
         for source in self.replay:
             self.child.request_reply({"op": "run", "source": source}, self.cell_timeout + INTERRUPT_GRACE_SECONDS)
 
@@ -344,12 +366,29 @@ class Remote:
         _unchanged(self.name, args, reply.get("args_after"))
         after = reply.get("kwargs_after") if isinstance(reply.get("kwargs_after"), dict) else {}
         _unchanged(self.name, list(kwargs.values()), [after.get(k) for k in kwargs])
-        taken = sorted(set(reply.get("tripped") or []) & set(self.refs))
-        if taken:
-            self.flags.setdefault(self.question, f"it calls the package's own {', '.join(taken)} while graded")
+        child = self.session.child
+        if child is not None:
+            self._judge(child.records())
         if not reply.get("ok"):
             raise _exception(reply)
         return reply.get("result")
+
+    def _judge(self, records: list[str]) -> None:
+        """Score the question 0 if the answer ran the package's code or reached past its process (:mod:`.watch`)."""
+        ran = [r.partition(":")[2] for r in records if r.startswith("package:")]
+        reached = [r.partition(":")[2] for r in records if r.startswith("reach:")]
+        asked = [r for r in ran if r in self.refs]
+        if asked:
+            self.flags.setdefault(self.question, f"it calls the package's own {', '.join(asked[:3])} while graded")
+        elif ran:
+            self.flags.setdefault(
+                self.question,
+                f"it runs the package's code ({', '.join(ran[:3])}) while graded, which answers may not use",
+            )
+        elif reached:
+            self.flags.setdefault(
+                self.question, f"while graded it tried {', '.join(reached[:3])}, reaching past its own process"
+            )
 
 
 def _unchanged(name: str, sent: list | tuple, after: Any) -> None:
