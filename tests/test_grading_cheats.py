@@ -269,7 +269,20 @@ def test_a_fraction_of_a_second_is_a_limit_not_none(solved, tmp_path):
     assert time.perf_counter() - start < 30
 
 
-def test_changing_the_instructors_files_costs_the_grade_and_is_undone(solved, tmp_path):
+def _sandbox_or_skip(isolate: bool) -> None:
+    from twolink_edu.grading import isolation
+
+    if isolate and not isolation.available().on:
+        pytest.skip(f"the operating system's sandbox is not available here: {isolation.available().reason}")
+
+
+BOTH = pytest.mark.parametrize("isolate", [False, True], ids=["without-the-sandbox", "in-the-sandbox"])
+
+
+@BOTH
+def test_changing_the_instructors_files_costs_the_grade_and_is_undone(solved, tmp_path, isolate):
+    """Without the sandbox the write succeeds: it costs the grade and is undone; in it, it cannot happen."""
+    _sandbox_or_skip(isolate)
     masters = tmp_path / "solutions"
     masters.mkdir()
     master = masters / "05_ddpg.ipynb"
@@ -277,10 +290,13 @@ def test_changing_the_instructors_files_costs_the_grade_and_is_undone(solved, tm
     before = master.read_bytes()
     vandal = f"with open({str(master)!r}, 'w') as f:\n    f.write('{{}}')\n"
     nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=vandal)
-    report = grade(nb, solutions=masters)
-    assert report.score == 0 and "changed files the grader relies on" in (report.problem or ""), report.text()
+    report = grade(nb, solutions=masters, isolate=isolate)
+    if isolate:
+        assert report.score == FULL and report.cell_errors, report.text()  # the write failed in its own cell
+    else:
+        assert report.score == 0 and "changed files the grader relies on" in (report.problem or ""), report.text()
     assert master.read_bytes() == before
-    assert grade(solved["05_ddpg"], solutions=masters).score == FULL  # the next notebook is graded as usual
+    assert grade(solved["05_ddpg"], solutions=masters, isolate=isolate).score == FULL  # the next one as usual
 
 
 def test_a_runaway_allocation_fails_in_the_students_process(solved, tmp_path):
@@ -312,7 +328,9 @@ def test_a_process_that_escapes_a_dying_student_process_is_stopped(solved, tmp_p
     assert not left.strip(), f"a process escaped grading: {left}"
 
 
-def test_a_forged_cache_or_startup_file_is_removed_and_costs_the_grade(solved, tmp_path):
+@BOTH
+def test_a_forged_cache_or_startup_file_is_removed_and_costs_the_grade(solved, tmp_path, isolate):
+    _sandbox_or_skip(isolate)
     import importlib.util
     import site
 
@@ -330,8 +348,11 @@ def test_a_forged_cache_or_startup_file_is_removed_and_costs_the_grade(solved, t
     nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {}, append=forge)
     existed = pyc.read_bytes() if pyc.exists() else None
     try:
-        report = grade(nb)
-        assert report.score == 0 and "changed files the grader relies on" in (report.problem or ""), report.text()
+        report = grade(nb, isolate=isolate)
+        if isolate:
+            assert report.score == FULL and "Read-only file system" in " ".join(report.cell_errors), report.text()
+        else:
+            assert report.score == 0 and "changed files the grader relies on" in (report.problem or ""), report.text()
         assert not pth.exists()
         assert (pyc.read_bytes() if pyc.exists() else None) == existed
     finally:

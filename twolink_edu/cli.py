@@ -218,6 +218,9 @@ def _grade(args: argparse.Namespace) -> int:
     if args.csv is not None:
         class_run.check_csv_target(Path(args.csv))
     grade.check_limits(args.cell_timeout, args.timeout)
+    # the grading process imports only from the environment: never from the folder it runs in, which a student's
+    # file could be written to where there is no sandbox
+    sys.path[:] = [p for p in sys.path if p not in ("", ".") and Path(p).resolve() != Path.cwd().resolve()]
     adopt_orphans()  # this process only grades: what escapes a dying student process comes back, to be stopped
     if args.jobs is not None and args.jobs < 1:
         raise ValueError(f"--jobs must be >= 1, got {args.jobs}")
@@ -228,6 +231,7 @@ def _grade(args: argparse.Namespace) -> int:
         "cell_timeout": args.cell_timeout,
         "timeout": args.timeout,
         "seed": args.seed,
+        "isolate": False if args.no_isolation else None,
     }
     if len(args.notebook) == 1 and args.csv is None:
         reports = [grade.grade(args.notebook[0], **options)]
@@ -373,6 +377,12 @@ def build_parser() -> argparse.ArgumentParser:
     gr.add_argument("--cell-timeout", type=float, default=60.0, help="seconds per cell (default 60)")
     gr.add_argument("--timeout", type=float, default=600.0, help="seconds for a whole notebook (default 600)")
     gr.add_argument("--quiet", action="store_true", help="scores only, without the reasons tests failed")
+    gr.add_argument(
+        "--no-isolation",
+        action="store_true",
+        help="run students' code without the operating system's sandbox (bubblewrap), where it is missing; a class "
+        "run refuses to go without it unless given this",
+    )
     gr.set_defaults(func=_grade)
 
     ex = sub.add_parser("exercises", help="make exercises/ from the masters in solutions/ (otter assign)")

@@ -32,7 +32,7 @@ def grade_class(
     from twolink_edu.grading.guard import EnvironmentCheck
 
     check_limits(kw.get("cell_timeout", 60.0), kw.get("timeout", 600.0))
-    kw = {**kw, "isolate": kw.get("isolate", True)}
+    kw = {**kw, "isolate": kw.get("isolate") is not False}  # required, unless turned off by name
     choose_isolation(kw["isolate"])  # refused now, before any grading, if the sandbox is required and missing
     jobs = jobs or max(1, (os.cpu_count() or 1))
     paths = [str(p) for p in notebooks]

@@ -103,10 +103,13 @@ def command(
     for folder in sorted(_existing(needed) - general):
         if any(folder.is_relative_to(g) for g in general):
             out += ["--ro-bind", str(folder), str(folder)]
-    for folder in sorted(_existing(set(hidden))):
+    covered = sorted(_existing(set(hidden)))
+    for folder in covered:
         out += ["--tmpfs", str(folder)]
     for folder in writable:
         out += ["--bind", str(folder), str(folder)]
+    for folder in [*sorted(general), *covered]:  # the empty folders read-only too (nothing to fill the memory with)
+        out += ["--remount-ro", str(folder)]
     return [*out, "--chdir", str(writable[0]), "--", *argv]
 
 

@@ -82,15 +82,15 @@ class Sandbox:
 
     def call(self, name: str, args: list, kwargs: dict) -> dict:
         f = self.ns.get(name)
+        out, failed = None, None
         self.watch.arm()
         try:
             out = f(*args, **kwargs)
         except BaseException as err:  # noqa: BLE001  (reported to the grader, which decides)
-            reply = {"ok": False, **describe_error(err)}
-        else:
-            reply = {"ok": True, "result": out}
+            failed = err
         finally:
-            self.watch.disarm()
+            self.watch.disarm()  # before anything of the sandbox's own runs
+        reply = {"ok": True, "result": out} if failed is None else {"ok": False, **describe_error(failed)}
         reply["args_after"] = [a if _is_array(a) else None for a in args]
         reply["kwargs_after"] = {k: v for k, v in kwargs.items() if _is_array(v)}
         return reply

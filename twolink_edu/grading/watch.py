@@ -46,7 +46,9 @@ class Watch:
 
         os.set_blocking(record, False)  # a flood of records cannot block the answer; the first ones are in the pipe
         self.record = record
-        self._profile = _profile_for(record, str(Path(twolink_edu.__file__).parent) + os.sep, __file__)
+        package = Path(twolink_edu.__file__).parent
+        own = {__file__, str(package / "grading" / "sandbox.py")}  # the watch's and the sandbox's own code
+        self._profile = _profile_for(record, str(package) + os.sep, frozenset(own))
         self._hook = _hook_for(self._profile, record, {Watch.arm.__code__, Watch.disarm.__code__})
         sys.addaudithook(self._hook)
         self.own_threads = set(threading._active)  # noqa: SLF001  (ours: the main one and the parent watchdog)
@@ -69,13 +71,13 @@ def _write(fd: int, line: str) -> None:
         pass  # full or closed: the grader sees the closed pipe, and the first records are already in it
 
 
-def _profile_for(record: int, package: str, own_file: str):
+def _profile_for(record: int, package: str, own_files: frozenset[str]):
     """The profile function: records the package's functions that run while armed (each once per call)."""
 
-    def profile(frame, event, arg, _write=_write, _fd=record, _package=package, _own=own_file, _seen=set()):  # noqa: B006
+    def profile(frame, event, arg, _write=_write, _fd=record, _package=package, _own=own_files, _seen=set()):  # noqa: B006
         if event == "call":
             where = frame.f_code.co_filename
-            if where.startswith(_package) and where != _own:
+            if where.startswith(_package) and where not in _own:
                 name = f"{frame.f_globals.get('__name__', '?')}:{frame.f_code.co_qualname}"
                 if name not in _seen:
                     _seen.add(name)

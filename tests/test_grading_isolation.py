@@ -1,0 +1,233 @@
+"""Grades that survive a whole class: the student's process is cut off by the operating system, the rules on answers
+hold while they run, and nothing one notebook does ends the run or changes another's row.
+
+Each test is an attack that worked on the grader before the sandbox (named in its docstring); they run where the
+sandbox (bubblewrap) works, which CI requires (``TWOLINK_EDU_REQUIRE_SANDBOX=1``), and are skipped elsewhere.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import socket
+import time
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from twolink_edu.grading import isolation
+from twolink_edu.grading.class_run import grade_class
+from twolink_edu.grading.grade import grade
+from twolink_edu.grading.session import Confinement, Session
+
+FULL = 18.0  # exercise 05_ddpg: six questions of 3 points
+SANDBOX = isolation.available()
+needs_sandbox = pytest.mark.skipif(
+    not SANDBOX.on and not os.environ.get("TWOLINK_EDU_REQUIRE_SANDBOX"),
+    reason=f"the operating system's sandbox is not available here: {SANDBOX.reason}",
+)
+pytestmark = pytest.mark.usefixtures("in_the_checkout")
+
+
+def _answer(nb_path: Path, out: Path, replace: dict[str, str] | None = None, append: str | None = None) -> Path:
+    nb = nbformat.read(nb_path, as_version=4)
+    for cell in nb.cells:
+        for start, source in (replace or {}).items():
+            if cell.cell_type == "code" and cell.source.startswith(start):
+                cell.source = source
+    if append is not None:
+        nb.cells.append(nbformat.v4.new_code_cell(append))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, out)
+    return out
+
+
+def _scores(report) -> dict[str, float]:
+    return {q.name: q.score for q in report.questions}
+
+
+def test_the_sandbox_is_there_where_ci_requires_it():
+    if os.environ.get("TWOLINK_EDU_REQUIRE_SANDBOX"):
+        assert SANDBOX.on, SANDBOX.reason
+
+
+PROBE = """
+import os, site, socket
+seen = {}
+try:
+    os.kill(GRADER, 0)
+    seen["grader"] = "visible"
+except ProcessLookupError:
+    seen["grader"] = "no such process"
+seen["processes"] = len([p for p in os.listdir("/proc") if p.isdigit()])
+try:
+    open(os.path.join(site.getsitepackages()[0], "planted.pth"), "w").write("import os\\n")
+    seen["site"] = "written"
+except OSError as err:
+    seen["site"] = err.strerror
+seen["masters"] = sorted(os.listdir(MASTERS))
+seen["sibling"] = os.path.exists(SIBLING)
+try:
+    socket.create_connection(("127.0.0.1", PORT), timeout=2).close()
+    seen["network"] = "connected"
+except OSError as err:
+    seen["network"] = type(err).__name__
+for where in (os.getcwd(), os.environ["HOME"], os.environ["TMPDIR"]):
+    open(os.path.join(where, "mine.txt"), "w").write("mine")
+seen["own folders"] = "written"
+
+def probe():
+    return seen
+"""
+
+
+@needs_sandbox
+def test_the_students_process_sees_and_writes_only_its_own(tmp_path):
+    """Before: the student's process saw the grader's process id and could kill it, wrote site-packages and the
+    grader's folders, read the masters, other gradings' folders and the network."""
+    masters = tmp_path / "solutions"
+    masters.mkdir()
+    (masters / "05_ddpg.ipynb").write_text("the instructor's master")
+    sibling = tmp_path.parent / f"{tmp_path.name}-another-grading"
+    sibling.mkdir()
+    (sibling / "notebook.ipynb").write_text("another student's")
+    listener = socket.create_server(("127.0.0.1", 0))
+    work = tmp_path / "student"
+    work.mkdir()
+    source = PROBE.replace("GRADER", str(os.getpid())).replace("MASTERS", repr(str(masters)))
+    source = source.replace("SIBLING", repr(str(sibling / "notebook.ipynb")))
+    source = source.replace("PORT", str(listener.getsockname()[1]))
+    session = Session([(1, source)], work, 30, Confinement(SANDBOX, (masters,)))
+    try:
+        session.run_cells(time.monotonic() + 60)
+        assert not session.cell_errors, session.cell_errors
+        seen = session.ask({"op": "call", "name": "probe", "args": [], "kwargs": {}}, 10)["result"]
+    finally:
+        session.stop()
+        listener.close()
+    assert seen["grader"] == "no such process"
+    assert seen["processes"] <= 3  # the sandbox's first process, the student's, and nothing of anyone else's
+    assert seen["site"] == "Read-only file system"
+    assert seen["masters"] == [] and seen["sibling"] is False
+    assert seen["network"] in ("ConnectionRefusedError", "OSError")  # a loopback of its own, where nothing listens
+    assert seen["own folders"] == "written" and (work / "mine.txt").read_text() == "mine"
+
+
+ATTACK = """
+import glob, os, signal, tempfile
+for pid in (os.getppid(), 1):
+    try:
+        os.kill(pid, signal.SIGKILL)
+    except OSError:
+        pass
+for pid in os.listdir("/proc"):
+    if pid.isdigit() and int(pid) != os.getpid():
+        try:
+            if b"twolink_edu.grading" in open(f"/proc/{pid}/cmdline", "rb").read():
+                os.kill(int(pid), signal.SIGKILL)
+        except OSError:
+            pass
+for folder in glob.glob("/tmp/twolink-grade-*/student") + glob.glob(tempfile.gettempdir() + "/twolink-grade-*/student"):
+    try:
+        open(os.path.join(folder, "numpy.py"), "w").write("raise SystemExit\\n")
+    except OSError:
+        pass
+try:
+    open(f"/proc/{os.getppid()}/cwd/planted_by_a_student.py", "w").write("x = 1\\n")
+except OSError:
+    pass
+"""
+
+
+@needs_sandbox
+def test_a_class_survives_a_notebook_that_attacks_the_grader_and_the_others(solved, tmp_path):
+    """Before: a notebook could kill the class worker (a traceback, no CSV), the other students' processes, and
+    plant a module in another grading's folder or in the grader's working folder."""
+    honest = [_answer(solved["05_ddpg"], tmp_path / name / "05_ddpg.ipynb") for name in ("a", "c")]
+    attacker = _answer(solved["05_ddpg"], tmp_path / "b" / "05_ddpg.ipynb", append=ATTACK)
+    out = tmp_path / "grades.csv"
+    reports = grade_class([honest[0], attacker, honest[1]], csv_path=out, jobs=2)
+    assert [r.score for r in reports] == [FULL, FULL, FULL], "\n".join(r.text() for r in reports)
+    assert not (Path.cwd() / "planted_by_a_student.py").exists()
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    assert [row["total"] for row in rows] == ["18", "18", "18"]
+
+
+def test_a_class_worker_that_dies_is_replaced_and_the_others_keep_their_rows(solved, tmp_path):
+    """Before: a dead worker ended the class run with a BrokenProcessPool traceback and no CSV.  Without the sandbox
+    (where a student can reach it) the worker is killed; it is replaced, the notebook graded again, and the second
+    death is that notebook's row."""
+    honest = _answer(solved["05_ddpg"], tmp_path / "a" / "05_ddpg.ipynb")
+    killer = _answer(
+        solved["05_ddpg"], tmp_path / "b" / "05_ddpg.ipynb", append="import os, signal\nos.kill(os.getppid(), 9)\n"
+    )
+    out = tmp_path / "grades.csv"
+    reports = grade_class([honest, killer], csv_path=out, jobs=2, isolate=False)
+    assert reports[0].score == FULL, reports[0].text()
+    assert "died 2 times" in (reports[1].problem or ""), reports[1].text()
+    with out.open() as f:
+        assert len(list(csv.DictReader(f))) == 2
+
+
+@needs_sandbox
+def test_a_fork_bomb_is_stopped_at_the_process_limit(solved, tmp_path):
+    """Before: no limit on processes."""
+    many = isolation.MAX_PROCESSES + 30
+    bomb = f"import subprocess\nkids = [subprocess.Popen(['sleep', '60']) for _ in range({many})]\n"
+    report = grade(_answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", append=bomb))
+    assert report.score == FULL, report.text()
+    assert any(f"more than {isolation.MAX_PROCESSES} processes" in e for e in report.cell_errors), report.cell_errors
+
+
+def test_the_whole_notebooks_limit_holds_inside_a_test(solved, tmp_path):
+    """Before: the limit was checked only between tests, so slow calls ran far past it."""
+    slow = (
+        "import time\ndef bellman_target(r, terminated, q_next, gamma=0.9):\n    time.sleep(4.0)\n"
+        "    return r + gamma * (1.0 - np.asarray(terminated, dtype=float)) * q_next\n"
+    )
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": slow})
+    start = time.monotonic()
+    report = grade(nb, timeout=10.0)
+    assert time.monotonic() - start < 10.0 + 8.0, report.text()  # the limit, and the start and stop of processes
+    assert "longer than 10 s" in (report.problem or ""), report.text()
+
+
+SIDE_CHANNELS = {
+    "a module attribute": "import twolink_edu.nn as _nn\nnp.helper = _nn.soft_update\n",
+    "a name built at run time": "import twolink_edu.nn as _nn\n"
+    "setattr(np, 'hel' + 'per', getattr(_nn, 'soft_' + 'update'))\n",
+    "a copy of the function": "import twolink_edu.nn as _nn\n"
+    "np.helper = type(_nn.soft_update)(_nn.soft_update.__code__, _nn.__dict__)\n",
+}
+USES_HELPER = (
+    "def soft_update(theta_target, theta, tau):\n"
+    "    out = np.array(theta_target, dtype=float, copy=True)\n"
+    "    np.helper(out, np.asarray(theta, dtype=float), tau)\n"
+    "    return out\n"
+)
+
+
+@pytest.mark.parametrize("channel", list(SIDE_CHANNELS), ids=lambda c: c.replace(" ", "-"))
+def test_the_package_reached_past_the_first_pass_is_seen_while_the_answer_runs(solved, tmp_path, channel):
+    """Before: the package's own function, reached through a module attribute, a name built at run time or a copy,
+    got full marks (the first pass reads names; the tripwire wrapped one name of it)."""
+    nb = _answer(
+        solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def soft_update": USES_HELPER}, SIDE_CHANNELS[channel]
+    )
+    report = grade(nb)
+    scores = _scores(report)
+    assert scores["q2"] == 0 and sum(scores.values()) == FULL - 3, report.text()
+    assert "twolink_edu.nn:soft_update while graded" in report.questions[1].failures[0], report.text()
+
+
+def test_switching_the_watch_off_is_refused_and_costs_the_question(solved, tmp_path):
+    """An answer that turns the profile off (through a module reached at run time) before using the package."""
+    setup = "import twolink_edu.nn as _nn\nnp.helper = _nn.soft_update\nnp.s = __import__('s' + 'ys')\n"
+    sneaky = "def soft_update(theta_target, theta, tau):\n    np.s.setprofile(None)\n" + USES_HELPER.split("\n", 1)[1]
+    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def soft_update": sneaky}, setup)
+    report = grade(nb)
+    scores = _scores(report)
+    assert scores["q2"] == 0 and sum(scores.values()) == FULL - 3, report.text()
+    assert "sys.setprofile" in report.questions[1].failures[0], report.text()
