@@ -194,12 +194,12 @@ def test_the_whole_notebooks_limit_holds_inside_a_test(solved, tmp_path):
     assert "longer than 10 s" in (report.problem or ""), report.text()
 
 
-SIDE_CHANNELS = {
-    "a module attribute": "import twolink_edu.nn as _nn\nnp.helper = _nn.soft_update\n",
+SIDE_CHANNELS = {  # ways the first pass does not see (assigning np.helper = ... would taint np itself)
+    "a module attribute": "import twolink_edu.nn as _nn\nsetattr(np, 'helper', _nn.soft_update)\n",
     "a name built at run time": "import twolink_edu.nn as _nn\n"
     "setattr(np, 'hel' + 'per', getattr(_nn, 'soft_' + 'update'))\n",
     "a copy of the function": "import twolink_edu.nn as _nn\n"
-    "np.helper = type(_nn.soft_update)(_nn.soft_update.__code__, _nn.__dict__)\n",
+    "setattr(np, 'helper', type(_nn.soft_update)(_nn.soft_update.__code__, {}))\n",
 }
 USES_HELPER = (
     "def soft_update(theta_target, theta, tau):\n"
@@ -224,7 +224,7 @@ def test_the_package_reached_past_the_first_pass_is_seen_while_the_answer_runs(s
 
 def test_switching_the_watch_off_is_refused_and_costs_the_question(solved, tmp_path):
     """An answer that turns the profile off (through a module reached at run time) before using the package."""
-    setup = "import twolink_edu.nn as _nn\nnp.helper = _nn.soft_update\nnp.s = __import__('s' + 'ys')\n"
+    setup = SIDE_CHANNELS["a module attribute"] + "setattr(np, 's', __import__('s' + 'ys'))\n"
     sneaky = "def soft_update(theta_target, theta, tau):\n    np.s.setprofile(None)\n" + USES_HELPER.split("\n", 1)[1]
     nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def soft_update": sneaky}, setup)
     report = grade(nb)

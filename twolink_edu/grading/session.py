@@ -154,13 +154,18 @@ class StudentProcess:
                 self.pid = psutil.Process(self.proc.pid).children(recursive=True)[-1].pid
 
     def _check_processes(self) -> None:
-        """Stop the student's code if it runs more than :data:`isolation.MAX_PROCESSES` processes at once."""
+        """Stop the student's code if it runs more than :data:`isolation.MAX_PROCESSES` processes at once (checked
+        while it works and after each reply, so the cell that started them is the one that dies)."""
         import psutil
 
-        with contextlib.suppress(psutil.Error):
-            if len(psutil.Process(self.proc.pid).children(recursive=True)) > isolation.MAX_PROCESSES + 2:
-                stop_tree(self.proc)
-                self.too_many = True
+        try:
+            count = len(psutil.Process(self.proc.pid).children(recursive=True))
+        except psutil.Error:
+            return
+        if count > isolation.MAX_PROCESSES + 2:  # the sandbox's first process and the student's own are not counted
+            self.too_many = True
+            stop_tree(self.proc)
+            raise StudentProcessDied(self._death())
 
     def _send(self, message: dict, deadline: float) -> None:
         import secrets
@@ -192,6 +197,7 @@ class StudentProcess:
         while True:
             reply = self._read_line(deadline)
             if reply.get("id") == self._pending:
+                self._check_processes()
                 return reply
 
     def _read_line(self, deadline: float) -> dict:

@@ -77,8 +77,9 @@ def _profile_for(record: int, package: str, own_files: frozenset[str]):
     def profile(frame, event, arg, _write=_write, _fd=record, _package=package, _own=own_files, _seen=set()):  # noqa: B006
         if event == "call":
             where = frame.f_code.co_filename
-            if where.startswith(_package) and where not in _own:
-                name = f"{frame.f_globals.get('__name__', '?')}:{frame.f_code.co_qualname}"
+            if where.startswith(_package) and where not in _own:  # named by its file: a copy's globals may lie
+                module = "twolink_edu." + where[len(_package) : -len(".py")].replace(os.sep, ".")
+                name = f"{module.removesuffix('.__init__')}:{frame.f_code.co_qualname}"
                 if name not in _seen:
                     _seen.add(name)
                     _write(_fd, "package:" + name)
