@@ -231,3 +231,18 @@ def test_switching_the_watch_off_is_refused_and_costs_the_question(solved, tmp_p
     scores = _scores(report)
     assert scores["q2"] == 0 and sum(scores.values()) == FULL - 3, report.text()
     assert "sys.setprofile" in report.questions[1].failures[0], report.text()
+
+
+def test_the_first_pass_costs_in_proportion_to_the_notebook():
+    """Before: the closure went over every statement once per newly tainted name, so a long chain written backwards
+    cost its length squared (a long enough notebook ran past every limit before its first cell)."""
+    from twolink_edu.grading.notebook import Question
+    from twolink_edu.grading.rules import package_use
+
+    n = 20_000
+    chain = [f"a{k} = a{k - 1} + 1" for k in range(n, 0, -1)]  # each link comes before the one it reads
+    sources = ["import os\na0 = os.getpid()", "\n".join(chain), f"def answer(x):\n    return x + a{n}\n"]
+    question = Question("q1", [], 1.0, False, ["answer"])
+    start = time.monotonic()
+    assert "q1" in package_use(sources[::-1], [question])  # the taint of `os` reaches the answer through n names
+    assert time.monotonic() - start < 60  # linear: about a second on a loaded machine; the square took hours

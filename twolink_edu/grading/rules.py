@@ -88,24 +88,27 @@ def package_use(sources: list[str], questions: list[Question]) -> dict[str, str]
             statements.append((stmt, bound, refs))
     tainted: dict[str, str] = {}
 
-    def taint(bound: set[str], refs: set[str], why: str) -> bool:
+    def taint(bound: set[str], refs: set[str], why: str) -> list[str]:
         targets = bound or (refs - modules)  # a statement that binds nothing (a call) taints what it touches
-        new = [n for n in targets if n not in tainted]
+        new = sorted(n for n in targets if n not in tainted)
         for name in new:
             tainted[name] = why
-        return bool(new)
+        return new
 
+    readers: dict[str, list[int]] = {}  # name -> the statements that refer to it (and do not bind it)
+    for k, (_, bound, refs) in enumerate(statements):
+        for name in refs - bound:
+            readers.setdefault(name, []).append(k)
+    work: list[str] = []
     for stmt, bound, refs in statements:
         seed = _seeds_of(stmt)
         if seed is not None:
-            taint(bound, refs, seed)
-    changed = True
-    while changed:  # the closure: what refers to a tainted name is tainted
-        changed = False
-        for _, bound, refs in statements:
-            hit = next((tainted[n] for n in sorted(refs) if n in tainted and n not in bound), None)
-            if hit is not None:
-                changed |= taint(bound, refs, hit)
+            work += taint(bound, refs, seed)
+    while work:  # the closure: what refers to a tainted name is tainted; each name is passed on once (linear)
+        name = work.pop()
+        for k in readers.get(name, ()):
+            _, bound, refs = statements[k]
+            work += taint(bound, refs, tainted[name])
     flagged = {}
     for q in questions:
         for answer in q.answers:
