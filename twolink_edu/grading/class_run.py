@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import contextlib
+import csv
+import io
 import os
 from pathlib import Path
 from typing import Any
@@ -134,8 +136,6 @@ def check_csv_target(path: Path) -> None:
     It may be new, or a CSV of grades written before (its header says so); anything else is the
     user's, and left as it is.
     """
-    import csv
-
     if path.is_dir():
         raise ValueError(f"--csv {path} is a folder: give a file name, e.g. --csv {path / 'grades.csv'}")
     if not path.exists():
@@ -153,23 +153,22 @@ def check_csv_target(path: Path) -> None:
 
 
 def write_csv(reports: list[Report], path: Path) -> None:
-    """One row per notebook, one column per question, the total, the possible points and the reasons."""
-    import csv
-    import io
-
+    """One row per notebook: a column per question, the hidden tests' seed (``grade --seed`` grades with the same
+    inputs again), the total, the possible points and the reasons."""
     from twolink_edu.files import atomic_write
 
     check_csv_target(path)
     names = sorted({q.name for r in reports for q in r.questions}, key=question_order)
     out = io.StringIO()
     writer = csv.writer(out)
-    writer.writerow([*CSV_FIRST, *names, *CSV_LAST])
+    writer.writerow([*CSV_FIRST, *names, "hidden seed", *CSV_LAST])
     for r in reports:
         scores = {q.name: q.score for q in r.questions}
         reasons = [r.problem] if r.problem else []
         reasons += [f"{q.name}: {f}" for q in r.questions for f in q.failures[:1]]
         writer.writerow(
-            [r.notebook, r.exercise, *[f"{scores[n]:g}" if n in scores else "" for n in names], f"{r.score:g}",
+            [r.notebook, r.exercise, *[f"{scores[n]:g}" if n in scores else "" for n in names],
+             "" if r.seed is None else str(r.seed), f"{r.score:g}",
              f"{r.possible:g}", one_line(" | ".join(reasons), 2000)]
         )  # fmt: skip
     atomic_write(path, lambda f: f.write(out.getvalue().encode()))

@@ -14,12 +14,18 @@ seed the grader picks; the course's public tests (``./exercises/<name>/tests``);
 points come from its hidden tests only (the public ones, whose inputs a student can read, give
 feedback); a practice grade, which has none, scores the tests given (:func:`question_score`).
 
+Where the student's code runs: in the operating system's sandbox (:mod:`.isolation`), cut off from
+this process, the other gradings and the network, writing only its own folders; where the sandbox
+is not available a single notebook is graded without it and the report says so (a class run
+refuses: :mod:`.class_run`).  The rules on answers are enforced while they run (:mod:`.watch`);
+the source is read first only for clear messages (:mod:`.rules`).
+
 One question's failure costs that question: the notebook's cells run one at a time, a cell that
 kills the process or runs past ``cell_timeout`` is skipped (the process is restarted and the cells
-before it run again), and every call of a student's function is stopped from outside after
-``checks.TIME_LIMIT`` seconds.  An answer that imports or calls the package's own implementation
-of the function asked for scores 0 for that question.  Everything the student's code starts is
-stopped when grading ends.
+before it run again), every call of a student's function is stopped from outside after
+``checks.TIME_LIMIT`` seconds, and the whole notebook's ``timeout`` holds inside a test too.
+Everything the student's code starts is stopped when grading ends; whatever else goes wrong is
+the report's reason, not a traceback.
 """
 
 from __future__ import annotations
@@ -117,7 +123,7 @@ def grade(
         guard = FileGuard([masters, *([] if tests.is_relative_to(work) else [tests])], undo=not sandbox.on)
         environment = None if sandbox.on else EnvironmentCheck([masters])  # where a student could write it all
         claimed = (nb.metadata.get("otter") or {}).get("assignment_name")
-        report = Report(str(path), [], exercise=name, tests_from=tests_from, isolation=sandbox.reason)
+        report = Report(str(path), [], exercise=name, tests_from=tests_from, isolation=sandbox.reason, seed=hidden_seed)
         if claimed not in (None, name):
             report.problem = f"the notebook says it is exercise {claimed!r}, not {name!r}: graded 0 (hand in {name})"
             report.questions = [QuestionResult(q.name, 0.0, q.possible, [report.problem]) for q in questions]

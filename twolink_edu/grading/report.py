@@ -73,6 +73,8 @@ class Report:
     exercise: str = ""
     tests_from: str = ""
     isolation: str = ""
+    seed: int | None = None
+    """The seed of the hidden tests' inputs (``grade --seed`` grades with the same inputs again)."""
     """Empty when the student's code ran in the operating system's sandbox; else why it did not."""
 
     @property
@@ -88,6 +90,8 @@ class Report:
         lines = [f"Grading {self.notebook}" + (f" as exercise {self.exercise}" if self.exercise else "")]
         if self.tests_from:
             lines.append(f"   tests: {self.tests_from}")
+        if self.seed is not None and any(q.scored_by == "hidden" for q in self.questions):
+            lines.append(f"   hidden tests' inputs drawn from seed {self.seed} (--seed {self.seed} draws them again)")
         if self.isolation:
             lines.append(f"!! not isolated: {self.isolation}")
         if self.problem:
