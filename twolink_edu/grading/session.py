@@ -27,8 +27,6 @@ INTERRUPT_GRACE_SECONDS = 2.0
 """After a cell's time limit, how long an interrupted cell has to stop before its process is killed."""
 CALL_GRACE_SECONDS = 1.0
 """A call may run this much past ``checks.TIME_LIMIT`` (the limit inside the test fires first)."""
-HIDDEN_SEED_ENV = checks.HIDDEN_SEED_ENV
-"""The seed of the hidden tests' inputs (:func:`checks.hidden_rng`), fresh for each grading unless ``seed`` is given."""
 
 
 LIVE_STUDENT_PROCESSES: set[int] = set()
@@ -87,6 +85,13 @@ class Confinement:
     cpu_seconds: float = 3600.0
 
 
+PASSED_ON = frozenset(
+    "PATH LANG LANGUAGE TZ PYTHONPATH PYTHONHOME VIRTUAL_ENV CONDA_PREFIX LD_LIBRARY_PATH MUJOCO_GL "
+    "TWOLINK_EDU_QUICK".split()
+)
+"""The only variables of the grader's environment the student's process gets (and the locale's ``LC_*``)."""
+
+
 class StudentProcess:
     """The child that runs the student's code; requests and replies in plain data, with time limits."""
 
@@ -104,9 +109,9 @@ class StudentProcess:
         self.closed_records = False
         home, tmp = private_folders(work)
         env = {
-            **os.environ,
+            # what the interpreter needs of the grader's environment, nothing else (no tokens, no hidden seed)
+            **{k: v for k, v in os.environ.items() if k in PASSED_ON or k.startswith("LC_")},
             "MPLBACKEND": "Agg",
-            HIDDEN_SEED_ENV: "",  # whatever seed the grader's environment holds stays with the grader
             "OPENBLAS_NUM_THREADS": "1",
             # a HOME and TMPDIR of this grading's own, removed with it: nothing written there (an IPython start-up
             # file, say) reaches the grader, a later kernel or another student; the user's site-packages stay found

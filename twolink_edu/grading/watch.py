@@ -48,7 +48,8 @@ class Watch:
         self.record = record
         package = Path(twolink_edu.__file__).parent
         own = {__file__, str(package / "grading" / "sandbox.py")}  # the watch's and the sandbox's own code
-        self._profile = _profile_for(record, str(package) + os.sep, frozenset(own))
+        self._seen: set[str] = set()  # what this call has recorded (cleared by arm: each call records its own)
+        self._profile = _profile_for(record, str(package) + os.sep, frozenset(own), self._seen)
         self._hook = _hook_for(self._profile, record, {Watch.arm.__code__, Watch.disarm.__code__})
         sys.addaudithook(self._hook)
         self.own_threads = set(threading._active)  # noqa: SLF001  (ours: the main one and the parent watchdog)
@@ -58,6 +59,7 @@ class Watch:
         others = set(sys._current_frames()) - self.own_threads
         if others:
             _write(self.record, f"reach:{len(others)} other thread(s) running when the answer was called")
+        self._seen.clear()
         sys.setprofile(self._profile)
 
     def disarm(self) -> None:
@@ -71,10 +73,10 @@ def _write(fd: int, line: str) -> None:
         pass  # full or closed: the grader sees the closed pipe, and the first records are already in it
 
 
-def _profile_for(record: int, package: str, own_files: frozenset[str]):
-    """The profile function: records the package's functions that run while armed (each once per call)."""
+def _profile_for(record: int, package: str, own_files: frozenset[str], seen: set[str]):
+    """The profile function: records the package's functions that run while armed (each once per call: ``seen``)."""
 
-    def profile(frame, event, arg, _write=_write, _fd=record, _package=package, _own=own_files, _seen=set()):  # noqa: B006
+    def profile(frame, event, arg, _write=_write, _fd=record, _package=package, _own=own_files, _seen=seen):
         if event == "call":
             where = frame.f_code.co_filename
             if where.startswith(_package) and where not in _own:  # named by its file: a copy's globals may lie
