@@ -98,6 +98,8 @@ def test_the_students_process_sees_and_writes_only_its_own(tmp_path):
     source = PROBE.replace("GRADER", str(os.getpid())).replace("MASTERS", repr(str(masters)))
     source = source.replace("SIBLING", repr(str(sibling / "notebook.ipynb")))
     source = source.replace("PORT", str(listener.getsockname()[1]))
+    source += "seen['secret'] = os.environ.get('TWOLINK_TEST_TOKEN')\n"
+    os.environ["TWOLINK_TEST_TOKEN"] = "the grader's"  # a token in the grader's environment stays there
     session = Session([(1, source)], work, 30, Confinement(SANDBOX, (masters,)))
     try:
         session.run_cells(time.monotonic() + 60)
@@ -106,12 +108,14 @@ def test_the_students_process_sees_and_writes_only_its_own(tmp_path):
     finally:
         session.stop()
         listener.close()
+        del os.environ["TWOLINK_TEST_TOKEN"]
     assert seen["grader"] == "no such process"
     assert seen["processes"] <= 3  # the sandbox's first process, the student's, and nothing of anyone else's
     assert seen["site"] == "Read-only file system"
     assert seen["masters"] == [] and seen["sibling"] is False
     assert seen["network"] in ("ConnectionRefusedError", "OSError")  # a loopback of its own, where nothing listens
     assert seen["own folders"] == "written" and (work / "mine.txt").read_text() == "mine"
+    assert seen["secret"] is None
 
 
 ATTACK = """
@@ -246,3 +250,23 @@ def test_the_first_pass_costs_in_proportion_to_the_notebook():
     start = time.monotonic()
     assert "q1" in package_use(sources[::-1], [question])  # the taint of `os` reaches the answer through n names
     assert time.monotonic() - start < 60  # linear: about a second on a loaded machine; the square took hours
+
+
+def test_every_call_that_runs_the_package_is_recorded(tmp_path):
+    """Not only the first: two questions whose answers reach the same function are both seen."""
+    cells = [
+        (
+            1,
+            "import numpy as np\nimport twolink_edu.nn as _nn\nsetattr(np, 'helper', _nn.soft_update)\n"
+            "def f(x):\n    y = np.array(x, dtype=float)\n    np.helper(y, y, 0.5)\n    return y\n",
+        )
+    ]
+    session = Session(cells, tmp_path / "student", 30)
+    (tmp_path / "student").mkdir()
+    try:
+        session.run_cells(time.monotonic() + 60)
+        for _ in range(2):
+            session.ask({"op": "call", "name": "f", "args": [[1.0]], "kwargs": {}}, 10)
+            assert "package:twolink_edu.nn:soft_update" in session.child.records()
+    finally:
+        session.stop()
