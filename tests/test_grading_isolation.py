@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shutil
 import socket
 import time
 from pathlib import Path
@@ -270,3 +271,38 @@ def test_every_call_that_runs_the_package_is_recorded(tmp_path):
             assert "package:twolink_edu.nn:soft_update" in session.child.records()
     finally:
         session.stop()
+
+
+def test_without_the_sandbox_one_notebook_is_graded_with_a_warning_and_a_class_is_refused(
+    solved, tmp_path, monkeypatch
+):
+    from twolink_edu.grading.notebook import GradingError
+
+    monkeypatch.setattr(
+        isolation, "available", lambda: isolation.Isolation(None, "bubblewrap (bwrap) is not installed")
+    )
+    report = grade(solved["01_two_link_arm"])
+    assert report.score == report.possible and "!! not isolated: bubblewrap" in report.text(), report.text()
+    with pytest.raises(GradingError, match="--no-isolation"):
+        grade_class([solved["01_two_link_arm"]], csv_path=tmp_path / "grades.csv")
+    assert not (tmp_path / "grades.csv").exists()
+
+
+def test_the_environment_check_sees_a_changed_new_or_removed_file_and_not_pythons_own_caches(tmp_path):
+    from twolink_edu.grading.guard import EnvironmentCheck
+
+    folder = tmp_path / "site"
+    (folder / "pkg").mkdir(parents=True)
+    (folder / "pkg" / "mod.py").write_text("x = 1\n")
+    (folder / "gone.py").write_text("y = 2\n")
+    check = EnvironmentCheck([folder])
+    assert check.changed() == []
+    import py_compile
+
+    py_compile.compile(str(folder / "pkg" / "mod.py"), doraise=True)  # what an import writes: Python's own
+    assert check.changed() == []
+    shutil.rmtree(folder / "pkg" / "__pycache__")
+    (folder / "pkg" / "mod.py").write_text("x = 'changed'\n")
+    (folder / "planted.pth").write_text("import os\n")
+    (folder / "gone.py").unlink()
+    assert [Path(f).name for f in check.changed()] == ["gone.py", "mod.py", "planted.pth"]

@@ -138,9 +138,10 @@ class EnvironmentCheck:
     def changed(self) -> list[str]:
         now = self._stat()
         differ = (f for f in self.files.keys() | now.keys() if self.files.get(f) != now.get(f))
-        return sorted(f for f in differ if not (f not in self.files and _own_cache(Path(f))))
+        return sorted(f for f in differ if not (f in now and _own_cache(Path(f))))
 
 
 def _own_cache(f: Path) -> bool:
-    """A new ``__pycache__`` file that compiling its module's source gives: Python's, written by an import."""
+    """A ``__pycache__`` file (new, or written anew) that compiling its module's source gives: Python's own, written by
+    an import (of this process or any other that runs from the same environment)."""
     return f.suffix == ".pyc" and f.parent.name == "__pycache__" and _cache_matches_source(f)
