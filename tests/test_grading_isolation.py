@@ -268,7 +268,7 @@ def test_every_call_that_runs_the_package_is_recorded(tmp_path):
         session.run_cells(time.monotonic() + 60)
         for _ in range(2):
             session.ask({"op": "call", "name": "f", "args": [[1.0]], "kwargs": {}}, 10)
-            assert "package:twolink_edu.nn:soft_update" in session.child.records()
+            assert "package:twolink_edu.nn:soft_update" in session.records()
     finally:
         session.stop()
 

@@ -285,6 +285,7 @@ class Session:
         self.cell_errors: list[str] = []
         self.child: StudentProcess | None = None
         self.deadline = float("inf")
+        self.unread: list[str] = []
 
     def _start(self) -> None:
         self.stop()
@@ -344,8 +345,14 @@ class Session:
         try:
             return self.child.request_reply(message, seconds)
         except BaseException:  # noqa: BLE001  (a time limit in the test, a dead process: its state is unknown)
+            self.unread += self.child.records()  # what the call did before it died, kept across the restart
             self.restart()
             raise
+
+    def records(self) -> list[str]:
+        """What the answers did while graded since the last look (:mod:`.watch`), across restarts of the process."""
+        out, self.unread = self.unread + (self.child.records() if self.child is not None else []), []
+        return out
 
     def stop(self) -> None:
         if self.child is not None:
@@ -374,20 +381,19 @@ class Remote:
             ) from None
         except StudentProcessDied as died:
             raise RuntimeError(f"the student's process died during the call ({died})") from None
+        finally:  # each call is judged by what it did, before anything below can raise (or it died or hung)
+            self._judge(self.session.records())
         _unchanged(self.name, args, reply.get("args_after"))
         after = reply.get("kwargs_after") if isinstance(reply.get("kwargs_after"), dict) else {}
         _unchanged(self.name, list(kwargs.values()), [after.get(k) for k in kwargs])
-        child = self.session.child
-        if child is not None:
-            self._judge(child.records())
         if not reply.get("ok"):
             raise _exception(reply)
         return reply.get("result")
 
     def _judge(self, records: list[str]) -> None:
         """Score the question 0 if the answer ran the package's code or reached past its process (:mod:`.watch`)."""
-        ran = [r.partition(":")[2] for r in records if r.startswith("package:")]
-        reached = [r.partition(":")[2] for r in records if r.startswith("reach:")]
+        ran = list(dict.fromkeys(r.partition(":")[2] for r in records if r.startswith("package:")))
+        reached = list(dict.fromkeys(r.partition(":")[2] for r in records if r.startswith("reach:")))
         asked = [r for r in ran if r in self.refs]
         if asked:
             self.flags.setdefault(self.question, f"it calls the package's own {', '.join(asked[:3])} while graded")
