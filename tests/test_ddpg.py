@@ -310,3 +310,25 @@ def test_seeds_that_finish_at_different_times_leave_the_stack_with_their_own_num
         ddpg.train_seeds(RandomLengthEpisodes, cfg, seeds=[1, 1], episodes=1)
     with pytest.raises(ValueError, match="factory"):
         ddpg.train_seeds(RandomLengthEpisodes(), cfg, seeds=[0, 1], episodes=1)
+
+
+def test_a_new_kind_of_exploration_is_one_class_and_one_registry_line(monkeypatch):
+    """Uniform action noise, added as a user would: a subclass of ``Exploration`` and a line in ``EXPLORATION``."""
+    from twolink_edu.noise import EXPLORATION, Exploration
+
+    class UniformExploration(Exploration):
+        additive = True
+
+        def sample(self, k, rng):
+            return rng.uniform(-self.schedule.sigma, self.schedule.sigma, self.act_dim)
+
+        def sigmas(self):
+            return [self.schedule.sigma] * self.agents
+
+    monkeypatch.setitem(EXPLORATION, "uniform", UniformExploration)
+    cfg = ddpg.Config(noise="uniform", sigma_start=0.5, sigma_end=0.5, learning_starts=32, batch_size=16)
+    agent = ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=2)
+    assert agent.sigma == 0.5 and len(agent.history) == 2
+    obs = np.zeros(agent.obs_dim)
+    spread = agent.explore(obs) - agent.act(obs)
+    assert np.all(np.abs(spread) <= 0.5 * agent.bounds.half + 1e-12) and np.any(spread != 0)

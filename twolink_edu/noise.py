@@ -15,6 +15,8 @@ policy's actions differ from the unperturbed ones by about ``delta`` (Eq. 13).
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 
@@ -114,3 +116,134 @@ class AdaptiveParamNoise:
 
     def load(self, state: dict) -> None:
         self.sigma = float(state["sigma"])
+
+
+# --- how a DDPG agent explores: one interface, one class per kind ------------------------------------------------
+class Exploration:
+    """How a DDPG agent, or each agent ``k`` of a stack, explores (chapters 05 and 09): the hooks the agent calls.
+
+    ``additive`` kinds add ``sample(k, rng)`` to the actor's action (Eq. 1); the others act through
+    :meth:`actor` (the perturbed actor of parameter noise).  Per-agent state is reset by index
+    (:meth:`begin_episode`), stored by index (:meth:`state`, :meth:`load`) and taken along by
+    :meth:`select`.  A new kind is one subclass and one line of :data:`EXPLORATION`.
+    """
+
+    additive = False
+    adaptive = False  # parameter noise: the agent measures d(pi, pi~) and adapts sigma (Eq. 13)
+
+    def __init__(self, cfg, agents: int, act_dim: int, schedule: GaussianNoise) -> None:
+        self.agents, self.act_dim, self.schedule = agents, act_dim, schedule
+
+    def begin_episode(self, agent, k: int) -> None:
+        """Agent ``k`` starts an episode."""
+
+    def actor(self, agent):
+        """The network whose action the behaviour policy takes (``mu`` itself, unless perturbed)."""
+        return agent.actor.net
+
+    def sample(self, k: int, rng: np.random.Generator) -> np.ndarray:
+        raise NotImplementedError
+
+    def sigmas(self) -> list[float]:
+        """The exploration scale of each agent now (in units of the action half-range)."""
+        return [0.0] * self.agents
+
+    def select(self, picked: list[int]) -> Exploration:
+        """The exploration of the agents ``picked`` (their per-agent state goes with them)."""
+        clone = copy.copy(self)
+        clone.agents = len(picked)
+        return clone
+
+    def state(self, k: int) -> dict | None:
+        return None
+
+    def load(self, k: int, state: dict | None) -> None:
+        """Restore agent ``k``'s state from :meth:`state`."""
+
+
+class GaussianExploration(Exploration):
+    """``N(0, sigma^2)`` added to the action, ``sigma`` on the agent's decaying schedule (Eq. 1)."""
+
+    additive = True
+
+    def sample(self, k: int, rng: np.random.Generator) -> np.ndarray:
+        return self.schedule.sample(self.act_dim, rng)
+
+    def sigmas(self) -> list[float]:
+        return [self.schedule.sigma] * self.agents
+
+
+class OUExploration(Exploration):
+    """An Ornstein-Uhlenbeck process per agent added to the action, reset at each of its episodes."""
+
+    additive = True
+
+    def __init__(self, cfg, agents: int, act_dim: int, schedule: GaussianNoise) -> None:
+        super().__init__(cfg, agents, act_dim, schedule)
+        self.processes = [OUNoise(act_dim, cfg.ou_theta, cfg.ou_sigma) for _ in range(agents)]
+
+    def begin_episode(self, agent, k: int) -> None:
+        self.processes[k].reset()
+
+    def sample(self, k: int, rng: np.random.Generator) -> np.ndarray:
+        return self.processes[k].sample(self.act_dim, rng)
+
+    def sigmas(self) -> list[float]:
+        return [p.sigma for p in self.processes]
+
+    def select(self, picked: list[int]) -> Exploration:
+        clone = super().select(picked)
+        clone.processes = [self.processes[k] for k in picked]
+        return clone
+
+    def state(self, k: int) -> dict:
+        return self.processes[k].state()
+
+    def load(self, k: int, state: dict | None) -> None:
+        self.processes[k].load(state)
+
+
+class ParamExploration(Exploration):
+    """Parameter-space noise (§4): each agent acts with its perturbed actor, drawn anew at each of its episodes."""
+
+    adaptive = True
+
+    def __init__(self, cfg, agents: int, act_dim: int, schedule: GaussianNoise) -> None:
+        super().__init__(cfg, agents, act_dim, schedule)
+        self.scales = [AdaptiveParamNoise(cfg.param_sigma_init, cfg.param_alpha) for _ in range(agents)]
+
+    def begin_episode(self, agent, k: int) -> None:
+        """Agent ``k``'s perturbed actor for this episode: ``theta~ = theta + N(0, sigma_k^2)`` (perturbable weights).
+
+        Shown in chapter 09.
+        """
+        net = agent.actor.net
+        self.scales[k].perturb(
+            agent.rows(net.theta)[k], net.perturbable, agent.rng_noise[k], agent.rows(agent.perturbed.theta)[k]
+        )
+
+    def actor(self, agent):
+        return agent.perturbed
+
+    def sigmas(self) -> list[float]:
+        return [s.sigma for s in self.scales]
+
+    def select(self, picked: list[int]) -> Exploration:
+        clone = super().select(picked)
+        clone.scales = [self.scales[k] for k in picked]
+        return clone
+
+    def state(self, k: int) -> dict:
+        return self.scales[k].state()
+
+    def load(self, k: int, state: dict | None) -> None:
+        self.scales[k].load(state)
+
+
+EXPLORATION: dict[str, type[Exploration]] = {
+    "gaussian": GaussianExploration,
+    "ou": OUExploration,
+    "param": ParamExploration,
+    "none": Exploration,
+}
+"""``Config.noise`` -> how the agent explores."""

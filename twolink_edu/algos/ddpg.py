@@ -40,12 +40,11 @@ from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng
 from twolink_edu.algos.settings import SharedSettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
-from twolink_edu.noise import AdaptiveParamNoise, GaussianNoise, OUNoise, policy_distance
+from twolink_edu.noise import EXPLORATION, GaussianNoise, policy_distance
 from twolink_edu.optim import Adam
 from twolink_edu.policies import ActionBounds, DeterministicActor
 from twolink_edu.replay import ReplayBuffer
 
-NOISE_TYPES = ("gaussian", "ou", "param", "none")
 HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "sigma", "distance", "delta", "critic_loss")
 
 
@@ -115,8 +114,8 @@ class Config(SharedSettings):
             raise ValueError(
                 f"Config.param_alpha must be > 1 (sigma is multiplied or divided by it), got {self.param_alpha!r}"
             )
-        if self.noise not in NOISE_TYPES:
-            raise ValueError(f"Config.noise must be one of {NOISE_TYPES}, got {self.noise!r}")
+        if self.noise not in EXPLORATION:
+            raise ValueError(f"Config.noise must be one of {tuple(EXPLORATION)}, got {self.noise!r}")
         if self.param_delta is not None and not (
             isinstance(self.param_delta, (int, float))
             and not isinstance(self.param_delta, bool)
@@ -175,12 +174,7 @@ class DDPG:
         self.replay = ReplayBuffer(cfg.replay_size, obs_dim, self.act_dim, dtype=dtype, agents=k)
         self.schedule = GaussianNoise(cfg.sigma_start, cfg.sigma_end, cfg.sigma_decay)  # also delta's schedule
         n = len(self.seeds)
-        self.ou = [OUNoise(self.act_dim, cfg.ou_theta, cfg.ou_sigma) for _ in range(n)] if cfg.noise == "ou" else None
-        self.param_noise = (
-            [AdaptiveParamNoise(cfg.param_sigma_init, cfg.param_alpha) for _ in range(n)]
-            if cfg.noise == "param"
-            else None
-        )
+        self.noise = EXPLORATION[cfg.noise](cfg, n, self.act_dim, self.schedule)  # how each agent explores
         self.perturbed = self.actor.net.copy()  # the actor that explores, under parameter noise
         self.probe = self.actor.net.copy()  # a fresh perturbation, to measure d(pi, pi~)
         self.grad_actor, self.grad_critic = np.empty_like(self.actor.net.theta), np.empty_like(self.critic.theta)
@@ -222,20 +216,11 @@ class DDPG:
         return a[..., 0, :] if one else a
 
     def begin_episode(self, agents=None) -> None:
-        """Reset the OU process; under parameter noise, draw this episode's perturbed actor (``agents``: which).
-
-        Shown in chapter 09.
+        """Each agent (``agents``: which) starts an episode: its OU process is reset; under parameter noise, its
+        perturbed actor for this episode is drawn (:class:`~twolink_edu.noise.ParamExploration`).
         """
         for k in range(len(self.seeds)) if agents is None else agents:
-            if self.ou is not None:
-                self.ou[k].reset()
-            if self.param_noise is not None:
-                self.param_noise[k].perturb(
-                    self.rows(self.actor.net.theta)[k],
-                    self.actor.net.perturbable,
-                    self.rng_noise[k],
-                    self.rows(self.perturbed.theta)[k],
-                )
+            self.noise.begin_episode(self, k)
 
     def explore(self, obs: np.ndarray) -> np.ndarray:
         """The behaviour policy's action for one state (per agent of a stack): Eq. 1, or the perturbed actor.
@@ -243,25 +228,17 @@ class DDPG:
         Shown in chapters 05 and 09.
         """
         s = np.asarray(obs)[..., None, :]  # a batch of one state (per agent)
-        actor = self.perturbed if self.param_noise is not None else self.actor.net
+        actor = self.noise.actor(self)  # mu, or under parameter noise the perturbed actor
         a = self.bounds.centre + self.bounds.half * actor.forward(s)[..., 0, :]
-        if self.cfg.noise == "gaussian":
-            noise = [self.schedule.sample(self.act_dim, rng) for rng in self.rng_noise]
-        elif self.cfg.noise == "ou":
-            noise = [ou.sample(self.act_dim, rng) for ou, rng in zip(self.ou, self.rng_noise, strict=True)]
-        if self.cfg.noise in ("gaussian", "ou"):
+        if self.noise.additive:  # Gaussian or OU action noise, one draw per agent
+            noise = [self.noise.sample(k, rng) for k, rng in enumerate(self.rng_noise)]
             a = a + self.bounds.half * (np.stack(noise) if self.stacked else noise[0])  # Eq. 1
         return np.clip(a, self.bounds.low, self.bounds.high)
 
     @property
     def sigma(self) -> float | np.ndarray:
         """The exploration scale now: the parameter-noise std, or the action-noise std."""
-        if self.param_noise is not None:
-            return self.per_agent([p.sigma for p in self.param_noise])
-        scale = (
-            self.ou[0].sigma if self.ou is not None else (self.schedule.sigma if self.cfg.noise == "gaussian" else 0)
-        )
-        return self.per_agent([scale] * len(self.seeds))
+        return self.per_agent(self.noise.sigmas())
 
     @property
     def delta(self) -> float | np.ndarray:
@@ -330,12 +307,12 @@ class DDPG:
         Shown in chapter 09.
         """
         obs = self.sample()["obs"]
-        for k, noise in enumerate(self.param_noise):
+        for k, noise in enumerate(self.noise.scales):
             theta, probe = self.rows(self.actor.net.theta)[k], self.rows(self.probe.theta)[k]
             noise.perturb(theta, self.actor.net.perturbable, self.rng_noise[k], probe)
         d = policy_distance(self.actor.net.forward(obs), self.probe.forward(obs))  # half-range units: tanh outputs
         delta = self.delta
-        for k, noise in enumerate(self.param_noise):
+        for k, noise in enumerate(self.noise.scales):
             noise.adapt(float(self.rows(np.asarray(d))[k]), float(self.rows(np.asarray(delta))[k]))
         self.last_distance[:] = d
         return d
@@ -375,8 +352,8 @@ class DDPG:
         clone.opt_actor, clone.opt_critic = self.opt_actor.select(rows), self.opt_critic.select(rows)
         clone.replay = self.replay.select(rows)
         clone.schedule = copy.copy(self.schedule)
-        clone.ou = None if self.ou is None else [self.ou[k] for k in picked]
-        clone.param_noise = None if self.param_noise is None else [self.param_noise[k] for k in picked]
+        clone.noise = self.noise.select(picked)
+        clone.noise.schedule = clone.schedule
         clone.grad_actor, clone.grad_critic = np.empty_like(clone.actor.net.theta), np.empty_like(clone.critic.theta)
         clone.last_distance = self.last_distance[picked].copy()
         clone.histories = [self.histories[k] for k in picked]
@@ -423,8 +400,7 @@ class DDPG:
             "rng_noise": rng_state(self.rng_noise[0]),
             "rng_replay": rng_state(self.rng_replay[0]),
             "schedule": self.schedule.state(),
-            "ou": self.ou[0].state() if self.ou else None,
-            "param_noise": self.param_noise[0].state() if self.param_noise else None,
+            "noise": self.noise.state(0),
         }
         return arrays, meta
 
@@ -450,10 +426,7 @@ class DDPG:
         set_rng_state(self.rng_noise[0], meta["rng_noise"])
         set_rng_state(self.rng_replay[0], meta["rng_replay"])
         self.schedule.load(meta["schedule"])
-        if self.ou:
-            self.ou[0].load(meta["ou"])
-        if self.param_noise:
-            self.param_noise[0].load(meta["param_noise"])
+        self.noise.load(0, meta["noise"] if "noise" in meta else meta.get("ou") or meta.get("param_noise"))
 
 
 def train(
@@ -541,7 +514,7 @@ def _train(
                     loss[:] = agent.learn()  # Eqs. 4-6
                 except TrainingDiverged as err:
                     raise diverged_at(err, int(episode[live].min()), int(length.max()) - 1) from None
-            if agent.param_noise is not None and steps % cfg.param_adapt_every == 0 and steps >= cfg.param_adapt_starts:
+            if agent.noise.adaptive and steps % cfg.param_adapt_every == 0 and steps >= cfg.param_adapt_starts:
                 agent.adapt_param_noise()  # Eq. 13
             obs, wall = step.obs, run.share(len(live))
             ended = step.terminated | step.truncated | (length >= cfg.max_episode_steps)
@@ -579,7 +552,7 @@ def _record(agent: DDPG, ended, ret, length, success, steps: int, wall: float, l
             **{"return": ret[i], "length": length[i], "success": bool(success[i]), "steps": steps},
             sigma=sigma[i],
             distance=agent.last_distance[i],
-            delta=delta[i] if agent.param_noise is not None else float("nan"),
+            delta=delta[i] if agent.noise.adaptive else float("nan"),
             wall_time=wall,
             critic_loss=loss[i],
         )
