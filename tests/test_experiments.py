@@ -370,3 +370,13 @@ def test_the_sound_reward_and_mismatched_arm_experiments_are_the_papers_curves_o
     assert all(sound[name].cfg == paper[name].cfg for name in paper)  # only the reward differs
     for curve in experiments.EXPERIMENTS["mismatch"].values():
         assert curve.cfg == ddpg.Config() and (curve.env, curve.env_kwargs) != (experiments.ENV_ID, {})
+
+
+def test_the_learners_are_declared_once_and_found_by_name():
+    from twolink_edu.algos import a3c, ddpg, ppo, registry
+
+    assert {n: registry.get(n) for n in registry.LEARNERS} == {"ddpg": ddpg, "a3c": a3c, "ppo": ppo}
+    assert [registry.stacks(m) for m in (ddpg, a3c, ppo)] == [True, False, True]  # DDPG and DPPO train stacks
+    assert registry.name_of(ppo) == "ppo"
+    with pytest.raises(ValueError, match="no learner 'sac': the learners are ddpg, a3c, ppo"):
+        registry.get("sac")

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from twolink_edu.algos import a3c, ddpg, ppo
+from twolink_edu.algos import a3c, ddpg, ppo, registry
 from twolink_edu.envs import REACH_ID, REACH_PHYSICS_ID, REACH_SOUND_ID, env_spec
 from twolink_edu.evaluation import evaluate
 from twolink_edu.files import atomic_write
@@ -170,7 +170,7 @@ def run_seeds(
     out_dir.mkdir(parents=True, exist_ok=True)
     seeds = [int(s) for s in seeds]
     commit, dirty = git_commit(), git_dirty()  # the code as it is when the run starts
-    if len(seeds) > 1 and hasattr(spec.learner, "train_seeds"):  # DDPG and DPPO: one stack
+    if len(seeds) > 1 and registry.stacks(spec.learner):  # DDPG and DPPO: one stack
         start = time.perf_counter()
         env = env_spec(spec.env, spec.env_kwargs)
         agents = spec.learner.train_seeds(env, spec.cfg, seeds=seeds, episodes=episodes, progress=progress)
@@ -215,7 +215,7 @@ def _store(
         "schema": SCHEMA,
         "figure": figure,
         "curve": curve,
-        "learner": spec.learner.__name__.rsplit(".", 1)[-1],
+        "learner": registry.name_of(spec.learner),
         "seed": seed,
         "episodes": episodes,
         "config": spec.cfg.as_dict(),
@@ -298,7 +298,7 @@ def stacks(todo: list[tuple[str, str, int]], jobs: int) -> list[tuple[str, str, 
         groups.setdefault((figure, curve), []).append(seed)
     tasks = []
     for (figure, curve), seeds in groups.items():
-        if hasattr(EXPERIMENTS[figure][curve].learner, "train_seeds"):
+        if registry.stacks(EXPERIMENTS[figure][curve].learner):
             n = min(jobs, len(seeds))
             tasks += [(figure, curve, tuple(seeds[i::n])) for i in range(n)]
         else:

@@ -37,10 +37,10 @@ REQUIRED_HISTORY = ("return", "length", "success")
 
 
 def learners() -> dict[str, Any]:
-    """The learner modules by the name a run records (``meta["learner"]``): ``Config``, ``Agent``, ``train`` each."""
-    from twolink_edu.algos import a3c, ddpg, ppo
+    """The learner modules by the name a run records (``meta["learner"]``): see :mod:`twolink_edu.algos.registry`."""
+    from twolink_edu.algos import registry
 
-    return {"ddpg": ddpg, "a3c": a3c, "ppo": ppo}
+    return {name: registry.get(name) for name in registry.LEARNERS}
 
 
 def run_name(figure: str, curve: str, seed: int) -> str:
