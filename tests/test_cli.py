@@ -123,11 +123,11 @@ def test_evaluate_a_committed_run_scores_what_it_stored(capsys):
     """``twolink-edu evaluate --run NAME`` on a run shipped with the package: its stored evaluation, re-scored."""
     import re
 
-    from twolink_edu import experiments
+    from twolink_edu import runs
 
     assert main(["evaluate", "--run", "fig6_ddpg_seed0"]) == 0
     out = capsys.readouterr().out
-    kept = experiments.load(experiments.RESULTS_DIR / "fig6_ddpg_seed0.json").meta["evaluation"]
+    kept = runs.load(runs.RESULTS_DIR / "fig6_ddpg_seed0.json").meta["evaluation"]
     measured = float(re.search(r"mean return\s+(-?\d+\.\d+)", out).group(1))
     assert measured == pytest.approx(kept["mean_return"], abs=0.02 * abs(kept["mean_return"]))  # another CPU: ~rounding
     assert "(100 episodes)" in out

@@ -53,11 +53,11 @@ def test_explorer_builds_on_the_same_drawing():
 
 def _explorers():
     """Each explorer of the book, built as its chapter builds it (small inputs where the chapter's are large)."""
-    from twolink_edu import experiments
+    from twolink_edu import runs
     from twolink_edu.book import explorers
 
     def trained_actor():
-        actor = experiments.load(experiments.RESULTS_DIR / "fig7_parameter-noise_seed0.json").agent().actor.net
+        actor = runs.load(runs.RESULTS_DIR / "fig7_parameter-noise_seed0.json").agent().actor.net
         states = np.array([ReachEnv().reset(seed=i)[0] for i in range(32)])
         return explorers.param_noise_explorer(actor, states)
 

@@ -42,7 +42,7 @@ def _figure_name(value: str) -> str:
 def _reproduce(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
-    from twolink_edu import experiments
+    from twolink_edu import experiments, runs
     from twolink_edu.book.figures import EXPERIMENT_FIGURES, FIGURES, save_figure
 
     what = args.what or ["all"]
@@ -69,10 +69,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     trained = [n for n in names if n in EXPERIMENT_FIGURES]
     if trained and results is None:
         for figure in trained:
-            experiments.stored_runs(figure, experiments.RESULTS_DIR)  # a damaged shipped run: say which, stop
+            experiments.stored_runs(figure, runs.RESULTS_DIR)  # a damaged shipped run: say which, stop
         try:
-            missing = experiments.pending(trained, seeds, episodes, experiments.RESULTS_DIR, resume=True)
-        except experiments.DamagedRun:
+            missing = experiments.pending(trained, seeds, episodes, runs.RESULTS_DIR, resume=True)
+        except runs.DamagedRun:
             raise
         except ValueError:  # a shipped run of another budget
             raise ValueError(
@@ -101,9 +101,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         )
     for name in tqdm(names, desc="figures", unit="fig", disable=not args.progress):
         if name in EXPERIMENT_FIGURES:
-            fig = EXPERIMENT_FIGURES[name](
-                results_dir=results or experiments.RESULTS_DIR, seeds=seeds, episodes=episodes
-            )
+            fig = EXPERIMENT_FIGURES[name](results_dir=results or runs.RESULTS_DIR, seeds=seeds, episodes=episodes)
         else:
             fig = FIGURES[name]()
         for path in save_figure(fig, name, out):
@@ -152,14 +150,14 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def _evaluate_run(args: argparse.Namespace) -> int:
     """Re-score a stored run's final policy on the evaluation set, beside the evaluation stored with it."""
-    from twolink_edu import experiments
+    from twolink_edu import experiments, runs
     from twolink_edu.evaluation import evaluate
 
     if args.policy is not None or args.env != experiments.ENV_ID or args.seed != config.EVAL_SEED:
         raise ValueError(
             "--run scores a stored run's own policy on its own evaluation set: leave out --policy, --env, --seed"
         )
-    folder = Path(args.results) if args.results else experiments.RESULTS_DIR
+    folder = Path(args.results) if args.results else runs.RESULTS_DIR
     path = Path(args.run) if args.run.endswith(".json") else folder / f"{args.run}.json"
     if path.is_dir():
         raise ValueError(f"{path} is a folder, not a stored run: give a run's name or the path of its .json file")
@@ -167,7 +165,7 @@ def _evaluate_run(args: argparse.Namespace) -> int:
         known = sorted(p.stem for p in folder.glob("*_seed*.json")) if folder.is_dir() else []
         shown = ", ".join(known[:4]) + (f", ... ({len(known)} in all)" if len(known) > 4 else "")
         raise ValueError(f"no stored run {args.run!r} in {folder}: give one of its runs, e.g. {shown or '(none)'}")
-    stored = experiments.load(path)
+    stored = runs.load(path)
     kept = stored.meta["evaluation"]
     episodes = args.episodes or kept["episodes"]
     result = evaluate(stored.agent().act, stored.env, episodes=episodes)

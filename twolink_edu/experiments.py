@@ -33,7 +33,6 @@ from twolink_edu.runs import (
     git_commit,
     git_dirty,
     load,
-    platform_fingerprint,
     provenance,
     run_name,
     set_aside,
@@ -42,8 +41,8 @@ from twolink_edu.runs import (
 
 ENV_ID = REACH_ID
 """The environment of every experiment: the paper's kinematic arm."""
-__all__ = ["ENV_ID", "EXPERIMENTS", "RESULTS_DIR", "Curve", "DamagedRun", "StoredRun", "load",
-           "complete", "platform_fingerprint", "reproduce", "run", "run_seeds", "stored_runs", "SHIPPED"]  # fmt: skip
+__all__ = ["ENV_ID", "EXPERIMENTS", "Curve", "complete", "reproduce", "run", "run_seeds", "stored_runs", "SHIPPED"]
+"""A run's files, loading and provenance are :mod:`twolink_edu.runs`' (imported from there, not from here)."""
 
 
 @dataclass(frozen=True)

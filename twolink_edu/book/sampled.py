@@ -40,9 +40,9 @@ def score(run: Any) -> dict[str, float]:
 
 def on_policy_runs(results_dir: Any = None) -> list[Any]:
     """Every stored A3C and DPPO run of :data:`FIGURES` in ``results_dir`` (the committed runs)."""
-    from twolink_edu import experiments
+    from twolink_edu import experiments, runs
 
-    results_dir = experiments.RESULTS_DIR if results_dir is None else results_dir
+    results_dir = runs.RESULTS_DIR if results_dir is None else results_dir
     return [
         run
         for figure in FIGURES
