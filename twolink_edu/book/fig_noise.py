@@ -23,8 +23,8 @@ def figure_2(agent=None, sigma: float = 0.3, runs: int = 6, seed: int = 0, resul
     for fresh perturbations is in the title.  Without an ``agent``, the final actor of the
     committed run :data:`TRAINED_ACTOR` (in ``results_dir``, the committed runs by default).
     """
-    from twolink_edu.experiments import RESULTS_DIR, load
     from twolink_edu.noise import AdaptiveParamNoise, policy_distance
+    from twolink_edu.runs import RESULTS_DIR, load
 
     source = "the DDPG actor given"
     if agent is None:

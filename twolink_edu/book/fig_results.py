@@ -35,8 +35,9 @@ def _experiment_figure(
     finished: bool | Mapping = False,
     **select: int | None,
 ) -> Figure:
-    from twolink_edu.experiments import RESULTS_DIR, complete, stored_runs
+    from twolink_edu.experiments import complete, stored_runs
     from twolink_edu.plots import band_curves
+    from twolink_edu.runs import RESULTS_DIR
 
     store = results_dir or RESULTS_DIR
     if finished is not False:  # only the curves with every seed at the paper's budget
@@ -115,7 +116,8 @@ def figure_sound(
 def figure_applicability(results_dir: Path | None = None, **select: int | None) -> Figure:
     """The IK controller (nominal model) and DDPG on arms with other links; DDPG retrained on each where stored."""
     from twolink_edu.book.fig_applicability import applicability_figure, model_error_sweep, retrained_success
-    from twolink_edu.experiments import RESULTS_DIR, stored_runs
+    from twolink_edu.experiments import stored_runs
+    from twolink_edu.runs import RESULTS_DIR
 
     sweep = model_error_sweep(errors=(-20, -10, 0, 10, 20), seeds=5, episodes=20)
     return applicability_figure(sweep, retrained_success(stored_runs("mismatch", results_dir or RESULTS_DIR, **select)))
