@@ -332,3 +332,35 @@ def test_a_new_kind_of_exploration_is_one_class_and_one_registry_line(monkeypatc
     obs = np.zeros(agent.obs_dim)
     spread = agent.explore(obs) - agent.act(obs)
     assert np.all(np.abs(spread) <= 0.5 * agent.bounds.half + 1e-12) and np.any(spread != 0)
+
+
+def _arrays(obj, seen=None, depth=0):
+    """Every NumPy array reachable from ``obj`` through attributes, lists, tuples and dicts."""
+    seen = set() if seen is None else seen
+    if id(obj) in seen or depth > 6 or isinstance(obj, (str, bytes, int, float, type, np.random.Generator)):
+        return []
+    seen.add(id(obj))
+    if isinstance(obj, np.ndarray):
+        return [obj]
+    if isinstance(obj, dict):
+        items = list(obj.values())
+    elif isinstance(obj, (list, tuple)):
+        items = list(obj)
+    elif hasattr(obj, "__dict__"):
+        items = list(vars(obj).values())
+    else:
+        return []
+    return [a for item in items for a in _arrays(item, seen, depth + 1)]
+
+
+@pytest.mark.parametrize("noise", ["gaussian", "ou", "param"])
+def test_an_agent_selected_from_a_stack_shares_no_array_with_the_stack(noise):
+    """``select(k)`` copies the agent out: what it learns or draws from now on changes nothing of the others (the
+    action bounds, read-only constants, are the only arrays they share)."""
+    cfg = ddpg.Config(noise=noise, learning_starts=16, batch_size=8, hidden_sizes=(8,))
+    stack = ddpg.DDPG(4, gym.spaces.Box(-1.0, 1.0, (2,)), cfg, seed=[0, 1, 2])
+    one = stack.select(1)
+    ours, theirs = _arrays(one), _arrays(stack)
+    assert ours and theirs
+    shared = [(a.shape, b.shape) for a in ours for b in theirs if a.flags.writeable and np.shares_memory(a, b)]
+    assert not shared, shared

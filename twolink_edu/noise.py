@@ -149,7 +149,7 @@ class Exploration:
         return [0.0] * self.agents
 
     def select(self, picked: list[int]) -> Exploration:
-        """The exploration of the agents ``picked`` (their per-agent state goes with them)."""
+        """The exploration of the agents ``picked``: copies of their per-agent state (nothing shared with the rest)."""
         clone = copy.copy(self)
         clone.agents = len(picked)
         return clone
@@ -193,7 +193,7 @@ class OUExploration(Exploration):
 
     def select(self, picked: list[int]) -> Exploration:
         clone = super().select(picked)
-        clone.processes = [self.processes[k] for k in picked]
+        clone.processes = [copy.deepcopy(self.processes[k]) for k in picked]
         return clone
 
     def state(self, k: int) -> dict:
@@ -230,7 +230,7 @@ class ParamExploration(Exploration):
 
     def select(self, picked: list[int]) -> Exploration:
         clone = super().select(picked)
-        clone.scales = [self.scales[k] for k in picked]
+        clone.scales = [copy.deepcopy(self.scales[k]) for k in picked]
         return clone
 
     def state(self, k: int) -> dict:

@@ -29,6 +29,8 @@ class ActionBounds:
             raise ValueError(f"action bounds must be finite 1-D arrays with high > low, got {low} and {high}")
         self.low, self.high = low, high
         self.centre, self.half = (high + low) / 2.0, (high - low) / 2.0
+        for a in (self.low, self.high, self.centre, self.half):
+            a.setflags(write=False)  # constants, shared by an agent's copies (a stack's selected agents)
 
     @classmethod
     def of(cls, space) -> ActionBounds:
