@@ -7,6 +7,7 @@ import pytest
 
 from twolink_edu import config
 from twolink_edu.cli import main
+from twolink_edu.runs import RESULTS_DIR, load
 
 
 def test_reproduce_writes_figures(tmp_path, capsys):
@@ -123,11 +124,9 @@ def test_evaluate_a_committed_run_scores_what_it_stored(capsys):
     """``twolink-edu evaluate --run NAME`` on a run shipped with the package: its stored evaluation, re-scored."""
     import re
 
-    from twolink_edu import runs
-
     assert main(["evaluate", "--run", "fig6_ddpg_seed0"]) == 0
     out = capsys.readouterr().out
-    kept = runs.load(runs.RESULTS_DIR / "fig6_ddpg_seed0.json").meta["evaluation"]
+    kept = load(RESULTS_DIR / "fig6_ddpg_seed0.json").meta["evaluation"]
     measured = float(re.search(r"mean return\s+(-?\d+\.\d+)", out).group(1))
     assert measured == pytest.approx(kept["mean_return"], abs=0.02 * abs(kept["mean_return"]))  # another CPU: ~rounding
     assert "(100 episodes)" in out

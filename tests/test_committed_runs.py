@@ -3,7 +3,7 @@
 What "the same numbers" can mean depends on the machine (the README says the same):
 
 * On a machine with the platform fingerprint the run recorded (CPU, BLAS library and kernel,
-  NumPy's SIMD paths; ``runs.platform_fingerprint``), a re-run repeats it bit for bit:
+  NumPy's SIMD paths; ``platform_fingerprint``), a re-run repeats it bit for bit:
   its first five episodes are compared to 1e-6.
 * On any other machine, float results differ in the last bits (another BLAS kernel sums a
   matrix product in another order), and the difference grows chaotically once the networks
@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from twolink_edu import experiments, runs
-from twolink_edu.runs import run_name
+from twolink_edu import experiments
+from twolink_edu.runs import RESULTS_DIR, load, run_name
 
-RUNS = sorted(runs.RESULTS_DIR.glob("*_seed*.json"))
+RUNS = sorted(RESULTS_DIR.glob("*_seed*.json"))
 REPLAYED = [p for p in RUNS if p.stem.startswith(("fig6_", "fig7_")) or p.stem.endswith("_seed0")]
 """Every run of the paper's figures, and seed 0 of each curve of the further experiments (the same code and arm)."""
 SAME_PLATFORM_EPISODES = 5
@@ -55,7 +55,7 @@ def test_the_committed_runs_ship_with_the_package():
             missing = [s for s in range(5) if run_name(figure, curve, s) not in stems]
             assert not missing, f"{figure} / {curve} lacks seeds {missing}"
     for path in RUNS:
-        stored = runs.load(path)
+        stored = load(path)
         meta = stored.meta
         spec = experiments.EXPERIMENTS[meta["figure"]][meta["curve"]]
         assert path.stem == run_name(meta["figure"], meta["curve"], meta["seed"]), path.name
@@ -74,7 +74,7 @@ def _same(name: str, again: np.ndarray, stored: np.ndarray) -> None:
 
 @pytest.mark.parametrize("path", REPLAYED, ids=lambda p: p.stem)
 def test_committed_runs_repeat_their_first_episodes(path):
-    stored = runs.load(path)
+    stored = load(path)
     meta, h = stored.meta, stored.history
     spec = experiments.EXPERIMENTS[meta["figure"]][meta["curve"]]
     assert experiments.same_config(stored, spec.cfg), "the experiment's config changed since this run"

@@ -10,6 +10,7 @@ from twolink_edu.book.figures import FIGURES, save_figure
 from twolink_edu.drawing import animate_episode, draw_scene
 from twolink_edu.envs.kinematic import ReachEnv
 from twolink_edu.evaluation import RandomPolicy, rollout
+from twolink_edu.runs import RESULTS_DIR, load
 
 
 def test_draw_scene_draws_on_the_given_axes():
@@ -53,11 +54,10 @@ def test_explorer_builds_on_the_same_drawing():
 
 def _explorers():
     """Each explorer of the book, built as its chapter builds it (small inputs where the chapter's are large)."""
-    from twolink_edu import runs
     from twolink_edu.book import explorers
 
     def trained_actor():
-        actor = runs.load(runs.RESULTS_DIR / "fig7_parameter-noise_seed0.json").agent().actor.net
+        actor = load(RESULTS_DIR / "fig7_parameter-noise_seed0.json").agent().actor.net
         states = np.array([ReachEnv().reset(seed=i)[0] for i in range(32)])
         return explorers.param_noise_explorer(actor, states)
 

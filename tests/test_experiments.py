@@ -11,6 +11,7 @@ from twolink_edu.algos.common import History
 from twolink_edu.cli import main
 from twolink_edu.experiments import Curve
 from twolink_edu.plots import seed_band
+from twolink_edu.runs import RESULTS_DIR, DamagedRun, load
 
 TINY = {
     "fig6": {
@@ -29,7 +30,7 @@ def tiny(monkeypatch):
 
 def test_a_stored_run_has_its_history_and_provenance(tiny, tmp_path):
     path = experiments.run("fig6", "DDPG", seed=1, episodes=3, out_dir=tmp_path, eval_episodes=2)
-    stored = runs.load(path)
+    stored = load(path)
     assert len(stored.history) == 3 and stored.meta["seed"] == 1
     prov = stored.meta["provenance"]
     assert {"twolink_edu", "git_commit", "git_dirty", "numpy", "python"} <= set(prov)
@@ -45,7 +46,7 @@ def test_a_stored_run_has_its_history_and_provenance(tiny, tmp_path):
 
 def test_stored_runs_repeat_the_training_numbers(tiny, tmp_path):
     """The first episodes of a stored run are what training with its seed and config gives again."""
-    stored = runs.load(experiments.run("fig6", "DDPG", seed=0, episodes=3, out_dir=tmp_path, eval_episodes=1))
+    stored = load(experiments.run("fig6", "DDPG", seed=0, episodes=3, out_dir=tmp_path, eval_episodes=1))
     again = ddpg.train(experiments.ENV_ID, TINY["fig6"]["DDPG"].cfg, seed=0, episodes=2)
     np.testing.assert_array_equal(stored.history["return"][:2], again.history["return"])
 
@@ -54,11 +55,11 @@ def test_damaged_and_foreign_files_give_clear_errors(tiny, tmp_path):
     path = experiments.run("fig6", "DDPG", seed=0, episodes=2, out_dir=tmp_path, eval_episodes=1)
     path.with_suffix(".npz").write_bytes(b"garbage")
     with pytest.raises(ValueError, match="cannot be read.*--resume"):
-        runs.load(path)
+        load(path)
     foreign = tmp_path / "other.json"
     foreign.write_text(json.dumps({"schema": "someone-else/1"}))
     with pytest.raises(ValueError, match="schema"):
-        runs.load(foreign)
+        load(foreign)
 
 
 def test_reproduce_keeps_finished_runs_and_never_overwrites(tiny, tmp_path):
@@ -71,11 +72,11 @@ def test_reproduce_keeps_finished_runs_and_never_overwrites(tiny, tmp_path):
         experiments.reproduce(["fig7"], seeds=2, episodes=3, out_dir=tmp_path, progress=False)
     assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first
     (tmp_path / "fig7_parameter-noise_seed1.npz").write_bytes(b"damaged")
-    with pytest.raises(runs.DamagedRun, match="fig7_parameter-noise_seed1.*--resume"):
+    with pytest.raises(DamagedRun, match="fig7_parameter-noise_seed1.*--resume"):
         experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False)
     # what the message says to do: --resume moves the damaged run's files aside, then trains it again
     experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, resume=True, progress=False, eval_episodes=1)
-    runs.load(tmp_path / "fig7_parameter-noise_seed1.json")  # trained again
+    load(tmp_path / "fig7_parameter-noise_seed1.json")  # trained again
     assert (tmp_path / "damaged" / "fig7_parameter-noise_seed1.npz").read_bytes() == b"damaged"  # kept
     assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first  # the sound run untouched
     with pytest.raises(ValueError, match="unknown experiment"):
@@ -88,7 +89,7 @@ def test_a_resumed_run_records_its_whole_training_time(tiny, tmp_path, monkeypat
     checkpoint = tmp_path / ".checkpoints" / "fig6_ddpg_seed0_4.npz"
     checkpoint.parent.mkdir()
     before = ddpg.train(experiments.ENV_ID, cfg, seed=0, episodes=2, checkpoint=checkpoint)  # interrupted after 2
-    stored = runs.load(experiments.run("fig6", "DDPG", seed=0, episodes=4, out_dir=tmp_path, eval_episodes=1))
+    stored = load(experiments.run("fig6", "DDPG", seed=0, episodes=4, out_dir=tmp_path, eval_episodes=1))
     assert stored.meta["provenance"]["resumed_from_checkpoint"]
     np.testing.assert_array_equal(stored.history["wall_time"][:2], before.history["wall_time"])
     assert stored.meta["wall_time_s"] == stored.wall_time_s == stored.history["wall_time"][-1]
@@ -163,7 +164,7 @@ def test_a_curve_on_another_arm_trains_is_evaluated_and_stored_with_that_arm(mon
     cfg = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)
     monkeypatch.setitem(experiments.EXPERIMENTS, "fig6", {"DDPG": Curve(ddpg, cfg, env_kwargs=arm)})
     path = experiments.run("fig6", "DDPG", seed=0, episodes=2, out_dir=tmp_path, eval_episodes=3)
-    stored = runs.load(path)
+    stored = load(path)
     assert stored.meta["env"] == {"id": "twolink_edu/Reach-v0", "kwargs": arm}
     env = stored.env()
     assert (env.unwrapped.task.l1, env.unwrapped.task.l2) == (90.0, 110.0)
@@ -263,9 +264,9 @@ def shipped_copy(tmp_path, monkeypatch):
     """A copy of the shipped Fig. 6 runs standing in for the package's own store."""
     store = tmp_path / "shipped"
     store.mkdir()
-    for p in runs.RESULTS_DIR.glob("fig6_*"):
+    for p in RESULTS_DIR.glob("fig6_*"):
         (store / p.name).write_bytes(p.read_bytes())
-    monkeypatch.setattr(experiments, "RESULTS_DIR", store)
+    monkeypatch.setattr(runs, "RESULTS_DIR", store)
     return store
 
 
@@ -273,9 +274,10 @@ def shipped_copy(tmp_path, monkeypatch):
 def test_a_damaged_store_gives_one_clear_line(shipped_copy, tmp_path, capsys, damage, what):
     run = shipped_copy / "fig6_ddpg_seed2.json"
     damage(run)
-    with pytest.raises(runs.DamagedRun, match=what) as err:
-        runs.load(run)
-    assert str(run) in str(err.value) and "reproduce fig6" in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(DamagedRun, match=what) as err:
+        load(run)
+    # the package's own store: the remedy restores it (a reinstall, or git), it never trains into it
+    assert str(run) in str(err.value) and "reinstall" in str(err.value) and "\n" not in str(err.value)
     before = sorted(p.name for p in shipped_copy.iterdir())
     assert main(["reproduce", "fig6", "--out", str(tmp_path / "figs"), "--no-progress"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
@@ -298,8 +300,8 @@ def test_a_stack_of_seeds_stores_each_seed_with_its_weights_and_the_weights_act_
     from twolink_edu.evaluation import evaluate
 
     paths = experiments.run_seeds("fig6", "DDPG", [0, 2], episodes=3, out_dir=tmp_path, eval_episodes=3)
-    alone = runs.load(experiments.run("fig6", "DDPG", seed=2, episodes=3, out_dir=tmp_path / "a", eval_episodes=3))
-    stored = [runs.load(p) for p in paths]
+    alone = load(experiments.run("fig6", "DDPG", seed=2, episodes=3, out_dir=tmp_path / "a", eval_episodes=3))
+    stored = [load(p) for p in paths]
     assert [s.meta["seed"] for s in stored] == [0, 2]
     trained_with = stored[1].meta["provenance"]["trained_with"]
     assert trained_with["seeds"] == [0, 2]
@@ -311,12 +313,12 @@ def test_a_stack_of_seeds_stores_each_seed_with_its_weights_and_the_weights_act_
         agent = run.agent()
         result = evaluate(agent.act, experiments.ENV_ID, episodes=3)
         assert result.mean_return == pytest.approx(run.meta["evaluation"]["mean_return"], rel=1e-9)
-    a3c_run = runs.load(experiments.run("fig6", "A3C", seed=0, episodes=2, out_dir=tmp_path, eval_episodes=2))
+    a3c_run = load(experiments.run("fig6", "A3C", seed=0, episodes=2, out_dir=tmp_path, eval_episodes=2))
     assert evaluate(a3c_run.agent().act, experiments.ENV_ID, episodes=2).mean_return == pytest.approx(
         a3c_run.meta["evaluation"]["mean_return"], rel=1e-9
     )
     paths[0].with_suffix(".weights.npz").unlink()
-    with pytest.raises(runs.DamagedRun, match="no weights"):
+    with pytest.raises(DamagedRun, match="no weights"):
         stored[0].agent()
 
 
@@ -352,7 +354,7 @@ def test_dppo_seeds_train_as_one_stack_and_are_stored_each(tiny, tmp_path, monke
     cfg = ppo.Config(hidden_sizes=(16,), workers=2, rollout_steps=32, max_episode_steps=40)
     monkeypatch.setitem(experiments.EXPERIMENTS["fig6"], "DPPO", Curve(ppo, cfg))
     paths = experiments.run_seeds("fig6", "DPPO", [1, 0], episodes=4, out_dir=tmp_path, eval_episodes=2)
-    stored = [runs.load(p) for p in paths]
+    stored = [load(p) for p in paths]
     assert [s.meta["provenance"]["trained_with"]["seeds"] for s in stored] == [[1, 0], [1, 0]]
     alone = ppo.train(experiments.ENV_ID, cfg, seed=0, episodes=4)
     np.testing.assert_allclose(stored[1].history["return"], alone.history["return"], rtol=1e-9)

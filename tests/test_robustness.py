@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from test_verdicts import CTX, summary, times
 
-from twolink_edu import experiments, runs
+from twolink_edu import experiments
 from twolink_edu.algos import ddpg
 from twolink_edu.book.robustness import (
     APPLICABILITY_CLAIM,
@@ -21,6 +21,7 @@ from twolink_edu.book.robustness import (
 from twolink_edu.book.verdicts import CLAIMS, PARAM, Context, control_results, verdicts
 from twolink_edu.envs import REACH_ID, REACH_SOUND_ID
 from twolink_edu.experiments import Curve
+from twolink_edu.runs import DamagedRun
 
 FAST, SLOW, SLOWER = times(100, 110, 90, 105, 95), times(300, 310, 290, 305, 295), times(900, 910, 890, 905, 895)
 CLAIM_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
@@ -197,7 +198,7 @@ def test_a_damaged_run_is_an_error_not_an_unfinished_curve(tiny, tmp_path):
     for seed in (0, 1):
         experiments.run("sound", "DDPG", seed, 3, out_dir=tmp_path, eval_episodes=2)
     (tmp_path / "sound_ddpg_seed1.npz").write_bytes(b"not a history")
-    with pytest.raises(runs.DamagedRun, match="sound_ddpg_seed1"):
+    with pytest.raises(DamagedRun, match="sound_ddpg_seed1"):
         experiments.complete("sound", tmp_path, seeds=2, episodes=3)
 
 

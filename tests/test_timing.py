@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from twolink_edu import experiments, runs, timing
+from twolink_edu import experiments, timing
 from twolink_edu.book import sampled
 from twolink_edu.cli import RESCORE_RETURN_TOLERANCE, RESCORE_SUCCESS_TOLERANCE
-from twolink_edu.runs import platform_fingerprint
+from twolink_edu.runs import RESULTS_DIR, platform_fingerprint
 
 
 def test_a_small_timing_measures_each_learner_alone_and_interleaved(tmp_path):
@@ -71,7 +71,7 @@ def test_a_sampled_evaluation_scores_again_as_recorded():
     record = sampled.read()
     run = experiments.stored_runs("fig6")["A3C"][0]
     kept, again = sampled.of(run, record), sampled.score(run)
-    made = json.loads((runs.RESULTS_DIR / "sampled.json").read_text())["provenance"]
+    made = json.loads((RESULTS_DIR / "sampled.json").read_text())["provenance"]
     if made["platform"] == platform_fingerprint():
         assert again == kept
     else:  # another CPU rounds differently: within the re-score's calibrated tolerance

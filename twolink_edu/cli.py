@@ -7,8 +7,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from twolink_edu import __version__, config
+from twolink_edu import __version__, config, runs
 from twolink_edu.files import own_folder
+from twolink_edu.runs import DamagedRun, load
 
 DESCRIPTION = """\
 The two-link arm of the book, its learners and its figures, from the command line.
@@ -42,7 +43,7 @@ def _figure_name(value: str) -> str:
 def _reproduce(args: argparse.Namespace) -> int:
     from tqdm.auto import tqdm
 
-    from twolink_edu import experiments, runs
+    from twolink_edu import experiments
     from twolink_edu.book.figures import EXPERIMENT_FIGURES, FIGURES, save_figure
 
     what = args.what or ["all"]
@@ -72,7 +73,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             experiments.stored_runs(figure, runs.RESULTS_DIR)  # a damaged shipped run: say which, stop
         try:
             missing = experiments.pending(trained, seeds, episodes, runs.RESULTS_DIR, resume=True)
-        except runs.DamagedRun:
+        except DamagedRun:
             raise
         except ValueError:  # a shipped run of another budget
             raise ValueError(
@@ -150,7 +151,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def _evaluate_run(args: argparse.Namespace) -> int:
     """Re-score a stored run's final policy on the evaluation set, beside the evaluation stored with it."""
-    from twolink_edu import experiments, runs
+    from twolink_edu import experiments
     from twolink_edu.evaluation import evaluate
 
     if args.policy is not None or args.env != experiments.ENV_ID or args.seed != config.EVAL_SEED:
@@ -165,7 +166,7 @@ def _evaluate_run(args: argparse.Namespace) -> int:
         known = sorted(p.stem for p in folder.glob("*_seed*.json")) if folder.is_dir() else []
         shown = ", ".join(known[:4]) + (f", ... ({len(known)} in all)" if len(known) > 4 else "")
         raise ValueError(f"no stored run {args.run!r} in {folder}: give one of its runs, e.g. {shown or '(none)'}")
-    stored = runs.load(path)
+    stored = load(path)
     kept = stored.meta["evaluation"]
     episodes = args.episodes or kept["episodes"]
     result = evaluate(stored.agent().act, stored.env, episodes=episodes)

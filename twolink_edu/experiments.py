@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from twolink_edu import runs
 from twolink_edu.algos import a3c, ddpg, ppo, registry
 from twolink_edu.envs import REACH_ID, REACH_PHYSICS_ID, REACH_SOUND_ID, env_spec
 from twolink_edu.evaluation import evaluate
@@ -259,7 +260,7 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
                     try:
                         stored = load(path)  # a damaged run: its own clear error, unless resuming
                     except DamagedRun:
-                        if not resume or out_dir.resolve() == RESULTS_DIR.resolve():
+                        if not resume or out_dir.resolve() == runs.RESULTS_DIR.resolve():
                             raise
                         set_aside(path)
                         todo.append((figure, curve, seed))

@@ -3,8 +3,9 @@
 :class:`EnvBatch` gives a training loop what it needs from ``K`` environments in lockstep: one
 observation per agent, and from each step the transition to store (the state the step reached,
 even where the episode ended) and the state to continue from (the next episode's first one
-there).  The kinematic arm's id runs as one :class:`~twolink_edu.envs.ReachVectorEnv` (``K``
-arms as arrays); any other environment runs as ``K`` copies stepped in turn.  Either way agent
+there).  An id with a native vector form (the kinematic arm's, :func:`~twolink_edu.envs.native_vector`)
+runs as one ``gym.make_vec`` of ``K`` arms as arrays; any other environment runs as ``K`` copies
+stepped in turn.  Either way agent
 ``k``'s environment is seeded with its own seed and gives the numbers a single environment
 with that seed gives.
 """
@@ -17,10 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-from twolink_edu.envs import REACH_ID, REACH_SOUND_ID, SOUND_TASK, EnvSpec, ReachVectorEnv, make_env
-
-VECTOR_IDS = {REACH_ID: None, REACH_SOUND_ID: SOUND_TASK}
-"""Ids that run as one vectorised environment of ``K`` arms, and the task of each (None: the paper's)."""
+from twolink_edu.envs import EnvSpec, make_env, native_vector
 
 
 @dataclass
@@ -44,10 +42,9 @@ class EnvBatch:
     def __init__(self, env: EnvSpec, k: int) -> None:
         self.k = int(k)
         self.vector = None
-        if isinstance(env, str) and env in VECTOR_IDS:
-            max_steps = gym.spec(env).max_episode_steps
-            self.vector = ReachVectorEnv(
-                self.k, task=VECTOR_IDS[env], max_episode_steps=max_steps, autoreset_mode=AutoresetMode.SAME_STEP
+        if native_vector(env):  # its registered vector entry point: K arms as arrays
+            self.vector = gym.make_vec(
+                env, num_envs=self.k, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.SAME_STEP
             )  # an ended arm restarts in the step that ended it: every step's action is an agent's
             self.envs = []
             self.single_observation_space = self.vector.single_observation_space

@@ -9,14 +9,15 @@ from typing import Any
 
 from twolink_edu.book.robustness import APPLICABILITY_CLAIM, robustness
 from twolink_edu.book.verdicts import CLAIMS, READINGS, TABLE_HEADER, Context, control_results, paper_summaries
+from twolink_edu.runs import RESULTS_DIR
 
 
 def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     """The table of every curve and the verdict of every claim, with each change, from the runs in ``results_dir``
     (the committed ones by default), the controllers on ``eval_episodes`` and the shipped controlled timing."""
-    from twolink_edu import experiments, runs, timing
+    from twolink_edu import experiments, timing
 
-    results_dir = runs.RESULTS_DIR if results_dir is None else results_dir
+    results_dir = RESULTS_DIR if results_dir is None else results_dir
     summaries = paper_summaries(results_dir)
     ctx = Context(control_results(experiments.ENV_ID, eval_episodes), timing.read())
     lines = [TABLE_HEADER, *(s.row(name) for name, s in summaries.items())]

@@ -40,7 +40,7 @@ from twolink_edu.book.verdicts import (
     verdicts,
     with_sampled,
 )
-from twolink_edu.runs import StoredRun
+from twolink_edu.runs import RESULTS_DIR, StoredRun
 from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE
 
 
@@ -276,10 +276,10 @@ def robustness(
     ``finished``: the finished curves of ``ablation``, ``sound`` and ``mismatch`` by figure, when the caller has
     read them already (with :func:`~twolink_edu.experiments.complete`); otherwise they are read here.
     """
-    from twolink_edu import experiments, runs
+    from twolink_edu import experiments
     from twolink_edu.envs import REACH_SOUND_ID
 
-    results_dir = runs.RESULTS_DIR if results_dir is None else results_dir
+    results_dir = RESULTS_DIR if results_dir is None else results_dir
     if finished is None:
         finished = {f: experiments.complete(f, results_dir, seeds, episodes) for f in ("ablation", "sound", "mismatch")}
     ablations = {

@@ -17,6 +17,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from twolink_edu.runs import RESULTS_DIR
+
 SCHEMA = "twolink-edu/sampled/1"
 FIGURES = ("fig6", "sound")
 LEARNERS = ("a3c", "ppo")
@@ -40,9 +42,9 @@ def score(run: Any) -> dict[str, float]:
 
 def on_policy_runs(results_dir: Any = None) -> list[Any]:
     """Every stored A3C and DPPO run of :data:`FIGURES` in ``results_dir`` (the committed runs)."""
-    from twolink_edu import experiments, runs
+    from twolink_edu import experiments
 
-    results_dir = runs.RESULTS_DIR if results_dir is None else results_dir
+    results_dir = RESULTS_DIR if results_dir is None else results_dir
     return [
         run
         for figure in FIGURES

@@ -19,7 +19,7 @@ import numpy as np
 
 from twolink_edu import stats
 from twolink_edu.algos.common import History
-from twolink_edu.runs import StoredRun
+from twolink_edu.runs import RESULTS_DIR, StoredRun
 from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE, Times
 
 
@@ -667,9 +667,9 @@ def control_results(env: Any, episodes: int = 100) -> dict[str, Any]:
 
 def paper_summaries(results_dir: Any = None) -> dict[str, CurveSummary]:
     """The summaries of Figs. 6 and 7's curves in ``results_dir`` (the committed runs), the on-policy ones sampled."""
-    from twolink_edu import experiments, runs
+    from twolink_edu import experiments
 
-    results_dir = runs.RESULTS_DIR if results_dir is None else results_dir
+    results_dir = RESULTS_DIR if results_dir is None else results_dir
     runs = {
         f"{figure}/{curve}": stored
         for figure in PAPER_FIGURES

@@ -11,7 +11,7 @@ at its task's ``max_episode_steps`` (300).
 
 import functools
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gymnasium as gym
@@ -31,7 +31,12 @@ __all__ = [
     "ReachTask",
     "ReachVectorEnv",
     "make_env",
+    "native_vector",
     "register_envs",
+    "ENVS",
+    "REACH_ID",
+    "REACH_PHYSICS_ID",
+    "REACH_SOUND_ID",
 ]
 
 REACH_ID = "twolink_edu/Reach-v0"
@@ -111,14 +116,39 @@ def no_native_vector_physics(**kwargs: Any) -> None:
     )
 
 
+@dataclass(frozen=True)
+class Registered:
+    """One environment as Gymnasium knows it: its id, ``gym.make``'s and ``gym.make_vec``'s entry points."""
+
+    id: str
+    entry_point: str
+    vector_entry_point: str
+    native_vector: bool
+    """Whether ``vector_entry_point`` is a vectorised env of its own (``K`` arms as arrays), not a refusal."""
+
+
+ENVS = (
+    Registered(REACH_ID, "twolink_edu.envs:make_reach", "twolink_edu.envs.kinematic:ReachVectorEnv", True),
+    Registered(REACH_SOUND_ID, "twolink_edu.envs:make_reach_sound", "twolink_edu.envs:make_reach_sound_vector", True),
+    Registered(
+        REACH_PHYSICS_ID, "twolink_edu.envs:make_reach_physics", "twolink_edu.envs:no_native_vector_physics", False
+    ),
+)
+"""Every environment of the package, in one table: a new one (a reward variant, say) is an entry point and a row."""
+
+
+def native_vector(env: EnvSpec) -> bool:
+    """Whether ``env`` is the id of an environment with a native vector form (``gym.make_vec``'s entry point)."""
+    return isinstance(env, str) and any(e.id == env and e.native_vector for e in ENVS)
+
+
 def register_envs() -> None:
-    """Register the environments with Gymnasium (idempotent; ``import twolink_edu`` calls it)."""
-    for env_id, entry, vector_entry in (
-        (REACH_ID, "twolink_edu.envs:make_reach", "twolink_edu.envs.kinematic:ReachVectorEnv"),
-        (REACH_SOUND_ID, "twolink_edu.envs:make_reach_sound", "twolink_edu.envs:make_reach_sound_vector"),
-        (REACH_PHYSICS_ID, "twolink_edu.envs:make_reach_physics", "twolink_edu.envs:no_native_vector_physics"),
-    ):
-        if env_id not in gym.registry:
+    """Register the environments of :data:`ENVS` with Gymnasium (idempotent; ``import twolink_edu`` calls it)."""
+    for e in ENVS:
+        if e.id not in gym.registry:
             gym.register(
-                id=env_id, entry_point=entry, vector_entry_point=vector_entry, max_episode_steps=MAX_EPISODE_STEPS
+                id=e.id,
+                entry_point=e.entry_point,
+                vector_entry_point=e.vector_entry_point,
+                max_episode_steps=MAX_EPISODE_STEPS,
             )
