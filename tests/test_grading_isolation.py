@@ -11,6 +11,8 @@ import csv
 import os
 import shutil
 import socket
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -160,7 +162,7 @@ def test_a_class_survives_a_notebook_that_attacks_the_grader_and_the_others(solv
     assert [row["total"] for row in rows] == ["18", "18", "18"]
 
 
-def test_a_class_worker_that_dies_is_replaced_and_the_others_keep_their_rows(solved, tmp_path):
+def test_a_class_worker_that_dies_is_replaced_and_the_others_keep_their_rows(solved, tmp_path, monkeypatch):
     """Before: a dead worker ended the class run with a BrokenProcessPool traceback and no CSV.  Without the sandbox
     (where a student can reach it) the worker is killed; it is replaced, the notebook graded again, and the second
     death is that notebook's row."""
@@ -169,11 +171,35 @@ def test_a_class_worker_that_dies_is_replaced_and_the_others_keep_their_rows(sol
         solved["05_ddpg"], tmp_path / "b" / "05_ddpg.ipynb", append="import os, signal\nos.kill(os.getppid(), 9)\n"
     )
     out = tmp_path / "grades.csv"
+    temp = _own_temporary_folder(tmp_path, monkeypatch)
     reports = grade_class([honest, killer], csv_path=out, jobs=2, isolate=False)
     assert reports[0].score == FULL, reports[0].text()
-    assert "died 2 times" in (reports[1].problem or ""), reports[1].text()
+    assert "died 2 times" in (reports[1].problem or "") and reports[1].exercise == "05_ddpg", reports[1].text()
     with out.open() as f:
-        assert len(list(csv.DictReader(f))) == 2
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 and "not isolated" in rows[0]["reasons"], rows
+    assert list(temp.iterdir()) == []  # the killed workers' temporary folders too
+    graded = subprocess.run(  # alone, on the command line: one line, exit code 2, not a silent death
+        [sys.executable, "-m", "twolink_edu", "grade", str(killer), "--no-isolation"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert graded.returncode == 2 and "died 2 times" in graded.stderr, graded.stdout + graded.stderr
+    assert (
+        len(graded.stderr.strip().splitlines()) == 1
+        and "could not do in the operating system's sandbox" in graded.stderr
+    )
+    assert list(temp.iterdir()) == []
+
+
+def _own_temporary_folder(tmp_path: Path, monkeypatch) -> Path:
+    """A TMPDIR of the test's own (for this process and the ones it starts), to see what is left in it."""
+    import tempfile
+
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(temp))
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    return temp
 
 
 @needs_sandbox

@@ -233,7 +233,10 @@ def _grade(args: argparse.Namespace) -> int:
         "isolate": False if args.no_isolation else None,
     }
     if len(args.notebook) == 1 and args.csv is None:
-        reports = [grade.grade(args.notebook[0], **options)]
+        # graded in a process of its own: whatever the notebook does, this one prints a report
+        reports = class_run.grade_in_workers([args.notebook[0]], options)
+        if not reports[0].questions and reports[0].problem:  # not graded at all: one line, exit code 2
+            raise ValueError(reports[0].problem)
     else:
         reports = class_run.grade_class(args.notebook, csv_path=args.csv, jobs=args.jobs, **options)
     for report in reports:

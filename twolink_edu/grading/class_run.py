@@ -6,6 +6,8 @@ import contextlib
 import csv
 import io
 import os
+import shutil
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -39,7 +41,7 @@ def grade_class(
     jobs = jobs or max(1, (os.cpu_count() or 1))
     paths = [str(p) for p in notebooks]
     environment = EnvironmentCheck([Path(kw["solutions"])] if kw.get("solutions") else [Path.cwd() / "solutions"])
-    reports = _in_workers(paths, kw, min(jobs, len(paths)))
+    reports = grade_in_workers(paths, kw, min(jobs, len(paths)))
     changed = environment.changed()
     if changed:
         raise GradingError(
@@ -54,8 +56,10 @@ def grade_class(
     return reports
 
 
-def _in_workers(paths: list[str], kw: dict, jobs: int) -> list[Report]:
-    """The reports of ``paths``, graded by ``jobs`` worker processes, each replaced if it dies."""
+def grade_in_workers(paths: list[str], kw: dict, jobs: int = 1) -> list[Report]:
+    """The reports of ``paths`` (``grade(path, **kw)`` each), graded by ``jobs`` worker processes, each replaced if
+    it dies; a notebook whose grading kills two of them gets a report that says so.  Each worker grades in a
+    temporary folder made here, removed here when it ends (a worker killed mid-way cannot remove its own)."""
     from multiprocessing.connection import wait
 
     from twolink_edu.algos.parallel import CTX
@@ -64,6 +68,7 @@ def _in_workers(paths: list[str], kw: dict, jobs: int) -> list[Report]:
     tries = [0] * len(paths)
     pending = list(range(len(paths)))
     workers: dict[Any, tuple[Any, int | None]] = {}  # connection -> (process, the notebook it grades)
+    folders: dict[Any, str] = {}  # connection -> the worker's temporary folder
     try:
         while pending or any(i is not None for _, i in workers.values()):
             for conn, (proc, i) in list(workers.items()):
@@ -74,7 +79,10 @@ def _in_workers(paths: list[str], kw: dict, jobs: int) -> list[Report]:
                     workers[conn] = (proc, i)
             while len(workers) < jobs and pending:
                 ours, theirs = CTX.Pipe()
-                proc = CTX.Process(target=_grading_worker, args=(theirs, os.getpid(), kw), daemon=True)
+                folders[ours] = tempfile.mkdtemp(prefix="twolink-class-")
+                proc = CTX.Process(
+                    target=_grading_worker, args=(theirs, os.getpid(), {**kw, "temp_root": folders[ours]}), daemon=True
+                )
                 proc.start()
                 theirs.close()
                 workers[ours] = (proc, None)
@@ -89,13 +97,11 @@ def _in_workers(paths: list[str], kw: dict, jobs: int) -> list[Report]:
                     except (EOFError, OSError):  # the worker died with the notebook: replace it, grade it again
                         proc.join(timeout=5)
                         del workers[conn]
+                        shutil.rmtree(folders.pop(conn), ignore_errors=True)
                         if tries[i] < WORKER_ATTEMPTS:
                             pending.insert(0, i)
                         else:
-                            reports[i] = Report(
-                                paths[i], [], problem=f"the grading process died {tries[i]} times grading this "
-                                f"notebook (exit code {proc.exitcode}): not graded; grade it alone to see why",
-                            )  # fmt: skip
+                            reports[i] = _died(paths[i], kw, tries[i], proc.exitcode)
     finally:
         for conn, (proc, _) in workers.items():
             with contextlib.suppress(OSError):
@@ -103,7 +109,28 @@ def _in_workers(paths: list[str], kw: dict, jobs: int) -> list[Report]:
             proc.join(timeout=5)
             if proc.is_alive():
                 proc.kill()
+                proc.join(timeout=5)
+            shutil.rmtree(folders.pop(conn), ignore_errors=True)
     return [r for r in reports if r is not None]
+
+
+def _died(path: str, kw: dict, times: int, code: int | None) -> Report:
+    """The report of a notebook whose grading killed the grading process ``times`` times."""
+    from twolink_edu.grading import isolation
+    from twolink_edu.grading.notebook import exercise_of
+
+    sandboxed = kw.get("isolate") is not False and isolation.available().on
+    why = (
+        "grade it alone to see its cells' errors"
+        if sandboxed
+        else "its code stops the process that grades it, which it could not do in the operating system's sandbox"
+    )
+    try:
+        exercise = exercise_of(Path(path), kw.get("exercise"))
+    except GradingError:
+        exercise = ""
+    problem = f"the grading process died {times} times grading this notebook (exit code {code}): not graded; {why}"
+    return Report(path, [], exercise=exercise, problem=problem)
 
 
 def _grading_worker(conn, parent: int, kw: dict) -> None:
@@ -164,7 +191,8 @@ def write_csv(reports: list[Report], path: Path) -> None:
     writer.writerow([*CSV_FIRST, *names, "hidden seed", *CSV_LAST])
     for r in reports:
         scores = {q.name: q.score for q in r.questions}
-        reasons = [r.problem] if r.problem else []
+        reasons = [f"not isolated: {r.isolation}"] if r.isolation else []
+        reasons += [r.problem] if r.problem else []
         reasons += [f"{q.name}: {f}" for q in r.questions for f in q.failures[:1]]
         writer.writerow(
             [r.notebook, r.exercise, *[f"{scores[n]:g}" if n in scores else "" for n in names],

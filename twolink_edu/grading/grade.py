@@ -97,12 +97,15 @@ def grade(
     exercise: str | None = None,
     seed: int | None = None,
     isolate: bool | None = None,
+    temp_root: str | os.PathLike | None = None,
 ) -> Report:
     """Grade ``notebook`` (never modified) against its exercise's tests; see the module docstring.
 
     ``isolate``: run the student's code in the operating system's sandbox (:mod:`.isolation`): True
     requires it (a :class:`GradingError` where it is not available), False goes without, None (the
-    default) uses it where it is available and says in the report when it is not.
+    default) uses it where it is available and says in the report when it is not.  ``temp_root``: the
+    folder to make the grading's temporary folder in (default: the system's), so that whoever made it can
+    remove what a grading process killed mid-way leaves there.
     """
     check_limits(cell_timeout, timeout)
     sandbox = choose_isolation(isolate)
@@ -114,7 +117,7 @@ def grade(
     import psutil
 
     began, known = time.time() - 1.0, {c.pid for c in psutil.Process().children()}
-    with tempfile.TemporaryDirectory(prefix="twolink-grade-") as work_dir:
+    with tempfile.TemporaryDirectory(prefix="twolink-grade-", dir=temp_root) as work_dir:
         work = Path(work_dir)
         tests, tests_from = find_tests(name, path, tests_dir, solutions, work)
         questions = load_questions(tests)

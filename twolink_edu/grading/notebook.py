@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +29,9 @@ def read_notebook(path: Path):
 
     check_notebook_path(path)
     try:
-        nb = nbformat.read(path, as_version=4)
+        with warnings.catch_warnings():  # cells without an id (older Jupyter): nbformat's warning is not the user's
+            warnings.filterwarnings("ignore", message="Cell is missing an id field")
+            nb = nbformat.read(path, as_version=4)
     except Exception as err:  # nbformat raises several kinds for a damaged file
         raise GradingError(
             f"{path} is not a readable notebook ({type(err).__name__}: {one_line(err, 200)}); if you edited it "
