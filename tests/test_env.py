@@ -301,3 +301,25 @@ def test_a_delayed_vector_env_steps_as_the_scalar_ones():
 
     task = ReachTask(action_delay=1)
     step_alike(ReachVectorEnv(3, task=task), [gym.make(REACH_ID, task=task) for _ in range(3)], 50)
+
+
+def test_the_envs_come_from_one_table_and_the_book_names_them_by_its_constants():
+    import json
+    import re
+    from pathlib import Path
+
+    from twolink_edu.envs import ENVS, REACH_ID, REACH_PHYSICS_ID, REACH_SOUND_ID, native_vector
+
+    assert [e.id for e in ENVS] == [REACH_ID, REACH_SOUND_ID, REACH_PHYSICS_ID]
+    assert all(e.id in gym.registry for e in ENVS)
+    assert native_vector(REACH_ID) and native_vector(REACH_SOUND_ID) and not native_vector(REACH_PHYSICS_ID)
+    algos = Path(__file__).resolve().parents[1] / "twolink_edu" / "algos"
+    assert not [f.name for f in algos.glob("*.py") if re.search(r"twolink_edu/\w+-v0|REACH_\w*ID", f.read_text())]
+    literal = re.compile(r"[\"']twolink_edu/\w+-v0[\"']")
+    found = []
+    for book in sorted((Path(__file__).resolve().parents[1] / "book").glob("*.ipynb")):
+        for cell in json.loads(book.read_text())["cells"]:
+            code = [line.split("#")[0] for line in "".join(cell["source"]).splitlines()]
+            if cell["cell_type"] == "code" and any(literal.search(line) for line in code):
+                found.append(book.name)
+    assert not found, found
