@@ -364,3 +364,17 @@ def test_an_agent_selected_from_a_stack_shares_no_array_with_the_stack(noise):
     assert ours and theirs
     shared = [(a.shape, b.shape) for a in ours for b in theirs if a.flags.writeable and np.shares_memory(a, b)]
     assert not shared, shared
+
+
+@pytest.mark.parametrize("noise", ["gaussian", "param"])
+def test_the_textbook_loop_gives_the_numbers_train_gives(noise):
+    """The loop chapter 05 prints is the loop that trains: same history (but the wall time) and same weights."""
+    cfg = ddpg.Config(noise=noise, learning_starts=50, batch_size=8, hidden_sizes=(16,), param_adapt_every=20,
+                      param_adapt_starts=60, max_episode_steps=120)  # fmt: skip
+    book = ddpg.textbook_train("twolink_edu/Reach-v0", cfg, seed=3, episodes=3)
+    trained = ddpg.train("twolink_edu/Reach-v0", cfg, seed=3, episodes=3)
+    for key in trained.history.keys():
+        if key != "wall_time":
+            np.testing.assert_array_equal(book.history[key], trained.history[key], err_msg=key)
+    for name, theta in trained.weights().items():
+        np.testing.assert_array_equal(book.weights()[name], theta, err_msg=name)

@@ -17,6 +17,7 @@ does not -- the state after it still has a future.
 from __future__ import annotations
 
 import copy
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -458,6 +459,41 @@ def train(
     return _train(DDPG(*box_spaces(envs), cfg, seed), envs, budget, progress, saver, EpisodeLog(log))[0]
 
 
+def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
+    """DDPG's loop and nothing else: one agent, one environment, ``episodes`` episodes (chapter 05).
+
+    The numbers :func:`train` gives for the same seed; :func:`train` runs the same steps for a
+    stack of seeds, with checkpoints, progress and logs around them.
+
+    Shown in chapter 05.
+    """
+    env = make_env(env)
+    agent = DDPG(*box_spaces(env), cfg, seed)
+    obs, _ = env.reset(seed=seed)
+    steps, start = 0, time.perf_counter()
+    for _ in range(episodes):
+        agent.begin_episode()  # a fresh OU process, or a fresh perturbed actor (§4)
+        ret, length, loss, done = 0.0, 0, float("nan"), False
+        while not done:
+            a = agent.explore(obs)  # Eq. 1: mu(s) + N, or the perturbed actor
+            next_obs, r, terminated, truncated, info = env.step(a.astype(env.action_space.dtype))
+            agent.replay.add(obs, a, r, next_obs, terminated)
+            steps, ret, length = steps + 1, ret + r, length + 1
+            if steps > cfg.learning_starts:
+                loss = float(agent.learn())  # Eqs. 4-6: the critic, the actor, the targets
+            if agent.noise.adaptive and steps % cfg.param_adapt_every == 0 and steps >= cfg.param_adapt_starts:
+                agent.adapt_param_noise()  # Eq. 13
+            obs, done = next_obs, terminated or truncated or length >= cfg.max_episode_steps
+        delta = agent.delta if agent.noise.adaptive else float("nan")
+        agent.history.append(
+            **{"return": ret, "length": length, "success": bool(info["is_success"]), "steps": steps},
+            sigma=agent.sigma, distance=agent.last_distance[0], delta=delta,
+            wall_time=time.perf_counter() - start, critic_loss=loss,
+        )  # fmt: skip
+        obs, _ = env.reset()
+    return agent
+
+
 def train_seeds(
     env: EnvSpec,
     cfg: Config | None = None,
@@ -488,8 +524,7 @@ def _train(
     replay holds ``learning_starts`` of them, learns from a minibatch; under parameter noise it
     adapts sigma every ``param_adapt_every`` steps.  When an agent's episode ends it is
     recorded, and the agent explores anew (a fresh perturbation) or, its budget spent, leaves.
-
-    Shown in chapter 05.
+    :func:`textbook_train` is the same loop for one agent, without the rest (what chapter 05 prints).
     """
     cfg, n = agent.cfg, len(agent.seeds)
     obs, steps = envs.reset(agent.seeds), 0
