@@ -274,3 +274,17 @@ def test_a_trained_agent_keeps_and_restores_its_state(learner):
     np.testing.assert_array_equal(fresh.history["return"], agent.history["return"])
     with pytest.raises(ValueError, match="'policy' of shape"):
         fresh.set_weights({"policy": np.zeros(3), "value": agent.ac.value.theta})
+
+
+def test_the_textbook_ppo_loop_gives_the_numbers_train_gives():
+    """The loop chapter 07 prints is the loop that trains (``parallel=False``): same history but the wall time, same
+    weights."""
+    cfg = ppo.Config(**TINY, workers=2, parallel=False, rollout_steps=64, epochs=2)
+    book = ppo.textbook_train("twolink_edu/Reach-v0", cfg, seed=5, episodes=3)
+    trained = ppo.train("twolink_edu/Reach-v0", cfg, seed=5, episodes=3)
+    assert len(book.history) == len(trained.history) == 3
+    for key in trained.history.keys():
+        if key != "wall_time":
+            np.testing.assert_array_equal(book.history[key], trained.history[key], err_msg=key)
+    for name, theta in trained.weights().items():
+        np.testing.assert_array_equal(book.weights()[name], theta, err_msg=name)

@@ -257,6 +257,30 @@ def train(
     return _train(env, cfg, [seed], budget, progress, stacked=False, saver=saver, log=EpisodeLog(log))[0]
 
 
+def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> PPO:
+    """PPO's loop and nothing else: the workers collect with ``pi_old``, the learner updates (chapter 07).
+
+    One agent, its ``cfg.n_workers`` workers in turn in this process: the numbers :func:`train`
+    gives for the same seed with ``parallel=False``; :func:`train` runs the same rounds in worker
+    processes (DPPO) or for a stack of seeds, with checkpoints, progress and logs around them.
+
+    Shown in chapter 07.
+    """
+    streams = np.random.SeedSequence(seed).spawn(2 + cfg.n_workers)  # the weights, the learner, each worker
+    ac = ActorCritic.for_config(*box_spaces(make_env(env)), cfg, np.random.default_rng(streams[0]))
+    learner = Learner(ac, cfg, np.random.default_rng(streams[1]))
+    workers = [RolloutWorker(w, env, cfg, streams[2 + w]) for w in range(cfg.n_workers)]
+    history, steps, start = History(HISTORY_FIELDS), 0, time.perf_counter()
+    while len(history) < episodes:
+        rollouts = [w.rollout(ac.pi.theta) for w in workers]  # rollout_steps each, with pi_old
+        for wid, ro in enumerate(rollouts):
+            for e in ro.episodes[: episodes - len(history)]:  # the episodes they finished, up to the budget
+                history.append(**e, worker=wid, steps=steps + e["length"], wall_time=time.perf_counter() - start)
+            steps += ro.rew.shape[-1]
+        learner.update(rollouts)  # Eq. 12: epochs of minibatch steps on the clipped surrogate, and the critic
+    return PPO(ac, cfg, history, [])
+
+
 def train_seeds(
     env: EnvSpec,
     cfg: Config | None = None,
@@ -290,7 +314,7 @@ def _train(
 ) -> list[PPO]:
     """The PPO/DPPO loop (chapter 07) for one agent or a stack: every worker collects, the learner updates.
 
-    Shown in chapter 07.
+    :func:`textbook_train` is the same loop for one agent and serial workers, without the rest (chapter 07 prints it).
     """
     check_parallel_env(env, cfg, "DPPO")
     obs_dim, action_space = box_spaces(make_env(env))
