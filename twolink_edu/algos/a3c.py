@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -183,9 +184,8 @@ def train(
     started with an existing checkpoint goes on from them, but not as the uninterrupted run would:
     the workers' episodes in progress (asynchronous, each mid-way) are not saved, so the workers
     start new episodes from generators drawn from the seed and the episodes done.  ``log`` (a CSV
-    path, or a function of one row) receives each episode as it ends.
-
-    Shown in chapter 06.
+    path, or a function of one row) receives each episode as it ends.  :func:`textbook_train` is the
+    same loop without the rest (chapter 06 prints it).
     """
     cfg, budget = config_for(cfg, Config, "a3c"), Budget(episodes, total_steps)
     seed = check_seed(seed)
@@ -245,6 +245,35 @@ def train(
         saver.write(*snapshot())
     ac.pi.theta[:], ac.value.theta[:] = arrays["pi"], arrays["v"]
     return A3C(ac, cfg, history, sorted(stats, key=lambda s: s["worker"]))
+
+
+def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> A3C:
+    """A3C's loop and nothing else: each worker in turn pulls the global parameters, takes ``n_steps`` steps and
+    pushes its gradients (chapter 06).
+
+    The workers take turns in this process: the numbers :func:`train` gives for the same seed with
+    ``parallel=False``; :func:`train` runs them as processes, each on its own (asynchronous), with
+    checkpoints, progress and logs around them.
+
+    Shown in chapter 06.
+    """
+    first = make_env(env)
+    init_seed, *worker_seeds = np.random.SeedSequence(seed).spawn(1 + cfg.n_workers)
+    ac = ActorCritic.for_config(*box_spaces(first), cfg, np.random.default_rng(init_seed))
+    shared = {k: np.zeros(n, dtype=cfg.dtype) for k, n in shared_sizes(ac, cfg).items()}  # global theta, optimiser
+    shared["pi"][:], shared["v"][:] = ac.pi.theta, ac.value.theta
+    workers = [Worker(i, env if i else first, cfg, s, shared) for i, s in enumerate(worker_seeds)]
+    history, steps, start = History(HISTORY_FIELDS), 0, time.perf_counter()
+    while len(history) < episodes:
+        for w in workers:
+            for e in w.work():  # pull, n steps, push (Eqs. 7-10, in Worker.work); the episodes that ended
+                if len(history) < episodes:
+                    steps += e["length"]
+                    history.append(**e, steps=steps, wall_time=time.perf_counter() - start)
+            if len(history) == episodes:
+                break
+    ac.pi.theta[:], ac.value.theta[:] = shared["pi"], shared["v"]
+    return A3C(ac, cfg, history, [])
 
 
 def _run_in_processes(env: EnvSpec, cfg: Config, worker_seeds: list, shared: SharedArrays, lock, record) -> list[dict]:

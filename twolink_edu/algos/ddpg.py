@@ -460,12 +460,8 @@ def train(
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
-    """DDPG's loop and nothing else: one agent, one environment, ``episodes`` episodes (chapter 05).
-
-    The numbers :func:`train` gives for the same seed; :func:`train` runs the same steps for a
-    stack of seeds, with checkpoints, progress and logs around them.
-
-    Shown in chapter 05.
+    """DDPG's loop and nothing else, for one agent and one environment: the numbers :func:`train` gives for the same
+    seed (it runs the same steps for a stack of seeds, with checkpoints, progress and logs).  Shown in chapter 05.
     """
     env = make_env(env)
     agent = DDPG(*box_spaces(env), cfg, seed)
