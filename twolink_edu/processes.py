@@ -49,14 +49,23 @@ def stop_tree(proc: subprocess.Popen) -> None:
         tree = [psutil.Process(proc.pid), *psutil.Process(proc.pid).children(recursive=True)]
     except psutil.NoSuchProcess:
         tree = []
-    for p in tree:
+    for p in reversed(tree):  # the deepest first: each dies while its parent lives to reap it
         with contextlib.suppress(psutil.Error):
             p.kill()
-    psutil.wait_procs(tree, timeout=10)
+    # a process in a PID namespace of its own (the grader's sandbox) dies with that namespace's first process, which
+    # the kernel makes certain once it is killed; waiting for its teardown would cost a second per grading
+    psutil.wait_procs([p for p in tree if _in_our_pid_namespace(p.pid)], timeout=10)
     with contextlib.suppress(ProcessLookupError, PermissionError):
         os.killpg(proc.pid, signal.SIGKILL)
     with contextlib.suppress(subprocess.TimeoutExpired):
         proc.wait(timeout=10)
+
+
+def _in_our_pid_namespace(pid: int) -> bool:
+    try:
+        return os.readlink(f"/proc/{pid}/ns/pid") == os.readlink("/proc/self/ns/pid")
+    except OSError:
+        return True  # gone already, or no /proc: wait for it as for any process
 
 
 PR_SET_CHILD_SUBREAPER = 36
