@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -71,3 +74,32 @@ def _marked_seconds(markers) -> float:
 
 def _rank(path: str, seconds: dict[str, float], count: dict[str, int], order: dict[str, int]) -> tuple:
     return -seconds[path], -count[path], order[path]
+
+
+ENVIRONMENT_LOCK = Path(tempfile.gettempdir()) / "twolink-edu-tests-environment.lock"
+"""Held by the tests that change the environment's files on purpose (a planted start-up file, a forged cache), and
+shared by those whose grading checks those files, so that no check sees another test's planted file."""
+
+
+@contextlib.contextmanager
+def _environment_lock(mode: int):
+    with ENVIRONMENT_LOCK.open("a") as f:
+        fcntl.flock(f, mode)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+@pytest.fixture
+def tampers_with_the_environment():
+    """This test changes files of the environment the grader runs from (and puts them back): alone."""
+    with _environment_lock(fcntl.LOCK_EX):
+        yield
+
+
+@pytest.fixture
+def checks_the_environment():
+    """This test's grading checks the environment's files: never while a test tampers with them."""
+    with _environment_lock(fcntl.LOCK_SH):
+        yield

@@ -238,6 +238,7 @@ def test_limits_must_be_positive(solved, limit):
         grade(solved["05_ddpg"], timeout=limit)
 
 
+@pytest.mark.usefixtures("checks_the_environment")
 def test_a_class_is_graded_into_one_csv(solved, tmp_path, capsys):
     import csv
 
@@ -280,6 +281,7 @@ BOTH = pytest.mark.parametrize("isolate", [False, True], ids=["without-the-sandb
 
 
 @BOTH
+@pytest.mark.usefixtures("checks_the_environment")
 def test_changing_the_instructors_files_costs_the_grade_and_is_undone(solved, tmp_path, isolate):
     """Without the sandbox the write succeeds: it costs the grade and is undone; in it, it cannot happen."""
     _sandbox_or_skip(isolate)
@@ -329,6 +331,7 @@ def test_a_process_that_escapes_a_dying_student_process_is_stopped(solved, tmp_p
 
 
 @BOTH
+@pytest.mark.usefixtures("tampers_with_the_environment")
 def test_a_forged_cache_or_startup_file_is_removed_and_costs_the_grade(solved, tmp_path, isolate):
     _sandbox_or_skip(isolate)
     import importlib.util

@@ -148,6 +148,7 @@ except OSError:
 
 
 @needs_sandbox
+@pytest.mark.usefixtures("checks_the_environment")
 def test_a_class_survives_a_notebook_that_attacks_the_grader_and_the_others(solved, tmp_path):
     """Before: a notebook could kill the class worker (a traceback, no CSV), the other students' processes, and
     plant a module in another grading's folder or in the grader's working folder."""
@@ -162,6 +163,7 @@ def test_a_class_survives_a_notebook_that_attacks_the_grader_and_the_others(solv
     assert [row["total"] for row in rows] == ["18", "18", "18"]
 
 
+@pytest.mark.usefixtures("checks_the_environment")
 def test_a_class_worker_that_dies_is_replaced_and_the_others_keep_their_rows(solved, tmp_path, monkeypatch):
     """Before: a dead worker ended the class run with a BrokenProcessPool traceback and no CSV.  Without the sandbox
     (where a student can reach it) the worker is killed; it is replaced, the notebook graded again, and the second

@@ -135,6 +135,7 @@ def _jupyter_lab_answers(command: str, cwd: Path, venv: Path, folder: str) -> No
 
 
 @pytest.mark.slow(seconds=330)
+@pytest.mark.usefixtures("checks_the_environment")
 def test_every_readme_command_runs_as_written(newcomer):
     checkout, venv = newcomer
     ran = []

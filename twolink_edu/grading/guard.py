@@ -143,5 +143,14 @@ class EnvironmentCheck:
 
 def _own_cache(f: Path) -> bool:
     """A ``__pycache__`` file (new, or written anew) that compiling its module's source gives: Python's own, written by
-    an import (of this process or any other that runs from the same environment)."""
-    return f.suffix == ".pyc" and f.parent.name == "__pycache__" and _cache_matches_source(f)
+    an import (of this process or any other that runs from the same environment); or one whose name no import reads
+    (pytest's rewritten test modules, say)."""
+    import importlib.util
+
+    if f.suffix != ".pyc" or f.parent.name != "__pycache__":
+        return False
+    try:
+        importlib.util.source_from_cache(str(f))
+    except ValueError:
+        return True  # not a name the interpreter loads a module from
+    return _cache_matches_source(f)
