@@ -70,7 +70,7 @@ def test_gaussian_policy_gradient_through_the_network():
     twin = torch_twin(net)
     s_t = torch.tensor(s, requires_grad=True)
     z = twin(s_t)
-    centre, half = torch.from_numpy(BOUNDS.centre), torch.from_numpy(BOUNDS.half)
+    centre, half = torch.tensor(BOUNDS.centre), torch.tensor(BOUNDS.half)
     mu_t = centre + half * torch.tanh(z[:, :2])
     std_t = half * (torch.nn.functional.softplus(z[:, 2:]) + policy.min_std)
     dist = torch.distributions.Normal(mu_t, std_t)
@@ -100,7 +100,7 @@ def test_ddpg_actor_gradient_through_the_critic():
 
     actor_t, critic_t = torch_twin(actor.net), torch_twin(critic)
     s_t = torch.from_numpy(s)
-    a_t = torch.from_numpy(BOUNDS.centre) + torch.from_numpy(BOUNDS.half) * actor_t(s_t)
+    a_t = torch.tensor(BOUNDS.centre) + torch.tensor(BOUNDS.half) * actor_t(s_t)
     (-critic_t(torch.cat([s_t, a_t], dim=1)).mean()).backward()
     assert relative_error(dtheta_mu, flat_grad(actor_t)) < 1e-10
 
