@@ -21,11 +21,11 @@ pytestmark = pytest.mark.usefixtures("in_the_checkout")
 FULL = 18.0  # exercise 05_ddpg: six questions of 3 points
 
 
-def _answer(nb_path: Path, out: Path, replace: dict[str, str], append: str | None = None) -> Path:
+def _answer(nb_path: Path, out: Path, replace: dict[str, str] | None = None, append: str | None = None) -> Path:
     """A copy of a notebook whose code cells starting with a key become its value (and a cell appended)."""
     nb = nbformat.read(nb_path, as_version=4)
     for cell in nb.cells:
-        for start, source in replace.items():
+        for start, source in (replace or {}).items():
             if cell.cell_type == "code" and cell.source.startswith(start):
                 cell.source = source
     if append is not None:

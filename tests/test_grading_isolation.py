@@ -16,8 +16,8 @@ import sys
 import time
 from pathlib import Path
 
-import nbformat
 import pytest
+from test_grading_cheats import _answer
 
 from twolink_edu.grading import isolation
 from twolink_edu.grading.class_run import grade_class
@@ -31,19 +31,6 @@ needs_sandbox = pytest.mark.skipif(
     reason=f"the operating system's sandbox is not available here: {SANDBOX.reason}",
 )
 pytestmark = pytest.mark.usefixtures("in_the_checkout")
-
-
-def _answer(nb_path: Path, out: Path, replace: dict[str, str] | None = None, append: str | None = None) -> Path:
-    nb = nbformat.read(nb_path, as_version=4)
-    for cell in nb.cells:
-        for start, source in (replace or {}).items():
-            if cell.cell_type == "code" and cell.source.startswith(start):
-                cell.source = source
-    if append is not None:
-        nb.cells.append(nbformat.v4.new_code_cell(append))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    nbformat.write(nb, out)
-    return out
 
 
 def _scores(report) -> dict[str, float]:

@@ -276,26 +276,17 @@ def test_a_trained_agent_keeps_and_restores_its_state(learner):
         fresh.set_weights({"policy": np.zeros(3), "value": agent.ac.value.theta})
 
 
-def test_the_textbook_ppo_loop_gives_the_numbers_train_gives():
-    """The loop chapter 07 prints is the loop that trains (``parallel=False``): same history but the wall time, same
-    weights."""
-    cfg = ppo.Config(**TINY, workers=2, parallel=False, rollout_steps=64, epochs=2)
-    book = ppo.textbook_train("twolink_edu/Reach-v0", cfg, seed=5, episodes=3)
-    trained = ppo.train("twolink_edu/Reach-v0", cfg, seed=5, episodes=3)
-    assert len(book.history) == len(trained.history) == 3
-    for key in trained.history.keys():
-        if key != "wall_time":
-            np.testing.assert_array_equal(book.history[key], trained.history[key], err_msg=key)
-    for name, theta in trained.weights().items():
-        np.testing.assert_array_equal(book.weights()[name], theta, err_msg=name)
-
-
-def test_the_textbook_a3c_loop_gives_the_numbers_train_gives():
-    """The loop chapter 06 prints is the loop that trains (``parallel=False``): same history but the wall time, same
-    weights."""
-    cfg = a3c.Config(**TINY, workers=2, parallel=False)
-    book = a3c.textbook_train("twolink_edu/Reach-v0", cfg, seed=5, episodes=3)
-    trained = a3c.train("twolink_edu/Reach-v0", cfg, seed=5, episodes=3)
+@pytest.mark.parametrize(
+    "learner,cfg",
+    [(ppo, dict(workers=2, parallel=False, rollout_steps=64, epochs=2)), (a3c, dict(workers=2, parallel=False))],
+    ids=["ppo", "a3c"],
+)
+def test_the_textbook_loop_gives_the_numbers_train_gives(learner, cfg):
+    """The loop chapters 06 and 07 print is the loop that trains (``parallel=False``): same history but the wall time,
+    same weights."""
+    cfg = learner.Config(**TINY, **cfg)
+    book = learner.textbook_train("twolink_edu/Reach-v0", cfg, seed=5, episodes=3)
+    trained = learner.train("twolink_edu/Reach-v0", cfg, seed=5, episodes=3)
     assert len(book.history) == len(trained.history) == 3
     for key in trained.history.keys():
         if key != "wall_time":

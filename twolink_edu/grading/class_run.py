@@ -73,9 +73,13 @@ def grade_in_workers(paths: list[str], kw: dict, jobs: int = 1) -> list[Report]:
         while pending or any(i is not None for _, i in workers.values()):
             for conn, (proc, i) in list(workers.items()):
                 if i is None and pending:  # an idle worker takes the next notebook
+                    try:
+                        conn.send(paths[pending[0]])
+                    except OSError:  # it died between notebooks: replaced below, the notebook not yet tried
+                        _retire(workers, folders, conn)
+                        continue
                     i = pending.pop(0)
                     tries[i] += 1
-                    conn.send(paths[i])
                     workers[conn] = (proc, i)
             while len(workers) < jobs and pending:
                 ours, theirs = CTX.Pipe()
@@ -95,9 +99,7 @@ def grade_in_workers(paths: list[str], kw: dict, jobs: int = 1) -> list[Report]:
                         reports[i] = conn.recv()
                         workers[conn] = (proc, None)
                     except (EOFError, OSError):  # the worker died with the notebook: replace it, grade it again
-                        proc.join(timeout=5)
-                        del workers[conn]
-                        shutil.rmtree(folders.pop(conn), ignore_errors=True)
+                        _retire(workers, folders, conn)
                         if tries[i] < WORKER_ATTEMPTS:
                             pending.insert(0, i)
                         else:
@@ -112,6 +114,13 @@ def grade_in_workers(paths: list[str], kw: dict, jobs: int = 1) -> list[Report]:
                 proc.join(timeout=5)
             shutil.rmtree(folders.pop(conn), ignore_errors=True)
     return [r for r in reports if r is not None]
+
+
+def _retire(workers: dict, folders: dict, conn) -> None:
+    """Forget a dead worker: reap it and remove its temporary folder."""
+    proc, _ = workers.pop(conn)
+    proc.join(timeout=5)
+    shutil.rmtree(folders.pop(conn), ignore_errors=True)
 
 
 def _died(path: str, kw: dict, times: int, code: int | None) -> Report:
