@@ -25,6 +25,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -61,6 +62,7 @@ def build(
     exercises_dir: str | Path | None = None,
     jobs: int = 2,
     timeout: float = 3600.0,
+    on_executed: Callable[[Path, dict], None] | None = None,
 ) -> Path:
     """Execute every chapter and build the site into ``out_dir``; returns its ``index.html``.
 
@@ -68,6 +70,8 @@ def build(
     marker file lists it, :func:`~twolink_edu.files.check_replaceable`); anything else is refused, untouched.
 
     ``book_dir`` and ``exercises_dir`` default to ``book/`` and ``exercises/`` in the current directory.
+    ``on_executed(path, nb)`` sees each chapter as it ran (the cells' timestamps in their metadata), before the
+    site's changes to it: :mod:`twolink_edu.book.cell_times` reads the cells' times from it.
     """
     book_dir = Path(book_dir) if book_dir else Path.cwd() / "book"
     exercises_dir = Path(exercises_dir) if exercises_dir else Path.cwd() / "exercises"
@@ -86,6 +90,8 @@ def build(
         with ProcessPoolExecutor(**workers, initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
             executed = list(pool.map(_execute, found, [quick] * len(found), [timeout] * len(found)))
         for path, nb in zip(found, executed, strict=True):
+            if on_executed is not None:
+                on_executed(path, nb)
             _static_outputs(nb)
             nb["cells"].insert(1, links_cell(path, nb, exercises_dir, src / "_files"))  # after the chapter's opening
             (src / path.name).write_text(json.dumps(nb, indent=1))

@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 from matplotlib.figure import Figure
 
+from twolink_edu import config
 from twolink_edu.envs import REACH_ID
 from twolink_edu.evaluation import EvalResult
 from twolink_edu.runs import StoredRun
@@ -81,7 +82,8 @@ def report(figure: str, curve: str) -> str:
 def watch(policy: Callable[[np.ndarray], np.ndarray], seed: int = 10_000, env: str = REACH_ID, every: int = 1) -> str:
     """One evaluation episode of ``policy`` (seed ``seed``) as an HTML animation of every ``every``-th step.
 
-    The title line says how the episode ended, so that a reader knows what they are watching.
+    The title line says how the episode ended, and a caption below says what to watch, so that a reader knows
+    what they are looking at.
     """
     import gymnasium as gym
 
@@ -94,7 +96,12 @@ def watch(policy: Callable[[np.ndarray], np.ndarray], seed: int = 10_000, env: s
     anim = animate_episode(
         episode.q, episode.target, rewards=episode.rewards, every=every, title=title, figsize=(3.6, 3.6)
     )
-    return anim.to_jshtml()
+    caption = (
+        "<p><em>Press play. The target is orange while the tip is outside it and green while inside; success is "
+        f"{config.HOLD_STEPS} steps inside in a row. Watch whether the arm swings straight to the target or "
+        "searches, and whether it stops there or drifts out and back.</em></p>"
+    )
+    return anim.to_jshtml() + caption
 
 
 def speed_up(what: str, base: tuple[str, float], other: tuple[str, float]) -> str:
