@@ -4,7 +4,7 @@ promises no time a test does not check.
 The reference run is the book's own build in both modes (``python -m twolink_edu.book.cell_times`` records it in
 ``book/cell_times.json``).  A cell that took :data:`~twolink_edu.book.cell_times.THRESHOLD` seconds or more there
 opens with a comment saying what it does and a line with its times; each line is checked against the record, and a
-long cell whose code changed since it was timed fails until it is timed again.
+cell whose code changed since it was timed fails until its chapter is timed again.
 """
 
 from __future__ import annotations
@@ -82,18 +82,18 @@ def test_each_long_cell_says_what_it_does_and_how_long_it_took(path):
     assert not new, f"{path.name}: cells {new} were never timed; " + AGAIN.format(path.name[:2])
     long = long_cells(RECORD, path.name)
     for cid, source in code.items():
+        where = f"{path.name} cell {cid}"
+        assert fingerprint(source) == timed[cid]["source"], f"{where} changed since it was timed; " + AGAIN.format(
+            path.name[:2]
+        )  # any cell: a change can make a short cell long
         line, rest = split(source)
         if cid not in long and line is None:
             continue
-        where = f"{path.name} cell {cid}"
         assert line is not None, f"{where} took {timed[cid]} s: it must open with its timing line; " + AGAIN.format(
             path.name[:2]
         )
         assert line == timing_line(timed[cid]["quick"], timed[cid]["full"], RECORD["machine"]), where
         assert rest.startswith("# ") and not rest.startswith("# Reference run"), f"{where}: say what the cell does"
-        assert fingerprint(source) == timed[cid]["source"], f"{where} changed since it was timed; " + AGAIN.format(
-            path.name[:2]
-        )
 
 
 def _markdown(path: Path) -> str:

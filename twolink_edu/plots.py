@@ -28,7 +28,7 @@ def learning_curves(
     The moving means start at episode ``window``, where a full window exists (earlier ones would
     average a few episodes and spike).
     """
-    fig = Figure(figsize=(10.0, 3.6), layout="constrained")
+    fig = Figure(figsize=(10.0, 4.1), layout="constrained")  # the legend below
     FigureCanvasAgg(fig)
     ax_r, ax_s = fig.subplots(1, 2)
     for k, (name, history) in enumerate(runs.items()):
@@ -38,24 +38,32 @@ def learning_curves(
         ax_r.plot(episodes, history["return"], color=color, alpha=0.15, lw=0.6)
         ax_r.plot(episodes[full], history.moving_mean("return", window)[full], color=color, lw=1.8, label=name)
         ax_s.plot(episodes[full], 100 * history.moving_mean("success", window)[full], color=color, lw=1.8, label=name)
+    ax_r.plot([], [], color="0.6", lw=0.6, label="faint: each episode's return")  # the legend's entry for them
     return _finish(fig, ax_r, ax_s, window, "episode", title, ceiling, floor, ceiling_success)
 
 
 def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None, ceiling_success=None) -> Figure:
-    """Reference lines, axis labels, legend and title shared by the two-panel (return, success) figures."""
+    """Reference lines, axis labels and title shared by the two-panel (return, success) figures.
+
+    One legend for both panels, below them: the curves are the same on each, and a legend inside
+    a panel hides the curves that end up where it sits.
+    """
     for value, name, style in ((ceiling, "IK controller", "--"), (floor, "random actions", ":")):
         if value is not None:
             ax_r.axhline(value, color="k", ls=style, lw=1, label=name)
     if ceiling_success is not None:
         ax_s.axhline(ceiling_success, color="k", ls="--", lw=1, label="IK controller")
-        ax_s.legend(fontsize=8, loc="lower right")
     for ax in (ax_r, ax_s):
         ax.set_xlabel(xlabel)
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # episodes (and whole seconds) have no halves
     ax_r.set_ylabel(f"return ({window}-episode mean)")
     ax_s.set_ylabel(f"success rate, % ({window}-episode mean)")
     ax_s.set_ylim(-2, 102)
-    ax_r.legend(fontsize=8)
+    entries: dict[str, object] = {}  # label -> handle, each once (the IK controller's line is on both panels)
+    for ax in (ax_r, ax_s):
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            entries.setdefault(label, handle)
+    fig.legend(entries.values(), entries.keys(), loc="outside lower center", ncols=min(len(entries), 3), fontsize=8)
     if title:
         fig.suptitle(title)
     return fig
@@ -92,7 +100,7 @@ def band_curves(
     """
     if x not in ("episode", "wall_time"):
         raise ValueError(f"x must be 'episode' or 'wall_time', got {x!r}")
-    fig = Figure(figsize=(10.0, 3.8), layout="constrained")
+    fig = Figure(figsize=(10.0, 4.3), layout="constrained")  # the legend below
     FigureCanvasAgg(fig)
     ax_r, ax_s = fig.subplots(1, 2)
     for k, (name, histories) in enumerate(runs.items()):

@@ -21,6 +21,7 @@ from collections.abc import Callable
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.drawing import draw_scene, draw_space
 from twolink_edu.kinematics import forward_kinematics
@@ -117,7 +118,7 @@ def physics_explorer():
             ax, env.space, env.target, env.task, title=f"{episode.length} steps, {outcome}, return {episode.ret:.1f}"
         )
         ax.plot(*tips.T, color="crimson", lw=0.8, label="the tip's path")
-        ax.legend(fontsize=8, loc="lower left")
+        fig.legend(loc="outside lower center", fontsize=8)  # wherever the path goes, not over it
         return fig, ""
 
     return figure_explorer(
@@ -147,6 +148,7 @@ def discount_explorer(rewards: np.ndarray, gamma: float = 0.9):
         ax.plot(G, label=f"$G_t$ with $\\gamma$ = {gamma:.3f}")
         ax.plot(np.cumsum(rewards[::-1])[::-1], "k:", lw=1, label="undiscounted return to go")
         ax.set_xlabel("step of the episode")
+        ax.xaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10], integer=True))  # short episodes
         ax.set_ylabel("return from step t on")
         ax.legend(fontsize=8)
         return fig, f"horizon 1/(1 - gamma) = {1 / (1 - gamma):.0f} steps; G_0 = {G[0]:.2f}"

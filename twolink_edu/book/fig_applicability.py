@@ -64,7 +64,7 @@ def applicability_figure(sweep: Sweep, retrained: dict[float, list[float]] | Non
 
     ``retrained``: link error -> the evaluation success rates of DDPG seeds trained on that arm.
     """
-    fig = new_figure((6.5, 3.8))
+    fig = new_figure((6.5, 4.4))
     ax = fig.add_subplot()
     ik = [100 * r.success_rate for r in sweep.ik]
     ax.plot(sweep.errors, ik, "o:", lw=0.8, color="k", label="IK controller, nominal model")
@@ -88,7 +88,7 @@ def applicability_figure(sweep: Sweep, retrained: dict[float, list[float]] | Non
     ax.set_xlabel("link error e: true links 100 + e and 100 - e (length units)")
     ax.set_ylabel("success on the evaluation set, %")
     ax.set_ylim(-2, 102)
-    ax.legend(fontsize=8, loc="center")
+    fig.legend(loc="outside lower center", ncols=2, fontsize=8)  # in the panel it hid the IK line's drop
     ax.set_title("Arms that differ from the model: band = range over the seeds;\n"
                  "markers: the arms measured, dotted lines only join them", fontsize=10)  # fmt: skip
     return fig

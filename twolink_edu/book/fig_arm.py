@@ -108,15 +108,15 @@ def figure_5(seed: int = 3) -> Figure:
     """Fig. 5: the simulation environment -- an episode of the IK controller, start to success."""
     env = ReachEnv()
     episode = rollout(env, IKController(env.task), seed=seed)
-    fig = new_figure((10.0, 3.6))
+    fig = new_figure((10.0, 3.9))
     shown = [0, min(8, episode.length), episode.length]
     for k, step in enumerate(shown):
         ax = fig.add_subplot(1, len(shown), k + 1)
         draw_scene(ax, episode.q[step], episode.target[step], env.task, title=f"step {step}")
         if k == 0:
             p_tips = forward_kinematics(episode.q, env.task.l1, env.task.l2)[1]
-            ax.plot(*p_tips.T, color="crimson", lw=0.8, alpha=0.6, label="the tip's path, whole episode")
-            ax.legend(fontsize=7, loc="lower right")
+            ax.plot(*p_tips.T, color="crimson", lw=0.8, alpha=0.6, label="left: the tip's path over the whole episode")
+    fig.legend(loc="outside lower center", fontsize=8)  # in the panel it covered the reach's circle
     fig.suptitle(
         f"Fig. 5: the environment (IK controller, seed {seed}, return {episode.ret:.1f})\n"
         "target square orange while the tip is outside it, green inside; dashed circle: the reach l1 + l2",

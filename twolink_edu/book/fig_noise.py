@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.book.canvas import new_figure
 from twolink_edu.control import decode_state
@@ -78,19 +79,30 @@ def draw_sigma_paths(ax, runs: list, last: int | None = None) -> None:
     """Each seed's weight-noise σ (bold), measured d(π, π̃) (faint) and target δ (dotted) per episode, log scale."""
     for k, r in enumerate(runs):
         h = r.history
-        ax.semilogy(h["sigma"][:last], color=f"C{k}", lw=1.2, label=f"σ, seed {r.meta['seed']}")
-        ax.semilogy(h["distance"][:last], color=f"C{k}", lw=0.6, alpha=0.5)
-    ax.semilogy(runs[0].history["delta"][:last], "k:", lw=1.5, label="δ")
+        episodes = np.arange(1, len(h["sigma"][:last]) + 1)  # counted from 1, as the other figures count them
+        ax.semilogy(episodes, h["sigma"][:last], color=f"C{k}", lw=1.2, label=f"σ, seed {r.meta['seed']}")
+        ax.semilogy(episodes, h["distance"][:last], color=f"C{k}", lw=0.6, alpha=0.5)
+    delta = runs[0].history["delta"][:last]
+    ax.semilogy(np.arange(1, len(delta) + 1), delta, "k:", lw=1.5, label="δ")
     ax.set_xlabel("episode")
+    ax.xaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10], integer=True))
     ax.set_ylabel("σ (bold), d(π, π̃) (faint), δ (dotted)")
 
 
 def sigma_paths(curves: dict[str, list]) -> Figure:
-    """σ, d and δ over the whole run for each curve's seeds (stored parameter-noise runs, by curve), side by side."""
-    fig = new_figure((3.4 * len(curves), 3.4))
-    axes = fig.subplots(1, len(curves), sharey=True, squeeze=False)[0]
-    for ax, (curve, runs) in zip(axes, curves.items(), strict=True):
+    """σ, d and δ over the whole run for each curve's seeds (stored parameter-noise runs, by curve), two rows from 4.
+
+    One legend below the panels (the seeds' colours are the same in each), outside the data.
+    """
+    cols = len(curves) if len(curves) <= 3 else -(-len(curves) // 2)
+    rows = -(-len(curves) // cols)
+    fig = new_figure((3.4 * cols, 0.6 + 2.9 * rows))
+    axes = fig.subplots(rows, cols, sharey=True, squeeze=False).ravel()
+    for ax, (curve, runs) in zip(axes, curves.items(), strict=False):
         draw_sigma_paths(ax, runs)
         ax.set_title(f"{curve} ({len(runs)} seeds)", fontsize=9)
-    axes[0].legend(fontsize=6)
+    for ax in axes[len(curves) :]:
+        ax.remove()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 2 * cols), fontsize=8)
     return fig

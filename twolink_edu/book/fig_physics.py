@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.book.canvas import new_figure
 from twolink_edu.config import GRAVITY
@@ -34,7 +35,7 @@ WEAK_TORQUE = 1.5e5
 
 def physics_comparison(seed: int = 0, steps: int = 60) -> Figure:
     """Chapter 03: the same commands on the kinematic and the physical arm; the IK controller on each."""
-    fig = new_figure((10.0, 3.8))
+    fig = new_figure((10.0, 4.2))
     ax_q, ax_tip = fig.subplots(1, 2)
     rng = np.random.default_rng(seed)
     commands = np.clip(np.cumsum(rng.normal(0.0, 0.4, size=(steps, 2)), axis=0), -1.0, 1.0)
@@ -44,15 +45,15 @@ def physics_comparison(seed: int = 0, steps: int = 60) -> Figure:
         env = make()
         env.reset(seed=seed, options=start)
         qs = np.unwrap(np.array([env.q] + [env.step(a)[4]["q"] for a in commands]), axis=0)
-        ax_q.plot(qs[:, 0], **style, label=name)
+        ax_q.plot(qs[:, 0], **style)
         ax_q.plot(qs[:, 1], **style, ls="--")
         episode = rollout(env, IKController(env.task), seed=seed, options=start)
         tips = np.array([decode_state(o, env.task)[1] for o in episode.obs])
-        ax_tip.plot(*tips.T, **style, label=f"{name}: return {episode.ret:.1f}")
-    ax_q.set_xlabel("env step (at most 0.1 rad per joint; 0.05 s of simulated time on the physical arm)")
+        ax_tip.plot(*tips.T, **style, label=f"{name}; IK controller's return {episode.ret:.1f}")
+    ax_q.set_xlabel("env step (at most 0.1 rad per joint;\n0.05 s of simulated time on the physical arm)")
+    ax_q.xaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10], integer=True))  # no half steps
     ax_q.set_ylabel("joint angle (rad), unwrapped")
     ax_q.set_title("the same commands on three arms (solid q1, dashed q2)")
-    ax_q.legend(fontsize=7)
     draw_target(ax_tip, start["target"])
     ax_tip.set_aspect("equal")
     ax_tip.set_xlim(-210, 210)
@@ -60,7 +61,7 @@ def physics_comparison(seed: int = 0, steps: int = 60) -> Figure:
     ax_tip.set_xlabel(X_LABEL)
     ax_tip.set_ylabel(Y_LABEL)
     ax_tip.set_title("IK controller: the tip's path to the target (square)")
-    ax_tip.legend(fontsize=7, loc="lower right")
+    fig.legend(loc="outside lower center", ncols=2, fontsize=8)  # one legend: the arms look alike on both panels
     return fig
 
 
