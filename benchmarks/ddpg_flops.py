@@ -29,6 +29,7 @@ os.environ["OPENBLAS_NUM_THREADS"] = "1"  # before NumPy loads: one thread, set 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
+import copy
 import time
 
 import gymnasium as gym
@@ -36,6 +37,7 @@ import numpy as np
 
 import twolink_edu  # noqa: F401
 from twolink_edu.algos import ddpg
+from twolink_edu.nn import Linear, ones, soft_update
 
 SETUPS = {"Fig. 6 (2x200, batch 16)": ddpg.Config(), "Fig. 7 (128-128-64-64 LN, batch 128)": ddpg.Config.fig7()}
 
@@ -91,6 +93,65 @@ def step_matmuls(cfg: ddpg.Config, k: int, rng: np.random.Generator, obs_dim: in
     return run
 
 
+def layer_work(agent: ddpg.DDPG, k: int, rng: np.random.Generator):
+    """The step's elementwise work inside the layers, on the agent's own layers and arrays of the step's shapes, as
+    one callable: bias adds, activations and LayerNorm forward and backward (their row sums are matrix-vector
+    products: counted here, not as products), the bias gradients' batch sums.  Per step: the actor forward twice
+    (target, online) and backward once; the critic forward three times (target, loss, actor gradient) and backward
+    twice (with parameter gradients, and for dQ/da only)."""
+    lead, b = ((k,) if k > 1 else ()), agent.cfg.batch_size
+    column_sum = ones(b, agent.critic.dtype)
+    calls = []
+    for net, forwards, backwards in ((agent.actor.net, 2, (True,)), (agent.critic, 3, (True, False))):
+        x = rng.standard_normal((*lead, b, net.n_in)).astype(net.dtype)
+        for layer, views in zip(net.layers, net.views(np.empty(net.shape, net.dtype)), strict=True):
+            y, saved = layer.forward(x)
+            dy = rng.standard_normal(y.shape).astype(net.dtype)
+            if isinstance(layer, Linear):
+                bias = layer.params["b"][..., None, :]
+                calls += [lambda y=y, bias=bias: np.add(y, bias, out=y)] * forwards
+                calls += [lambda dy=dy, g=views["b"]: np.matmul(column_sum, dy, out=g)] * sum(backwards)
+            else:
+                calls += [lambda layer=layer, x=x: layer.forward(x)] * forwards
+                for params in backwards:
+                    grads = views if params and layer.shapes else None
+                    calls.append(lambda layer=layer, saved=saved, dy=dy, grads=grads: layer.backward(saved, dy, grads))
+            x = y
+
+    def run():
+        for call in calls:
+            call()
+
+    return run
+
+
+def parts(agent: ddpg.DDPG, cfg: ddpg.Config, k: int, rng: np.random.Generator) -> dict:
+    """A learning step's parts, each a callable to time alone: the products, both Adam steps, both soft updates,
+    the replay sample and the layers' elementwise work.  What the step takes beyond their sum is the glue between
+    them (concatenations, the loss, the action map, array views) and Python's own time."""
+    grads = [np.ones_like(agent.actor.net.theta), np.ones_like(agent.critic.theta)]
+    thetas = [agent.actor.net.theta.copy(), agent.critic.theta.copy()]
+    opts = [agent.opt_actor.select(list(range(k))) if k > 1 else copy.deepcopy(agent.opt_actor),
+            agent.opt_critic.select(list(range(k))) if k > 1 else copy.deepcopy(agent.opt_critic)]  # fmt: skip
+    targets = [agent.actor_target.theta.copy(), agent.critic_target.theta.copy()]
+
+    def adam():
+        for opt, theta, grad in zip(opts, thetas, grads, strict=True):
+            opt.step(theta, grad)
+
+    def soft_updates():
+        for target, theta in zip(targets, thetas, strict=True):
+            soft_update(target, theta, cfg.tau)
+
+    return {
+        "products": step_matmuls(cfg, k, rng),
+        "Adam x2": adam,
+        "soft updates x2": soft_updates,
+        "replay sample": agent.sample,
+        "layers' elementwise": layer_work(agent, k, rng),
+    }
+
+
 def filled_agent(cfg: ddpg.Config, k: int) -> ddpg.DDPG:
     env = gym.make("twolink_edu/Reach-v0")
     agent = ddpg.DDPG(7, env.action_space, cfg, list(range(k)) if k > 1 else 0)
@@ -123,6 +184,7 @@ def main() -> None:
     )
     print(header)
     print("|" + "|".join("-" * (len(c) + 0) for c in header.split("|")[1:-1]) + "|")
+    split = []
     for name, cfg in SETUPS.items():
         flops = step_flops(cfg)
         for k in ks:
@@ -144,6 +206,21 @@ def main() -> None:
                 f"| {name:38s} | {k:2d} | {t_step * 1e3:13.3f} | {flops / 1e6:6.1f} | {gflops:7.1f} "
                 f"| {gflops / peak:14.0%} | {t_mm / t_step:14.0%} | {t_adam / t_step:10.0%} |"
             )
+            times = {part: median_time(fn, calls, args.rounds) / k for part, fn in parts(agent, cfg, k, rng).items()}
+            split.append((name, k, t_step, times))
+    print("\nWhere a step's time goes (µs per agent; each part timed alone, median; rest: the step minus the parts)")
+    names = list(split[0][3])
+    header = f"| {'set-up':38s} | {'K':>2s} | {'step':>6s} | " + " | ".join(f"{n:>10s}" for n in names)
+    header += f" | {'rest':>6s} | {'floor':>6s} | {'step/floor':>10s} |"
+    print(header)
+    print("|" + "|".join("-" * len(c) for c in header.split("|")[1:-1]) + "|")
+    for name, k, t_step, times in split:
+        floor = sum(times.values())
+        cells = " | ".join(f"{times[n] * 1e6:{max(10, len(n))}.0f}" for n in names)
+        print(
+            f"| {name:38s} | {k:2d} | {t_step * 1e6:6.0f} | {cells} | {(t_step - floor) * 1e6:6.0f} "
+            f"| {floor * 1e6:6.0f} | {t_step / floor:10.2f} |"
+        )
 
 
 if __name__ == "__main__":
