@@ -123,7 +123,9 @@ def test_chapter_00_shows_a_real_timing_line_and_the_readme_the_threshold():
     intro = _markdown(BOOK / "00_how_to_read.ipynb")
     example = re.search(r"```python\n(# .*\n# Reference run.*)\n```", intro)[1]
     ddpg = [source_of(c) for c in json.loads((BOOK / "05_ddpg.ipynb").read_text())["cells"] if c["cell_type"] == "code"]
-    assert any(source.startswith(example + "\n") for source in ddpg), "chapter 00 quotes chapter 05's timing line"
+    assert any(source.startswith(example + "\n") for source in ddpg), (
+        "chapter 00's example is not chapter 05's training cell's opening lines: copy them from it, as they are now"
+    )
     assert f"A cell that took {cell_times.THRESHOLD:g} s or more" in (ROOT / "README.md").read_text()
     assert f"Every cell that took {cell_times.THRESHOLD:g} s or more" in " ".join(intro.split())
 

@@ -380,3 +380,17 @@ def test_the_learners_are_declared_once_and_found_by_name():
     assert registry.name_of(ppo) == "ppo"
     with pytest.raises(ValueError, match="no learner 'sac': the learners are ddpg, a3c, ppo"):
         registry.get("sac")
+
+
+def test_the_speed_up_line_names_each_time_and_says_when_the_cores_were_busy(monkeypatch):
+    from twolink_edu.book import trained
+
+    monkeypatch.setattr(trained.os, "cpu_count", lambda: 2)
+    idle = trained.speed_up("200 episodes", ("1 worker", 21.0), ("2 worker processes", 11.0), load_before=0.1)
+    assert idle == (
+        "200 episodes: 1 worker 21.0 s, 2 worker processes 11.0 s; 2 worker processes 1.91x as fast as 1 worker"
+    )
+    busy = trained.speed_up("200 episodes", ("1 worker", 20.6), ("2 worker processes", 21.5), load_before=1.2)
+    assert "slower, on this machine now" in busy
+    assert "busy before the parallel run (load average 1.2 on 2 cores)" in busy
+    assert trained.speed_up("x", ("a", 2.0), ("b", 1.0)) == "x: a 2.0 s, b 1.0 s; b 2.00x as fast as a"

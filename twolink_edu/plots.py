@@ -30,7 +30,7 @@ def learning_curves(
     """
     fig = Figure(figsize=(10.0, 4.1), layout="constrained")  # the legend below
     FigureCanvasAgg(fig)
-    ax_r, ax_s = fig.subplots(1, 2)
+    ax_r, ax_s = fig.subplots(1, 2, sharex=True)  # one episode range in both panels
     for k, (name, history) in enumerate(runs.items()):
         color = f"C{k}"
         episodes = np.arange(1, len(history) + 1)
@@ -63,7 +63,7 @@ def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None, ce
     for ax in (ax_r, ax_s):
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             entries.setdefault(label, handle)
-    fig.legend(entries.values(), entries.keys(), loc="outside lower center", ncols=min(len(entries), 3), fontsize=8)
+    fig.legend(entries.values(), entries.keys(), loc="outside lower center", ncols=min(len(entries), 3), fontsize=9)
     if title:
         fig.suptitle(title)
     return fig

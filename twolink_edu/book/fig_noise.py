@@ -104,5 +104,5 @@ def sigma_paths(curves: dict[str, list]) -> Figure:
     for ax in axes[len(curves) :]:
         ax.remove()
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 2 * cols), fontsize=8)
+    fig.legend(handles, labels, loc="outside lower center", ncols=min(len(labels), 2 * cols), fontsize=9)
     return fig

@@ -72,7 +72,8 @@ class ArmResult:
 
     def state(self, controller: str) -> str:
         """Whether DDPG's seeds succeed more often on this arm than ``controller``: the 95% t-interval of their
-        mean (cut to 0-100%) above its success rate (holds), below it (does not hold), or straddling it (inconclusive).
+        mean (cut to 0-100%) above its success rate (holds), at or below it (does not hold: at a controller's 100 %,
+        or both at 0 %, DDPG cannot succeed more often), or straddling it (inconclusive).
         """
         return mean_within(self.ddpg_success, self.control[controller].success_rate + 1e-9, rate=True)
 
@@ -102,10 +103,10 @@ APPLICABILITY_CLAIM = 'DDPG has "stronger applicability" than traditional contro
 APPLICABILITY = (
     "on every mismatched arm, DDPG trained on that arm succeeds more often on the evaluation set than the "
     "controller given the nominal model (links of 100, no dynamics, no delay): the 95% t-interval of its seeds' "
-    "mean above the controller's success rate on every arm (holds), below it on some arm (does not hold), "
-    "otherwise inconclusive; judged against each controller apart. Given the true arm a model-based "
-    "controller would do as on the nominal one: this measures robustness to a wrong model, not learning "
-    "against control"
+    "mean above the controller's success rate on every arm (holds), at or below it on some arm (does not hold: a "
+    "tie is not 'more often'), otherwise inconclusive; judged against each controller apart. Given the true arm a "
+    "model-based controller would do as on the nominal one: this measures robustness to a wrong model, not "
+    "learning against control"
 )
 
 

@@ -95,7 +95,10 @@ def build(
             _static_outputs(nb)
             nb["cells"].insert(1, links_cell(path, nb, exercises_dir, src / "_files"))  # after the chapter's opening
             (src / path.name).write_text(json.dumps(nb, indent=1))
-        (src / "index.md").write_text(_index(found, quick))
+        readme = book_dir.parent / "README.md"  # the course's README: the chapters refer to it
+        if readme.is_file():
+            (src / "readme.md").write_text(readme.read_text())
+        (src / "index.md").write_text(_index(found, quick, readme.is_file()))
         (src / "conf.py").write_text(_CONF)
         _copy_mathjax(src / "_static" / "mathjax")
         (src / "_static" / "twolink.css").write_text(CSS)
@@ -259,13 +262,20 @@ def _chapter_table(found: list[Path]) -> str:
     return "\n".join(table)
 
 
-def _index(found: list[Path], quick: bool) -> str:
+def _index(found: list[Path], quick: bool, readme: bool = False) -> str:
     scale = (
         "**Quick edition**: every chapter run on small budgets (what `pytest` runs), for checking the build."
         if quick
         else "Every chapter run at the paper's scale, reading the committed full-scale runs."
     )
     entries = "\n".join(p.stem for p in found)
+    about = (
+        "\n* **The README.** The project's own guide, which the chapters refer to (the errata, the results, the speed "
+        "tables, the commands): [README](readme.md).\n"
+        if readme
+        else ""
+    )
+    project = "\n```{toctree}\n:hidden:\n:caption: The project\n\nreadme\n```\n" if readme else ""
     return f"""# {TITLE}
 
 An interactive notebook textbook that teaches, and reproduces, *A Manipulator Control Method based on Deep
@@ -287,7 +297,7 @@ from scratch in NumPy, with every output below produced by the package's own cod
 * **Do the exercises.** A chapter's exercise is a zip of its folder: unzip it into the course's `exercises/`, open
   the notebook, check each answer with `grader.check("q1")` in it, and grade the whole notebook with
   `twolink-edu grade exercises/05_ddpg/05_ddpg.ipynb` (chapter 00 explains how).
-
+{about}
 ```{{toctree}}
 :hidden:
 :maxdepth: 1
@@ -295,13 +305,15 @@ from scratch in NumPy, with every output below produced by the package's own cod
 
 {entries}
 ```
-"""
+{project}"""
 
 
 CSS = """
-/* a long output line scrolls inside the column (columns of printed tables stay aligned); the page takes more of a
-   wide screen */
-div.cell_output pre, div.output pre { white-space: pre; overflow-x: auto; }
+/* a long output line wraps inside the column, in a smaller font so that the book's lines of up to 120 characters
+   mostly fit whole; the page takes more of a wide screen */
+div.cell_output pre, div.output pre {
+  white-space: pre-wrap; overflow-wrap: anywhere; overflow-x: auto; font-size: 0.78em;
+}
 .bd-page-width { max-width: 100rem; }
 /* one search box, the sidebar's: the theme's empty top bar holds only a second one */
 header.bd-header { display: none; }

@@ -14,7 +14,10 @@ import html
 import importlib.util
 import re
 import shutil
+import zipfile
 from pathlib import Path
+
+from twolink_edu.files import files_we_made
 
 FROM_IMPORT = re.compile(r"^\s*from (twolink_edu[\w.]*) import (\([^)]*\)|[^\n#]+)", flags=re.M)
 SHOW = re.compile(r"\bshow\(([\w.]+)\)")
@@ -151,6 +154,16 @@ def source_page(source: str, title: str, hidden: dict[str, str] | None = None) -
     return head + body + "</pre></body></html>"
 
 
+def _zip_exercise(folder: Path, archive: Path) -> None:
+    """The exercise's folder as a zip: the files ``twolink-edu exercises`` made there (its marker lists them), not
+    what a run of the grader or a student left beside them (a log, notes)."""
+    made = files_we_made(folder) or [p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()]
+    with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(made):
+            if (folder / name).is_file():
+                z.write(folder / name, f"{folder.name}/{name}")
+
+
 def links_cell(path: Path, nb: dict, exercises_dir: Path, files: Path) -> dict:
     """The cell at the top of a chapter's page: links to its notebook, exercise and code, each copied into the site."""
     (files / "notebooks").mkdir(parents=True, exist_ok=True)
@@ -159,7 +172,7 @@ def links_cell(path: Path, nb: dict, exercises_dir: Path, files: Path) -> dict:
     exercise = exercises_dir / path.stem
     if (exercise / path.name).exists():
         (files / "exercises").mkdir(exist_ok=True)
-        shutil.make_archive(str(files / "exercises" / path.stem), "zip", root_dir=exercises_dir, base_dir=path.stem)
+        _zip_exercise(exercise, files / "exercises" / f"{path.stem}.zip")
         links.append(
             f'<a class="chapter-exercise" href="exercises/{path.stem}.zip" download>its graded exercises</a> (a zip: '
             "the notebook and the tests its checks read; unzip it in the course folder's <code>exercises/</code>)"
@@ -175,7 +188,7 @@ def links_cell(path: Path, nb: dict, exercises_dir: Path, files: Path) -> dict:
     for module, qualname in shown(nb):
         rel = source_path(module)[1].as_posix()
         prints.append(f'<a class="chapter-shown" href="code/{rel}.html#{qualname}"><code>{qualname}</code></a>')
-    text = f"<p><em>This page is {' · '.join(links)}, run.</em>"
+    text = f"<p><em>This page is {' · '.join(links)}, as it ran.</em>"
     if code:
         text += " <em>The code it uses:</em> " + ", ".join(code) + "."
     if prints:

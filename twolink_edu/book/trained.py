@@ -13,6 +13,7 @@ with the package (5 seeds x 2000 episodes each), never trained here:
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import numpy as np
@@ -104,14 +105,26 @@ def watch(policy: Callable[[np.ndarray], np.ndarray], seed: int = 10_000, env: s
     return anim.to_jshtml() + caption
 
 
-def speed_up(what: str, base: tuple[str, float], other: tuple[str, float]) -> str:
+def speed_up(
+    what: str, base: tuple[str, float], other: tuple[str, float], load_before: float | None = None, processes: int = 2
+) -> str:
     """Two timed runs as a sentence, each time named by its run: ``base = (name, seconds)`` and ``other``, and how many
-    times as fast ``other`` was.  It states what was measured and no cause (a run slower with more processes may have
-    paid for starting them, or shared its cores with other work: one timing cannot tell).
+    times as fast ``other`` was.  It states what was measured and no cause it did not measure -- except one it can
+    see: ``load_before``, the machine's load average just before the parallel run, says whether other work was
+    already using the cores its ``processes`` worker processes needed (a book built two chapters at a time is such
+    work); then the ratio says what this machine gave at that moment, not what the parallelism can give.
 
     Chapters 06 and 07 time one process against worker processes with it.
     """
     (a, t_a), (b, t_b) = base, other
     ratio = t_a / t_b
     verdict = f"{b} {ratio:.2f}x as fast as {a}" + (" (slower, on this machine now)" if ratio < 1 else "")
-    return f"{what}: {a} {t_a:.1f} s, {b} {t_b:.1f} s; {verdict}"
+    line = f"{what}: {a} {t_a:.1f} s, {b} {t_b:.1f} s; {verdict}"
+    cores = os.cpu_count() or 1
+    if load_before is not None and load_before > cores - processes + 0.5:
+        line += (
+            f"\n  but the machine was busy before the parallel run (load average {load_before:.1f} on {cores} cores): "
+            f"its {processes} worker processes did not each have a core to themselves, so this ratio is not what "
+            "their parallelism gives; run the cell on an idle machine to see that"
+        )
+    return line
