@@ -157,14 +157,15 @@ def test_the_navigation_reaches_every_chapter_in_order(site, browser):
     with Visit(browser, base) as visit:
         page = visit.open("index.html")
         sidebar = page.evaluate("() => [...document.querySelectorAll('nav.bd-links a')].map(a => a.href)")
-        assert [href.rsplit("/", 1)[-1] for href in sidebar] == PAGES[1:]
+        assert [href.rsplit("/", 1)[-1] for href in sidebar] == [*PAGES[1:], "readme.html"]  # the README last
         page = visit.open(PAGES[1])
         seen = [PAGES[1]]
         while page.locator("a.right-next").count():
             page.locator("a.right-next").first.click()
             page.wait_for_load_state("load")
             seen.append(page.url.rsplit("/", 1)[-1].split("#")[0])
-        assert seen == PAGES[1:]
+        assert seen == [*PAGES[1:], "readme.html"]
+        assert "Quick start" in page.locator("article").inner_text()  # the course's README, the chapters' reference
 
 
 def test_an_animation_plays_and_three_pages_are_photographed(site, browser):

@@ -84,3 +84,21 @@ def html_escape(text: str) -> str:
     import html
 
     return html.escape(text)
+
+
+def test_an_exercise_zip_holds_only_the_files_the_exercises_command_made(tmp_path):
+    import json
+    import zipfile
+
+    from twolink_edu.book.site_files import _zip_exercise
+    from twolink_edu.files import MARKER
+
+    folder = tmp_path / "05_ddpg"
+    (folder / "tests").mkdir(parents=True)
+    for name in ("05_ddpg.ipynb", "tests/q1.py", ".OTTER_LOG", "my_notes.txt"):
+        (folder / name).write_text(name)
+    record = {"made_by": "twolink-edu", "files": ["05_ddpg.ipynb", "tests/q1.py"]}
+    (folder / MARKER).write_text(json.dumps(record))
+    _zip_exercise(folder, tmp_path / "05_ddpg.zip")
+    with zipfile.ZipFile(tmp_path / "05_ddpg.zip") as z:
+        assert sorted(z.namelist()) == ["05_ddpg/05_ddpg.ipynb", "05_ddpg/tests/q1.py"]  # no grader log, no notes
