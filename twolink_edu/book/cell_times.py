@@ -187,7 +187,14 @@ def measure(book_dir: Path, chapters: list[str] | None = None, jobs: int = 2) ->
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m twolink_edu.book.cell_times",
-        description="Time every cell of the book in both modes (the book's build) and write each long cell's line.",
+        description=(
+            "Time every code cell of the book: build the web edition in quick mode and at full scale, two chapters at "
+            f"a time, as `twolink-edu book build` does (the whole book takes about as long as both builds). Writes "
+            f"the record, BOOK/{RECORD}, and rewrites the chapters in place: each cell that took {THRESHOLD:g} s or "
+            "more in either mode gets, under the comment that says what it does, the line '# Reference run "
+            "(MACHINE): T in quick mode, T at full scale.'. Run it in the course checkout after changing a chapter's "
+            "code; a test fails until you do."
+        ),
     )
     parser.add_argument("chapters", nargs="*", help="chapter numbers to time again (default: all), e.g. 05 A1")
     parser.add_argument("--book", default="book", help="the chapters' folder (default: book/ here)")

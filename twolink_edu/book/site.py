@@ -154,6 +154,8 @@ def _execute(path: Path, quick: bool, timeout: float) -> dict:
         last = ANSI.sub("", str(err).strip().splitlines()[-1])
         raise BuildError(f"{path.name} failed to execute: {last}") from None
     finally:
+        if km.has_kernel:  # a kernel manager we made: nbclient leaves its kernel running, so stop it here
+            km.shutdown_kernel(now=True)
         shutil.rmtree(sockets, ignore_errors=True)
     print(f"executed {path.name} in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     return json.loads(nbformat.writes(nb))
