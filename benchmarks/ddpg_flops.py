@@ -131,8 +131,7 @@ def parts(agent: ddpg.DDPG, cfg: ddpg.Config, k: int, rng: np.random.Generator) 
     them (concatenations, the loss, the action map, array views) and Python's own time."""
     grads = [np.ones_like(agent.actor.net.theta), np.ones_like(agent.critic.theta)]
     thetas = [agent.actor.net.theta.copy(), agent.critic.theta.copy()]
-    opts = [agent.opt_actor.select(list(range(k))) if k > 1 else copy.deepcopy(agent.opt_actor),
-            agent.opt_critic.select(list(range(k))) if k > 1 else copy.deepcopy(agent.opt_critic)]  # fmt: skip
+    opts = [copy.deepcopy(agent.opt_actor), copy.deepcopy(agent.opt_critic)]  # the agent's own stay as they are
     targets = [agent.actor_target.theta.copy(), agent.critic_target.theta.copy()]
 
     def adam():
@@ -191,22 +190,12 @@ def main() -> None:
             agent = filled_agent(cfg, k)
             calls = max(20, int(0.3 / (flops * k / 20e9)))
             t_step = median_time(agent.learn, calls, args.rounds) / k
-            t_mm = median_time(step_matmuls(cfg, k, rng), calls, args.rounds) / k
-            grads = [np.ones_like(agent.actor.net.theta), np.ones_like(agent.critic.theta)]
-            thetas = [agent.actor.net.theta.copy(), agent.critic.theta.copy()]
-            opts = [agent.opt_actor, agent.opt_critic]
-
-            def adam(opts=opts, thetas=thetas, grads=grads):
-                for opt, theta, grad in zip(opts, thetas, grads, strict=True):
-                    opt.step(theta, grad)
-
-            t_adam = median_time(adam, calls, args.rounds) / k
+            times = {part: median_time(fn, calls, args.rounds) / k for part, fn in parts(agent, cfg, k, rng).items()}
             gflops = flops / t_step / 1e9
             print(
                 f"| {name:38s} | {k:2d} | {t_step * 1e3:13.3f} | {flops / 1e6:6.1f} | {gflops:7.1f} "
-                f"| {gflops / peak:14.0%} | {t_mm / t_step:14.0%} | {t_adam / t_step:10.0%} |"
+                f"| {gflops / peak:14.0%} | {times['products'] / t_step:14.0%} | {times['Adam x2'] / t_step:10.0%} |"
             )
-            times = {part: median_time(fn, calls, args.rounds) / k for part, fn in parts(agent, cfg, k, rng).items()}
             split.append((name, k, t_step, times))
     print("\nWhere a step's time goes (µs per agent; each part timed alone, median; rest: the step minus the parts)")
     names = list(split[0][3])

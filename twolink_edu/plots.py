@@ -42,6 +42,12 @@ def learning_curves(
     return _finish(fig, ax_r, ax_s, window, "episode", title, ceiling, floor, ceiling_success)
 
 
+def count_ticks(axis) -> None:
+    """Whole-number ticks on an axis that counts (episodes, steps, seconds in whole units): no 2.5 episodes, and
+    steps of 1, 2 or 5 times a power of ten, not 0, 8, 16."""
+    axis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10], integer=True))
+
+
 def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None, ceiling_success=None) -> Figure:
     """Reference lines, axis labels and title shared by the two-panel (return, success) figures.
 
@@ -55,7 +61,7 @@ def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None, ce
         ax_s.axhline(ceiling_success, color="k", ls="--", lw=1, label="IK controller")
     for ax in (ax_r, ax_s):
         ax.set_xlabel(xlabel)
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # episodes (and whole seconds) have no halves
+        count_ticks(ax.xaxis)  # episodes (and whole seconds) have no halves
     ax_r.set_ylabel(f"return ({window}-episode mean)")
     ax_s.set_ylabel(f"success rate, % ({window}-episode mean)")
     ax_s.set_ylim(-2, 102)

@@ -64,14 +64,17 @@ def timing_line(quick: float, full: float, where: str) -> str:
     return f"# Reference run ({where}): {duration(quick)} in quick mode, {duration(full)} at full scale."
 
 
+def _opening(lines: list[str]) -> int:
+    """How many lines the comment block that opens a cell has (where a timing line may stand)."""
+    return next((k for k, text in enumerate(lines) if not text.startswith("#")), len(lines))
+
+
 def split(source: str) -> tuple[str | None, str]:
     """A code cell's timing line (None if it has none) and its source without that line."""
     lines = source.split("\n")
-    for k, text in enumerate(lines):
-        if not text.startswith("#"):
-            break  # only the comment block that opens the cell
-        if LINE.match(text):
-            return text, "\n".join(lines[:k] + lines[k + 1 :])
+    for k in range(_opening(lines)):
+        if LINE.match(lines[k]):
+            return lines[k], "\n".join(lines[:k] + lines[k + 1 :])
     return None, source
 
 
@@ -104,10 +107,14 @@ def source_of(cell: dict) -> str:
     return "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
 
 
+def is_long(times: dict) -> bool:
+    """Whether a cell's recorded times (``quick``, ``full``) reach :data:`THRESHOLD` in either mode."""
+    return max(times["quick"], times["full"]) >= THRESHOLD
+
+
 def long_cells(record: dict, chapter: str) -> dict[str, dict]:
     """The cells of ``chapter`` that took :data:`THRESHOLD` seconds or more in either mode."""
-    cells = record["chapters"].get(chapter, {}).get("cells", {})
-    return {cid: t for cid, t in cells.items() if max(t["quick"], t["full"]) >= THRESHOLD}
+    return {cid: t for cid, t in record["chapters"].get(chapter, {}).get("cells", {}).items() if is_long(t)}
 
 
 def write_lines(book_dir: Path, record: dict) -> list[str]:
@@ -123,11 +130,11 @@ def write_lines(book_dir: Path, record: dict) -> list[str]:
             if cell["cell_type"] != "code" or t is None:
                 continue
             old, rest = split(source_of(cell))
-            if old is None and max(t["quick"], t["full"]) < THRESHOLD:
+            if old is None and not is_long(t):
                 continue
             new = timing_line(t["quick"], t["full"], record["machine"])
             lines = rest.split("\n")
-            at = next((k for k, text in enumerate(lines) if not text.startswith("#")), len(lines))
+            at = _opening(lines)
             if at == 0:
                 missing.append(f"{chapter} {cell['id']}")
             text = "\n".join(lines[:at] + [new] + lines[at:])

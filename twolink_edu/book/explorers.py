@@ -21,10 +21,10 @@ from collections.abc import Callable
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.drawing import draw_scene, draw_space
 from twolink_edu.kinematics import forward_kinematics
+from twolink_edu.plots import count_ticks
 from twolink_edu.task import ReachTask
 
 LABEL_STYLE = {"description_width": "120px"}
@@ -148,7 +148,7 @@ def discount_explorer(rewards: np.ndarray, gamma: float = 0.9):
         ax.plot(G, label=f"$G_t$ with $\\gamma$ = {gamma:.3f}")
         ax.plot(np.cumsum(rewards[::-1])[::-1], "k:", lw=1, label="undiscounted return to go")
         ax.set_xlabel("step of the episode")
-        ax.xaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10], integer=True))  # short episodes
+        count_ticks(ax.xaxis)  # short episodes
         ax.set_ylabel("return from step t on")
         ax.legend(fontsize=8)
         return fig, f"horizon 1/(1 - gamma) = {1 / (1 - gamma):.0f} steps; G_0 = {G[0]:.2f}"

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.book.canvas import new_figure
 from twolink_edu.control import decode_state
 from twolink_edu.drawing import draw_scene
 from twolink_edu.envs.kinematic import ReachEnv
+from twolink_edu.plots import count_ticks
 
 TRAINED_ACTOR = "fig7_parameter-noise_seed0"
 """The committed run whose final actor Fig. 2 perturbs by default (trained 2000 episodes with parameter noise)."""
@@ -85,7 +85,7 @@ def draw_sigma_paths(ax, runs: list, last: int | None = None) -> None:
     delta = runs[0].history["delta"][:last]
     ax.semilogy(np.arange(1, len(delta) + 1), delta, "k:", lw=1.5, label="δ")
     ax.set_xlabel("episode")
-    ax.xaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10], integer=True))
+    count_ticks(ax.xaxis)
     ax.set_ylabel("σ (bold), d(π, π̃) (faint), δ (dotted)")
 
 

@@ -6,7 +6,6 @@ from collections.abc import Callable
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.book.canvas import new_figure
 from twolink_edu.config import GRAVITY
@@ -17,6 +16,7 @@ from twolink_edu.envs.base import ArmEnv
 from twolink_edu.envs.kinematic import ReachEnv
 from twolink_edu.envs.physics import ReachPhysicsEnv
 from twolink_edu.evaluation import rollout
+from twolink_edu.plots import count_ticks
 
 
 def _arms_compared() -> dict[str, Callable[[], ArmEnv]]:
@@ -51,7 +51,7 @@ def physics_comparison(seed: int = 0, steps: int = 60) -> Figure:
         tips = np.array([decode_state(o, env.task)[1] for o in episode.obs])
         ax_tip.plot(*tips.T, **style, label=f"{name}; IK controller's return {episode.ret:.1f}")
     ax_q.set_xlabel("env step (at most 0.1 rad per joint;\n0.05 s of simulated time on the physical arm)")
-    ax_q.xaxis.set_major_locator(MaxNLocator(nbins="auto", steps=[1, 2, 5, 10], integer=True))  # no half steps
+    count_ticks(ax_q.xaxis)  # no half steps
     ax_q.set_ylabel("joint angle (rad), unwrapped")
     ax_q.set_title("the same commands on three arms (solid q1, dashed q2)")
     draw_target(ax_tip, start["target"])
