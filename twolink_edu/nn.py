@@ -40,6 +40,26 @@ def fill(n: int, value: float, dtype: Any) -> np.ndarray:
     return v
 
 
+SMALL = 1 << 16
+"""Arrays of at most this many entries get a cached constant operand (:func:`zero_like`)."""
+
+
+@functools.lru_cache(maxsize=64)
+def _zeros(shape: tuple[int, ...], dtype: Any) -> np.ndarray:
+    z = np.zeros(shape, dtype=dtype)
+    z.flags.writeable = False
+    return z
+
+
+def zero_like(x: np.ndarray) -> np.ndarray | float:
+    """0 as an operand for ``x``: a cached read-only array of zeros of its shape (small arrays), else the scalar.
+
+    ``np.maximum(x, zero_like(x))`` gives the numbers ``np.maximum(x, 0.0)`` gives, but NumPy's loop for a
+    scalar operand is about three times slower than for an array of the same shape (NumPy 2).
+    """
+    return _zeros(x.shape, x.dtype) if x.size <= SMALL else 0.0
+
+
 def ones(n: int, dtype: Any) -> np.ndarray:
     """``fill(n, 1)``: ``ones(B) @ dy`` sums ``dy`` over the batch (faster in BLAS than ``dy.sum(axis=0)``)."""
     return fill(n, 1.0, dtype)
@@ -110,7 +130,7 @@ class ReLU(Layer):
     """``y = max(x, 0)``; ``dy/dx = 1[x > 0]``."""
 
     def forward(self, x: np.ndarray) -> tuple[np.ndarray, Any]:
-        y = np.maximum(x, 0.0)
+        y = np.maximum(x, zero_like(x))  # max(x, 0), against an array of zeros: faster than against a scalar
         return y, y
 
     def backward(self, y: np.ndarray, dy: np.ndarray, grads: dict[str, np.ndarray] | None) -> np.ndarray:

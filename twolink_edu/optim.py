@@ -78,7 +78,7 @@ class Optimizer:
         """One update of ``theta`` (in place) from ``grad = dL/dtheta``."""
         if theta.shape != self.shape or grad.shape != self.shape:
             raise ValueError(f"theta and grad must have shape {self.shape}, got {theta.shape} and {grad.shape}")
-        if not np.all(np.isfinite(grad)):
+        if not np.isfinite(grad).all():
             raise ValueError("the gradient holds NaN or inf: the loss diverged; theta was left unchanged")
         self.state[..., -1] += 1
         self._update(theta, grad, self.t)

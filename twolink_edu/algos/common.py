@@ -83,7 +83,7 @@ def box_spaces(env: gym.Env) -> tuple[int, gym.spaces.Box]:
 
 def check_finite(name: str, value: float | np.ndarray) -> None:
     """Raise :class:`TrainingDiverged` if ``value`` is NaN or infinite (before it reaches the weights)."""
-    if not np.all(np.isfinite(value)):
+    if not np.isfinite(value).all():  # the method: np.all's wrapper costs more than the check of one loss
         raise TrainingDiverged(f"{name} is not finite")
 
 
