@@ -38,6 +38,7 @@ import numpy as np
 import twolink_edu  # noqa: F401
 from twolink_edu.algos import ddpg
 from twolink_edu.nn import Linear, ones, soft_update
+from twolink_edu.optim import Adam
 
 SETUPS = {"Fig. 6 (2x200, batch 16)": ddpg.Config(), "Fig. 7 (128-128-64-64 LN, batch 128)": ddpg.Config.fig7()}
 
@@ -151,6 +152,61 @@ def parts(agent: ddpg.DDPG, cfg: ddpg.Config, k: int, rng: np.random.Generator) 
     }
 
 
+class Float32BiasAdam(Adam):
+    """Adam with its bias corrections folded into the step size and epsilon as weak Python floats (Kingma and Ba's
+    "more efficient" order): 12 float32 passes instead of 13, one of which computes in float64.  Other rounding: not
+    in the package (its committed runs were trained with :class:`~twolink_edu.optim.Adam`)."""
+
+    def _update(self, theta: np.ndarray, grad: np.ndarray, t: int) -> None:
+        m, v = self.slots
+        buf = self._scratch
+        m *= self.beta1
+        np.multiply(grad, 1.0 - self.beta1, out=buf)
+        m += buf
+        v *= self.beta2
+        np.multiply(grad, grad, out=buf)
+        buf *= 1.0 - self.beta2
+        v += buf
+        root = float(np.sqrt(1.0 - self.beta2**t))
+        np.sqrt(v, out=buf)
+        buf += self.eps * root
+        np.divide(m, buf, out=buf)
+        buf *= self.lr * root / (1.0 - self.beta1**t)
+        theta -= buf
+
+
+def variants(cfg: ddpg.Config, k: int, calls: int, rounds: int) -> dict[str, tuple[float, float]]:
+    """Changes the package does not make, each timed against what it does in alternating rounds (median µs per
+    agent): the learning step with :class:`Float32BiasAdam` (other rounding), and both Adam steps as one call over
+    one contiguous array (the same arithmetic, but DDPG takes the actor's gradient through the critic after the
+    critic's step, so its two steps cannot be one)."""
+    agents = [filled_agent(cfg, k), filled_agent(cfg, k)]
+    for opt in (agents[1].opt_actor, agents[1].opt_critic):
+        opt.__class__ = Float32BiasAdam
+    n_a, n_c = agents[0].actor.net.size, agents[0].critic.size
+    lead = (k,) if k > 1 else ()
+    two = [Adam(n, dtype=np.float32, agents=k if k > 1 else None) for n in (n_a, n_c)]
+    one = Adam(n_a + n_c, dtype=np.float32, agents=k if k > 1 else None)
+    arrays = [np.ones((*lead, n), np.float32) for n in (n_a, n_c, n_a + n_c)]
+
+    def separate():
+        two[0].step(arrays[0], arrays[0] * 0.5)
+        two[1].step(arrays[1], arrays[1] * 0.5)
+
+    def joint():
+        one.step(arrays[2], arrays[2] * 0.5)
+
+    pairs = {"step, Adam in float32": (agents[0].learn, agents[1].learn), "Adam x2 as one call": (separate, joint)}
+    out = {}
+    for name, (ours, other) in pairs.items():
+        times = [[], []]
+        for _ in range(rounds):
+            for i, fn in enumerate((ours, other)):
+                times[i].append(median_time(fn, calls, 1) / k)
+        out[name] = (float(np.median(times[0])), float(np.median(times[1])))
+    return out
+
+
 def filled_agent(cfg: ddpg.Config, k: int) -> ddpg.DDPG:
     env = gym.make("twolink_edu/Reach-v0")
     agent = ddpg.DDPG(7, env.action_space, cfg, list(range(k)) if k > 1 else 0)
@@ -196,20 +252,33 @@ def main() -> None:
                 f"| {name:38s} | {k:2d} | {t_step * 1e3:13.3f} | {flops / 1e6:6.1f} | {gflops:7.1f} "
                 f"| {gflops / peak:14.0%} | {times['products'] / t_step:14.0%} | {times['Adam x2'] / t_step:10.0%} |"
             )
-            split.append((name, k, t_step, times))
+            split.append((name, k, t_step, times, variants(cfg, k, calls, args.rounds)))
     print("\nWhere a step's time goes (µs per agent; each part timed alone, median; rest: the step minus the parts)")
     names = list(split[0][3])
     header = f"| {'set-up':38s} | {'K':>2s} | {'step':>6s} | " + " | ".join(f"{n:>10s}" for n in names)
     header += f" | {'rest':>6s} | {'floor':>6s} | {'step/floor':>10s} |"
     print(header)
     print("|" + "|".join("-" * len(c) for c in header.split("|")[1:-1]) + "|")
-    for name, k, t_step, times in split:
+    for name, k, t_step, times, _ in split:
         floor = sum(times.values())
         cells = " | ".join(f"{times[n] * 1e6:{max(10, len(n))}.0f}" for n in names)
         print(
             f"| {name:38s} | {k:2d} | {t_step * 1e6:6.0f} | {cells} | {(t_step - floor) * 1e6:6.0f} "
             f"| {floor * 1e6:6.0f} | {t_step / floor:10.2f} |"
         )
+    print(
+        "\nWhat changes the package does not make would buy (µs per agent, median of alternating rounds): the step"
+        "\nwith Adam's bias corrections in float32 (other rounding), both Adam steps as one call (not DDPG's order)"
+    )
+    header = f"| {'set-up':38s} | {'K':>2s} | {'step':>6s} | {'Adam in float32':>15s} "
+    header += f"| {'Adam x2':>7s} | {'as one call':>11s} |"
+    print(header)
+    print("|" + "|".join("-" * len(c) for c in header.split("|")[1:-1]) + "|")
+    for name, k, _, _, v in split:
+        (step, step32), (two, one) = v["step, Adam in float32"], v["Adam x2 as one call"]
+        faster32 = f"{step32 * 1e6:.0f} ({step32 / step - 1:+.0%})"
+        joint = f"{one * 1e6:.0f} ({one / two - 1:+.0%})"
+        print(f"| {name:38s} | {k:2d} | {step * 1e6:6.0f} | {faster32:>15s} | {two * 1e6:7.0f} | {joint:>11s} |")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ import torch
 
 from twolink_edu import nn
 from twolink_edu.gradcheck import numerical_gradient, relative_error
-from twolink_edu.nn import MLP, LayerNorm, Linear, Network, ReLU, Softplus, Tanh, soft_update
+from twolink_edu.nn import MLP, SMALL, LayerNorm, Linear, Network, ReLU, Softplus, Tanh, soft_update, zero_like
 from twolink_edu.torch_twin import flat_grad, torch_twin
 
 TOL_FD = 1e-6  # central differences in float64, h = 1e-6
@@ -201,3 +201,15 @@ def test_a_tiny_supervised_fit_learns():
         loss, grad = loss_and_grad()
         opt.step(net.theta, grad)
     assert loss < first / 20
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_relu_against_an_array_of_zeros_gives_the_bits_of_the_scalar_maximum(dtype):
+    """The faster form of max(x, 0) in ReLU's forward pass: the same bits, signed zeros and NaN included."""
+    special = [-0.0, 0.0, np.nan, -np.nan, np.inf, -np.inf, 1e-45, -1e-45, 3.0, -2.0]
+    for rows in (1, 3, 16, 129):
+        x = np.array(special * rows, dtype=dtype).reshape(rows, len(special))
+        assert ReLU().forward(x)[0].tobytes() == np.maximum(x, 0.0).tobytes()
+    zeros = zero_like(x)
+    assert zeros.shape == x.shape and not zeros.any() and not zeros.flags.writeable
+    assert zero_like(np.ones(SMALL + 1, dtype)) == 0.0  # a large array: the scalar, no big array kept
