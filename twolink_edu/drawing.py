@@ -91,13 +91,45 @@ def draw_scene(
         ax.set_title(title)
 
 
+def draw_scene_3d(ax, q: Sequence[float], g: Sequence[float] | None, task: ReachTask) -> None:
+    """Draw the spatial arm (its links, joints and tip) and its target cube (green when the tip is inside) on 3-D
+    axes (``projection="3d"``), with the shadow of the arm on the floor of the box."""
+    p_elbow, p_tip = task.forward_kinematics(np.asarray(q, dtype=float))
+    chain = np.stack([np.zeros(3), p_elbow, p_tip])
+    lim = task.reach * 1.05
+    ax.plot(chain[:, 0], chain[:, 1], np.full(3, -lim), color="grey", lw=3, alpha=0.4)  # shadow on the floor
+    ax.plot(chain[:, 0], chain[:, 1], chain[:, 2], color=ARM_COLOR, lw=5, solid_capstyle="round")
+    ax.scatter(*chain[:2].T, color="black", s=30, depthshade=False)
+    ax.scatter(*p_tip, color="crimson", s=25, depthshade=False)
+    if g is not None:
+        g = np.asarray(g, dtype=float)
+        h = task.target_size / 2.0
+        color = "#3a9b3a" if bool(task.is_inside(p_tip, g)) else TARGET_COLOR
+        corners = np.array([[i, j, k] for i in (-h, h) for j in (-h, h) for k in (-h, h)]) + g
+        for a in range(8):
+            for b in range(a + 1, 8):
+                if np.sum(corners[a] != corners[b]) == 1:  # the cube's 12 edges join corners one axis apart
+                    ax.plot(*corners[[a, b]].T, color=color, lw=1.5)
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_zlim(-lim, lim)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+
+
 def render_rgb(q: Sequence[float], g: Sequence[float], task: ReachTask | None = None, size: int = 400) -> np.ndarray:
-    """An RGB image (``size x size x 3``, uint8) of the scene, drawn off-screen."""
+    """An RGB image (``size x size x 3``, uint8) of the scene, drawn off-screen (the spatial arm in perspective)."""
     fig = Figure(figsize=(4, 4), dpi=size / 4)
     FigureCanvasAgg(fig)
-    ax = fig.add_axes((0, 0, 1, 1))
-    draw_scene(ax, q, g, task, workspace=True)
-    ax.set_axis_off()
+    if task is not None and task.dims == 3:
+        ax = fig.add_axes((0, 0, 1, 1), projection="3d")
+        draw_scene_3d(ax, q, g, task)
+    else:
+        ax = fig.add_axes((0, 0, 1, 1))
+        draw_scene(ax, q, g, task, workspace=True)
+        ax.set_axis_off()
     fig.canvas.draw()
     return np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
 

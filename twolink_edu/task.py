@@ -22,16 +22,28 @@ from typing import Any
 import numpy as np
 
 from twolink_edu import config
-from twolink_edu.kinematics import wrap_angle
+from twolink_edu.kinematics import forward_kinematics, wrap_angle
+from twolink_edu.kinematics3d import forward_kinematics_3d
 
 OBS_SIZE = 7
+"""The planar arm's state: elbow, tip and base relative to the target (2 values each), and the inside flag."""
 ACT_SIZE = 2
+"""The planar arm's joints."""
+DIMS = (2, 3)
+AXES = "xyz"
 RESET_OPTIONS = ("target", "q")
 
 
 @dataclass(frozen=True)
 class ReachTask:
-    """Parameters of the reaching task (defaults: ``twolink_edu.config``, with sources)."""
+    """Parameters of the reaching task (defaults: ``twolink_edu.config``, with sources).
+
+    ``dims`` is the space the arm reaches in: 2, the paper's planar arm (two joints, ``Reach-v0``), or 3, the
+    spatial arm of chapter 11 (:mod:`twolink_edu.kinematics3d`: base yaw, shoulder and elbow pitch, three joints,
+    ``Reach3D-v0``), whose upper arm and forearm are ``l1`` and ``l2``.  The rules are the same in both: a target
+    square or cube of side ``target_size``, the distance to its centre in Eq. 14, the hold, the truncation; the
+    state is elbow, tip and base relative to the target, scaled, and the inside flag (``3 dims + 1`` values).
+    """
 
     l1: float = config.LINK_LENGTHS[0]
     l2: float = config.LINK_LENGTHS[1]
@@ -52,6 +64,8 @@ class ReachTask:
     With the refund, an episode that never breaks a hold earns exactly what Eqs. 14-16 pay, and no
     episode can earn more than reaching and holding does.
     """
+    dims: int = 2
+    """The space the arm reaches in: 2 (the planar arm) or 3 (the spatial arm)."""
     action_delay: int = 0
     """Ours, a dynamics error (chapter 10): the joints move by the rates commanded this many steps earlier.
 
@@ -66,6 +80,8 @@ class ReachTask:
                 isinstance(value, (int, float, np.number)) and np.isfinite(value) and value > 0
             ):
                 raise ValueError(f"ReachTask.{name} must be a positive finite number, got {value!r}")
+        if isinstance(self.dims, bool) or self.dims not in DIMS:
+            raise ValueError(f"ReachTask.dims must be 2 (the planar arm) or 3 (the spatial arm), got {self.dims!r}")
         if not isinstance(self.refund_broken_holds, (bool, np.bool_)):
             raise ValueError(f"ReachTask.refund_broken_holds must be True or False, got {self.refund_broken_holds!r}")
         if isinstance(self.action_delay, bool) or not (
@@ -84,29 +100,53 @@ class ReachTask:
         """Largest distance of the tip from the base, ``l1 + l2``."""
         return self.l1 + self.l2
 
+    @property
+    def joints(self) -> int:
+        """Joint rates an action holds: two for the planar arm, three for the spatial one (one per dimension)."""
+        return self.dims
+
+    @property
+    def obs_size(self) -> int:
+        """Values in a state: elbow, tip and base relative to the target, and the inside flag."""
+        return 3 * self.dims + 1
+
+    def forward_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Elbow and tip of the arm at joint angles ``q`` (shape ``(..., joints)``)."""
+        kinematics = forward_kinematics if self.dims == 2 else forward_kinematics_3d
+        return kinematics(q, self.l1, self.l2)
+
+    def distance(self, p: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Euclidean distance between points ``p`` and ``g`` (shape ``(..., dims)``), by ``hypot`` axis by axis."""
+        d = np.hypot(p[..., 0] - g[..., 0], p[..., 1] - g[..., 1])
+        for k in range(2, self.dims):
+            d = np.hypot(d, p[..., k] - g[..., k])
+        return d
+
     # --- checking inputs -----------------------------------------------------------
     def check_target(self, g: Any) -> np.ndarray:
-        """A target centre as a float array of shape (2,), or a clear error if it cannot be reached."""
+        """A target centre as a float array of shape (dims,), or a clear error if it cannot be reached."""
         g = np.asarray(g, dtype=float)
-        if g.shape != (2,) or not np.all(np.isfinite(g)):
-            raise ValueError(f"a target must be two finite numbers (x, y), got {g!r}")
-        r = float(np.hypot(*g))
+        if g.shape != (self.dims,) or not np.all(np.isfinite(g)):
+            axes = ", ".join(AXES[: self.dims])
+            raise ValueError(f"a target must be {self.dims} finite numbers ({axes}), got {g!r}")
+        r = float(self.distance(g, np.zeros(self.dims)))
         if not abs(self.l1 - self.l2) <= r <= self.reach:
+            shape = "ring" if self.dims == 2 else "shell"
             raise ValueError(
                 f"target {g.tolist()} is at distance {r:.1f} from the base; the tip reaches "
-                f"{abs(self.l1 - self.l2):g} to {self.reach:g}: choose a target within that ring"
+                f"{abs(self.l1 - self.l2):g} to {self.reach:g}: choose a target within that {shape}"
             )
         return g
 
     def check_action(self, a: Any, n: int | None = None) -> np.ndarray:
-        """Validate and clip actions: shape ``(2,)`` (or ``(n, 2)``), finite reals; clipped to [-1, 1]."""
+        """Validate and clip actions: shape ``(joints,)`` (or ``(n, joints)``), finite reals; clipped to [-1, 1]."""
         if np.iscomplexobj(a):
             raise ValueError(f"an action must be real numbers, got complex values {np.asarray(a).tolist()}")
         try:
             a = np.asarray(a, dtype=float)
         except (TypeError, ValueError) as err:
             raise ValueError(f"an action must be numbers, got {a!r}") from err
-        shape = (ACT_SIZE,) if n is None else (n, ACT_SIZE)
+        shape = (self.joints,) if n is None else (n, self.joints)
         if a.shape != shape:
             raise ValueError(
                 f"action has shape {a.shape}, expected {shape}: one rate in [-1, 1] per joint"
@@ -122,8 +162,8 @@ class ReachTask:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Target centre ``g`` and start angles ``q`` of a new episode.
 
-        ``g`` is uniform in ``[-target_range, target_range]^2`` (drawn first) unless a
-        fixed target is given; ``q`` is uniform in ``[-pi, pi)^2``.  ``options`` may set
+        ``g`` is uniform in ``[-target_range, target_range]^dims`` (drawn first) unless a
+        fixed target is given; ``q`` is uniform in ``[-pi, pi)^joints``.  ``options`` may set
         ``"target"`` and/or ``"q"`` for this episode (the random draws still happen, so
         the generator advances the same way).
         """
@@ -132,28 +172,28 @@ class ReachTask:
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; known: {list(RESET_OPTIONS)}")
         if fixed_target is None:
-            g = rng.uniform(-self.target_range, self.target_range, size=2)
+            g = rng.uniform(-self.target_range, self.target_range, size=self.dims)
         else:
             g = np.array(fixed_target, dtype=float)
-        q = rng.uniform(-np.pi, np.pi, size=2)
+        q = rng.uniform(-np.pi, np.pi, size=self.joints)
         if options.get("target") is not None:
             g = self.check_target(options["target"])
         if options.get("q") is not None:
             q = np.asarray(options["q"], dtype=float)
-            if q.shape != (2,) or not np.all(np.isfinite(q)):
-                raise ValueError(f"options['q'] must be two finite joint angles, got {options['q']!r}")
+            if q.shape != (self.joints,) or not np.all(np.isfinite(q)):
+                raise ValueError(f"options['q'] must be {self.joints} finite joint angles, got {options['q']!r}")
             q = wrap_angle(q)
         return g, q
 
     # --- what the agent sees and gets ---------------------------------------------------
     def is_inside(self, p_tip: np.ndarray, g: np.ndarray) -> np.ndarray:
-        """The tip is inside the square target: ``|x2 - gx| <= 10`` and ``|y2 - gy| <= 10``."""
+        """The tip is inside the target square (cube): ``|x2 - gx| <= 10``, ``|y2 - gy| <= 10`` (and in ``z``)."""
         return np.all(np.abs(p_tip - g) <= self.target_size / 2.0, axis=-1)
 
     def observe(self, p_elbow: np.ndarray, p_tip: np.ndarray, g: np.ndarray, inside: np.ndarray) -> np.ndarray:
-        """The 7-value state (paper §5.3 (2)), as the lineage defines its components.
+        """The 7-value state (paper §5.3 (2)), as the lineage defines its components (10 values in 3-D).
 
-        ``[(p_elbow - g)/200, (p_tip - g)/200, (0 - g)/200, inside]``, float32, shape (..., 7).
+        ``[(p_elbow - g)/200, (p_tip - g)/200, (0 - g)/200, inside]``, float32, shape (..., obs_size).
         """
         s = self.reach_scale
         return np.concatenate(
@@ -178,7 +218,7 @@ class ReachTask:
         Returns ``(obs, reward, terminated, truncated, hold, info)``, each over the arms;
         ``hold`` is the updated count of consecutive steps inside (reset when the tip leaves).
         """
-        d = np.hypot(p_tip[..., 0] - g[..., 0], p_tip[..., 1] - g[..., 1])
+        d = self.distance(p_tip, g)
         inside = self.is_inside(p_tip, g)
         broken = np.where(inside, 0, hold)  # the steps of a hold the tip has just left unfinished (0 otherwise)
         hold = np.where(inside, hold + 1, 0)

@@ -1,7 +1,8 @@
 """Environments: the paper's kinematic arm (``Reach-v0``, also vectorised), a pymunk arm (``ReachPhysics-v0``).
 
 ``ReachSound-v0`` is the kinematic arm with a reward that cannot be farmed (a broken hold pays back
-its +1s; chapter 10).
+its +1s; chapter 10).  ``Reach3D-v0`` (and ``Reach3DSound-v0``) is the same task for the spatial arm
+of chapter 11: a target cube, three joints, a 10-value state.
 
 ``gym.make`` wraps both in Gymnasium's ``TimeLimit`` (registered ``max_episode_steps=300``, the
 paper's cap; ``gym.make(id, max_episode_steps=N)`` sets another), which then owns truncation:
@@ -37,12 +38,18 @@ __all__ = [
     "REACH_ID",
     "REACH_PHYSICS_ID",
     "REACH_SOUND_ID",
+    "REACH_3D_ID",
+    "REACH_3D_SOUND_ID",
 ]
 
 REACH_ID = "twolink_edu/Reach-v0"
 REACH_PHYSICS_ID = "twolink_edu/ReachPhysics-v0"
 REACH_SOUND_ID = "twolink_edu/ReachSound-v0"
 """The kinematic arm with the sound reward: a broken hold pays back its +1s (``ReachTask.refund_broken_holds``)."""
+REACH_3D_ID = "twolink_edu/Reach3D-v0"
+"""The spatial arm (``ReachTask(dims=3)``): base yaw, shoulder and elbow pitch, a target cube of side 20."""
+REACH_3D_SOUND_ID = "twolink_edu/Reach3DSound-v0"
+"""The spatial arm with the sound reward."""
 EnvSpec = str | Callable[[], gym.Env] | gym.Env
 """What the learners and the evaluation accept as an environment: an id, a factory, or an instance."""
 
@@ -107,6 +114,10 @@ class TaskVariant:
 
 SOUND = TaskVariant((("refund_broken_holds", True),))
 """``ReachSound-v0``: a broken hold pays back its +1s."""
+SPATIAL = TaskVariant((("dims", 3),))
+"""``Reach3D-v0``: the spatial arm."""
+SPATIAL_SOUND = TaskVariant((("dims", 3), ("refund_broken_holds", True)))
+"""``Reach3DSound-v0``: the spatial arm, a broken hold paying back its +1s."""
 
 
 def make_reach_physics(**kwargs: Any) -> ReachPhysicsEnv:
@@ -139,6 +150,8 @@ ENVS = (
     Registered(
         REACH_PHYSICS_ID, "twolink_edu.envs:make_reach_physics", "twolink_edu.envs:no_native_vector_physics", False
     ),
+    Registered(REACH_3D_ID, SPATIAL.make, SPATIAL.make_vec, True),
+    Registered(REACH_3D_SOUND_ID, SPATIAL_SOUND.make, SPATIAL_SOUND.make_vec, True),
 )
 """Every environment of the package, in one table: a new one is a row (a variant of the task's rules, a
 :class:`TaskVariant` and a row)."""

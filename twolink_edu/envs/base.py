@@ -15,30 +15,31 @@ import gymnasium as gym
 import numpy as np
 
 from twolink_edu.config import FIXED_TARGET
-from twolink_edu.task import ACT_SIZE, ReachTask
+from twolink_edu.task import ReachTask
 
 TARGET_MODES = ("random", "fixed")
 
 
 def observation_space(task: ReachTask) -> gym.spaces.Box:
-    """The Box of the 7-value state: six coordinates scaled by the reach, and the inside flag."""
+    """The Box of the state: elbow, tip and base relative to the target (scaled by the reach), and the inside flag."""
     bound = 2.0 * task.reach / task.reach_scale  # |p - g| <= reach + |g| <= 2 reach
-    low = np.array([-bound] * 6 + [0.0], dtype=np.float32)
-    high = np.array([bound] * 6 + [1.0], dtype=np.float32)
+    coordinates = task.obs_size - 1
+    low = np.array([-bound] * coordinates + [0.0], dtype=np.float32)
+    high = np.array([bound] * coordinates + [1.0], dtype=np.float32)
     return gym.spaces.Box(low, high, dtype=np.float32)
 
 
-def action_space() -> gym.spaces.Box:
-    """Joint rates in [-1, 1]^2 (a full rate turns a joint by ``delta_q`` per step)."""
-    return gym.spaces.Box(-1.0, 1.0, shape=(ACT_SIZE,), dtype=np.float32)
+def action_space(task: ReachTask) -> gym.spaces.Box:
+    """Joint rates in [-1, 1]^joints (a full rate turns a joint by ``delta_q`` per step)."""
+    return gym.spaces.Box(-1.0, 1.0, shape=(task.joints,), dtype=np.float32)
 
 
 class Arms:
     """N arms, their targets ``g``, hold counters and step counters, as arrays.
 
     Subclasses implement :meth:`place` (put arm ``i`` at joint angles ``q``), :meth:`move`
-    (apply checked, clipped rates ``a`` of shape (n, 2) for one step), :meth:`positions`
-    (elbow and tip, each (n, 2)) and the property ``q`` (joint angles, (n, 2)).
+    (apply checked, clipped rates ``a`` of shape (n, joints) for one step), :meth:`positions`
+    (elbow and tip, each (n, dims)) and the property ``q`` (joint angles, (n, joints)).
     """
 
     def __init__(self, n: int, task: ReachTask, target_mode: str = "random", target: Any = None) -> None:
@@ -51,7 +52,7 @@ class Arms:
         if target_mode == "fixed":
             self.fixed_target = task.check_target(FIXED_TARGET if target is None else target)
         self.n = n
-        self.g = np.zeros((n, 2))
+        self.g = np.zeros((n, task.dims))
         self.hold = np.zeros(n, dtype=np.int64)
         self.t = np.zeros(n, dtype=np.int64)
 
@@ -80,14 +81,14 @@ class Arms:
         p_elbow, p_tip = self.positions()
         inside = self.task.is_inside(p_tip, self.g)
         obs = self.task.observe(p_elbow, p_tip, self.g, inside)
-        distance = np.hypot(p_tip[:, 0] - self.g[:, 0], p_tip[:, 1] - self.g[:, 1])
+        distance = self.task.distance(p_tip, self.g)
         success = np.zeros(self.n, dtype=bool)
         return obs, self._with_pose(
             {"distance": distance, "inside": inside, "hold": self.hold.copy(), "is_success": success}
         )
 
     def step(self, a: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Move every arm by the (checked, clipped) rates ``a`` of shape (n, 2) and score the step."""
+        """Move every arm by the (checked, clipped) rates ``a`` of shape (n, joints) and score the step."""
         self.move(a)
         self.t += 1
         p_elbow, p_tip = self.positions()
@@ -119,7 +120,7 @@ class ArmEnv(gym.Env):
         self.arms = arms
         self.task = arms.task
         self.observation_space = observation_space(self.task)
-        self.action_space = action_space()
+        self.action_space = action_space(self.task)
         self._needs_reset = True
         self._window = None  # the matplotlib image of render_mode="human"
 

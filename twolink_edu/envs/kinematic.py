@@ -18,7 +18,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from twolink_edu.envs.base import ArmEnv, Arms, action_space, observation_space
-from twolink_edu.kinematics import forward_kinematics, wrap_angle
+from twolink_edu.kinematics import wrap_angle
 from twolink_edu.task import ReachTask, check_options
 
 
@@ -27,8 +27,8 @@ class KinematicArms(Arms):
 
     def __init__(self, n: int, task: ReachTask, target_mode: str = "random", target: Any = None) -> None:
         super().__init__(n, task, target_mode, target)
-        self.q = np.zeros((n, 2))
-        self.in_flight = np.zeros((task.action_delay, n, 2))  # commands not yet applied, oldest first
+        self.q = np.zeros((n, task.joints))
+        self.in_flight = np.zeros((task.action_delay, n, task.joints))  # commands not yet applied, oldest first
 
     def place(self, i: int, q: np.ndarray) -> None:
         self.q[i] = q
@@ -40,7 +40,7 @@ class KinematicArms(Arms):
         self.q = wrap_angle(self.q + a * self.task.delta_q)
 
     def positions(self) -> tuple[np.ndarray, np.ndarray]:
-        return forward_kinematics(self.q, self.task.l1, self.task.l2)
+        return self.task.forward_kinematics(self.q)
 
 
 class ReachEnv(ArmEnv):
@@ -128,7 +128,7 @@ class ReachVectorEnv(VectorEnv):
         self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode}
         self.arms = KinematicArms(self.num_envs, self.task, target_mode, target)
         self.single_observation_space = observation_space(self.task)
-        self.single_action_space = action_space()
+        self.single_action_space = action_space(self.task)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(self.num_envs)]

@@ -65,6 +65,8 @@ class PhysicsArms(Arms):
         substeps: int = config.SUBSTEPS,
         step_time: float = config.STEP_TIME,
     ) -> None:
+        if task.dims != 2:
+            raise ValueError("ReachPhysics-v0 is the planar pymunk arm: a task of dims=3 is the spatial arm's")
         super().__init__(n, task, target_mode, target)
         if task.action_delay:
             raise ValueError("ReachPhysics-v0 does not model a command delay: use twolink_edu/Reach-v0 with "
