@@ -17,6 +17,7 @@ dependencies:
   - tqdm>=4.66
   - threadpoolctl>=3.1
   - psutil>=5.9
+  - mujoco>=3.2
   - pytorch>=2.2
   - pytest>=8.0
   - pytest-timeout>=2.3

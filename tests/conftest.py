@@ -4,12 +4,18 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
 import pytest
+
+if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+    # before any test module imports mujoco: it picks its OpenGL backend when it loads (EGL renders offscreen)
+    os.environ.setdefault("MUJOCO_GL", "egl")
 
 ROOT = Path(__file__).resolve().parents[1]
 

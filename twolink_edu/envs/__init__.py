@@ -2,7 +2,8 @@
 
 ``ReachSound-v0`` is the kinematic arm with a reward that cannot be farmed (a broken hold pays back
 its +1s; chapter 10).  ``Reach3D-v0`` (and ``Reach3DSound-v0``) is the same task for the spatial arm
-of chapter 11: a target cube, three joints, a 10-value state.
+of chapter 11: a target cube, three joints, a 10-value state; ``Reach3DPhysics-v0`` its physical twin in
+MuJoCo (:mod:`twolink_edu.envs.physics3d`, imported when made).
 
 ``gym.make`` wraps both in Gymnasium's ``TimeLimit`` (registered ``max_episode_steps=300``, the
 paper's cap; ``gym.make(id, max_episode_steps=N)`` sets another), which then owns truncation:
@@ -40,6 +41,7 @@ __all__ = [
     "REACH_SOUND_ID",
     "REACH_3D_ID",
     "REACH_3D_SOUND_ID",
+    "REACH_3D_PHYSICS_ID",
 ]
 
 REACH_ID = "twolink_edu/Reach-v0"
@@ -50,6 +52,8 @@ REACH_3D_ID = "twolink_edu/Reach3D-v0"
 """The spatial arm (``ReachTask(dims=3)``): base yaw, shoulder and elbow pitch, a target cube of side 20."""
 REACH_3D_SOUND_ID = "twolink_edu/Reach3DSound-v0"
 """The spatial arm with the sound reward."""
+REACH_3D_PHYSICS_ID = "twolink_edu/Reach3DPhysics-v0"
+"""The spatial arm in MuJoCo: masses, hinges, torque-limited velocity servos, optional gravity."""
 EnvSpec = str | Callable[[], gym.Env] | gym.Env
 """What the learners and the evaluation accept as an environment: an id, a factory, or an instance."""
 
@@ -84,8 +88,8 @@ def env_spec(env_id: str, kwargs: dict[str, Any] | None = None) -> EnvSpec:
     return functools.partial(gym.make, env_id, **made)
 
 
-def _without_own_limit(kwargs: dict[str, Any]) -> dict[str, Any]:
-    task = kwargs.get("task") or ReachTask()
+def _without_own_limit(kwargs: dict[str, Any], default: ReachTask | None = None) -> dict[str, Any]:
+    task = kwargs.get("task") or default or ReachTask()
     return {**kwargs, "task": replace(task, max_episode_steps=None)}
 
 
@@ -125,11 +129,18 @@ def make_reach_physics(**kwargs: Any) -> ReachPhysicsEnv:
     return ReachPhysicsEnv(**_without_own_limit(kwargs))
 
 
+def make_reach3d_physics(**kwargs: Any) -> gym.Env:
+    """``gym.make``'s entry point of ``Reach3DPhysics-v0``: a ``Reach3DPhysicsEnv`` (MuJoCo loads here)."""
+    from twolink_edu.envs.physics3d import Reach3DPhysicsEnv
+
+    return Reach3DPhysicsEnv(**_without_own_limit(kwargs, ReachTask(dims=3)))
+
+
 def no_native_vector_physics(**kwargs: Any) -> None:
-    """``ReachPhysics-v0`` has no native vector form; say which vectorisation to use instead."""
+    """The physical arms have no native vector form; say which vectorisation to use instead."""
     raise ValueError(
-        f"{REACH_PHYSICS_ID} has no native vector form (pymunk steps one space at a time): use "
-        'gym.make_vec(..., vectorization_mode="sync") or "async"'
+        f"{REACH_PHYSICS_ID} and {REACH_3D_PHYSICS_ID} have no native vector form (the physics steps one arm at a "
+        'time): use gym.make_vec(..., vectorization_mode="sync") or "async"'
     )
 
 
@@ -152,6 +163,9 @@ ENVS = (
     ),
     Registered(REACH_3D_ID, SPATIAL.make, SPATIAL.make_vec, True),
     Registered(REACH_3D_SOUND_ID, SPATIAL_SOUND.make, SPATIAL_SOUND.make_vec, True),
+    Registered(
+        REACH_3D_PHYSICS_ID, "twolink_edu.envs:make_reach3d_physics", "twolink_edu.envs:no_native_vector_physics", False
+    ),
 )
 """Every environment of the package, in one table: a new one is a row (a variant of the task's rules, a
 :class:`TaskVariant` and a row)."""
