@@ -21,24 +21,38 @@ def start_at(env, target=G, q_offset=(0.0, 0.0, 0.0)):
 
 
 @pytest.mark.parametrize("env_id", [REACH_3D_ID, REACH_3D_SOUND_ID])
-def test_check_env_passes_and_the_spaces_are_three_joints_and_ten_values(env_id):
+def test_check_env_passes_and_the_spaces_are_three_joints_and_twelve_values(env_id):
     env = gym.make(env_id, render_mode="rgb_array")
     check_env(env.unwrapped, skip_render_check=False)
-    assert env.observation_space.shape == (10,) and env.action_space.shape == (3,)
+    assert env.observation_space.shape == (12,) and env.action_space.shape == (3,)
     assert env.spec.max_episode_steps == 300
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (400, 400, 3) and frame.dtype == np.uint8 and frame.std() > 0
 
 
-def test_the_state_is_elbow_tip_and_base_relative_to_the_target_and_the_inside_flag():
+def test_the_state_is_elbow_tip_and_base_relative_to_the_target_the_heading_and_the_inside_flag():
     env = ReachEnv(task=SPATIAL)
     q = np.array([0.4, -0.3, 1.1])
     obs, info = env.reset(seed=0, options={"target": G, "q": q})
     p_elbow, p_tip = forward_kinematics_3d(q)
-    expected = np.concatenate([(p_elbow - G) / 200, (p_tip - G) / 200, -G / 200, [0.0]])
+    expected = np.concatenate([(p_elbow - G) / 200, (p_tip - G) / 200, -G / 200, [np.cos(0.4), np.sin(0.4), 0.0]])
     np.testing.assert_allclose(obs, expected.astype(np.float32))
     assert info["distance"] == pytest.approx(np.linalg.norm(p_tip - G))
+
+
+def test_without_the_heading_two_poses_would_share_a_state_and_move_apart_under_one_command():
+    """Why the state holds the heading: (q1, q2, q3) and (q1 + pi, pi - q2, -q3) put elbow and tip on the same
+    points, and the same pitch command moves them apart."""
+    q = np.array([0.4, -0.3, 1.1])
+    mirrored = np.array([0.4 + np.pi, np.pi + 0.3, -1.1])
+    env, twin = ReachEnv(task=SPATIAL), ReachEnv(task=SPATIAL)
+    obs = env.reset(seed=0, options={"target": G, "q": q})[0]
+    obs_twin = twin.reset(seed=0, options={"target": G, "q": mirrored})[0]
+    np.testing.assert_allclose(obs[:9], obs_twin[:9], atol=1e-6)  # every position the same
+    assert np.linalg.norm(obs[9:11] - obs_twin[9:11]) == pytest.approx(2.0)  # opposite headings tell them apart
+    lift = np.array([0.0, 1.0, 0.0])
+    assert np.abs(env.step(lift)[0][:9] - twin.step(lift)[0][:9]).max() > 0.05
 
 
 def test_holding_the_tip_in_the_cube_for_50_steps_succeeds_with_the_planar_rewards():

@@ -90,7 +90,7 @@ def test_the_physical_arm_has_no_native_vector_form_but_sync_vectorisation_works
         gym.make_vec(REACH_3D_PHYSICS_ID, num_envs=2)
     vec = gym.make_vec(REACH_3D_PHYSICS_ID, num_envs=2, vectorization_mode="sync")
     obs, _ = vec.reset(seed=0)
-    assert obs.shape == (2, 10)
+    assert obs.shape == (2, 12)
 
 
 @pytest.mark.parametrize(

@@ -42,7 +42,10 @@ class ReachTask:
     spatial arm of chapter 11 (:mod:`twolink_edu.kinematics3d`: base yaw, shoulder and elbow pitch, three joints,
     ``Reach3D-v0``), whose upper arm and forearm are ``l1`` and ``l2``.  The rules are the same in both: a target
     square or cube of side ``target_size``, the distance to its centre in Eq. 14, the hold, the truncation; the
-    state is elbow, tip and base relative to the target, scaled, and the inside flag (``3 dims + 1`` values).
+    state is elbow, tip and base relative to the target, scaled, and the inside flag (7 values in the plane).  In
+    space it also holds the base's heading ``(cos q1, sin q1)`` (12 values): positions alone do not tell the pose
+    ``(q1, q2, q3)`` from ``(q1 + pi, pi - q2, -q3)``, which puts elbow and tip at the same points but moves them
+    the other way under the same pitch command, so without the heading the state would not be Markov.
     """
 
     l1: float = config.LINK_LENGTHS[0]
@@ -107,8 +110,8 @@ class ReachTask:
 
     @property
     def obs_size(self) -> int:
-        """Values in a state: elbow, tip and base relative to the target, and the inside flag."""
-        return 3 * self.dims + 1
+        """Values in a state: elbow, tip and base relative to the target, (in space) the heading, the inside flag."""
+        return 3 * self.dims + 1 + (2 if self.dims == 3 else 0)
 
     def forward_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Elbow and tip of the arm at joint angles ``q`` (shape ``(..., joints)``)."""
@@ -190,16 +193,24 @@ class ReachTask:
         """The tip is inside the target square (cube): ``|x2 - gx| <= 10``, ``|y2 - gy| <= 10`` (and in ``z``)."""
         return np.all(np.abs(p_tip - g) <= self.target_size / 2.0, axis=-1)
 
-    def observe(self, p_elbow: np.ndarray, p_tip: np.ndarray, g: np.ndarray, inside: np.ndarray) -> np.ndarray:
-        """The 7-value state (paper §5.3 (2)), as the lineage defines its components (10 values in 3-D).
+    def observe(
+        self, p_elbow: np.ndarray, p_tip: np.ndarray, g: np.ndarray, inside: np.ndarray, q: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The 7-value state (paper §5.3 (2)), as the lineage defines its components.
 
-        ``[(p_elbow - g)/200, (p_tip - g)/200, (0 - g)/200, inside]``, float32, shape (..., obs_size).
+        ``[(p_elbow - g)/200, (p_tip - g)/200, (0 - g)/200, inside]``, float32, shape (..., obs_size).  In space
+        (``dims=3``) the base's heading ``(cos q1, sin q1)`` comes before the inside flag, from the joint angles
+        ``q`` (see the class docstring).
         """
         s = self.reach_scale
-        return np.concatenate(
-            [(p_elbow - g) / s, (p_tip - g) / s, -g / s, np.asarray(inside, dtype=float)[..., None]],
-            axis=-1,
-        ).astype(np.float32)
+        parts = [(p_elbow - g) / s, (p_tip - g) / s, -g / s]
+        if self.dims == 3:
+            if q is None:
+                raise ValueError("the spatial arm's state needs its joint angles q: it holds the base's heading")
+            q1 = np.asarray(q, dtype=float)[..., 0]
+            parts.append(np.stack([np.cos(q1), np.sin(q1)], axis=-1))
+        parts.append(np.asarray(inside, dtype=float)[..., None])
+        return np.concatenate(parts, axis=-1).astype(np.float32)
 
     def reward(self, d: np.ndarray, inside: np.ndarray, success: np.ndarray) -> np.ndarray:
         """``R = r1 + r2`` (Eq. 16) with ``r1 = -d/200`` (Eq. 14) and the corrected Eq. 15.
@@ -211,12 +222,19 @@ class ReachTask:
         return r1 + r2  # Eq. 16
 
     def outcome(
-        self, p_elbow: np.ndarray, p_tip: np.ndarray, g: np.ndarray, hold: np.ndarray, t: np.ndarray
+        self,
+        p_elbow: np.ndarray,
+        p_tip: np.ndarray,
+        g: np.ndarray,
+        hold: np.ndarray,
+        t: np.ndarray,
+        q: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         """Everything that follows from the arm's pose after the move of step ``t`` (1-based).
 
         Returns ``(obs, reward, terminated, truncated, hold, info)``, each over the arms;
-        ``hold`` is the updated count of consecutive steps inside (reset when the tip leaves).
+        ``hold`` is the updated count of consecutive steps inside (reset when the tip leaves); ``q``, the joint
+        angles, for the spatial arm's state.
         """
         d = self.distance(p_tip, g)
         inside = self.is_inside(p_tip, g)
@@ -228,7 +246,7 @@ class ReachTask:
             reward = reward - self.inside_reward * broken  # the sound variant: a broken hold pays back its +1s
         limit = np.inf if self.max_episode_steps is None else self.max_episode_steps
         truncated = (t >= limit) & ~success
-        obs = self.observe(p_elbow, p_tip, g, inside)
+        obs = self.observe(p_elbow, p_tip, g, inside, q)
         info = {"distance": d, "inside": inside, "hold": hold, "is_success": success}
         return obs, reward, success, truncated, hold, info
 

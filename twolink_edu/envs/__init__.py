@@ -2,8 +2,8 @@
 
 ``ReachSound-v0`` is the kinematic arm with a reward that cannot be farmed (a broken hold pays back
 its +1s; chapter 10).  ``Reach3D-v0`` (and ``Reach3DSound-v0``) is the same task for the spatial arm
-of chapter 11: a target cube, three joints, a 10-value state; ``Reach3DPhysics-v0`` its physical twin in
-MuJoCo (:mod:`twolink_edu.envs.physics3d`, imported when made).
+of chapter 11: a target cube, three joints, a 12-value state (with the base's heading);
+``Reach3DPhysics-v0`` its physical twin in MuJoCo (:mod:`twolink_edu.envs.physics3d`, imported when made).
 
 ``gym.make`` wraps both in Gymnasium's ``TimeLimit`` (registered ``max_episode_steps=300``, the
 paper's cap; ``gym.make(id, max_episode_steps=N)`` sets another), which then owns truncation:

@@ -21,11 +21,12 @@ TARGET_MODES = ("random", "fixed")
 
 
 def observation_space(task: ReachTask) -> gym.spaces.Box:
-    """The Box of the state: elbow, tip and base relative to the target (scaled by the reach), and the inside flag."""
+    """The Box of the state: elbow, tip and base relative to the target (scaled by the reach), in space the base's
+    heading, and the inside flag."""
     bound = 2.0 * task.reach / task.reach_scale  # |p - g| <= reach + |g| <= 2 reach
-    coordinates = task.obs_size - 1
-    low = np.array([-bound] * coordinates + [0.0], dtype=np.float32)
-    high = np.array([bound] * coordinates + [1.0], dtype=np.float32)
+    heading = [1.0, 1.0] if task.dims == 3 else []
+    low = np.array([-bound] * 3 * task.dims + [-h for h in heading] + [0.0], dtype=np.float32)
+    high = np.array([bound] * 3 * task.dims + heading + [1.0], dtype=np.float32)
     return gym.spaces.Box(low, high, dtype=np.float32)
 
 
@@ -80,7 +81,7 @@ class Arms:
         """Observation and info of every arm in its present pose (used after a reset)."""
         p_elbow, p_tip = self.positions()
         inside = self.task.is_inside(p_tip, self.g)
-        obs = self.task.observe(p_elbow, p_tip, self.g, inside)
+        obs = self.task.observe(p_elbow, p_tip, self.g, inside, self._heading_q())
         distance = self.task.distance(p_tip, self.g)
         success = np.zeros(self.n, dtype=bool)
         return obs, self._with_pose(
@@ -93,9 +94,13 @@ class Arms:
         self.t += 1
         p_elbow, p_tip = self.positions()
         obs, reward, terminated, truncated, self.hold, info = self.task.outcome(
-            p_elbow, p_tip, self.g, self.hold, self.t
+            p_elbow, p_tip, self.g, self.hold, self.t, self._heading_q()
         )
         return obs, reward, terminated, truncated, self._with_pose(info)
+
+    def _heading_q(self) -> np.ndarray | None:
+        """The joint angles the spatial arm's state needs (its heading); None for the planar arm's."""
+        return self.q if self.task.dims == 3 else None
 
     def _with_pose(self, info: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         info["q"] = self.q.copy()
