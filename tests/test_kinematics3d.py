@@ -107,3 +107,12 @@ def test_the_workspace_is_the_ball_of_radius_200():
     assert radius.min() < 1e-6  # folded onto itself, the tip reaches the shoulder
     octants = {tuple(s) for s in np.sign(tips[radius > 1]).astype(int).tolist() if 0 not in s}
     assert len(octants) == 8
+
+
+def test_joint_angles_from_elbow_tip_and_heading_invert_the_forward_kinematics():
+    from twolink_edu.kinematics import wrap_angle
+    from twolink_edu.kinematics3d import joint_angles_3d
+
+    q = RNG.uniform(-np.pi, np.pi, (200, 3))
+    p_elbow, p_tip = forward_kinematics_3d(q)
+    np.testing.assert_allclose(wrap_angle(joint_angles_3d(p_elbow, p_tip, q[:, 0]) - q), 0.0, atol=1e-9)

@@ -2,12 +2,13 @@
 closed-loop task-space controller.
 
 The paper says DDPG beats "traditional control" but shows no such controller; these are two.
-Both read only the 7-value state, so they run unchanged on every environment with that state
-(the kinematic arm and the physics arm).  :class:`IKController`:
+Both read only the state, so they run unchanged on every environment with that state (the kinematic
+arm and the physics arm; in space, chapter 11, the spatial arm's, given ``ReachTask(dims=3)``).
+:class:`IKController`:
 
 1. recover the target ``g``, the elbow and the tip from the state, hence ``q``;
-2. solve inverse kinematics for the tip at ``g`` (two elbow solutions) and aim for the one
-   whose joints need the least time to get there (smallest largest joint error);
+2. solve inverse kinematics for the tip at ``g`` (two elbow solutions; four in space) and aim for
+   the one whose joints need the least time to get there (smallest largest joint error);
 3. command ``a = clip(K * wrap(q* - q) / delta_q, -1, 1)``: full speed until within one
    step of ``q*``, then exactly onto it.
 
@@ -24,25 +25,44 @@ import numpy as np
 
 from twolink_edu.config import IK_GAIN, TASK_SPACE_DAMPING, TASK_SPACE_GAIN
 from twolink_edu.kinematics import inverse_kinematics, joint_angles, wrap_angle
-from twolink_edu.task import OBS_SIZE, ReachTask
+from twolink_edu.kinematics3d import inverse_kinematics_3d, jacobian_3d, joint_angles_3d
+from twolink_edu.task import ReachTask
 
 
 def decode_state(obs: np.ndarray, task: ReachTask) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Elbow, tip and target positions from a state (shape (..., 7)): the inverse of ``task.observe``."""
+    """Elbow, tip and target positions from a state (shape (..., obs_size)): the inverse of ``task.observe``."""
     obs = np.asarray(obs, dtype=float)
-    if obs.shape[-1:] != (OBS_SIZE,):
-        raise ValueError(f"a state has {OBS_SIZE} values, got shape {obs.shape}")
-    g = -obs[..., 4:6] * task.reach_scale
-    p_elbow = obs[..., 0:2] * task.reach_scale + g
-    p_tip = obs[..., 2:4] * task.reach_scale + g
+    if obs.shape[-1:] != (task.obs_size,):
+        raise ValueError(f"a state has {task.obs_size} values, got shape {obs.shape}")
+    d = task.dims
+    g = -obs[..., 2 * d : 3 * d] * task.reach_scale
+    p_elbow = obs[..., 0:d] * task.reach_scale + g
+    p_tip = obs[..., d : 2 * d] * task.reach_scale + g
     return p_elbow, p_tip, g
+
+
+def measured_angles(obs: np.ndarray, task: ReachTask) -> np.ndarray:
+    """The joint angles a state shows: from elbow and tip (and, in space, the base's heading)."""
+    p_elbow, p_tip, _ = decode_state(obs, task)
+    if task.dims == 2:
+        return joint_angles(p_elbow, p_tip)
+    obs = np.asarray(obs, dtype=float)
+    heading = obs[..., 3 * task.dims : 3 * task.dims + 2]
+    return joint_angles_3d(p_elbow, p_tip, np.arctan2(heading[..., 1], heading[..., 0]))
+
+
+def ik_solutions(g: np.ndarray, task: ReachTask) -> np.ndarray:
+    """Every joint-angle solution that puts the tip at ``g``, shape (..., solutions, joints)."""
+    if task.dims == 2:
+        return np.stack(inverse_kinematics(g, task.l1, task.l2), axis=-2)
+    return inverse_kinematics_3d(g, task.l1, task.l2)
 
 
 class IKController:
     """Inverse kinematics to the target centre, then saturated proportional control.
 
     Call it like a policy: ``a = controller(obs)`` for one state of shape (7,) or a batch
-    of shape (n, 7).
+    of shape (n, 7) (the spatial arm's: 12 values).
     """
 
     def __init__(self, task: ReachTask | None = None, gain: float = IK_GAIN) -> None:
@@ -52,17 +72,15 @@ class IKController:
         self.gain = gain
 
     def target_angles(self, obs: np.ndarray) -> np.ndarray:
-        """The IK solution the controller steers to, for state(s) ``obs``."""
-        p_elbow, p_tip, g = decode_state(obs, self.task)
-        q = joint_angles(p_elbow, p_tip)
-        q_pos, q_neg = inverse_kinematics(g, self.task.l1, self.task.l2)
-        cost_pos = np.max(np.abs(wrap_angle(q_pos - q)), axis=-1, keepdims=True)
-        cost_neg = np.max(np.abs(wrap_angle(q_neg - q)), axis=-1, keepdims=True)
-        return np.where(cost_pos <= cost_neg, q_pos, q_neg)
+        """The IK solution the controller steers to, for state(s) ``obs`` (the first of equally near ones)."""
+        q = measured_angles(obs, self.task)
+        solutions = ik_solutions(decode_state(obs, self.task)[2], self.task)
+        cost = np.max(np.abs(wrap_angle(solutions - q[..., None, :])), axis=-1)  # the slowest joint's way there
+        best = np.argmin(cost, axis=-1)[..., None, None]
+        return np.take_along_axis(solutions, best, axis=-2)[..., 0, :]
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        p_elbow, p_tip, _ = decode_state(obs, self.task)
-        error = wrap_angle(self.target_angles(obs) - joint_angles(p_elbow, p_tip))
+        error = wrap_angle(self.target_angles(obs) - measured_angles(obs, self.task))
         return np.clip(self.gain * error / self.task.delta_q, -1.0, 1.0)
 
 
@@ -96,10 +114,11 @@ class TaskSpaceController:
         self.task, self.gain, self.damping = task or ReachTask(), gain, damping
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        p_elbow, p_tip, g = decode_state(obs, self.task)
-        J = jacobian(joint_angles(p_elbow, p_tip), self.task.l1, self.task.l2)
+        _, p_tip, g = decode_state(obs, self.task)
+        q = measured_angles(obs, self.task)
+        J = (jacobian if self.task.dims == 2 else jacobian_3d)(q, self.task.l1, self.task.l2)
         e = self.gain * (g - p_tip)
-        JJt = J @ np.swapaxes(J, -1, -2) + self.damping**2 * np.eye(2)
+        JJt = J @ np.swapaxes(J, -1, -2) + self.damping**2 * np.eye(self.task.dims)
         dq = (np.swapaxes(J, -1, -2) @ np.linalg.solve(JJt, e[..., None]))[..., 0]
         a = dq / self.task.delta_q
         return a / np.maximum(1.0, np.max(np.abs(a), axis=-1, keepdims=True))

@@ -106,6 +106,19 @@ def inverse_kinematics_3d(p: np.ndarray, l2: float = L2, l3: float = L3) -> np.n
     return np.stack(solutions, axis=-2)
 
 
+def joint_angles_3d(p_elbow: np.ndarray, p_tip: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Joint angles from elbow and tip positions and the base angle ``q1`` (the inverse of
+    :func:`forward_kinematics_3d`): in the arm's vertical plane, whose horizontal axis is ``(cos q1, sin q1)``,
+    the upper arm's and the forearm's elevations.  Without ``q1`` the positions leave two poses possible:
+    ``(q1 + pi, pi - q2, -q3)`` puts elbow and tip at the same points."""
+    p_elbow, p_tip, q1 = (np.asarray(x, dtype=float) for x in (p_elbow, p_tip, q1))
+    along = np.stack([np.cos(q1), np.sin(q1)], axis=-1)
+    forearm = p_tip - p_elbow
+    q2 = np.arctan2(p_elbow[..., 2], np.sum(p_elbow[..., :2] * along, axis=-1))
+    q23 = np.arctan2(forearm[..., 2], np.sum(forearm[..., :2] * along, axis=-1))
+    return np.stack([wrap_angle(q1), q2, wrap_angle(q23 - q2)], axis=-1)
+
+
 def jacobian_3d(q: np.ndarray, l2: float = L2, l3: float = L3) -> np.ndarray:
     """The tip's Jacobian ``dp_tip/dq`` (shape ``(..., 3, 3)``; column ``j`` is the tip's velocity per unit ``dq_j``).
 
