@@ -1,6 +1,7 @@
 # Conda environment for twolink-edu: the same dependencies as pyproject.toml
-# (the project's dependencies plus every extra: torch, grading, ray, site, dev and bench, the last
-# being stable-baselines3 for benchmarks/vs_sb3.py; tests/test_project.py checks the two lists agree).
+# (the project's dependencies plus every extra: torch, grading, ray, site, dev and bench (stable-baselines3, for
+# benchmarks/vs_sb3.py and the test that it trains on the spatial arm); tests/test_project.py checks the two lists
+# agree).
 #   conda env create -f environment.yml && conda activate twolink-edu
 name: twolink-edu
 channels:

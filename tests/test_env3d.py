@@ -137,3 +137,25 @@ def test_a_planar_action_is_an_error_that_names_three_joints():
 def test_the_planar_physics_arm_refuses_a_spatial_task():
     with pytest.raises(ValueError, match="planar"):
         gym.make("twolink_edu/ReachPhysics-v0", task=SPATIAL)
+
+
+@pytest.mark.parametrize("env_id", [REACH_3D_ID, "twolink_edu/Reach3DPhysics-v0"])
+def test_stable_baselines3_checks_and_trains_on_the_spatial_arm_unchanged(env_id):
+    """The field's own library takes the environments as they are (its env checker, and a few hundred steps of
+    its DDPG and TD3)."""
+    sb3 = pytest.importorskip("stable_baselines3")
+    import torch
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    sb3_check_env(gym.make(env_id).unwrapped)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # small networks: threads only contend with the other test processes
+    try:
+        for algo in (sb3.DDPG, sb3.TD3):
+            small = {"net_arch": [32, 32]}
+            model = algo("MlpPolicy", gym.make(env_id), learning_starts=50, batch_size=16, seed=0, policy_kwargs=small)
+            model.learn(total_timesteps=150)
+    finally:
+        torch.set_num_threads(threads)
+    action, _ = model.predict(model.get_env().reset(), deterministic=True)
+    assert action.shape == (1, 3)
