@@ -159,3 +159,14 @@ def test_stable_baselines3_checks_and_trains_on_the_spatial_arm_unchanged(env_id
         torch.set_num_threads(threads)
     action, _ = model.predict(model.get_env().reset(), deterministic=True)
     assert action.shape == (1, 3)
+
+
+def test_the_readmes_example_of_the_spatial_arm_runs():
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    (block,) = [b for b in re.findall(r"```python\n(.*?)```", readme, flags=re.S) if "Reach3D-v0" in b]
+    scope: dict = {}
+    exec(block, scope)
+    assert scope["obs"].shape == (12,) and scope["physical"].unwrapped.arms.model.opt.gravity[2] == -981.0
