@@ -172,6 +172,32 @@ def test_reproduce_trains_and_draws_the_chapter_10_experiments_when_named(tmp_pa
     assert (results / "mismatch_links-90-110_seed0.json").exists()
 
 
+@pytest.mark.slow(seconds=45)
+def test_reproduce_trains_and_draws_figs_6_and_7_in_three_dimensions_when_named(tmp_path, monkeypatch):
+    """`reproduce fig6_3d fig7_3d --results DIR` trains the spatial arm's runs and draws both (tiny runs here)."""
+    from twolink_edu import experiments
+    from twolink_edu.algos import ddpg, ppo
+    from twolink_edu.envs import REACH_3D_ID
+    from twolink_edu.experiments import Curve
+    from twolink_edu.runs import load
+
+    cfg = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)
+    tiny = {
+        "fig6_3d": {"DPPO": Curve(ppo, ppo.Config(hidden_sizes=(16,), workers=1), env=REACH_3D_ID)},
+        "fig7_3d": {
+            "parameter noise": Curve(ddpg, ddpg.Config(**{**cfg.as_dict(), "noise": "param"}), env=REACH_3D_ID)
+        },
+    }
+    for name, curves in tiny.items():
+        monkeypatch.setitem(experiments.EXPERIMENTS, name, curves)
+    results, out = tmp_path / "runs", tmp_path / "figs"
+    args = ["reproduce", *tiny, "--results", str(results), "--seeds", "1", "--episodes", "2", "--out", str(out)]
+    assert main([*args, "--no-progress"]) == 0
+    assert sorted(p.name for p in out.glob("*.png")) == ["fig6_3d.png", "fig7_3d.png"]
+    stored = load(results / "fig7_3d_parameter-noise_seed0.json")
+    assert stored.env_record["id"] == REACH_3D_ID and stored.agent().act([0.0] * 12).shape == (3,)
+
+
 @pytest.mark.slow(seconds=20)
 def test_reproduce_draws_the_shipped_mismatch_runs_without_training(tmp_path, capsys):
     """`twolink-edu reproduce mismatch` (README): every seed of the experiment ships, so it draws without --results."""

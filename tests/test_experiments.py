@@ -372,6 +372,17 @@ def test_the_sound_reward_and_mismatched_arm_experiments_are_the_papers_curves_o
         assert curve.cfg == ddpg.Config() and (curve.env, curve.env_kwargs) != (experiments.ENV_ID, {})
 
 
+def test_figs_6_and_7_in_three_dimensions_are_the_papers_curves_on_the_spatial_arm():
+    from twolink_edu.envs import REACH_3D_ID
+
+    for figure in ("fig6", "fig7"):
+        paper, spatial = experiments.EXPERIMENTS[figure], experiments.EXPERIMENTS[f"{figure}_3d"]
+        assert list(spatial) == list(paper) and all(c.env == REACH_3D_ID for c in spatial.values())
+        assert all(
+            spatial[name].cfg == paper[name].cfg and spatial[name].learner is paper[name].learner for name in paper
+        )
+
+
 def test_the_learners_are_declared_once_and_found_by_name():
     from twolink_edu.algos import a3c, ddpg, ppo, registry
 
@@ -394,3 +405,10 @@ def test_the_speed_up_line_names_each_time_and_says_when_the_cores_were_busy(mon
     assert "slower, on this machine now" in busy
     assert "busy before the parallel run (load average 1.2 on 2 cores)" in busy
     assert trained.speed_up("x", ("a", 2.0), ("b", 1.0)) == "x: a 2.0 s, b 1.0 s; b 2.00x as fast as a"
+
+
+def test_a_figure_with_no_runs_shipped_says_to_train_it_into_a_folder_of_ones_own(tmp_path):
+    with pytest.raises(ValueError, match=r"shipped with twolink-edu: train them with .*--results DIR \(a folder"):
+        experiments.stored_runs("fig6_3d")
+    with pytest.raises(ValueError, match=f"--results {tmp_path}`"):
+        experiments.stored_runs("fig6_3d", tmp_path)

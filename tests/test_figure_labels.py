@@ -39,9 +39,32 @@ def test_the_check_finds_an_unlabelled_axes():
     assert unlabelled(fig) == ["'' lacks its y label"]
 
 
+def _tiny_runs(name: str, folder: Path, monkeypatch) -> Path:
+    """Runs of a figure that does not ship its own: each curve's learner for 2 short episodes, on its env."""
+    from twolink_edu import experiments
+    from twolink_edu.algos import a3c, ddpg, ppo
+
+    small = {ddpg: ddpg.Config(hidden_sizes=(8,), learning_starts=20, max_episode_steps=30),
+             ppo: ppo.Config(hidden_sizes=(8,), workers=1, max_episode_steps=30),
+             a3c: a3c.Config(hidden_sizes=(8,), workers=1, max_episode_steps=30)}  # fmt: skip
+    curves = {
+        c: experiments.Curve(s.learner, small[s.learner], env=s.env) for c, s in experiments.EXPERIMENTS[name].items()
+    }
+    monkeypatch.setitem(experiments.EXPERIMENTS, name, curves)
+    for curve in curves:
+        experiments.run_seeds(name, curve, [0], 2, out_dir=folder, eval_episodes=1)
+    return folder
+
+
 @pytest.mark.parametrize("name", [*catalogue.DRAWN, *catalogue.FROM_RUNS])
-def test_every_figure_of_the_package_labels_its_axes(name):
-    drawn = catalogue.drawing({**catalogue.DRAWN, **catalogue.FROM_RUNS}[name])()
+def test_every_figure_of_the_package_labels_its_axes(name, tmp_path, monkeypatch):
+    from twolink_edu import experiments
+    from twolink_edu.runs import RESULTS_DIR
+
+    draw = catalogue.drawing({**catalogue.DRAWN, **catalogue.FROM_RUNS}[name])
+    shipped = name in catalogue.DRAWN or any(RESULTS_DIR.glob(f"{name}_*.json"))
+    drawn = draw() if shipped else draw(results_dir=_tiny_runs(name, tmp_path, monkeypatch))
+    assert name in catalogue.DRAWN or name in experiments.EXPERIMENTS
     for fig in drawn if isinstance(drawn, (list, tuple)) else [drawn]:
         assert not unlabelled(fig), f"{name}: {unlabelled(fig)}"
 

@@ -23,7 +23,7 @@ from typing import Any
 
 from twolink_edu import runs
 from twolink_edu.algos import a3c, ddpg, ppo, registry
-from twolink_edu.envs import REACH_ID, REACH_PHYSICS_ID, REACH_SOUND_ID, env_spec
+from twolink_edu.envs import REACH_3D_ID, REACH_ID, REACH_PHYSICS_ID, REACH_SOUND_ID, env_spec
 from twolink_edu.evaluation import evaluate
 from twolink_edu.files import atomic_write
 from twolink_edu.runs import (
@@ -96,6 +96,13 @@ EXPERIMENTS["sound"] = {
     for name, spec in (*EXPERIMENTS["fig6"].items(), *EXPERIMENTS["fig7"].items())
 }
 """The five curves of Figs. 6 and 7 on ``ReachSound-v0``, the reward without the loophole (chapter 10)."""
+for _figure in ("fig6", "fig7"):
+    EXPERIMENTS[f"{_figure}_3d"] = {
+        name: Curve(spec.learner, spec.cfg, spec.minutes, env=REACH_3D_ID)
+        for name, spec in EXPERIMENTS[_figure].items()
+    }
+"""``fig6_3d`` and ``fig7_3d``: the curves of Figs. 6 and 7 on ``Reach3D-v0``, the spatial arm (chapter 11), with the
+same learners and settings: the paper's proposed next step."""
 MISMATCHED_ARMS = {
     "links 90-110": (REACH_ID, {"task": {"l1": 90.0, "l2": 110.0}}),
     "links 110-90": (REACH_ID, {"task": {"l1": 110.0, "l2": 90.0}}),
@@ -456,10 +463,11 @@ def stored_runs(
         if found:
             runs[curve] = found
     if not runs:
-        raise ValueError(
-            f"no stored runs of {figure} in {out_dir}: train them with "
-            f"`twolink-edu reproduce {figure} --results {out_dir}`"
-        )
+        shipped = out_dir.resolve() == RESULTS_DIR.resolve()  # read-only: train into a folder of one's own
+        where = "the runs shipped with twolink-edu" if shipped else str(out_dir)
+        into = "DIR (a folder of yours)" if shipped else str(out_dir)
+        raise ValueError(f"no stored runs of {figure} in {where}: train them with `twolink-edu reproduce {figure} "
+                         f"--results {into}`")  # fmt: skip
     return runs
 
 

@@ -30,6 +30,8 @@ FROM_RUNS: dict[str, str] = {
     "ablation": "fig_results:figure_7_ablations",
     "sound": "fig_results:figure_sound",
     "mismatch": "fig_results:figure_applicability",
+    "fig6_3d": "fig_results:figure_6_3d",
+    "fig7_3d": "fig_results:figure_7_3d",
 }
 """The figures drawn from stored experiment runs (``figure(results_dir=...)``), by experiment name."""
 

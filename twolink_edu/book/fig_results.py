@@ -113,6 +113,30 @@ def figure_sound(
     return _experiment_figure("sound", title, results_dir, x, window, finished=finished, **select)
 
 
+def figure_6_3d(
+    results_dir: Path | None = None,
+    x: str = "episode",
+    window: int | None = None,
+    finished: bool | Mapping = False,
+    **select: int | None,
+) -> Figure:
+    """Fig. 6's learners on the spatial arm (``fig6_3d`` runs, as :func:`figure_sound`)."""
+    title = "Fig. 6 in three dimensions: DDPG, A3C and DPPO on the spatial arm"
+    return _experiment_figure("fig6_3d", title, results_dir, x, window, finished=finished, **select)
+
+
+def figure_7_3d(
+    results_dir: Path | None = None,
+    x: str = "episode",
+    window: int | None = None,
+    finished: bool | Mapping = False,
+    **select: int | None,
+) -> Figure:
+    """Fig. 7's action and parameter noise on the spatial arm (``fig7_3d`` runs, as :func:`figure_sound`)."""
+    title = "Fig. 7 in three dimensions: action noise and parameter noise on the spatial arm"
+    return _experiment_figure("fig7_3d", title, results_dir, x, window, finished=finished, **select)
+
+
 def figure_applicability(results_dir: Path | None = None, **select: int | None) -> Figure:
     """The IK controller (nominal model) and DDPG on arms with other links; DDPG retrained on each where stored."""
     from twolink_edu.book.fig_applicability import applicability_figure, model_error_sweep, retrained_success

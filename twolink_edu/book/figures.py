@@ -16,7 +16,15 @@ from twolink_edu.book.fig_arm import alpha_erratum_3d, figure_4, figure_5, table
 from twolink_edu.book.fig_diagrams import figure_1, figure_3, parallel_designs
 from twolink_edu.book.fig_noise import figure_2
 from twolink_edu.book.fig_physics import WEAK_TORQUE, physics_comparison, torque_threshold
-from twolink_edu.book.fig_results import figure_6, figure_7, figure_7_ablations, figure_applicability, figure_sound
+from twolink_edu.book.fig_results import (
+    figure_6,
+    figure_6_3d,
+    figure_7,
+    figure_7_3d,
+    figure_7_ablations,
+    figure_applicability,
+    figure_sound,
+)
 
 FIGURES: dict[str, Callable[[], Figure]] = {name: drawing(target) for name, target in DRAWN.items()}
 """Everything ``twolink-edu reproduce`` draws without training, by name."""
@@ -25,5 +33,6 @@ EXPERIMENT_FIGURES: dict[str, Callable[..., Figure]] = {name: drawing(target) fo
 """The figures drawn from stored experiment runs (``figure(results_dir=...)``), by experiment name."""
 
 __all__ = ["EXPERIMENT_FIGURES", "FIGURES", "WEAK_TORQUE", "alpha_erratum_3d", "figure_1", "figure_2", "figure_3",
-           "figure_4", "figure_5", "figure_6", "figure_7", "figure_7_ablations", "figure_applicability", "figure_sound",
+           "figure_4", "figure_5", "figure_6", "figure_6_3d", "figure_7", "figure_7_3d", "figure_7_ablations",
+           "figure_applicability", "figure_sound",
            "parallel_designs", "physics_comparison", "save_figure", "table_1", "torque_threshold"]  # fmt: skip
