@@ -463,11 +463,13 @@ def stored_runs(
         if found:
             runs[curve] = found
     if not runs:
-        shipped = out_dir.resolve() == RESULTS_DIR.resolve()  # read-only: train into a folder of one's own
-        where = "the runs shipped with twolink-edu" if shipped else str(out_dir)
-        into = "DIR (a folder of yours)" if shipped else str(out_dir)
-        raise ValueError(f"no stored runs of {figure} in {where}: train them with `twolink-edu reproduce {figure} "
-                         f"--results {into}`")  # fmt: skip
+        if out_dir.resolve() == RESULTS_DIR.resolve():  # read-only: train into a folder of one's own
+            raise ValueError(f"no stored runs of {figure} ship with twolink-edu: train them into a folder of yours "
+                             f"with `twolink-edu reproduce {figure} --results DIR`")  # fmt: skip
+        raise ValueError(
+            f"no stored runs of {figure} in {out_dir}: train them with "
+            f"`twolink-edu reproduce {figure} --results {out_dir}`"
+        )
     return runs
 
 
