@@ -170,3 +170,10 @@ def test_the_readmes_example_of_the_spatial_arm_runs():
     scope: dict = {}
     exec(block, scope)
     assert scope["obs"].shape == (12,) and scope["physical"].unwrapped.arms.model.opt.gravity[2] == -981.0
+
+
+def test_the_fixed_target_mode_keeps_one_target_the_planes_at_the_shoulders_height_by_default():
+    env = ReachEnv(target_mode="fixed", task=SPATIAL)
+    targets = {tuple(env.reset(seed=s)[1]["target"]) for s in range(5)}
+    assert targets == {(100.0, 100.0, 0.0)}
+    assert tuple(ReachEnv(target_mode="fixed", target=G, task=SPATIAL).reset(seed=0)[1]["target"]) == tuple(G)

@@ -51,7 +51,8 @@ class Arms:
         self.task = task
         self.fixed_target = None
         if target_mode == "fixed":
-            self.fixed_target = task.check_target(FIXED_TARGET if target is None else target)
+            default = FIXED_TARGET if task.dims == 2 else (*FIXED_TARGET, 0.0)  # in space: at the shoulder's height
+            self.fixed_target = task.check_target(default if target is None else target)
         self.n = n
         self.g = np.zeros((n, task.dims))
         self.hold = np.zeros(n, dtype=np.int64)
