@@ -85,6 +85,8 @@ def test_the_installed_package_works_outside_the_checkout(installed):
     assert _run(venv, elsewhere, "--version").stdout.startswith("twolink-edu ")
     out = _run(venv, elsewhere, "evaluate", "--episodes", "3")
     assert out.returncode == 0 and "success 100.0%" in out.stdout, out.stderr
+    out = _run(venv, elsewhere, "evaluate", "--env", "twolink_edu/Reach3DPhysics-v0", "--episodes", "2")
+    assert out.returncode == 0 and "success 100.0%" in out.stdout, out.stderr  # the spatial arm, in MuJoCo
 
     start = time.perf_counter()
     out = _run(venv, elsewhere, "reproduce", "all", "--resume", "--no-progress")
