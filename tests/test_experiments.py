@@ -408,7 +408,7 @@ def test_the_speed_up_line_names_each_time_and_says_when_the_cores_were_busy(mon
 
 
 def test_a_figure_with_no_runs_shipped_says_to_train_it_into_a_folder_of_ones_own(tmp_path):
-    with pytest.raises(ValueError, match=r"ship with twolink-edu: train them into a folder of yours with .*DIR`"):
+    with pytest.raises(ValueError, match=r"into a folder of yours with .*DIR` \(the paper's budget.*--quick`"):
         experiments.stored_runs("fig6_3d")
     with pytest.raises(ValueError, match=f"--results {tmp_path}`"):
         experiments.stored_runs("fig6_3d", tmp_path)

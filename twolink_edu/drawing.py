@@ -113,7 +113,8 @@ def draw_scene_3d(ax, q: Sequence[float], g: Sequence[float] | None, task: Reach
     ax.set_xlim(-lim, lim)
     ax.set_ylim(-lim, lim)
     ax.set_zlim(-lim, lim)
-    ax.set_box_aspect((1, 1, 1))
+    ax.set_box_aspect((1, 1, 1), zoom=0.8)  # room for the axis labels inside the frame
+    ax.locator_params(nbins=4)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")

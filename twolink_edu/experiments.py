@@ -465,7 +465,8 @@ def stored_runs(
     if not runs:
         if out_dir.resolve() == RESULTS_DIR.resolve():  # read-only: train into a folder of one's own
             raise ValueError(f"no stored runs of {figure} ship with twolink-edu: train them into a folder of yours "
-                             f"with `twolink-edu reproduce {figure} --results DIR`")  # fmt: skip
+                             f"with `twolink-edu reproduce {figure} --results DIR` (the paper's budget: hours), or "
+                             f"try `twolink-edu reproduce {figure} --quick` (a small run)")  # fmt: skip
         raise ValueError(
             f"no stored runs of {figure} in {out_dir}: train them with "
             f"`twolink-edu reproduce {figure} --results {out_dir}`"

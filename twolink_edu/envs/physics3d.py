@@ -90,6 +90,8 @@ def arm_mjcf(
           rgba="0.92 0.92 0.92 1"/>
     <geom name="base" type="cylinder" pos="0 0 {_num(-radius)}" size="{_num(3 * radius)} {_num(radius)}"
           rgba="0.2 0.2 0.2 1"/>
+    <geom name="pedestal" type="cylinder" fromto="0 0 {_num(-1.05 * reach)} 0 0 {_num(-2 * radius)}"
+          size="{_num(1.5 * radius)}" rgba="0.45 0.45 0.45 1"/>
     <body name="upper_arm">
       <joint name="yaw" type="hinge" axis="0 0 1"/>
       <joint name="shoulder" type="hinge" axis="0 -1 0"/>
