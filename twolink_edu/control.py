@@ -41,9 +41,10 @@ def decode_state(obs: np.ndarray, task: ReachTask) -> tuple[np.ndarray, np.ndarr
     return p_elbow, p_tip, g
 
 
-def measured_angles(obs: np.ndarray, task: ReachTask) -> np.ndarray:
-    """The joint angles a state shows: from elbow and tip (and, in space, the base's heading)."""
-    p_elbow, p_tip, _ = decode_state(obs, task)
+def measured_angles(obs: np.ndarray, task: ReachTask, positions: tuple | None = None) -> np.ndarray:
+    """The joint angles a state shows: from elbow and tip (and, in space, the base's heading); ``positions``: the
+    state's :func:`decode_state`, if already taken."""
+    p_elbow, p_tip, _ = decode_state(obs, task) if positions is None else positions
     if task.dims == 2:
         return joint_angles(p_elbow, p_tip)
     obs = np.asarray(obs, dtype=float)
@@ -73,14 +74,20 @@ class IKController:
 
     def target_angles(self, obs: np.ndarray) -> np.ndarray:
         """The IK solution the controller steers to, for state(s) ``obs`` (the first of equally near ones)."""
-        q = measured_angles(obs, self.task)
-        solutions = ik_solutions(decode_state(obs, self.task)[2], self.task)
+        return self._aim(obs)[0]
+
+    def _aim(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The IK solution steered to, and the joint angles the state shows."""
+        positions = decode_state(obs, self.task)
+        q = measured_angles(obs, self.task, positions)
+        solutions = ik_solutions(positions[2], self.task)
         cost = np.max(np.abs(wrap_angle(solutions - q[..., None, :])), axis=-1)  # the slowest joint's way there
         best = np.argmin(cost, axis=-1)[..., None, None]
-        return np.take_along_axis(solutions, best, axis=-2)[..., 0, :]
+        return np.take_along_axis(solutions, best, axis=-2)[..., 0, :], q
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        error = wrap_angle(self.target_angles(obs) - measured_angles(obs, self.task))
+        target, q = self._aim(obs)
+        error = wrap_angle(target - q)
         return np.clip(self.gain * error / self.task.delta_q, -1.0, 1.0)
 
 
@@ -114,8 +121,9 @@ class TaskSpaceController:
         self.task, self.gain, self.damping = task or ReachTask(), gain, damping
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        _, p_tip, g = decode_state(obs, self.task)
-        q = measured_angles(obs, self.task)
+        positions = decode_state(obs, self.task)
+        _, p_tip, g = positions
+        q = measured_angles(obs, self.task, positions)
         J = (jacobian if self.task.dims == 2 else jacobian_3d)(q, self.task.l1, self.task.l2)
         e = self.gain * (g - p_tip)
         JJt = J @ np.swapaxes(J, -1, -2) + self.damping**2 * np.eye(self.task.dims)

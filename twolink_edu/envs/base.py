@@ -35,6 +35,24 @@ def action_space(task: ReachTask) -> gym.spaces.Box:
     return gym.spaces.Box(-1.0, 1.0, shape=(task.joints,), dtype=np.float32)
 
 
+def check_physics(
+    gravity: float, max_torque: float, link_masses: Any, substeps: int, step_time: float
+) -> tuple[float, float, np.ndarray, int, float]:
+    """The physical arms' shared options, checked and converted (one clear error for a bad one)."""
+    if not np.isfinite(gravity):
+        raise ValueError(f"gravity must be a finite number, got {gravity!r}")
+    if not (np.isfinite(max_torque) and max_torque > 0):
+        raise ValueError(f"max_torque must be a positive finite number, got {max_torque!r}")
+    masses = np.asarray(link_masses, dtype=float)
+    if masses.shape != (2,) or not np.all(np.isfinite(masses) & (masses > 0)):
+        raise ValueError(f"link_masses must be two positive numbers, got {link_masses!r}")
+    if isinstance(substeps, bool) or not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
+        raise ValueError(f"substeps must be a whole number >= 1, got {substeps!r}")
+    if not (np.isfinite(step_time) and step_time > 0):
+        raise ValueError(f"step_time must be a positive number of seconds, got {step_time!r}")
+    return float(gravity), float(max_torque), masses, int(substeps), float(step_time)
+
+
 class Arms:
     """N arms, their targets ``g``, hold counters and step counters, as arrays.
 

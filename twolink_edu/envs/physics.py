@@ -32,7 +32,7 @@ import numpy as np
 import pymunk
 
 from twolink_edu import config
-from twolink_edu.envs.base import ArmEnv, Arms
+from twolink_edu.envs.base import ArmEnv, Arms, check_physics
 from twolink_edu.kinematics import wrap_angle
 from twolink_edu.task import ReachTask
 
@@ -71,25 +71,16 @@ class PhysicsArms(Arms):
         if task.action_delay:
             raise ValueError("ReachPhysics-v0 does not model a command delay: use twolink_edu/Reach-v0 with "
                              "ReachTask(action_delay=N)")  # fmt: skip
-        if not np.isfinite(gravity):
-            raise ValueError(f"gravity must be a finite number, got {gravity!r}")
-        if not (np.isfinite(max_torque) and max_torque > 0):
-            raise ValueError(f"max_torque must be a positive finite number, got {max_torque!r}")
-        masses = np.asarray(link_masses, dtype=float)
-        if masses.shape != (2,) or not np.all(np.isfinite(masses) & (masses > 0)):
-            raise ValueError(f"link_masses must be two positive numbers, got {link_masses!r}")
-        if not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
-            raise ValueError(f"substeps must be a whole number >= 1, got {substeps!r}")
-        if not (np.isfinite(step_time) and step_time > 0):
-            raise ValueError(f"step_time must be a positive number, got {step_time!r}")
         if joint_limits is not None:
             joint_limits = np.asarray(joint_limits, dtype=float)
             if joint_limits.shape != (2, 2) or not np.all(np.isfinite(joint_limits)):
                 raise ValueError(f"joint_limits must be ((q1_min, q1_max), (q2_min, q2_max)), got {joint_limits!r}")
             if not np.all(joint_limits[:, 0] < joint_limits[:, 1]):
                 raise ValueError(f"each joint limit needs min < max, got {joint_limits.tolist()}")
-        self.gravity, self.max_torque, self.masses = float(gravity), float(max_torque), masses
-        self.joint_limits, self.substeps, self.step_time = joint_limits, int(substeps), float(step_time)
+        self.gravity, self.max_torque, self.masses, self.substeps, self.step_time = check_physics(
+            gravity, max_torque, link_masses, substeps, step_time
+        )
+        self.joint_limits = joint_limits
         self.omega_max = task.delta_q / self.step_time
         self.spaces: list[pymunk.Space | None] = [None] * n
         self.bodies: list[tuple[pymunk.Body, pymunk.Body]] = [None] * n  # type: ignore[list-item]

@@ -30,7 +30,7 @@ import numpy as np
 from twolink_edu import config
 from twolink_edu.dynamics import ArmParameters
 from twolink_edu.dynamics3d import axial_inertias
-from twolink_edu.envs.base import ArmEnv, Arms
+from twolink_edu.envs.base import ArmEnv, Arms, check_physics
 from twolink_edu.kinematics import wrap_angle
 from twolink_edu.task import ReachTask
 
@@ -145,21 +145,12 @@ class PhysicsArms3D(Arms):
         if task.action_delay:
             raise ValueError("Reach3DPhysics-v0 does not model a command delay")
         super().__init__(n, task, target_mode, target)
-        masses = np.asarray(link_masses, dtype=float)
-        if masses.shape != (2,) or not np.all(np.isfinite(masses) & (masses > 0)):
-            raise ValueError(f"link_masses must be two positive numbers, got {link_masses!r}")
-        if not np.isfinite(gravity):
-            raise ValueError(f"gravity must be a finite number, got {gravity!r}")
-        if not (np.isfinite(max_torque) and max_torque > 0):
-            raise ValueError(f"max_torque must be a positive finite number, got {max_torque!r}")
-        if isinstance(substeps, bool) or not (isinstance(substeps, (int, np.integer)) and substeps >= 1):
-            raise ValueError(f"substeps must be a whole number >= 1, got {substeps!r}")
-        if not (np.isfinite(step_time) and step_time > 0):
-            raise ValueError(f"step_time must be a positive number of seconds, got {step_time!r}")
-        self.substeps, self.step_time = int(substeps), float(step_time)
+        gravity, max_torque, masses, self.substeps, self.step_time = check_physics(
+            gravity, max_torque, link_masses, substeps, step_time
+        )
         self.omega_max = task.delta_q / self.step_time
         self.model = mujoco.MjModel.from_xml_string(
-            arm_mjcf(task, masses, float(gravity), float(max_torque), self.step_time / self.substeps)
+            arm_mjcf(task, masses, gravity, max_torque, self.step_time / self.substeps)
         )
         self.data = [mujoco.MjData(self.model) for _ in range(n)]
         self._tip = self.model.site("tip").id
