@@ -19,6 +19,7 @@ dependencies:
   - threadpoolctl>=3.1
   - psutil>=5.9
   - mujoco>=3.2
+  - imageio>=2.14
   - pytorch>=2.2
   - pytest>=8.0
   - pytest-timeout>=2.3

@@ -1,0 +1,65 @@
+"""The comparison on Gymnasium's Reacher-v5 (chapter 11): its record, its table and its command line."""
+
+import json
+
+import numpy as np
+import pytest
+
+from twolink_edu import reacher
+
+pytest.importorskip("stable_baselines3")
+
+
+def test_sb3_settings_are_sb3s_defaults():
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import TD3
+
+    torch.set_num_threads(1)
+    model = TD3("MlpPolicy", gym.make(reacher.ENV_ID), device="cpu")
+    cfg = reacher.sb3_settings()
+    assert (cfg.batch_size, cfg.tau, cfg.gamma, cfg.learning_starts) == (
+        model.batch_size,
+        model.tau,
+        model.gamma,
+        model.learning_starts,
+    )
+    assert cfg.lr_actor == cfg.lr_critic == model.learning_rate
+    assert list(cfg.hidden_sizes) == model.policy.net_arch  # the actor's and the critics' hidden layers
+    assert cfg.replay_size == model.buffer_size
+    assert cfg.sigma_start == cfg.sigma_end == reacher.NOISE_STD  # constant Gaussian noise, as SB3's
+
+
+def test_a_small_comparison_records_every_learner_and_seed(tmp_path):
+    learners = ("SB3 TD3", "ours: DDPG, SB3's settings")
+    record = reacher.measure(steps=150, seeds=(0, 1), learners=learners, eval_episodes=2, report=lambda line: None)
+    assert [(r["seed"], r["learner"]) for r in record["runs"]] == [(s, name) for s in (0, 1) for name in learners]
+    for r in record["runs"]:
+        assert len(r["eval_returns"]) == 2 and np.isfinite(r["eval_return"]) and r["eval_return"] < 0
+        assert len(r["train_returns"]) == 3  # 150 steps: three episodes of 50
+        assert r["wall_s"] > 0 and r["core_s"] > 0
+    path = tmp_path / "reacher.json"
+    path.write_text(json.dumps(record))
+    lines = reacher.table(reacher.read(path))
+    assert len(lines) == 1 + len(learners) and all(name in "\n".join(lines) for name in learners)
+
+
+def test_the_same_seed_gives_our_learner_the_same_numbers():
+    a = reacher.run_one("ours: DDPG, SB3's settings", 3, steps=150, eval_episodes=1)
+    b = reacher.run_one("ours: DDPG, SB3's settings", 3, steps=150, eval_episodes=1)
+    assert a["train_returns"] == b["train_returns"] and a["eval_returns"] == b["eval_returns"]
+
+
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as stop:
+        reacher.main(["--out", str(tmp_path), "--steps", "10"])
+    assert stop.value.code == 2 and "is a folder" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        reacher.main(["--out", str(tmp_path / "r.json"), "--steps", "0"])
+    assert stop.value.code == 2
+    bad = tmp_path / "damaged.json"
+    bad.write_text("{")
+    with pytest.raises(ValueError, match=r"python -m twolink_edu.reacher --out"):
+        reacher.read(bad)
+    with pytest.raises(ValueError, match="unknown learner"):
+        reacher.train("SB3 SAC", 0, 10)

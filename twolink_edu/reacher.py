@@ -1,0 +1,221 @@
+"""The field's own reacher (chapter 11): the package's learners beside Stable-Baselines3's on Gymnasium's Reacher-v5.
+
+``Reacher-v5`` is MuJoCo's planar two-joint arm reaching a random point: 10 observations, two joint torques in
+[-1, 1], a reward of minus the tip's distance minus a control cost, 50 steps an episode, no success flag.  It is
+the benchmark the field uses for a reaching arm, and the package's learners never saw it while they were written.
+
+Every learner gets the same budget of env steps and the same seeds, and is scored the same way: the deterministic
+policy's mean return over a fixed, seeded evaluation set (:func:`twolink_edu.evaluation.evaluate`).
+
+* **DDPG and TD3 of Stable-Baselines3** with its default hyperparameters (networks 400-300, batch 256, Adam 1e-3,
+  tau 0.005, gamma 0.99, learning from step 100) and Gaussian action noise of std 0.1, the usual choice on MuJoCo;
+* **our DDPG with the same hyperparameters** (:func:`sb3_settings`): the same algorithm, our implementation;
+* **our DDPG, A3C and DPPO with the paper's Fig. 6 settings**, as the book trains them on the arm.
+
+Each run's torch and BLAS use one thread.  Run ``python -m twolink_edu.reacher --out FILE`` (it needs
+Stable-Baselines3: ``pip install stable-baselines3``); the shipped record is ``twolink_edu/results/reacher.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCHEMA = "twolink-edu/reacher/1"
+ENV_ID = "Reacher-v5"
+STEPS = 30_000
+"""Env steps per run: 600 episodes of 50 steps."""
+SEEDS = (0, 1, 2, 3, 4)
+EVAL_EPISODES = 50
+NOISE_STD = 0.1
+"""Gaussian action noise of the off-policy learners, in units of the action half-range."""
+LEARNERS = (
+    "SB3 TD3",
+    "SB3 DDPG",
+    "ours: DDPG, SB3's settings",
+    "ours: DDPG, Fig. 6 settings",
+    "ours: A3C, Fig. 6 settings",
+    "ours: DPPO, Fig. 6 settings",
+)
+
+
+def sb3_settings() -> Any:
+    """Our DDPG configured as Stable-Baselines3's DDPG and TD3 are by default (and the same action noise)."""
+    from twolink_edu.algos import ddpg
+
+    return ddpg.Config(
+        hidden_sizes=(400, 300),
+        batch_size=256,
+        lr_actor=1e-3,
+        lr_critic=1e-3,
+        tau=0.005,
+        gamma=0.99,
+        replay_size=1_000_000,
+        learning_starts=100,
+        sigma_start=NOISE_STD,
+        sigma_end=NOISE_STD,
+    )
+
+
+def _ours(learner: str) -> tuple[Any, Any]:
+    from twolink_edu.algos import a3c, ddpg, ppo
+
+    return {
+        "ours: DDPG, SB3's settings": (ddpg, sb3_settings()),
+        "ours: DDPG, Fig. 6 settings": (ddpg, ddpg.Config()),
+        "ours: A3C, Fig. 6 settings": (a3c, a3c.Config(workers=2)),
+        "ours: DPPO, Fig. 6 settings": (ppo, ppo.Config(workers=2)),
+    }[learner]
+
+
+def _sb3(learner: str, seed: int, steps: int) -> tuple[Callable[[np.ndarray], np.ndarray], list[float]]:
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import DDPG, TD3
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    torch.set_num_threads(1)
+    env = Monitor(gym.make(ENV_ID))
+    env.reset(seed=seed)
+    n = env.action_space.shape[0]
+    noise = NormalActionNoise(np.zeros(n), NOISE_STD * np.ones(n))
+    algo = {"SB3 TD3": TD3, "SB3 DDPG": DDPG}[learner]
+    model = algo("MlpPolicy", env, action_noise=noise, seed=seed, device="cpu", verbose=0)
+    model.learn(total_timesteps=steps)
+    return (lambda obs: model.predict(obs, deterministic=True)[0]), [float(r) for r in env.get_episode_rewards()]
+
+
+def train(learner: str, seed: int, steps: int = STEPS) -> tuple[Callable[[np.ndarray], np.ndarray], list[float]]:
+    """Train one of :data:`LEARNERS` on ``Reacher-v5`` for ``steps`` env steps: its policy and training returns."""
+    if learner not in LEARNERS:
+        raise ValueError(f"unknown learner {learner!r}; known: {list(LEARNERS)}")
+    if learner.startswith("SB3"):
+        return _sb3(learner, seed, steps)
+    module, cfg = _ours(learner)
+    agent = module.train(ENV_ID, cfg, seed=seed, total_steps=steps)
+    return agent.act, [float(r) for r in agent.history["return"]]
+
+
+def run_one(learner: str, seed: int, steps: int = STEPS, eval_episodes: int = EVAL_EPISODES) -> dict[str, Any]:
+    """Train and evaluate one learner for one seed: the record's entry (returns, time, steps)."""
+    from twolink_edu.evaluation import evaluate
+
+    before, start = os.times(), time.perf_counter()
+    policy, returns = train(learner, seed, steps)
+    wall, after = time.perf_counter() - start, os.times()
+    result = evaluate(policy, ENV_ID, episodes=eval_episodes)
+    return {
+        "learner": learner,
+        "seed": seed,
+        "steps": steps,
+        "eval_return": result.mean_return,
+        "eval_returns": [float(r) for r in result.returns],
+        "train_returns": returns,
+        "wall_s": wall,
+        "core_s": sum(after[:4]) - sum(before[:4]),
+    }
+
+
+def measure(
+    steps: int = STEPS,
+    seeds: tuple[int, ...] = SEEDS,
+    learners: tuple[str, ...] = LEARNERS,
+    eval_episodes: int = EVAL_EPISODES,
+    report: Callable[[str], object] = print,
+) -> dict[str, Any]:
+    """Every learner for every seed (seed by seed, the learners interleaved): the record :func:`read` reads."""
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    from twolink_edu.runs import made_here
+
+    runs = []
+    for seed in seeds:
+        for learner in learners:
+            runs.append(run_one(learner, seed, steps, eval_episodes))
+            r = runs[-1]
+            report(f"seed {seed}: {learner:28s} evaluation return {r['eval_return']:7.2f}  ({r['wall_s']:.0f} s)")
+    return {
+        "schema": SCHEMA,
+        "env": ENV_ID,
+        "how": (
+            f"each learner trained for {steps} env steps of {ENV_ID} per seed, the learners interleaved seed by seed, "
+            "torch and BLAS on one thread; evaluation: the deterministic policy's mean return over "
+            f"{eval_episodes} episodes started from reset(seed=10000 + i); SB3 with its default hyperparameters and "
+            f"Gaussian action noise of std {NOISE_STD}"
+        ),
+        "steps": steps,
+        "seeds": list(seeds),
+        "versions": {
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+            "gymnasium": gymnasium.__version__,
+        },
+        "runs": runs,
+        "provenance": made_here(),
+    }
+
+
+def read(path: str | Path | None = None) -> dict[str, Any]:
+    """A Reacher record (the shipped one by default); a clear error if it is missing or not one."""
+    from twolink_edu.files import read_record
+    from twolink_edu.runs import RESULTS_DIR
+
+    path = Path(RESULTS_DIR) / "reacher.json" if path is None else Path(path)
+    return read_record(path, SCHEMA, "Reacher record", f"python -m twolink_edu.reacher --out {path}")
+
+
+def table(record: dict[str, Any]) -> list[str]:
+    """The comparison as lines: per learner the seed mean of the evaluation return with its 95% t-interval,
+    each seed's value, the last 100 training episodes' mean return, and the wall seconds per 1000 steps."""
+    from twolink_edu.stats import t_interval
+
+    learners = list(dict.fromkeys(r["learner"] for r in record["runs"]))
+    lines = [f"{'learner':28s} {'evaluation return (95% CI)':>28s}   per seed {'':22s} last 100 train   s/1000 steps"]
+    for learner in learners:
+        mine = sorted((r for r in record["runs"] if r["learner"] == learner), key=lambda r: r["seed"])
+        values = np.array([r["eval_return"] for r in mine])
+        mean, lo, hi = t_interval(values) if len(values) > 1 else (values[0], np.nan, np.nan)
+        late = np.mean([np.mean(r["train_returns"][-100:]) for r in mine])
+        speed = np.median([1000 * r["wall_s"] / r["steps"] for r in mine])
+        seeds = " ".join(f"{v:6.1f}" for v in values)
+        lines.append(f"{learner:28s} {mean:8.2f} [{lo:7.2f}, {hi:7.2f}]   {seeds:30s} {late:8.2f}   {speed:10.1f}")
+    return lines
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m twolink_edu.reacher", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", required=True, help="the JSON file to write (e.g. reacher.json)")
+    parser.add_argument("--steps", type=int, default=STEPS, help=f"env steps per run (default {STEPS})")
+    parser.add_argument("--seeds", type=int, default=len(SEEDS), help=f"seeds 0 .. N-1 (default {len(SEEDS)})")
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.seeds < 1:
+        parser.error("--steps and --seeds must be at least 1")
+    from twolink_edu.algos.loop import check_writable
+    from twolink_edu.files import write_record
+
+    try:
+        check_writable(args.out, "Reacher record", "reacher.json")
+        import stable_baselines3  # noqa: F401
+    except ValueError as err:
+        parser.exit(2, f"error: {err}\n")
+    except ImportError:
+        parser.exit(2, "error: the comparison needs Stable-Baselines3: pip install stable-baselines3\n")
+    record = measure(args.steps, tuple(range(args.seeds)))
+    write_record(args.out, record)
+    for line in table(record):
+        print(line)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
