@@ -46,6 +46,21 @@ def test_an_animation_of_every_kth_step_keeps_the_last_frame_and_the_true_return
         animate_episode(q, g, every=0)
 
 
+def test_an_animation_of_the_spatial_arm_draws_it_in_three_dimensions():
+    from twolink_edu.envs.kinematic import ReachEnv as Env
+    from twolink_edu.task import ReachTask
+
+    env = Env(task=ReachTask(dims=3))
+    episode = rollout(env, RandomPolicy(env.action_space, seed=0), seed=0)
+    anim = animate_episode(episode.q[:4], episode.target[:4], env.task, rewards=episode.rewards[:3])
+    anim._func(3)
+    ax = anim._fig.axes[0]
+    assert ax.name == "3d" and len(ax.lines) > 12  # the links, their shadow and the cube's 12 edges
+    assert f"return {episode.rewards[:3].sum():.1f}" in ax.get_title()
+    with pytest.raises(ValueError, match=r"\(T, 3\)"):
+        animate_episode(episode.q[:4, :2], episode.target[:4, :2], env.task)
+
+
 def test_explorer_builds_on_the_same_drawing():
     widget = explorer()
     names = {c.description for c in widget.children if hasattr(c, "description")}
@@ -69,6 +84,7 @@ def _explorers():
         "epsilon (07)": explorers.clip_explorer,
         "window (08)": explorers.window_explorer,
         "sigma and delta (09)": trained_actor,
+        "inverse kinematics in 3-D (11)": explorers.ik_explorer_3d,
     }
 
 

@@ -184,19 +184,22 @@ def animate_episode(
     interval_ms: int = 40,
     figsize: tuple[float, float] = (4.0, 4.0),
 ) -> FuncAnimation:
-    """Animate a recorded episode (``qs`` and ``targets`` of shape (T, 2)), every ``every``-th step.
+    """Animate a recorded episode (``qs`` and ``targets`` of shape (T, 2); on the spatial arm, ``task`` 3-D, (T, 3)),
+    every ``every``-th step.
 
     ``rewards`` (T - 1 of them) add the return so far to each frame; ``title`` goes above it all.
     Use ``animate_episode(...).to_jshtml()`` in a notebook: the result survives static HTML.
     """
     qs, targets = np.asarray(qs), np.asarray(targets)
-    if qs.shape != targets.shape or qs.ndim != 2 or qs.shape[1] != 2:
-        raise ValueError(f"qs and targets must both have shape (T, 2), got {qs.shape} and {targets.shape}")
+    spatial = task is not None and task.dims == 3
+    n = 3 if spatial else 2
+    if qs.shape != targets.shape or qs.ndim != 2 or qs.shape[1] != n:
+        raise ValueError(f"qs and targets must both have shape (T, {n}), got {qs.shape} and {targets.shape}")
     if not (isinstance(every, int) and every >= 1):
         raise ValueError(f"every must be a whole number >= 1, got {every!r}")
     fig = Figure(figsize=figsize, layout="constrained")
     FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
+    ax = fig.add_subplot(projection="3d" if spatial else None)
     if title:
         fig.suptitle(title, fontsize=9)
     cumulative = None if rewards is None else np.concatenate([[0.0], np.cumsum(rewards)])
@@ -207,6 +210,10 @@ def animate_episode(
     def frame(k: int) -> None:
         ax.clear()
         label = f"step {k}" + ("" if cumulative is None else f"   return {cumulative[min(k, len(cumulative) - 1)]:.1f}")
-        draw_scene(ax, qs[k], targets[k], task, title=label)
+        if spatial:
+            draw_scene_3d(ax, qs[k], targets[k], task)
+            ax.set_title(label)
+        else:
+            draw_scene(ax, qs[k], targets[k], task, title=label)
 
     return FuncAnimation(fig, frame, frames=steps, interval=interval_ms * every)

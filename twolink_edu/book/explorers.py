@@ -10,7 +10,8 @@ can stay blank in JupyterLab until a slider moves) and a saved notebook keeps it
 * :func:`soft_update_explorer` -- tau: how a target network trails its online network (Eq. 6, 05);
 * :func:`clip_explorer` -- epsilon: PPO's clipped objective (Eq. 12, 07);
 * :func:`param_noise_explorer` -- sigma and delta: a trained actor perturbed, and the adapted sigma (Eq. 13, 09);
-* :func:`window_explorer` -- the moving-average window of Fig. 6 (08).
+* :func:`window_explorer` -- the moving-average window of Fig. 6 (08);
+* :func:`ik_explorer_3d` -- a point in space: the spatial arm's four inverse-kinematics solutions (11).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from twolink_edu.drawing import draw_scene, draw_space
+from twolink_edu.drawing import draw_scene, draw_scene_3d, draw_space
 from twolink_edu.kinematics import forward_kinematics
 from twolink_edu.plots import count_ticks
 from twolink_edu.task import ReachTask
@@ -268,3 +269,35 @@ def window_explorer(figure: str = "fig6", window: int = 100):
     slider = widgets.IntSlider(value=window, min=1, max=400, step=1, description="window (episodes)")
     slider.continuous_update = False
     return figure_explorer(draw, window=slider)
+
+
+def ik_explorer_3d(task: ReachTask | None = None):
+    """A target point for the spatial arm: its four inverse-kinematics solutions drawn side by side (chapter 11),
+    each checked by forward kinematics, with the Jacobian's determinant (zero at a singularity)."""
+    from twolink_edu.kinematics3d import BRANCHES, forward_kinematics_3d, inverse_kinematics_3d, jacobian_3d
+
+    task = task or ReachTask(dims=3)
+
+    def draw(x: float, y: float, z: float) -> tuple[Figure, str]:
+        p = np.array([x, y, z])
+        fig = Figure(figsize=(7.5, 7.5), layout="constrained")
+        if np.linalg.norm(p) > task.reach:
+            fig.suptitle(f"|p| = {np.linalg.norm(p):.0f} > {task.reach:.0f}: out of reach, no solution")
+            return fig, ""
+        lines = []
+        for k, (branch, q) in enumerate(zip(BRANCHES, inverse_kinematics_3d(p, task.l1, task.l2), strict=True)):
+            ax = fig.add_subplot(2, 2, k + 1, projection="3d")
+            draw_scene_3d(ax, q, p, task)
+            ax.set_title(f"{branch}\nq = ({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f})", fontsize=9)
+            error = np.abs(forward_kinematics_3d(q, task.l1, task.l2)[1] - p).max()
+            det = np.linalg.det(jacobian_3d(q, task.l1, task.l2))
+            lines.append(f"{branch:18s} tip off the point by {error:.1e}   det J = {det:10.1f}")
+        return fig, "\n".join(lines)
+
+    r = task.reach
+    return figure_explorer(
+        draw,
+        x=_slider(100.0, -r, r, 1.0, "target x", fmt=".0f"),
+        y=_slider(60.0, -r, r, 1.0, "target y", fmt=".0f"),
+        z=_slider(40.0, -r, r, 1.0, "target z", fmt=".0f"),
+    )

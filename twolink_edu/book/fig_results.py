@@ -20,9 +20,12 @@ PAPER_SEEDS, PAPER_EPISODES = 5, 2000
 
 
 @functools.cache
-def _ik() -> EvalResult:
-    """The IK controller on the evaluation set: the ceiling drawn on every panel."""
-    return evaluate(IKController(), "twolink_edu/Reach-v0")
+def _ik(env: str = "twolink_edu/Reach-v0") -> EvalResult:
+    """The IK controller on ``env``'s evaluation set: the ceiling drawn on every panel."""
+    from twolink_edu.envs import make_env
+
+    task = make_env(env).unwrapped.task
+    return evaluate(IKController(task), env)
 
 
 def _experiment_figure(
@@ -35,7 +38,7 @@ def _experiment_figure(
     finished: bool | Mapping = False,
     **select: int | None,
 ) -> Figure:
-    from twolink_edu.experiments import complete, stored_runs
+    from twolink_edu.experiments import EXPERIMENTS, complete, stored_runs
     from twolink_edu.plots import band_curves
     from twolink_edu.runs import RESULTS_DIR
 
@@ -54,7 +57,7 @@ def _experiment_figure(
         title = f"SMALL RUN ({n_seeds} seed(s) x {n_episodes} episodes): not the paper's scale\n{title}"
     histories = {curve: [r.history for r in rs] for curve, rs in runs.items()}
     episodes = min(len(h) for hs in histories.values() for h in hs)
-    ik = _ik()
+    ik = _ik(next(iter(EXPERIMENTS[figure].values())).env)  # the ceiling on the arm the curves trained on
     window = window or min(100, max(1, episodes // 5))
     title += f"\nlines: mean over the seeds of the {window}-episode moving mean; bands: 95% t-interval of that mean"
     return band_curves(

@@ -646,25 +646,35 @@ def with_sampled(summaries: Mapping[str, CurveSummary], runs: Mapping[str, list[
 
 
 def control_results(env: Any, episodes: int = 100) -> dict[str, Any]:
-    """The traditional controllers of chapter 02 on ``env``'s evaluation set, by the names the verdicts print."""
+    """The traditional controllers of chapter 02 on ``env``'s evaluation set, by the names the verdicts print (on the
+    spatial arm, their 3-D forms: chapter 11)."""
     from twolink_edu.control import IKController, TaskSpaceController
+    from twolink_edu.envs import make_env
     from twolink_edu.evaluation import evaluate
 
+    env = make_env(env)
+    task = env.unwrapped.task
     return {
-        "IK controller": evaluate(IKController(), env, episodes=episodes),
-        "task-space controller": evaluate(TaskSpaceController(), env, episodes=episodes),
+        "IK controller": evaluate(IKController(task), env, episodes=episodes),
+        "task-space controller": evaluate(TaskSpaceController(task), env, episodes=episodes),
     }
 
 
-def paper_summaries(results_dir: Any = None) -> dict[str, CurveSummary]:
-    """The summaries of Figs. 6 and 7's curves in ``results_dir`` (the committed runs), the on-policy ones sampled."""
+def paper_summaries(results_dir: Any = None, arm: str = "") -> dict[str, CurveSummary]:
+    """The summaries of Figs. 6 and 7's curves in ``results_dir`` (the committed runs), the on-policy ones sampled.
+
+    ``arm="_3d"``: the same curves trained on the spatial arm (``fig6_3d``, ``fig7_3d``, chapter 11), under the same
+    keys ("fig6/DDPG", ...), so that every claim is judged on them by the same code; only finished curves (every seed
+    at the paper's budget) are read, and a claim whose curves are not finished is "not measured".
+    """
     from twolink_edu import experiments
 
     results_dir = RESULTS_DIR if results_dir is None else results_dir
+    read = experiments.complete if arm else experiments.stored_runs
     runs = {
         f"{figure}/{curve}": stored
         for figure in PAPER_FIGURES
-        for curve, stored in experiments.stored_runs(figure, results_dir).items()
+        for curve, stored in read(figure + arm, results_dir).items()
     }
     summaries = {key: summarise(stored) for key, stored in runs.items()}
     with_sampled(summaries, runs)
