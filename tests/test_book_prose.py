@@ -16,7 +16,7 @@ import nbformat
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS_CHAPTERS = sorted(p for p in (ROOT / "book").glob("*.ipynb") if re.match(r"(0[5-9]|10|A1)_", p.name))
+RESULTS_CHAPTERS = sorted(p for p in (ROOT / "book").glob("*.ipynb") if re.match(r"(0[5-9]|1[01]|A1)_", p.name))
 CODE_AND_MATHS = re.compile(r"\$\$.*?\$\$|\$[^$]*\$|```.*?```|`[^`]*`", re.S)
 NUMBER = re.compile(r"(?<![\w.§-])(\d+\.\d+|\d+ ?%|\d+(?= (?:episodes?|steps?|seconds?|s\b|minutes?)))(?![\w.]\d)")
 CRITERION_LEVELS = {"90", "95", "100"}

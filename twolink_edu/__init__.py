@@ -8,7 +8,16 @@ Importing the package registers its Gymnasium environments::
     env = gym.make("twolink_edu/Reach-v0")
 """
 
-from twolink_edu.envs import register_envs
+import os
+import sys
+
+if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
+    # MuJoCo picks its OpenGL backend when it loads: without a display, EGL renders offscreen (the spatial arm's
+    # frames, Gymnasium's MuJoCo envs), unless MUJOCO_GL says otherwise.  Set here, so that it holds whenever the
+    # package is imported before mujoco.
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+from twolink_edu.envs import register_envs  # noqa: E402
 
 __version__ = "0.1.0"
 

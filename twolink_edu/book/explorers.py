@@ -271,32 +271,34 @@ def window_explorer(figure: str = "fig6", window: int = 100):
     return figure_explorer(draw, window=slider)
 
 
-def ik_explorer_3d(task: ReachTask | None = None):
-    """A target point for the spatial arm: its four inverse-kinematics solutions drawn side by side (chapter 11),
-    each checked by forward kinematics, with the Jacobian's determinant (zero at a singularity)."""
+def ik_branches_3d(p, task: ReachTask | None = None) -> tuple[Figure, str]:
+    """The spatial arm's four inverse-kinematics solutions for the point ``p``, drawn side by side (chapter 11), with
+    how far forward kinematics puts each tip from ``p`` and the Jacobian's determinant (zero at a singularity)."""
     from twolink_edu.kinematics3d import BRANCHES, forward_kinematics_3d, inverse_kinematics_3d, jacobian_3d
 
     task = task or ReachTask(dims=3)
+    p = np.asarray(p, dtype=float)
+    fig = Figure(figsize=(7.5, 7.5), layout="constrained")
+    if np.linalg.norm(p) > task.reach:
+        fig.suptitle(f"|p| = {np.linalg.norm(p):.0f} > {task.reach:.0f}: out of reach, no solution")
+        return fig, ""
+    lines = []
+    for k, (branch, q) in enumerate(zip(BRANCHES, inverse_kinematics_3d(p, task.l1, task.l2), strict=True)):
+        ax = fig.add_subplot(2, 2, k + 1, projection="3d")
+        draw_scene_3d(ax, q, p, task)
+        ax.set_title(f"{branch}\nq = ({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f})", fontsize=9)
+        error = np.abs(forward_kinematics_3d(q, task.l1, task.l2)[1] - p).max()
+        det = np.linalg.det(jacobian_3d(q, task.l1, task.l2))
+        lines.append(f"{branch:18s} tip off the point by {error:.1e}   det J = {det:10.1f}")
+    return fig, "\n".join(lines)
 
-    def draw(x: float, y: float, z: float) -> tuple[Figure, str]:
-        p = np.array([x, y, z])
-        fig = Figure(figsize=(7.5, 7.5), layout="constrained")
-        if np.linalg.norm(p) > task.reach:
-            fig.suptitle(f"|p| = {np.linalg.norm(p):.0f} > {task.reach:.0f}: out of reach, no solution")
-            return fig, ""
-        lines = []
-        for k, (branch, q) in enumerate(zip(BRANCHES, inverse_kinematics_3d(p, task.l1, task.l2), strict=True)):
-            ax = fig.add_subplot(2, 2, k + 1, projection="3d")
-            draw_scene_3d(ax, q, p, task)
-            ax.set_title(f"{branch}\nq = ({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f})", fontsize=9)
-            error = np.abs(forward_kinematics_3d(q, task.l1, task.l2)[1] - p).max()
-            det = np.linalg.det(jacobian_3d(q, task.l1, task.l2))
-            lines.append(f"{branch:18s} tip off the point by {error:.1e}   det J = {det:10.1f}")
-        return fig, "\n".join(lines)
 
+def ik_explorer_3d(task: ReachTask | None = None):
+    """A target point for the spatial arm: its four inverse-kinematics solutions (:func:`ik_branches_3d`)."""
+    task = task or ReachTask(dims=3)
     r = task.reach
     return figure_explorer(
-        draw,
+        lambda x, y, z: ik_branches_3d((x, y, z), task),
         x=_slider(100.0, -r, r, 1.0, "target x", fmt=".0f"),
         y=_slider(60.0, -r, r, 1.0, "target y", fmt=".0f"),
         z=_slider(40.0, -r, r, 1.0, "target z", fmt=".0f"),

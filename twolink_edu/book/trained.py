@@ -91,12 +91,14 @@ def watch(policy: Callable[[np.ndarray], np.ndarray], seed: int = 10_000, env: s
     from twolink_edu.drawing import animate_episode
     from twolink_edu.evaluation import rollout
 
-    episode = rollout(gym.make(env), policy, seed=seed)
+    made = gym.make(env)
+    episode = rollout(made, policy, seed=seed)
     ending = f"reached and held the target in {episode.length} steps" if episode.success else "did not succeed"
     title = f"evaluation episode {seed}, return {episode.ret:.1f}:\n{ending}"  # two lines: it fits the frame
     anim = animate_episode(
-        episode.q, episode.target, rewards=episode.rewards, every=every, title=title, figsize=(3.6, 3.6)
-    )
+        episode.q, episode.target, made.unwrapped.task, rewards=episode.rewards, every=every, title=title,
+        figsize=(3.6, 3.6),
+    )  # fmt: skip
     caption = (
         "<p><em>Press play. The target is orange while the tip is outside it and green while inside; success is "
         f"{config.HOLD_STEPS} steps inside in a row. Watch whether the arm swings straight to the target or "

@@ -14,17 +14,16 @@ The links do not collide (with each other or anything).
 Options: gravity (``-z``, 0 by default), the servos' torque limit, the link masses, sub-steps.  Defaults: no
 gravity, ample torque -- then the arm moves like the kinematic one, a sub-step behind at most.
 
-Rendering is offscreen (``render_mode="rgb_array"``): on Linux without a display MuJoCo is told to use EGL unless
-``MUJOCO_GL`` says otherwise.
+Rendering is offscreen (``render_mode="rgb_array"``): on Linux without a display, importing ``twolink_edu`` tells
+MuJoCo to use EGL unless ``MUJOCO_GL`` says otherwise.
 """
 
 from __future__ import annotations
 
-import os
-import sys
 from collections.abc import Sequence
 from typing import Any
 
+import mujoco  # twolink_edu's own import has set MUJOCO_GL (offscreen rendering without a display)
 import numpy as np
 
 from twolink_edu import config
@@ -33,11 +32,6 @@ from twolink_edu.dynamics3d import axial_inertias
 from twolink_edu.envs.base import ArmEnv, Arms, check_physics
 from twolink_edu.kinematics import wrap_angle
 from twolink_edu.task import ReachTask
-
-if sys.platform.startswith("linux") and not os.environ.get("DISPLAY"):
-    os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco loads: offscreen rendering without a display
-
-import mujoco  # noqa: E402
 
 SERVO_GAIN = 1e8
 """The velocity servos' gain ``kv`` (torque per rad/s): with ample torque a joint reaches its rate within a sub-step
