@@ -60,6 +60,12 @@ REFERENCES: dict[str, dict[str, list[str]]] = {
         "q2": ["twolink_edu.noise:AdaptiveParamNoise.adapt"],
         "q3": ["twolink_edu.noise:AdaptiveParamNoise.perturb"],
     },
+    "11_three_dimensions": {
+        "q1": ["twolink_edu.kinematics3d:forward_kinematics_3d"],
+        "q2": ["twolink_edu.kinematics3d:inverse_kinematics_3d"],
+        "q3": ["twolink_edu.kinematics3d:jacobian_3d"],
+        "q4": ["twolink_edu.dynamics3d:mass_matrix_3d"],
+    },
 }
 
 
