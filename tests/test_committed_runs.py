@@ -35,8 +35,16 @@ from twolink_edu import experiments
 from twolink_edu.runs import RESULTS_DIR, load, run_name
 
 RUNS = sorted(RESULTS_DIR.glob("*_seed*.json"))
-REPLAYED = [p for p in RUNS if p.stem.startswith(("fig6_", "fig7_")) or p.stem.endswith("_seed0")]
-"""Every run of the paper's figures, and seed 0 of each curve of the further experiments (the same code and arm)."""
+
+
+def figure_of(path: Path) -> str:
+    """The experiment a run's file belongs to, by its name (``fig6_3d_ddpg_seed0`` is ``fig6_3d``'s, not ``fig6``'s)."""
+    return max((f for f in experiments.EXPERIMENTS if path.stem.startswith(f + "_")), key=len)
+
+
+REPLAYED = [p for p in RUNS if figure_of(p) in experiments.SHIPPED or p.stem.endswith("_seed0")]
+"""Every run of the paper's figures, and seed 0 of each curve of the further experiments (the same code; the spatial
+arm's too)."""
 SAME_PLATFORM_EPISODES = 5
 PPO_EPISODES = 3
 # The tolerances of the cross-machine check (see the module docstring for what was measured).
@@ -158,7 +166,7 @@ def test_every_committed_run_keeps_its_policy_and_scores_what_it_stored():
     """
     from twolink_edu.evaluation import evaluate
 
-    for figure in dict.fromkeys(p.stem.split("_", 1)[0] for p in RUNS):  # the shipped ones and any being made
+    for figure in dict.fromkeys(figure_of(p) for p in RUNS):  # the shipped ones and any being made
         for curve, stored in experiments.stored_runs(figure).items():
             agents = [run.agent() for run in stored]  # a missing or damaged weights file fails here
             run, agent = stored[0], agents[0]

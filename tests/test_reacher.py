@@ -63,3 +63,12 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys):
         reacher.read(bad)
     with pytest.raises(ValueError, match="unknown learner"):
         reacher.train("SB3 SAC", 0, 10)
+
+
+def test_runs_in_processes_of_their_own_give_the_same_record_order():
+    learners = ("ours: DDPG, SB3's settings", "ours: A3C, Fig. 6 settings")  # A3C starts workers of its own
+    record = reacher.measure(steps=100, seeds=(0,), learners=learners, eval_episodes=1, report=lambda _: None, jobs=2)
+    assert [r["learner"] for r in record["runs"]] == list(learners)
+    assert "2 run(s) at a time" in record["how"]
+    alone = reacher.run_one(learners[0], 0, steps=100, eval_episodes=1)
+    assert record["runs"][0]["train_returns"] == alone["train_returns"]  # the same numbers in a process of its own

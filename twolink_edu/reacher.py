@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from twolink_edu.config import EVAL_SEED
+
 SCHEMA = "twolink-edu/reacher/1"
 ENV_ID = "Reacher-v5"
 STEPS = 30_000
@@ -123,34 +125,52 @@ def run_one(learner: str, seed: int, steps: int = STEPS, eval_episodes: int = EV
     }
 
 
+def _run_task(task: tuple[str, int, int, int]) -> dict[str, Any]:
+    return run_one(*task)
+
+
 def measure(
     steps: int = STEPS,
     seeds: tuple[int, ...] = SEEDS,
     learners: tuple[str, ...] = LEARNERS,
     eval_episodes: int = EVAL_EPISODES,
     report: Callable[[str], object] = print,
+    jobs: int = 1,
 ) -> dict[str, Any]:
-    """Every learner for every seed (seed by seed, the learners interleaved): the record :func:`read` reads."""
+    """Every learner for every seed (seed by seed, the learners interleaved; ``jobs`` runs at a time, each in a
+    process of its own): the record :func:`read` reads."""
     import gymnasium
     import stable_baselines3
     import torch
 
     from twolink_edu.runs import made_here
 
+    tasks = [(learner, seed, steps, eval_episodes) for seed in seeds for learner in learners]
+    if jobs == 1:
+        found = map(_run_task, tasks)
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        from twolink_edu.algos.parallel import CTX
+        from twolink_edu.processes import die_with_parent
+
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=CTX, initializer=die_with_parent,
+                                   initargs=(os.getpid(),))  # fmt: skip
+        found = pool.map(_run_task, tasks)
     runs = []
-    for seed in seeds:
-        for learner in learners:
-            runs.append(run_one(learner, seed, steps, eval_episodes))
-            r = runs[-1]
-            report(f"seed {seed}: {learner:28s} evaluation return {r['eval_return']:7.2f}  ({r['wall_s']:.0f} s)")
+    for r in found:
+        runs.append(r)
+        report(f"seed {r['seed']}: {r['learner']:28s} evaluation return {r['eval_return']:7.2f}  ({r['wall_s']:.0f} s)")
+    if jobs != 1:
+        pool.shutdown()
     return {
         "schema": SCHEMA,
         "env": ENV_ID,
         "how": (
             f"each learner trained for {steps} env steps of {ENV_ID} per seed, the learners interleaved seed by seed, "
-            "torch and BLAS on one thread; evaluation: the deterministic policy's mean return over "
-            f"{eval_episodes} episodes started from reset(seed=10000 + i); SB3 with its default hyperparameters and "
-            f"Gaussian action noise of std {NOISE_STD}"
+            f"{jobs} run(s) at a time, torch and BLAS on one thread; evaluation: the deterministic policy's mean "
+            f"return over {eval_episodes} episodes started from reset(seed={EVAL_SEED} + i); SB3 with its default "
+            f"hyperparameters and Gaussian action noise of std {NOISE_STD}"
         ),
         "steps": steps,
         "seeds": list(seeds),
@@ -174,20 +194,20 @@ def read(path: str | Path | None = None) -> dict[str, Any]:
 
 
 def table(record: dict[str, Any]) -> list[str]:
-    """The comparison as lines: per learner the seed mean of the evaluation return with its 95% t-interval,
-    each seed's value, the last 100 training episodes' mean return, and the wall seconds per 1000 steps."""
+    """The comparison as lines: per learner the seed mean of the evaluation return with its 95% t-interval, each
+    seed's value, and the mean return of the last 100 training episodes (the record keeps each run's seconds too,
+    taken as the runs shared the machine: not a controlled timing)."""
     from twolink_edu.stats import t_interval
 
     learners = list(dict.fromkeys(r["learner"] for r in record["runs"]))
-    lines = [f"{'learner':28s} {'evaluation return (95% CI)':>28s}   per seed {'':22s} last 100 train   s/1000 steps"]
+    lines = [f"{'learner':28s} {'evaluation return [95% CI]':>28s}   {'per seed':40s} last 100 training episodes"]
     for learner in learners:
         mine = sorted((r for r in record["runs"] if r["learner"] == learner), key=lambda r: r["seed"])
         values = np.array([r["eval_return"] for r in mine])
         mean, lo, hi = t_interval(values) if len(values) > 1 else (values[0], np.nan, np.nan)
         late = np.mean([np.mean(r["train_returns"][-100:]) for r in mine])
-        speed = np.median([1000 * r["wall_s"] / r["steps"] for r in mine])
-        seeds = " ".join(f"{v:6.1f}" for v in values)
-        lines.append(f"{learner:28s} {mean:8.2f} [{lo:7.2f}, {hi:7.2f}]   {seeds:30s} {late:8.2f}   {speed:10.1f}")
+        seeds = " ".join(f"{v:7.2f}" for v in values)
+        lines.append(f"{learner:28s} {mean:8.2f} [{lo:7.2f}, {hi:7.2f}]   {seeds:40s} {late:8.2f}")
     return lines
 
 
@@ -196,9 +216,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, help="the JSON file to write (e.g. reacher.json)")
     parser.add_argument("--steps", type=int, default=STEPS, help=f"env steps per run (default {STEPS})")
     parser.add_argument("--seeds", type=int, default=len(SEEDS), help=f"seeds 0 .. N-1 (default {len(SEEDS)})")
+    parser.add_argument("--jobs", type=int, default=1, help="runs at a time, a process each (default 1)")
     args = parser.parse_args(argv)
-    if args.steps < 1 or args.seeds < 1:
-        parser.error("--steps and --seeds must be at least 1")
+    if args.steps < 1 or args.seeds < 1 or args.jobs < 1:
+        parser.exit(2, "error: --steps, --seeds and --jobs must be at least 1\n")
     from twolink_edu.algos.loop import check_writable
     from twolink_edu.files import write_record
 
@@ -209,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.exit(2, f"error: {err}\n")
     except ImportError:
         parser.exit(2, "error: the comparison needs Stable-Baselines3: pip install stable-baselines3\n")
-    record = measure(args.steps, tuple(range(args.seeds)))
+    record = measure(args.steps, tuple(range(args.seeds)), jobs=args.jobs)
     write_record(args.out, record)
     for line in table(record):
         print(line)
