@@ -7,8 +7,8 @@ the numbers repeat on one machine; another CPU rounds a little differently and a
 threshold can end the other way, so the scores are kept here, with where they were made, and a test
 scores them again (exactly on the same platform, within rounding elsewhere).
 
-``python -m twolink_edu.book.sampled --out FILE`` scores every committed A3C and DPPO run
-(``fig6`` and ``sound``); the shipped record is ``twolink_edu/results/sampled.json``.
+``python -m twolink_edu.book.sampled --out FILE`` scores every committed A3C and DPPO run of a finished curve
+(``fig6``, ``sound`` and, on the spatial arm, ``fig6_3d``); the shipped record is ``twolink_edu/results/sampled.json``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import Any
 from twolink_edu.runs import RESULTS_DIR
 
 SCHEMA = "twolink-edu/sampled/1"
-FIGURES = ("fig6", "sound")
+FIGURES = ("fig6", "sound", "fig6_3d")
 LEARNERS = ("a3c", "ppo")
 
 
@@ -41,14 +41,14 @@ def score(run: Any) -> dict[str, float]:
 
 
 def on_policy_runs(results_dir: Any = None) -> list[Any]:
-    """Every stored A3C and DPPO run of :data:`FIGURES` in ``results_dir`` (the committed runs)."""
+    """Every A3C and DPPO run of a finished curve of :data:`FIGURES` in ``results_dir`` (the committed runs)."""
     from twolink_edu import experiments
 
     results_dir = RESULTS_DIR if results_dir is None else results_dir
     return [
         run
         for figure in FIGURES
-        for runs in experiments.stored_runs(figure, results_dir).values()
+        for runs in experiments.complete(figure, results_dir).values()
         for run in runs
         if run.meta["learner"] in LEARNERS
     ]
