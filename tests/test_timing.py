@@ -30,6 +30,13 @@ def test_a_small_timing_measures_each_learner_alone_and_interleaved(tmp_path):
     assert timing.seconds_at(1000, again, "DDPG") == pytest.approx(1000 * cost)
 
 
+def test_the_learners_can_be_timed_on_the_spatial_arm(tmp_path):
+    t = timing.time_alone("DDPG", 300, figure="fig6_3d")
+    assert t["steps"] >= 300 and t["wall_s"] > 0
+    with pytest.raises(ValueError, match=r"--figure fig6_3d"):
+        timing.read(tmp_path / "missing.json", figure="fig6_3d")
+
+
 def test_a_damaged_timing_record_says_how_to_make_one(tmp_path):
     bad = tmp_path / "timing.json"
     bad.write_text("{not json")

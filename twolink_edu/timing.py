@@ -17,7 +17,8 @@ the machine does not change) at the episode where it reached a level, at the med
 measured here: :func:`seconds_at`.
 
 Run ``python -m twolink_edu.timing --out FILE`` on an idle machine; the shipped measurement is
-``twolink_edu/results/timing.json``.
+``twolink_edu/results/timing.json``.  ``--figure fig6_3d`` times the same learners on the spatial arm (chapter 11;
+shipped as ``timing_3d.json``).
 """
 
 from __future__ import annotations
@@ -38,11 +39,17 @@ STEPS = {"DDPG": 40_000, "A3C": 250_000, "DPPO": 200_000}
 SEED = 0
 
 
-def time_alone(curve: str, steps: int, seed: int = SEED) -> dict[str, float]:
-    """Train ``curve`` of Fig. 6 alone for ``steps`` env steps; its wall seconds, core-seconds and steps done."""
+FIGURES = ("fig6", "fig6_3d")
+"""Whose learners can be timed: Fig. 6's on the planar arm (the shipped ``timing.json``), or on the spatial arm
+(``timing_3d.json``, chapter 11)."""
+
+
+def time_alone(curve: str, steps: int, seed: int = SEED, figure: str = "fig6") -> dict[str, float]:
+    """Train ``curve`` of Fig. 6 (of ``figure``: ``"fig6_3d"`` on the spatial arm) alone for ``steps`` env steps; its
+    wall seconds, core-seconds and steps done."""
     from twolink_edu.experiments import EXPERIMENTS
 
-    spec = EXPERIMENTS["fig6"][curve]
+    spec = EXPERIMENTS[figure][curve]
     load = os.getloadavg()[0]
     before, start = os.times(), time.perf_counter()
     agent = spec.learner.train(spec.env, spec.cfg, seed=seed, total_steps=steps)
@@ -58,8 +65,11 @@ def time_alone(curve: str, steps: int, seed: int = SEED) -> dict[str, float]:
     }
 
 
-def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = SEED, report=print) -> dict[str, Any]:
+def measure(
+    repeats: int = 3, steps: dict[str, int] | None = None, seed: int = SEED, report=print, figure: str = "fig6"
+) -> dict[str, Any]:
     """Time each learner ``repeats`` times, interleaved in rotated orders; the record :func:`seconds_at` reads."""
+    from twolink_edu.experiments import EXPERIMENTS
     from twolink_edu.runs import made_here
 
     steps = dict(STEPS if steps is None else steps)
@@ -69,13 +79,15 @@ def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = S
             if (load := os.getloadavg()[0]) > 0.75 * cores + (1.5 if timings else 0):  # after a timing: its own load
                 report(f"warning: the load average is {load:.1f} on {cores} cores: other work is running, so these "
                        "timings are not controlled (the record keeps the load of each)")  # fmt: skip
-            timings.append({"repeat": r, **time_alone(curve, steps[curve], seed)})
+            timings.append({"repeat": r, **time_alone(curve, steps[curve], seed, figure)})
             t = timings[-1]
             report(f"repeat {r}: {curve:4s} {t['steps']} steps in {t['wall_s']:.1f} s ({t['core_s']:.1f} core-s)")
     return {
         "schema": SCHEMA,
+        "figure": figure,
         "how": (
-            f"each Fig. 6 learner trained alone (seed {seed}, its Fig. 6 config) for a fixed number of env steps from "
+            f"each Fig. 6 learner trained alone on {EXPERIMENTS[figure]['DDPG'].env} (seed {seed}, its Fig. 6 config) "
+            "for a fixed number of env steps from "
             f"the start of a run, {repeats} repeat{'s' * (repeats != 1)} interleaved in rotated orders, on a machine "
             "meant to be otherwise idle (the load average before and after each timing is kept); wall seconds by "
             "time.perf_counter, core-seconds by os.times (this process and its worker processes)"
@@ -86,13 +98,18 @@ def measure(repeats: int = 3, steps: dict[str, int] | None = None, seed: int = S
     }
 
 
-def read(path: str | Path | None = None) -> dict[str, Any]:
-    """A timing record (the shipped one by default); a clear error if it is missing or not one."""
+SHIPPED = {"fig6": "timing.json", "fig6_3d": "timing_3d.json"}
+"""The shipped record of each figure's timings, in the package's results."""
+
+
+def read(path: str | Path | None = None, figure: str = "fig6") -> dict[str, Any]:
+    """A timing record (by default the shipped one of ``figure``); a clear error if it is missing or not one."""
     from twolink_edu.files import read_record
     from twolink_edu.runs import RESULTS_DIR
 
-    path = Path(RESULTS_DIR) / "timing.json" if path is None else Path(path)
-    return read_record(path, SCHEMA, "timing record", f"python -m twolink_edu.timing --out {path}")
+    path = Path(RESULTS_DIR) / SHIPPED[figure] if path is None else Path(path)
+    remedy = f"python -m twolink_edu.timing --out {path}" + ("" if figure == "fig6" else f" --figure {figure}")
+    return read_record(path, SCHEMA, "timing record", remedy)
 
 
 def per_step(record: dict[str, Any], curve: str, what: str = "wall_s") -> float:
@@ -113,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, help="the JSON file to write (e.g. timing.json)")
     parser.add_argument("--repeats", type=int, default=3, help="timings of each learner (default 3)")
     parser.add_argument("--scale", type=float, default=1.0, help="multiply every learner's env steps (default 1)")
+    parser.add_argument("--figure", choices=FIGURES, default="fig6",
+                        help="fig6: the learners on the planar arm (default); fig6_3d: on the spatial arm")  # fmt: skip
     args = parser.parse_args(argv)
     if args.repeats < 1 or not args.scale > 0:
         parser.error("--repeats must be at least 1 and --scale positive")
@@ -123,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
         check_writable(args.out, "timing record", "timing.json")
     except ValueError as err:
         parser.exit(2, f"error: {err}\n")
-    record = measure(args.repeats, {c: max(1, round(n * args.scale)) for c, n in STEPS.items()})
+    record = measure(args.repeats, {c: max(1, round(n * args.scale)) for c, n in STEPS.items()}, figure=args.figure)
     write_record(args.out, record)
     print(f"wrote {args.out}")
     return 0
