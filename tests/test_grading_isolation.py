@@ -321,3 +321,21 @@ def test_the_environment_check_sees_a_changed_new_or_removed_file_and_not_python
     (folder / "planted.pth").write_text("import os\n")
     (folder / "gone.py").unlink()
     assert [Path(f).name for f in check.changed()] == ["gone.py", "mod.py", "planted.pth"]
+
+
+def test_a_cache_python_writes_in_a_folder_new_since_the_snapshot_is_its_own_and_a_forged_one_is_not(tmp_path):
+    """A checkout whose caches were never written (PYTHONDONTWRITEBYTECODE) gets its first ones during a grading."""
+    import importlib.util
+    import marshal
+    import py_compile
+
+    from twolink_edu.grading.guard import FileGuard
+
+    source = tmp_path / "mod.py"
+    source.write_text("x = 1\n")
+    guard = FileGuard([tmp_path], undo=True)  # no __pycache__ folder yet
+    pyc = Path(importlib.util.cache_from_source(str(source)))
+    py_compile.compile(str(source), cfile=str(pyc), doraise=True)  # what an import writes
+    assert guard.restore() == [] and pyc.exists()
+    pyc.write_bytes(pyc.read_bytes()[:16] + marshal.dumps(compile("x = 2", str(source), "exec")))
+    assert guard.restore() == [f"{pyc} (a forged cache: removed)"] and not pyc.exists()

@@ -93,11 +93,15 @@ def draw_scene(
 
 def draw_scene_3d(ax, q: Sequence[float], g: Sequence[float] | None, task: ReachTask) -> None:
     """Draw the spatial arm (its links, joints and tip) and its target cube (green when the tip is inside) on 3-D
-    axes (``projection="3d"``), with the shadow of the arm on the floor of the box."""
-    p_elbow, p_tip = task.forward_kinematics(np.asarray(q, dtype=float))
+    axes (``projection="3d"``), with the shadow of the arm on the floor of the box and the base's heading (the way
+    it faces, ``(cos q1, sin q1)``: a pose and its mirror differ only there)."""
+    q = np.asarray(q, dtype=float)
+    p_elbow, p_tip = task.forward_kinematics(q)
     chain = np.stack([np.zeros(3), p_elbow, p_tip])
     lim = task.reach * 1.05
     ax.plot(chain[:, 0], chain[:, 1], np.full(3, -lim), color="grey", lw=3, alpha=0.4)  # shadow on the floor
+    heading = 0.3 * task.reach * np.array([np.cos(q[0]), np.sin(q[0]), 0.0])
+    ax.quiver(0, 0, 0, *heading, color="black", lw=2, arrow_length_ratio=0.35)  # the way the base faces
     ax.plot(chain[:, 0], chain[:, 1], chain[:, 2], color=ARM_COLOR, lw=5, solid_capstyle="round")
     ax.scatter(*chain[:2].T, color="black", s=30, depthshade=False)
     ax.scatter(*p_tip, color="crimson", s=25, depthshade=False)

@@ -189,8 +189,12 @@ def read(path: str | Path | None = None) -> dict[str, Any]:
     from twolink_edu.files import read_record
     from twolink_edu.runs import RESULTS_DIR
 
-    path = Path(RESULTS_DIR) / "reacher.json" if path is None else Path(path)
-    return read_record(path, SCHEMA, "Reacher record", f"python -m twolink_edu.reacher --out {path}")
+    if path is None:  # the shipped one: a new one goes where its user can write, and is read from there
+        path, remedy = Path(RESULTS_DIR) / "reacher.json", "python -m twolink_edu.reacher --out reacher.json, then "
+        remedy += "read it with reacher.read('reacher.json')"
+    else:
+        path, remedy = Path(path), f"python -m twolink_edu.reacher --out {path}"
+    return read_record(path, SCHEMA, "Reacher record", remedy)
 
 
 def table(record: dict[str, Any]) -> list[str]:

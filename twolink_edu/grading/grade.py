@@ -128,7 +128,10 @@ def grade(
         claimed = (nb.metadata.get("otter") or {}).get("assignment_name")
         report = Report(str(path), [], exercise=name, tests_from=tests_from, isolation=sandbox.reason, seed=hidden_seed)
         if claimed not in (None, name):
-            report.problem = f"the notebook says it is exercise {claimed!r}, not {name!r}: graded 0 (hand in {name})"
+            report.problem = (
+                f"the notebook says it is exercise {claimed!r}, not {name!r}: graded 0 (if it is {claimed}, grade it "
+                f"as that: --exercise {claimed}; if it should be {name}, hand in the {name} notebook)"
+            )
             report.questions = [QuestionResult(q.name, 0.0, q.possible, [report.problem]) for q in questions]
             return report
         sandbox_dir = work / "student"

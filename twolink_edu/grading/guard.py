@@ -42,7 +42,6 @@ class FileGuard:
                 for f in root.rglob("*"):
                     if f.is_file() and f.suffix in (".py", ".pyc", ".ipynb", ".json", ".npz"):
                         self.files[f] = f.read_bytes()
-        self.caches = {d for d in package.rglob("__pycache__")}
         self.site_dirs = [Path(d) for d in [*site.getsitepackages(), site.getusersitepackages()] if Path(d).is_dir()]
         for d in self.site_dirs:
             for pattern in self.STARTUP:
@@ -76,8 +75,9 @@ class FileGuard:
                     f.parent.mkdir(parents=True, exist_ok=True)
                     f.write_bytes(data)
         for f in sorted(self._now() - set(self.files)):
-            if f.suffix == ".pyc" and f.parent.name == "__pycache__" and f.parent in self.caches:
-                continue  # Python's own cache of a module imported after the snapshot (checked below)
+            if f.suffix == ".pyc" and f.parent.name == "__pycache__":
+                continue  # Python's own cache of a module imported after the snapshot, in a cache folder made before
+                # it or since (a process that writes no caches, PYTHONDONTWRITEBYTECODE, leaves none): checked below
             touched.append(f"{f} (new: removed)" if self.undo else f"{f} (new)")
             if self.undo:
                 with contextlib.suppress(OSError):

@@ -103,8 +103,9 @@ def find_tests(
     if beside.is_dir():
         return beside, f"{beside}, beside the notebook (a practice grade: tests a student can edit)"
     raise GradingError(
-        f"no tests found for exercise {exercise!r}: run from the course checkout (with solutions/ or exercises/), "
-        "or pass --solutions DIR or --tests DIR"
+        f"no tests found for exercise {exercise!r}: a notebook is graded as the exercise its file is named after, so "
+        "keep the name it was handed out with (e.g. 05_ddpg.ipynb) or pass --exercise NAME; and run from the course "
+        "checkout (with solutions/ or exercises/), or pass --solutions DIR or --tests DIR"
     )
 
 
