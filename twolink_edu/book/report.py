@@ -1,6 +1,8 @@
 """The README's results section (and chapter 10's): every curve's table and every claim's verdict, from stored runs.
 
 ``python -m twolink_edu.book.report`` prints it; a test keeps the README's section equal to it.
+``python -m twolink_edu.book.report --spatial`` prints the same for the runs on the spatial arm (chapter 11), each
+curve's per-seed values and each claim's verdicts beside the planar ones.
 """
 
 from __future__ import annotations
@@ -63,5 +65,47 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     return "\n".join(lines).rstrip()
 
 
+def spatial_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
+    """Figs. 6 and 7's curves on the spatial arm (chapter 11) from the runs in ``results_dir`` (the committed ones by
+    default): the table, each seed's values, and every claim's verdicts in 3-D beside the planar ones."""
+    from twolink_edu import timing
+    from twolink_edu.book.verdicts import verdicts
+    from twolink_edu.envs import REACH_3D_ID, REACH_ID
+
+    results_dir = RESULTS_DIR if results_dir is None else results_dir
+    spatial, planar = paper_summaries(results_dir, arm="_3d"), paper_summaries()
+    control = control_results(REACH_3D_ID, eval_episodes)
+    try:
+        record_3d = timing.read(figure="fig6_3d")
+    except ValueError:
+        record_3d = timing.read()  # the planar costs per env step stand in
+    lines = [TABLE_HEADER, *(s.row(f"{name} (3-D)") for name, s in spatial.items())]
+    lines += [f"| {name} on the spatial arm | — | — | — | — | {100 * c.success_rate:.0f}% | {c.mean_return:.1f} | — |"
+              for name, c in control.items()]  # fmt: skip
+    lines += ["", "Per seed (seeds 0-4):", ""]
+    for name, s in spatial.items():
+        lines.append(
+            f"- {name}: episodes to 90% success {s.to_90.text()}; final training success "
+            f"{', '.join(f'{100 * v:.0f}%' for v in s.train_success)}; evaluation success "
+            f"{', '.join(f'{100 * v:.0f}%' for v in s.eval_successes)}; evaluation return "
+            f"{', '.join(f'{v:.1f}' for v in s.eval_returns)}"
+        )
+    in_space = verdicts(spatial, Context(control, record_3d))
+    in_plane = verdicts(planar, Context(control_results(REACH_ID, eval_episodes), timing.read()))
+    lines += ["", "The paper's claims on the spatial arm (the planar verdict in brackets):", ""]
+    for claim in CLAIMS:
+        parts = [
+            f"{READINGS[v.reading].split(' (')[0].removeprefix('the ')} **{v.verdict}** [planar: {flat.verdict}]"
+            + (f" ({v.numbers})" if v.numbers != "-" else "")
+            for v, flat in zip(
+                (v for v in in_space if v.claim is claim), (f for f in in_plane if f.claim is claim), strict=True
+            )
+        ]
+        lines.append(f"- {claim.text} -> " + "; ".join(parts))
+    return "\n".join(lines).rstrip()
+
+
 if __name__ == "__main__":
-    print(results_markdown())
+    import sys
+
+    print(spatial_markdown() if sys.argv[1:] == ["--spatial"] else results_markdown())
