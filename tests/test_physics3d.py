@@ -105,3 +105,24 @@ def test_the_physical_arm_has_no_native_vector_form_but_sync_vectorisation_works
 def test_bad_options_are_clear_errors(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Reach3DPhysicsEnv(**kwargs)
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="the EGL default is Linux's")
+def test_importing_the_package_first_lets_mujoco_render_without_a_display_and_keeps_a_users_choice():
+    """A notebook that imports twolink_edu and then mujoco renders offscreen (MuJoCo reads MUJOCO_GL as it loads)."""
+    import os
+    import subprocess
+    import sys
+
+    probe = (
+        "import os, twolink_edu, mujoco; print(os.environ['MUJOCO_GL']);"
+        "from twolink_edu.envs.physics3d import Reach3DPhysicsEnv as E; e = E(render_mode='rgb_array');"
+        "e.reset(seed=0); print(e.render().shape)"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.split() == ["egl", "(400,", "400,", "3)"], out.stdout + out.stderr
+    mine = "import os, twolink_edu; print(os.environ['MUJOCO_GL'])"
+    out = subprocess.run([sys.executable, "-c", mine], env={**env, "MUJOCO_GL": "osmesa"}, capture_output=True,
+                         text=True, timeout=120)  # fmt: skip
+    assert out.stdout.strip() == "osmesa", out.stdout + out.stderr
