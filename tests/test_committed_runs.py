@@ -292,3 +292,23 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
     ]
     missing = [q for q in quoted if q not in readme]
     assert not missing, f"the README's prose no longer matches the committed runs: {missing}"
+
+
+@pytest.mark.slow(seconds=30)
+def test_the_spatial_report_judges_each_claim_whose_3d_curves_are_committed():
+    """`python -m twolink_edu.book.report --spatial` (chapter 11's numbers): every finished 3-D curve in its table, and
+    a verdict in one of the three states for each claim whose curves are finished, "not measured" for the others."""
+    from twolink_edu.book.verdicts import CLAIMS
+
+    printed = subprocess.run([sys.executable, "-m", "twolink_edu.book.report", "--spatial"], capture_output=True,
+                             text=True, check=True, timeout=600).stdout  # fmt: skip
+    finished = {f"{f[:4]}/{c}" for f in ("fig6_3d", "fig7_3d") for c in experiments.complete(f)}
+    for curve in finished:
+        assert f"| {curve} (3-D) | 5 |" in printed, curve
+    for claim in CLAIMS:
+        line = next(line for line in printed.splitlines() if line.startswith(f"- {claim.text} -> "))
+        states = re.findall(r"reading \*\*([^*]+)\*\*", line)
+        if set(claim.needs) <= finished:
+            assert all(s in ("holds", "does not hold", "inconclusive", "-") for s in states), line
+        else:
+            assert all(s in ("not measured", "-") for s in states), line
