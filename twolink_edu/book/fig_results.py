@@ -21,11 +21,11 @@ PAPER_SEEDS, PAPER_EPISODES = 5, 2000
 
 @functools.cache
 def _ik(env: str = "twolink_edu/Reach-v0") -> EvalResult:
-    """The IK controller on ``env``'s evaluation set: the ceiling drawn on every panel."""
+    """The IK controller (the nominal model, in ``env``'s space) on ``env``'s evaluation set: each panel's ceiling."""
     from twolink_edu.envs import make_env
+    from twolink_edu.task import ReachTask
 
-    task = make_env(env).unwrapped.task
-    return evaluate(IKController(task), env)
+    return evaluate(IKController(ReachTask(dims=make_env(env).unwrapped.task.dims)), env)
 
 
 def _experiment_figure(

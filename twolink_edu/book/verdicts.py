@@ -646,14 +646,17 @@ def with_sampled(summaries: Mapping[str, CurveSummary], runs: Mapping[str, list[
 
 
 def control_results(env: Any, episodes: int = 100) -> dict[str, Any]:
-    """The traditional controllers of chapter 02 on ``env``'s evaluation set, by the names the verdicts print (on the
-    spatial arm, their 3-D forms: chapter 11)."""
+    """The traditional controllers of chapter 02 on ``env``'s evaluation set, by the names the verdicts print.
+
+    Each keeps the nominal model (links of 100, no delay) whatever arm ``env`` is, in the arm's space: on the spatial
+    arm, their 3-D forms (chapter 11)."""
     from twolink_edu.control import IKController, TaskSpaceController
     from twolink_edu.envs import make_env
     from twolink_edu.evaluation import evaluate
+    from twolink_edu.task import ReachTask
 
     env = make_env(env)
-    task = env.unwrapped.task
+    task = ReachTask(dims=env.unwrapped.task.dims)  # the nominal model, not the arm's own links
     return {
         "IK controller": evaluate(IKController(task), env, episodes=episodes),
         "task-space controller": evaluate(TaskSpaceController(task), env, episodes=episodes),
