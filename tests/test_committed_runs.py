@@ -301,7 +301,7 @@ def test_the_spatial_report_judges_each_claim_whose_3d_curves_are_committed():
     from twolink_edu.book.verdicts import CLAIMS
 
     printed = subprocess.run([sys.executable, "-m", "twolink_edu.book.report", "--spatial"], capture_output=True,
-                             text=True, check=True, timeout=600).stdout  # fmt: skip
+                             text=True, check=True, timeout=300).stdout  # fmt: skip
     finished = {f"{f[:4]}/{c}" for f in ("fig6_3d", "fig7_3d") for c in experiments.complete(f)}
     for curve in finished:
         assert f"| {curve} (3-D) | 5 |" in printed, curve
