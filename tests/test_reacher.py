@@ -72,3 +72,37 @@ def test_runs_in_processes_of_their_own_give_the_same_record_order():
     assert "2 run(s) at a time" in record["how"]
     alone = reacher.run_one(learners[0], 0, steps=100, eval_episodes=1)
     assert record["runs"][0]["train_returns"] == alone["train_returns"]  # the same numbers in a process of its own
+
+
+def test_an_interrupted_record_keeps_its_runs_and_resumes_with_the_missing_ones(tmp_path):
+    path, first, second = tmp_path / "reacher.json", "ours: DDPG, SB3's settings", "ours: DDPG, Fig. 6 settings"
+    written = []
+    record = reacher.measure(steps=100, seeds=(0,), learners=(first,), eval_episodes=1, out=path,
+                             report=lambda _: written.append(len(reacher.read(path)["runs"])))  # fmt: skip
+    assert written == [1] and record["complete"] and reacher.read(path)["runs"] == record["runs"]
+    lines = []
+    again = reacher.measure(steps=100, seeds=(0,), learners=(first, second), eval_episodes=1, out=path,
+                            resume=True, report=lines.append)  # fmt: skip
+    assert len(lines) == 1 and second in lines[0]  # only the missing run trained
+    assert [r["learner"] for r in again["runs"]] == [first, second] and again["complete"]
+    assert again["runs"][0] == record["runs"][0]  # the kept run, as it was
+
+
+def test_the_command_never_replaces_a_file_it_did_not_make_or_a_record_without_resume(tmp_path, capsys):
+    mine = tmp_path / "notes.json"
+    mine.write_text('{"my": "notes"}')
+    with pytest.raises(SystemExit) as stop:
+        reacher.main(["--out", str(mine)])
+    assert stop.value.code == 2 and "is not a Reacher record: it is left as it is" in capsys.readouterr().err
+    assert mine.read_text() == '{"my": "notes"}'
+    path = tmp_path / "reacher.json"
+    reacher.measure(steps=100, seeds=(0,), learners=("ours: DDPG, Fig. 6 settings",), eval_episodes=1, out=path,
+                    report=lambda _: None)  # fmt: skip
+    kept = path.read_text()
+    with pytest.raises(SystemExit) as stop:
+        reacher.main(["--out", str(path), "--steps", "100"])
+    assert stop.value.code == 2 and "pass --resume" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        reacher.main(["--out", str(path), "--resume"])  # the default budget, not the record's 100 steps
+    assert stop.value.code == 2 and "give another --out" in capsys.readouterr().err
+    assert path.read_text() == kept

@@ -13,7 +13,9 @@ policy's mean return over a fixed, seeded evaluation set (:func:`twolink_edu.eva
 * **our DDPG, A3C and DPPO with the paper's Fig. 6 settings**, as the book trains them on the arm.
 
 Each run's torch and BLAS use one thread.  Run ``python -m twolink_edu.reacher --out FILE`` (it needs
-Stable-Baselines3: ``pip install stable-baselines3``); the shipped record is ``twolink_edu/results/reacher.json``.
+Stable-Baselines3: ``pip install stable-baselines3``); the record is written after every finished run, and
+``--resume`` keeps the finished runs of an interrupted one.  The shipped record is
+``twolink_edu/results/reacher.json``.
 """
 
 from __future__ import annotations
@@ -129,40 +131,17 @@ def _run_task(task: tuple[str, int, int, int]) -> dict[str, Any]:
     return run_one(*task)
 
 
-def measure(
-    steps: int = STEPS,
-    seeds: tuple[int, ...] = SEEDS,
-    learners: tuple[str, ...] = LEARNERS,
-    eval_episodes: int = EVAL_EPISODES,
-    report: Callable[[str], object] = print,
-    jobs: int = 1,
-) -> dict[str, Any]:
-    """Every learner for every seed (seed by seed, the learners interleaved; ``jobs`` runs at a time, each in a
-    process of its own): the record :func:`read` reads."""
+def _record(runs: list[dict[str, Any]], steps: int, seeds: tuple[int, ...], learners: tuple[str, ...],
+            eval_episodes: int, jobs: int) -> dict[str, Any]:  # fmt: skip
     import gymnasium
     import stable_baselines3
     import torch
 
     from twolink_edu.runs import made_here
 
-    tasks = [(learner, seed, steps, eval_episodes) for seed in seeds for learner in learners]
-    if jobs == 1:
-        found = map(_run_task, tasks)
-    else:
-        from concurrent.futures import ProcessPoolExecutor
-
-        from twolink_edu.algos.parallel import CTX
-        from twolink_edu.processes import die_with_parent
-
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=CTX, initializer=die_with_parent,
-                                   initargs=(os.getpid(),))  # fmt: skip
-        found = pool.map(_run_task, tasks)
-    runs = []
-    for r in found:
-        runs.append(r)
-        report(f"seed {r['seed']}: {r['learner']:28s} evaluation return {r['eval_return']:7.2f}  ({r['wall_s']:.0f} s)")
-    if jobs != 1:
-        pool.shutdown()
+    planned = [(learner, seed) for seed in seeds for learner in learners]
+    planned += [(r["learner"], r["seed"]) for r in runs if (r["learner"], r["seed"]) not in planned]  # kept ones
+    order = {run: i for i, run in enumerate(planned)}
     return {
         "schema": SCHEMA,
         "env": ENV_ID,
@@ -174,14 +153,76 @@ def measure(
         ),
         "steps": steps,
         "seeds": list(seeds),
+        "eval_episodes": eval_episodes,
+        "planned": [list(run) for run in planned],
+        "complete": len(runs) == len(planned),
         "versions": {
             "stable_baselines3": stable_baselines3.__version__,
             "torch": torch.__version__,
             "gymnasium": gymnasium.__version__,
         },
-        "runs": runs,
+        "runs": sorted(runs, key=lambda r: order[r["learner"], r["seed"]]),
         "provenance": made_here(),
     }
+
+
+def _kept(out: Path, steps: int, eval_episodes: int) -> list[dict[str, Any]]:
+    """The finished runs of the record at ``out`` to resume from; a clear error if they were made otherwise."""
+    record = read(out)
+    if record.get("steps") != steps or record.get("eval_episodes", EVAL_EPISODES) != eval_episodes:
+        raise ValueError(
+            f"{out} holds runs of {record.get('steps')} steps and {record.get('eval_episodes', EVAL_EPISODES)} "
+            f"evaluation episodes, not the {steps} and {eval_episodes} asked for: it is kept as it is; "
+            "give another --out to start a record with these"
+        )
+    return list(record["runs"])
+
+
+def measure(
+    steps: int = STEPS,
+    seeds: tuple[int, ...] = SEEDS,
+    learners: tuple[str, ...] = LEARNERS,
+    eval_episodes: int = EVAL_EPISODES,
+    report: Callable[[str], object] = print,
+    jobs: int = 1,
+    out: str | Path | None = None,
+    resume: bool = False,
+) -> dict[str, Any]:
+    """Every learner for every seed (seed by seed, the learners interleaved; ``jobs`` runs at a time, each in a
+    process of its own): the record :func:`read` reads.
+
+    With ``out`` the record is written there after every finished run, so an interruption loses only the runs
+    still training; with ``resume`` the runs already in ``out`` are kept and only the others are trained."""
+    from twolink_edu.files import write_record
+
+    runs = _kept(Path(out), steps, eval_episodes) if resume and out is not None and Path(out).exists() else []
+    done = {(r["learner"], r["seed"]) for r in runs}
+    tasks = [(learner, seed, steps, eval_episodes) for seed in seeds for learner in learners
+             if (learner, seed) not in done]  # fmt: skip
+
+    def finished(r: dict[str, Any]) -> None:
+        runs.append(r)
+        if out is not None:
+            write_record(out, _record(runs, steps, seeds, learners, eval_episodes, jobs))
+        report(f"seed {r['seed']}: {r['learner']:28s} evaluation return {r['eval_return']:7.2f}  ({r['wall_s']:.0f} s)")
+
+    if jobs == 1:
+        for task in tasks:
+            finished(_run_task(task))
+    else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        from twolink_edu.algos.parallel import CTX
+        from twolink_edu.processes import die_with_parent
+
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=CTX, initializer=die_with_parent,
+                                 initargs=(os.getpid(),)) as pool:  # fmt: skip
+            for future in as_completed([pool.submit(_run_task, task) for task in tasks]):
+                finished(future.result())
+    record = _record(runs, steps, seeds, learners, eval_episodes, jobs)
+    if out is not None:
+        write_record(out, record)
+    return record
 
 
 def read(path: str | Path | None = None) -> dict[str, Any]:
@@ -221,24 +262,35 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=STEPS, help=f"env steps per run (default {STEPS})")
     parser.add_argument("--seeds", type=int, default=len(SEEDS), help=f"seeds 0 .. N-1 (default {len(SEEDS)})")
     parser.add_argument("--jobs", type=int, default=1, help="runs at a time, a process each (default 1)")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the finished runs already in --out and train only the others")  # fmt: skip
     args = parser.parse_args(argv)
     if args.steps < 1 or args.seeds < 1 or args.jobs < 1:
         parser.exit(2, "error: --steps, --seeds and --jobs must be at least 1\n")
     from twolink_edu.algos.loop import check_writable
-    from twolink_edu.files import write_record
 
+    out = Path(args.out)
     try:
-        check_writable(args.out, "Reacher record", "reacher.json")
+        check_writable(out, "Reacher record", "reacher.json")
+        if out.exists():
+            try:
+                read(out)
+            except ValueError:
+                raise ValueError(f"{out} exists and is not a Reacher record: it is left as it is; give another "
+                                 "--out") from None  # fmt: skip
+            if not args.resume:
+                raise ValueError(f"{out} already holds a Reacher record: it is kept as it is; pass --resume to keep "
+                                 "its runs and train the missing ones, or give another --out")  # fmt: skip
+            _kept(out, args.steps, EVAL_EPISODES)
         import stable_baselines3  # noqa: F401
     except ValueError as err:
         parser.exit(2, f"error: {err}\n")
     except ImportError:
         parser.exit(2, "error: the comparison needs Stable-Baselines3: pip install stable-baselines3\n")
-    record = measure(args.steps, tuple(range(args.seeds)), jobs=args.jobs)
-    write_record(args.out, record)
+    record = measure(args.steps, tuple(range(args.seeds)), jobs=args.jobs, out=out, resume=args.resume)
     for line in table(record):
         print(line)
-    print(f"wrote {args.out}")
+    print(f"wrote {out}")
     return 0
 
 
