@@ -80,6 +80,8 @@ def test_an_interrupted_record_keeps_its_runs_and_resumes_with_the_missing_ones(
     record = reacher.measure(steps=100, seeds=(0,), learners=(first,), eval_episodes=1, out=path,
                              report=lambda _: written.append(len(reacher.read(path)["runs"])))  # fmt: skip
     assert written == [1] and record["complete"] and reacher.read(path)["runs"] == record["runs"]
+    partial = {**record, "planned": record["planned"] + [[second, 0]], "complete": False}
+    assert reacher.table(partial)[-1] == "(1 of the 2 planned runs finished; the others are not here)"
     lines = []
     again = reacher.measure(steps=100, seeds=(0,), learners=(first, second), eval_episodes=1, out=path,
                             resume=True, report=lines.append)  # fmt: skip

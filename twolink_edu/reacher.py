@@ -253,6 +253,9 @@ def table(record: dict[str, Any]) -> list[str]:
         late = np.mean([np.mean(r["train_returns"][-100:]) for r in mine])
         seeds = " ".join(f"{v:7.2f}" for v in values)
         lines.append(f"{learner:28s} {mean:8.2f} [{lo:7.2f}, {hi:7.2f}]   {seeds:40s} {late:8.2f}")
+    planned = record.get("planned", [])
+    if len(record["runs"]) < len(planned):  # an interrupted record: say so rather than pass it off as whole
+        lines.append(f"({len(record['runs'])} of the {len(planned)} planned runs finished; the others are not here)")
     return lines
 
 
