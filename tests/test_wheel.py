@@ -71,8 +71,8 @@ def _snapshot(folder: Path) -> dict[str, int]:
 def test_the_wheel_carries_the_committed_runs(installed):
     wheel, _, _ = installed
     names = zipfile.ZipFile(wheel).namelist()
-    shipped = sorted(p.name for p in (ROOT / "twolink_edu" / "results").glob("*_seed*.*"))
-    shipped = sorted([*shipped, "sampled.json", "timing.json"])  # and the records the verdicts read beside the runs
+    shipped = sorted(p.name for p in (ROOT / "twolink_edu" / "results").iterdir() if p.suffix in (".json", ".npz"))
+    assert {"sampled.json", "timing.json"} <= set(shipped)  # the records the verdicts read beside the runs
     assert sorted(n.split("/")[-1] for n in names if n.startswith("twolink_edu/results/")) == shipped
 
 
