@@ -312,3 +312,12 @@ def test_the_spatial_report_judges_each_claim_whose_3d_curves_are_committed():
             assert all(s in ("holds", "does not hold", "inconclusive", "-") for s in states), line
         else:
             assert all(s in ("not measured", "-") for s in states), line
+
+
+def test_the_report_refuses_an_option_it_does_not_know(capsys):
+    from twolink_edu.book import report
+
+    with pytest.raises(SystemExit) as stop:
+        report.main(["--spatail"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "unrecognized arguments: --spatail" in err and "Traceback" not in err

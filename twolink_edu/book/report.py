@@ -105,7 +105,15 @@ def spatial_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
     return "\n".join(lines).rstrip()
 
 
-if __name__ == "__main__":
-    import sys
+def main(argv: list[str] | None = None) -> int:
+    import argparse
 
-    print(spatial_markdown() if sys.argv[1:] == ["--spatial"] else results_markdown())
+    parser = argparse.ArgumentParser(prog="python -m twolink_edu.book.report", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--spatial", action="store_true", help="the runs on the spatial arm (chapter 11) instead")
+    args = parser.parse_args(argv)  # an unknown option: argparse's one-line error, exit code 2
+    print(spatial_markdown() if args.spatial else results_markdown())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
