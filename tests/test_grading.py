@@ -20,6 +20,7 @@ import pytest
 from twolink_edu.grading import assign, checks
 from twolink_edu.grading.grade import grade
 from twolink_edu.grading.notebook import GradingError
+from twolink_edu.grading.wire import one_line
 
 ROOT = Path(__file__).resolve().parents[1]  # the course checkout: solutions/ and exercises/
 SOLUTIONS_DIR, EXERCISES_DIR = ROOT / "solutions", ROOT / "exercises"
@@ -254,8 +255,15 @@ def test_checks_messages():
         checks.close([[1.0, 2.0]], [1.0, 2.0], "x")
     with pytest.raises(AssertionError, match="holds NaN"):
         checks.close([np.nan], [1.0], "x")
-    with pytest.raises(AssertionError, match="largest error 0.5 at index \\(1,\\)"):
+    with pytest.raises(AssertionError, match="at index \\(1,\\) \\(largest error 0.5\\)"):
         checks.close([1.0, 2.5], [1.0, 2.0], "x")
+    wrong = np.eye(6)
+    wrong[4, 2] = 0.5
+    with pytest.raises(AssertionError) as failed:
+        checks.close(wrong, np.eye(6), "J")
+    assert "at index (4, 2) (largest error 0.5)" in one_line(failed.value)  # kept where a report cuts a long line
+    with pytest.raises(AssertionError, match=r"f\(0\.5, n=3\) raised"):
+        checks.call(lambda x, n: 1 / 0, "f", np.float64(0.5), n=np.int64(3))  # NumPy scalars shown as numbers
     checks.close([np.nan, 1.0], [np.nan, 1.0], "x")  # an expected NaN ("never") is matched
     with pytest.raises(AssertionError, match="should be True or False"):
         checks.same(1, True, "b")

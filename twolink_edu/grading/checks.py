@@ -68,9 +68,16 @@ def time_limit(seconds: float = TIME_LIMIT, what: str = "the code") -> Iterator[
         signal.signal(signal.SIGALRM, previous)
 
 
+def _shown(value: Any) -> str:
+    """An argument as a student would type it: arrays as numbers, NumPy scalars as Python's (``0.5``, not
+    ``np.float64(0.5)``)."""
+    if isinstance(value, np.ndarray):
+        return np.array2string(value, precision=4)
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
 def _show(args: tuple, kwargs: dict) -> str:
-    parts = [np.array2string(np.asarray(a), precision=4) if isinstance(a, np.ndarray) else repr(a) for a in args]
-    parts += [f"{k}={v!r}" for k, v in kwargs.items()]
+    parts = [_shown(a) for a in args] + [f"{k}={_shown(v)}" for k, v in kwargs.items()]
     text = ", ".join(parts)
     return text if len(text) < 200 else text[:197] + "..."
 
@@ -134,9 +141,9 @@ def close(got: Any, want: Any, what: str, rtol: float = 1e-6, atol: float = 1e-8
         err = np.abs(got_a - want)
         i = np.unravel_index(int(np.argmax(np.where(np.isfinite(err), err, 0.0))), err.shape) if err.ndim else ()
         where = tuple(int(k) for k in i)
-        raise AssertionError(
-            f"{what} is wrong: expected {np.array2string(want, precision=5)}, got "
-            f"{np.array2string(got_a, precision=5)} (largest error {float(err[i]):.3g} at index {where})"
+        raise AssertionError(  # where first: a report that cuts a long line keeps it
+            f"{what} is wrong at index {where} (largest error {float(err[i]):.3g}): expected "
+            f"{np.array2string(want, precision=5)}, got {np.array2string(got_a, precision=5)}"
         )
 
 
