@@ -297,11 +297,18 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
 @pytest.mark.slow(seconds=30)
 def test_the_spatial_report_judges_each_claim_whose_3d_curves_are_committed():
     """`python -m twolink_edu.book.report --spatial` (chapter 11's numbers): every finished 3-D curve in its table, and
-    a verdict in one of the three states for each claim whose curves are finished, "not measured" for the others."""
+    a verdict in one of the three states for each claim whose curves are finished, "not measured" for the others; the
+    README's spatial results are its output."""
     from twolink_edu.book.verdicts import CLAIMS
 
     printed = subprocess.run([sys.executable, "-m", "twolink_edu.book.report", "--spatial"], capture_output=True,
                              text=True, check=True, timeout=300).stdout  # fmt: skip
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    block = re.search(r"<!-- spatial results: begin -->\n(.*?)\n<!-- spatial results: end -->", readme, flags=re.S)
+    assert block and block.group(1).strip() == printed.strip(), (
+        "the README's spatial results differ from the committed runs: paste the output of "
+        "`python -m twolink_edu.book.report --spatial` between its markers"
+    )
     finished = {f"{f[:4]}/{c}" for f in ("fig6_3d", "fig7_3d") for c in experiments.complete(f)}
     for curve in finished:
         assert f"| {curve} (3-D) | 5 |" in printed, curve
