@@ -20,7 +20,7 @@ import pytest
 from twolink_edu.grading import assign, checks
 from twolink_edu.grading.grade import grade
 from twolink_edu.grading.notebook import GradingError
-from twolink_edu.grading.wire import one_line
+from twolink_edu.grading.wire import TEST_LIMIT, one_line
 
 ROOT = Path(__file__).resolve().parents[1]  # the course checkout: solutions/ and exercises/
 SOLUTIONS_DIR, EXERCISES_DIR = ROOT / "solutions", ROOT / "exercises"
@@ -242,6 +242,30 @@ def test_grade_command_line(tmp_path):
 
 
 # --- the checks the exercise tests use (no kernel) ------------------------------------------
+FLIPPED_JACOBIAN = """def jacobian(q1, q2, q3, l2=100.0, l3=100.0):
+    R = l2 * np.cos(q2) + l3 * np.cos(q2 + q3)
+    dR2, dR3 = -l2 * np.sin(q2) - l3 * np.sin(q2 + q3), -l3 * np.sin(q2 + q3)
+    c1, s1 = np.cos(q1), np.sin(q1)
+    return np.array([[-s1 * R, c1 * dR2, c1 * dR3], [c1 * R, s1 * dR2, s1 * dR3],
+                     [0.0, l2 * np.cos(q2) + l3 * np.cos(q2 + q3), -l3 * np.cos(q2 + q3)]])
+"""
+
+
+def test_a_wrong_entry_of_a_matrix_answer_reads_whole_in_the_report(tmp_path):
+    """The command line's report shows the entry that is wrong and the student's whole matrix, with plain numbers."""
+    course = tmp_path / "11_three_dimensions"
+    shutil.copytree(EXERCISES_DIR / "11_three_dimensions", course)
+    path = course / "11_three_dimensions.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    (cell,) = [c for c in nb.cells if c.cell_type == "code" and c.source.startswith("def jacobian(")]
+    cell.source = FLIPPED_JACOBIAN
+    nbformat.write(nb, path)
+    text = grade(path).text()
+    (line,) = [line for line in text.splitlines() if "against central differences" in line]
+    assert "is wrong at index (2, 2)" in line and line.rstrip().endswith("]]"), line  # the got array, whole
+    assert "np.float64" not in text, text
+
+
 def test_checks_messages():
     with pytest.raises(AssertionError, match="`f` is not defined"):
         checks.call(None, "f")
@@ -262,6 +286,12 @@ def test_checks_messages():
     with pytest.raises(AssertionError) as failed:
         checks.close(wrong, np.eye(6), "J")
     assert "at index (4, 2) (largest error 0.5)" in one_line(failed.value)  # kept where a report cuts a long line
+    with pytest.raises(AssertionError, match=r"^det is wrong \(largest error 1\): expected"):
+        checks.close(2.0, 1.0, "det")  # a single number: no index to name
+    wrong3 = np.full((3, 3), -97.15234567)
+    with pytest.raises(AssertionError) as failed:
+        checks.close(wrong3, np.zeros((3, 3)), "jacobian(-2.603, -1.654, 1.893) against central differences")
+    assert str(failed.value).endswith("]]") and len(str(failed.value)) <= TEST_LIMIT  # a report shows it whole
     with pytest.raises(AssertionError, match=r"f\(0\.5, n=3\) raised"):
         checks.call(lambda x, n: 1 / 0, "f", np.float64(0.5), n=np.int64(3))  # NumPy scalars shown as numbers
     checks.close([np.nan, 1.0], [np.nan, 1.0], "x")  # an expected NaN ("never") is matched

@@ -98,13 +98,41 @@ def test_the_command_never_replaces_a_file_it_did_not_make_or_a_record_without_r
     assert stop.value.code == 2 and "is not a Reacher record: it is left as it is" in capsys.readouterr().err
     assert mine.read_text() == '{"my": "notes"}'
     path = tmp_path / "reacher.json"
-    reacher.measure(steps=100, seeds=(0,), learners=("ours: DDPG, Fig. 6 settings",), eval_episodes=1, out=path,
-                    report=lambda _: None)  # fmt: skip
+    one = {
+        "steps": 100,
+        "seeds": (0,),
+        "learners": ("ours: DDPG, Fig. 6 settings",),
+        "out": path,
+        "eval_episodes": reacher.EVAL_EPISODES,
+        "report": lambda _: None,
+    }  # the evaluation set of the command
+    reacher.measure(**one)
     kept = path.read_text()
     with pytest.raises(SystemExit) as stop:
         reacher.main(["--out", str(path), "--steps", "100"])
     assert stop.value.code == 2 and "pass --resume" in capsys.readouterr().err
     with pytest.raises(SystemExit) as stop:
         reacher.main(["--out", str(path), "--resume"])  # the default budget, not the record's 100 steps
-    assert stop.value.code == 2 and "give another --out" in capsys.readouterr().err
+    assert stop.value.code == 2 and "resume it with --steps 100" in capsys.readouterr().err
     assert path.read_text() == kept
+    again = reacher.measure(**one, resume=True)
+    assert path.read_text() == kept and again["runs"] == json.loads(kept)["runs"]  # nothing to train: left as it was
+    lines = reacher.table(again)
+    assert "(one seed)" in lines[1] and lines[1].endswith("(last 2)")  # 100 steps: two training episodes
+
+
+def test_an_interrupted_command_says_in_one_line_what_it_kept_and_how_to_go_on(tmp_path, capsys, monkeypatch):
+    path, measure = tmp_path / "reacher.json", reacher.measure
+
+    def interrupted(*args, out, **kwargs):
+        measure(steps=100, seeds=(0,), learners=("ours: DDPG, Fig. 6 settings",), eval_episodes=1, out=out,
+                        report=lambda _: None)  # fmt: skip
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(reacher, "measure", interrupted)
+    with pytest.raises(SystemExit) as stop:
+        reacher.main(["--out", str(path), "--steps", "100"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 130 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert f"1 finished run(s) are kept in {path}" in err
+    assert err.strip().endswith(f"python -m twolink_edu.reacher --out {path} --steps 100 --resume"), err

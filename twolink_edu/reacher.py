@@ -169,11 +169,15 @@ def _record(runs: list[dict[str, Any]], steps: int, seeds: tuple[int, ...], lear
 def _kept(out: Path, steps: int, eval_episodes: int) -> list[dict[str, Any]]:
     """The finished runs of the record at ``out`` to resume from; a clear error if they were made otherwise."""
     record = read(out)
-    if record.get("steps") != steps or record.get("eval_episodes", EVAL_EPISODES) != eval_episodes:
+    if record.get("eval_episodes", EVAL_EPISODES) != eval_episodes:
         raise ValueError(
-            f"{out} holds runs of {record.get('steps')} steps and {record.get('eval_episodes', EVAL_EPISODES)} "
-            f"evaluation episodes, not the {steps} and {eval_episodes} asked for: it is kept as it is; "
-            "give another --out to start a record with these"
+            f"{out} holds runs scored on {record.get('eval_episodes')} evaluation episodes, not {eval_episodes}: it is "
+            "kept as it is; give another --out to start a record"
+        )
+    if record.get("steps") != steps:
+        raise ValueError(
+            f"{out} holds runs of {record.get('steps')} env steps, not the {steps} asked for: it is kept as it is; "
+            f"resume it with --steps {record.get('steps')}, or give another --out to start a record of {steps}"
         )
     return list(record["runs"])
 
@@ -199,6 +203,9 @@ def measure(
     done = {(r["learner"], r["seed"]) for r in runs}
     tasks = [(learner, seed, steps, eval_episodes) for seed in seeds for learner in learners
              if (learner, seed) not in done]  # fmt: skip
+    if runs and not tasks:  # nothing left to train: the record stays as it was written
+        report(f"{out} already holds every run asked for: nothing to train")
+        return read(out)
 
     def finished(r: dict[str, Any]) -> None:
         runs.append(r)
@@ -245,14 +252,19 @@ def table(record: dict[str, Any]) -> list[str]:
     from twolink_edu.stats import t_interval
 
     learners = list(dict.fromkeys(r["learner"] for r in record["runs"]))
-    lines = [f"{'learner':28s} {'evaluation return [95% CI]':>28s}   {'per seed':40s} last 100 training episodes"]
+    lines = [f"{'learner':28s} {'evaluation return [95% CI]':>28s}   {'per seed':40s} training return, last episodes"]
     for learner in learners:
         mine = sorted((r for r in record["runs"] if r["learner"] == learner), key=lambda r: r["seed"])
         values = np.array([r["eval_return"] for r in mine])
-        mean, lo, hi = t_interval(values) if len(values) > 1 else (values[0], np.nan, np.nan)
-        late = np.mean([np.mean(r["train_returns"][-100:]) for r in mine])
+        if len(values) > 1:
+            mean, lo, hi = t_interval(values)
+            interval = f"{mean:8.2f} [{lo:7.2f}, {hi:7.2f}]"
+        else:  # one seed: no interval to give
+            interval = f"{values[0]:8.2f} {'(one seed)':>18s}"
+        late = [r["train_returns"][-100:] for r in mine]
         seeds = " ".join(f"{v:7.2f}" for v in values)
-        lines.append(f"{learner:28s} {mean:8.2f} [{lo:7.2f}, {hi:7.2f}]   {seeds:40s} {late:8.2f}")
+        lines.append(f"{learner:28s} {interval}   {seeds:40s} {np.mean([np.mean(x) for x in late]):8.2f} "
+                     f"(last {min(len(x) for x in late)})")  # fmt: skip
     planned = record.get("planned", [])
     if len(record["runs"]) < len(planned):  # an interrupted record: say so rather than pass it off as whole
         lines.append(f"({len(record['runs'])} of the {len(planned)} planned runs finished; the others are not here)")
@@ -290,7 +302,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.exit(2, f"error: {err}\n")
     except ImportError:
         parser.exit(2, "error: the comparison needs Stable-Baselines3: pip install stable-baselines3\n")
-    record = measure(args.steps, tuple(range(args.seeds)), jobs=args.jobs, out=out, resume=args.resume)
+    try:
+        record = measure(args.steps, tuple(range(args.seeds)), jobs=args.jobs, out=out, resume=args.resume)
+    except KeyboardInterrupt:
+        kept = len(read(out)["runs"]) if out.exists() else 0
+        same = "".join(f" --{name} {value}" for name, value, default in (("steps", args.steps, STEPS),
+                       ("seeds", args.seeds, len(SEEDS))) if value != default)  # fmt: skip
+        parser.exit(130, f"interrupted: {kept} finished run(s) are kept in {out}; to train the others, run "
+                         f"python -m twolink_edu.reacher --out {out}{same} --resume\n")  # fmt: skip
     for line in table(record):
         print(line)
     print(f"wrote {out}")

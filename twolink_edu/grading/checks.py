@@ -141,8 +141,9 @@ def close(got: Any, want: Any, what: str, rtol: float = 1e-6, atol: float = 1e-8
         err = np.abs(got_a - want)
         i = np.unravel_index(int(np.argmax(np.where(np.isfinite(err), err, 0.0))), err.shape) if err.ndim else ()
         where = tuple(int(k) for k in i)
+        at = f" at index {where}" if where else ""  # a single number has no index to name
         raise AssertionError(  # where first: a report that cuts a long line keeps it
-            f"{what} is wrong at index {where} (largest error {float(err[i]):.3g}): expected "
+            f"{what} is wrong{at} (largest error {float(err[i]):.3g}): expected "
             f"{np.array2string(want, precision=5)}, got {np.array2string(got_a, precision=5)}"
         )
 

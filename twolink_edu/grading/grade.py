@@ -63,7 +63,7 @@ from twolink_edu.grading.session import (
     StudentProcessHung,
     stop_adopted,
 )
-from twolink_edu.grading.wire import one_line
+from twolink_edu.grading.wire import TEST_LIMIT, one_line
 
 
 def choose_isolation(isolate: bool | None) -> isolation.Isolation:
@@ -211,7 +211,9 @@ def _grade_question(
         try:
             tc.body.call_func(env)
         except Exception as err:  # noqa: BLE001  (a failed check, or the student's error it reports)
-            outcomes.append(TestOutcome(label, False, bool(tc.hidden), f"{type(err).__name__}: {one_line(err)}"))
+            outcomes.append(
+                TestOutcome(label, False, bool(tc.hidden), f"{type(err).__name__}: {one_line(err, TEST_LIMIT)}")
+            )
         else:
             outcomes.append(TestOutcome(label, True, bool(tc.hidden)))
     score, scored_by = question_score(q, outcomes)

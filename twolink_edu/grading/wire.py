@@ -42,6 +42,9 @@ MAX_DEPTH = 20
 
 MESSAGE_LIMIT = 300
 """Characters of a student's exception message passed on to the report (one line)."""
+TEST_LIMIT = 1200
+"""Characters of a failed test's message in the report: room for the expected and the got array of a 3 x 3 answer
+side by side (a student's own exception message inside it is cut to :data:`MESSAGE_LIMIT` where it is raised)."""
 
 
 def one_line(text: str, limit: int = MESSAGE_LIMIT) -> str:

@@ -26,6 +26,6 @@ def test_against_the_dh_chain(arm_points):
     for q in np.random.default_rng(2).uniform(-np.pi, np.pi, size=(5, 3)):
         frames = dh_chain(q, TABLE_3D)
         elbow, tip = c.call(arm_points, 'arm_points', *q)
-        c.close(elbow, frames[2][:3, 3], f'the elbow of arm_points{tuple(np.round(q, 3))}', atol=1e-09)
-        c.close(tip, frames[3][:3, 3], f'the tip of arm_points{tuple(np.round(q, 3))}', atol=1e-09)
+        c.close(elbow, frames[2][:3, 3], f'the elbow of arm_points{tuple(np.round(q, 3).tolist())}', atol=1e-09)
+        c.close(tip, frames[3][:3, 3], f'the tip of arm_points{tuple(np.round(q, 3).tolist())}', atol=1e-09)
 

@@ -14,7 +14,7 @@ def test_against_finite_differences(jacobian):
     for q in np.random.default_rng(3).uniform(-np.pi, np.pi, size=(4, 3)):
         numeric = np.stack([(forward_kinematics_3d(q + h * e)[1] - forward_kinematics_3d(q - h * e)[1]) / (2 * h) for e in np.eye(3)], axis=1)
         got = np.asarray(c.call(jacobian, 'jacobian', *q), dtype=float)
-        c.close(got, numeric, f'jacobian{tuple(np.round(q, 3))} against central differences', rtol=1e-05, atol=1e-05)
+        c.close(got, numeric, f'jacobian{tuple(np.round(q, 3).tolist())} against central differences', rtol=1e-05, atol=1e-05)
 
 @test_case(points=None, hidden=False)
 def test_the_determinant(jacobian):
