@@ -95,6 +95,9 @@ def test_the_installed_package_works_outside_the_checkout(installed):
     assert seconds < 120, f"drawing from the shipped runs took {seconds:.0f} s: did it train?"
     assert (elsewhere / "figures" / "fig6.png").is_file() and (elsewhere / "figures" / "fig7.png").is_file()
     assert sorted(p.name for p in elsewhere.iterdir()) == ["figures"]  # no results folder: nothing was trained
+    out = _run(venv, elsewhere, "reproduce", "fig7_3d", "--no-progress")  # the spatial arm's, from its shipped runs
+    assert out.returncode == 0 and (elsewhere / "figures" / "fig7_3d.png").is_file(), out.stderr[-2000:]
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["figures"]
     assert _snapshot(package) == before, "a command wrote into the installed package"
 
     out = _run(venv, elsewhere, "reproduce", "fig6", "--seeds", "6", "--no-progress")
