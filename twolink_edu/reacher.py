@@ -207,10 +207,14 @@ def measure(
         report(f"{out} already holds every run asked for: nothing to train")
         return read(out)
 
+    record = _record(runs, steps, seeds, learners, eval_episodes, jobs)
+
     def finished(r: dict[str, Any]) -> None:
+        nonlocal record
         runs.append(r)
-        if out is not None:
-            write_record(out, _record(runs, steps, seeds, learners, eval_episodes, jobs))
+        record = _record(runs, steps, seeds, learners, eval_episodes, jobs)
+        if out is not None:  # written after every run: the last one writes the whole record
+            write_record(out, record)
         report(f"seed {r['seed']}: {r['learner']:28s} evaluation return {r['eval_return']:7.2f}  ({r['wall_s']:.0f} s)")
 
     if jobs == 1:
@@ -226,9 +230,6 @@ def measure(
                                  initargs=(os.getpid(),)) as pool:  # fmt: skip
             for future in as_completed([pool.submit(_run_task, task) for task in tasks]):
                 finished(future.result())
-    record = _record(runs, steps, seeds, learners, eval_episodes, jobs)
-    if out is not None:
-        write_record(out, record)
     return record
 
 
