@@ -55,11 +55,13 @@ def test_the_timing_command_refuses_a_folder_in_one_line(tmp_path, capsys):
     assert err.value.code == 2 and "is a folder" in capsys.readouterr().err
 
 
-def test_the_shipped_timing_is_complete_and_says_how_it_was_taken():
-    record = timing.read()
+@pytest.mark.parametrize(("figure", "repeats"), [("fig6", 5), ("fig6_3d", 3)])
+def test_the_shipped_timing_is_complete_and_says_how_it_was_taken(figure, repeats):
+    record = timing.read(figure=figure)
     assert {t["curve"] for t in record["timings"]} == set(timing.CURVES)
-    assert len(record["timings"]) == 5 * len(timing.CURVES)  # five repeats of each
+    assert len(record["timings"]) == repeats * len(timing.CURVES)
     assert "alone" in record["how"] and "interleaved" in record["how"] and "idle" in record["how"]
+    assert f"{repeats} repeats" in record["how"] and ("Reach3D" in record["how"]) == (figure == "fig6_3d")
     made = record["provenance"]
     assert made["git_commit"] != "unknown" and made["platform"]["cpu"] and made["finished"]
     for curve in timing.CURVES:  # the repeats agree: a quiet machine
