@@ -328,3 +328,37 @@ def test_the_report_refuses_an_option_it_does_not_know(capsys):
         report.main(["--spatail"])
     err = capsys.readouterr().err
     assert stop.value.code == 2 and "unrecognized arguments: --spatail" in err and "Traceback" not in err
+
+
+@pytest.mark.slow(seconds=20)
+def test_chapter_11s_reading_of_the_spatial_runs_is_what_they_measure():
+    """Chapter 11's summary and its look at A3C speak of the committed 3-D runs: no learner comes near the
+    controllers' evaluation success; DDPG with action noise (both set-ups) and DPPO learn part of the task on every
+    seed; A3C and parameter noise learn nothing, A3C's policy pinned at the bound with a return near a motionless
+    arm's."""
+    from twolink_edu.book.verdicts import control_results
+    from twolink_edu.envs import REACH_3D_ID
+    from twolink_edu.evaluation import evaluate
+
+    runs = {f"{f}/{c}": found for f in ("fig6_3d", "fig7_3d") for c, found in experiments.complete(f).items()}
+    assert len(runs) == 5, sorted(runs)
+    success = {name: [r.meta["evaluation"]["success_rate"] for r in found] for name, found in runs.items()}
+    ceiling = min(c.success_rate for c in control_results(REACH_3D_ID, 100).values())
+    assert ceiling == 1.0
+    for name, values in success.items():
+        assert np.mean(values) < 0.75 * ceiling, name  # none comes near the controllers
+    for name in ("fig6_3d/DDPG", "fig7_3d/action noise", "fig6_3d/DPPO"):
+        assert min(success[name]) >= 0.15, (name, success[name])  # part of the task, on every seed
+    for name in ("fig6_3d/A3C", "fig7_3d/parameter noise"):
+        assert max(success[name]) <= 0.02, (name, success[name])  # nothing
+    still = evaluate(lambda obs: np.zeros(3), REACH_3D_ID, episodes=100).mean_return
+    for run in runs["fig6_3d/A3C"]:
+        agent, rates = run.agent(), []
+
+        def act(obs, agent=agent, rates=rates):
+            rates.append(agent.act(obs))
+            return rates[-1]
+
+        evaluate(act, REACH_3D_ID, episodes=3)
+        assert np.mean(np.abs(np.reshape(rates, (-1, 3))) > 0.99) > 0.95, run.meta["seed"]  # pinned at the bound
+        assert abs(run.meta["evaluation"]["mean_return"] - still) < 0.1 * abs(still), run.meta["seed"]

@@ -72,7 +72,8 @@ def test_the_shipped_timing_is_complete_and_says_how_it_was_taken(figure, repeat
 def test_the_shipped_sampled_evaluations_cover_every_on_policy_run():
     record = sampled.read()
     runs = sampled.on_policy_runs()
-    assert len(runs) == 30 and sorted(record) == sorted(sampled.key(r) for r in runs)  # fig6, sound and fig6_3d: A3C, DPPO
+    # every A3C and DPPO run of fig6, sound and fig6_3d
+    assert len(runs) == 30 and sorted(record) == sorted(sampled.key(r) for r in runs)
     assert all(sampled.of(r, record) is not None for r in runs)
 
 
