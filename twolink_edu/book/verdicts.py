@@ -82,7 +82,7 @@ class CurveSummary:
         return self.to_90.reached
 
     def row(self, name: str) -> str:
-        m, lo, hi = stats.t_interval(self.eval_successes)
+        m, lo, hi = stats.t_interval(self.eval_successes, bounds=RATE)
         (first, fc), (last, lc) = self.to_90.interval()
         sampled = f" ({100 * np.mean([s for s, _ in self.sampled]):.0f}%)" if self.sampled else ""
         return (
