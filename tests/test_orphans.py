@@ -65,3 +65,45 @@ def test_reproduce_leaves_nothing_running_when_killed(tmp_path):
     ]  # fmt: skip
     # two pool workers (DDPG, and A3C with its two workers) and resource trackers
     _kill_and_check(cmd, n_children=5, cwd=tmp_path)
+
+
+POOL = textwrap.dedent(
+    """
+    import time
+    from twolink_edu.processes import worker_pool
+
+    if __name__ == "__main__":
+        with worker_pool(2) as pool:
+            futures = [pool.submit(time.sleep, 120) for _ in range(6)]
+            for future in futures:
+                future.result()
+    """
+)
+
+
+def test_ctrl_c_stops_a_pool_of_runs_at_once(tmp_path):
+    """Ctrl-C (SIGINT to the process group) leaves a pool at once: the queued tasks are cancelled, the running ones
+    killed; the executor's own exit would wait for every queued one (here six tasks of two minutes on two workers)."""
+    script = tmp_path / "pool.py"
+    script.write_text(POOL)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              start_new_session=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while (
+            len(busy := [p for p in psutil.Process(parent.pid).children() if "spawn_main" in " ".join(p.cmdline())]) < 2
+        ):
+            assert parent.poll() is None and time.monotonic() < deadline, "the pool did not start its two workers"
+            time.sleep(0.2)
+        time.sleep(2)  # the workers have taken their first tasks
+        os.killpg(parent.pid, signal.SIGINT)
+        start = time.monotonic()
+        parent.wait(timeout=60)
+        assert time.monotonic() - start < 30
+        assert b"KeyboardInterrupt" in parent.stderr.read()
+        gone, alive = psutil.wait_procs(busy, timeout=GRACE_SECONDS)
+        assert not alive, alive
+    finally:
+        if parent.poll() is None:
+            os.killpg(parent.pid, signal.SIGKILL)
+            parent.wait()

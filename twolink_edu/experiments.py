@@ -15,7 +15,6 @@ runs go to a folder the caller names.
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -371,12 +370,9 @@ def reproduce(
 
 
 def _reproduce_here(tasks: list, episodes: int, out_dir: Path, eval_episodes: int, jobs: int, progress: bool) -> None:
-    from concurrent.futures import ProcessPoolExecutor
-
     from tqdm.auto import tqdm
 
-    from twolink_edu.algos.parallel import CTX
-    from twolink_edu.processes import die_with_parent
+    from twolink_edu.processes import worker_pool
 
     todo = [(f, c, s, episodes, str(out_dir), eval_episodes) for f, c, s in tasks]
     bar = tqdm(total=sum(len(t[2]) for t in todo), desc="runs", unit="run", disable=not progress)
@@ -387,9 +383,7 @@ def _reproduce_here(tasks: list, episodes: int, out_dir: Path, eval_episodes: in
                 _run_task(task, progress=progress)  # a bar over the episodes of each task, under the bar of runs
                 bar.update(len(task[2]))
         elif todo:
-            with ProcessPoolExecutor(
-                max_workers=jobs, mp_context=CTX, initializer=die_with_parent, initargs=(os.getpid(),)
-            ) as pool:
+            with worker_pool(jobs) as pool:  # Ctrl-C: the tasks still training are stopped, not waited for
                 for task, _ in zip(todo, pool.map(_run_task, todo), strict=True):
                     bar.update(len(task[2]))
     finally:

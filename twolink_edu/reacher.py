@@ -221,13 +221,11 @@ def measure(
         for task in tasks:
             finished(_run_task(task))
     else:
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import as_completed
 
-        from twolink_edu.algos.parallel import CTX
-        from twolink_edu.processes import die_with_parent
+        from twolink_edu.processes import worker_pool
 
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=CTX, initializer=die_with_parent,
-                                 initargs=(os.getpid(),)) as pool:  # fmt: skip
+        with worker_pool(jobs) as pool:  # Ctrl-C: the runs still training are stopped, not waited for
             for future in as_completed([pool.submit(_run_task, task) for task in tasks]):
                 finished(future.result())
     return record
