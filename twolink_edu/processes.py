@@ -49,7 +49,8 @@ def worker_pool(jobs: int) -> Iterator[Any]:
 
     Left normally, it waits for its tasks as the executor does.  Left by an exception (Ctrl-C, a task that failed),
     it cancels the tasks not yet started and kills the workers: the executor's own exit would wait for every queued
-    task, and a worker that the same Ctrl-C interrupts takes the next task from the queue.
+    task, and a worker that the same Ctrl-C interrupts takes the next task from the queue.  For tasks whose own
+    processes die with them (the learners' workers do); the book build's kernels would not, so it keeps the executor.
     """
     from concurrent.futures import ProcessPoolExecutor
 

@@ -26,11 +26,13 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from twolink_edu.algos.parallel import CTX
 from twolink_edu.book.site_files import links_cell
 from twolink_edu.files import check_replaceable, replace_folder
-from twolink_edu.processes import worker_pool
+from twolink_edu.processes import die_with_parent
 
 WIDGET = "application/vnd.jupyter.widget-view+json"
 WIDGET_NOTE = (
@@ -84,7 +86,8 @@ def build(
     with tempfile.TemporaryDirectory(prefix="twolink-site-") as tmp:
         src = Path(tmp) / "src"
         (src / "_files").mkdir(parents=True)
-        with worker_pool(min(jobs, len(found))) as pool:  # a failure or Ctrl-C stops the other chapters too
+        workers = {"max_workers": min(jobs, len(found)), "mp_context": CTX}
+        with ProcessPoolExecutor(**workers, initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
             executed = list(pool.map(_execute, found, [quick] * len(found), [timeout] * len(found)))
         for path, nb in zip(found, executed, strict=True):
             if on_executed is not None:
