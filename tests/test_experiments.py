@@ -407,8 +407,9 @@ def test_the_speed_up_line_names_each_time_and_says_when_the_cores_were_busy(mon
     assert trained.speed_up("x", ("a", 2.0), ("b", 1.0)) == "x: a 2.0 s, b 1.0 s; b 2.00x as fast as a"
 
 
-def test_a_figure_with_no_runs_shipped_says_to_train_it_into_a_folder_of_ones_own(tmp_path):
+def test_a_figure_with_no_runs_shipped_says_to_train_it_into_a_folder_of_ones_own(tmp_path, monkeypatch):
+    monkeypatch.setitem(experiments.EXPERIMENTS, "fig8", {"DDPG": experiments.EXPERIMENTS["fig6"]["DDPG"]})
     with pytest.raises(ValueError, match=r"into a folder of yours with .*DIR` \(the paper's budget.*--quick`"):
-        experiments.stored_runs("fig6_3d")
+        experiments.stored_runs("fig8")  # a figure none of whose runs ship (every experiment's do)
     with pytest.raises(ValueError, match=f"--results {tmp_path}`"):
-        experiments.stored_runs("fig6_3d", tmp_path)
+        experiments.stored_runs("fig8", tmp_path)

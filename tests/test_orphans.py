@@ -69,10 +69,12 @@ def test_reproduce_leaves_nothing_running_when_killed(tmp_path):
 
 POOL = textwrap.dedent(
     """
+    import signal
     import time
-    from twolink_edu.processes import worker_pool
+    from twolink_edu.algos.parallel import worker_pool
 
     if __name__ == "__main__":
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal (a background job ignores it)
         with worker_pool(2) as pool:
             futures = [pool.submit(time.sleep, 120) for _ in range(6)]
             for future in futures:

@@ -372,7 +372,7 @@ def reproduce(
 def _reproduce_here(tasks: list, episodes: int, out_dir: Path, eval_episodes: int, jobs: int, progress: bool) -> None:
     from tqdm.auto import tqdm
 
-    from twolink_edu.processes import worker_pool
+    from twolink_edu.algos.parallel import worker_pool
 
     todo = [(f, c, s, episodes, str(out_dir), eval_episodes) for f, c, s in tasks]
     bar = tqdm(total=sum(len(t[2]) for t in todo), desc="runs", unit="run", disable=not progress)

@@ -11,8 +11,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
-from typing import Any
 
 PARENT_POLL_SECONDS = 0.5
 PR_SET_PDEATHSIG = 1
@@ -41,35 +39,6 @@ def die_with_parent(parent_pid: int) -> None:
                 os._exit(1)
 
     threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
-
-
-@contextlib.contextmanager
-def worker_pool(jobs: int) -> Iterator[Any]:
-    """A ``ProcessPoolExecutor`` of ``jobs`` processes that die with this one (:func:`die_with_parent`).
-
-    Left normally, it waits for its tasks as the executor does.  Left by an exception (Ctrl-C, a task that failed),
-    it cancels the tasks not yet started and kills the workers: the executor's own exit would wait for every queued
-    task, and a worker that the same Ctrl-C interrupts takes the next task from the queue.  For tasks whose own
-    processes die with them (the learners' workers do); the book build's kernels would not, so it keeps the executor.
-    """
-    from concurrent.futures import ProcessPoolExecutor
-
-    from twolink_edu.algos.parallel import CTX
-
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=CTX, initializer=die_with_parent, initargs=(os.getpid(),))
-    try:
-        yield pool
-    except BaseException:
-        workers = list((pool._processes or {}).values())  # the executor keeps no public handle on its workers
-        pool.shutdown(wait=False, cancel_futures=True)
-        for worker in workers:
-            with contextlib.suppress(OSError, ValueError):
-                worker.kill()
-        for worker in workers:
-            with contextlib.suppress(OSError, ValueError):
-                worker.join(timeout=10)
-        raise
-    pool.shutdown()
 
 
 def stop_tree(proc: subprocess.Popen) -> None:

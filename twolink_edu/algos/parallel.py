@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import queue
@@ -120,3 +121,30 @@ class WorkerPool:
                 p.join(timeout=5.0)
         self.queue.close()
         self.queue.join_thread()
+
+
+@contextlib.contextmanager
+def worker_pool(jobs: int) -> Iterator[Any]:
+    """A ``ProcessPoolExecutor`` of ``jobs`` processes that die with this one (:func:`die_with_parent`).
+
+    Left normally, it waits for its tasks as the executor does.  Left by an exception (Ctrl-C, a task that failed),
+    it cancels the tasks not yet started and kills the workers: the executor's own exit would wait for every queued
+    task, and a worker that the same Ctrl-C interrupts takes the next task from the queue.  For tasks whose own
+    processes die with them (the learners' workers do); the book build's kernels would not, so it keeps the executor.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=CTX, initializer=die_with_parent, initargs=(os.getpid(),))
+    try:
+        yield pool
+    except BaseException:
+        workers = list((pool._processes or {}).values())  # the executor keeps no public handle on its workers
+        pool.shutdown(wait=False, cancel_futures=True)
+        for worker in workers:
+            with contextlib.suppress(OSError, ValueError):
+                worker.kill()
+        for worker in workers:
+            with contextlib.suppress(OSError, ValueError):
+                worker.join(timeout=10)
+        raise
+    pool.shutdown()
