@@ -71,11 +71,11 @@ POOL = textwrap.dedent(
     """
     import signal
     import time
-    from twolink_edu.algos.parallel import worker_pool
+    from twolink_edu.algos.parallel import run_pool
 
     if __name__ == "__main__":
         signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal (a background job ignores it)
-        with worker_pool(2) as pool:
+        with run_pool(2) as pool:
             futures = [pool.submit(time.sleep, 120) for _ in range(6)]
             for future in futures:
                 future.result()

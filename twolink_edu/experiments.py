@@ -372,7 +372,7 @@ def reproduce(
 def _reproduce_here(tasks: list, episodes: int, out_dir: Path, eval_episodes: int, jobs: int, progress: bool) -> None:
     from tqdm.auto import tqdm
 
-    from twolink_edu.algos.parallel import worker_pool
+    from twolink_edu.algos.parallel import run_pool
 
     todo = [(f, c, s, episodes, str(out_dir), eval_episodes) for f, c, s in tasks]
     bar = tqdm(total=sum(len(t[2]) for t in todo), desc="runs", unit="run", disable=not progress)
@@ -383,7 +383,7 @@ def _reproduce_here(tasks: list, episodes: int, out_dir: Path, eval_episodes: in
                 _run_task(task, progress=progress)  # a bar over the episodes of each task, under the bar of runs
                 bar.update(len(task[2]))
         elif todo:
-            with worker_pool(jobs) as pool:  # Ctrl-C: the tasks still training are stopped, not waited for
+            with run_pool(jobs) as pool:  # Ctrl-C: the tasks still training are stopped, not waited for
                 for task, _ in zip(todo, pool.map(_run_task, todo), strict=True):
                     bar.update(len(task[2]))
     finally:

@@ -223,9 +223,9 @@ def measure(
     else:
         from concurrent.futures import as_completed
 
-        from twolink_edu.algos.parallel import worker_pool
+        from twolink_edu.algos.parallel import run_pool
 
-        with worker_pool(jobs) as pool:  # Ctrl-C: the runs still training are stopped, not waited for
+        with run_pool(jobs) as pool:  # Ctrl-C: the runs still training are stopped, not waited for
             for future in as_completed([pool.submit(_run_task, task) for task in tasks]):
                 finished(future.result())
     return record

@@ -6,6 +6,8 @@
   every operating system), passes their messages to the learner, and guarantees that no worker
   outlives it: on an error in any worker (reported with the worker's number and traceback),
   on Ctrl-C, or at the end, every worker is stopped and joined.
+* :func:`run_pool` -- a process pool for whole runs (``reproduce --jobs``, the Reacher comparison) that
+  Ctrl-C or a failed run leaves at once, the queued runs cancelled and the running ones killed.
 * :func:`die_with_parent` -- what makes a worker exit by itself when its parent dies, even by
   ``SIGKILL`` (which runs no clean-up): the kernel's parent-death signal on Linux, and a
   watchdog thread that notices the parent is gone on any system.
@@ -124,8 +126,9 @@ class WorkerPool:
 
 
 @contextlib.contextmanager
-def worker_pool(jobs: int) -> Iterator[Any]:
-    """A ``ProcessPoolExecutor`` of ``jobs`` processes that die with this one (:func:`die_with_parent`).
+def run_pool(jobs: int) -> Iterator[Any]:
+    """A ``ProcessPoolExecutor`` of ``jobs`` processes for whole runs, which die with this one
+    (:func:`die_with_parent`); a learner's own workers are a :class:`WorkerPool`.
 
     Left normally, it waits for its tasks as the executor does.  Left by an exception (Ctrl-C, a task that failed),
     it cancels the tasks not yet started and kills the workers: the executor's own exit would wait for every queued
