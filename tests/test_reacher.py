@@ -87,7 +87,22 @@ def test_an_interrupted_record_keeps_its_runs_and_resumes_with_the_missing_ones(
                             resume=True, report=lines.append)  # fmt: skip
     assert len(lines) == 1 and second in lines[0]  # only the missing run trained
     assert [r["learner"] for r in again["runs"]] == [first, second] and again["complete"]
-    assert again["runs"][0] == record["runs"][0]  # the kept run, as it was
+    assert again["runs"][0] == record["runs"][0]  # the kept run, as it was, with where it was made
+    assert set(again["runs"][1]["made"]) == {"git_commit", "git_dirty", "finished"}
+
+
+def test_a_resumed_record_keeps_where_each_run_was_made_and_the_table_says_so(tmp_path):
+    path, first, second = tmp_path / "reacher.json", "ours: DDPG, SB3's settings", "ours: DDPG, Fig. 6 settings"
+    record = reacher.measure(steps=100, seeds=(0,), learners=(first,), eval_episodes=1, out=path, report=print)
+    old = {**record, "runs": [{k: v for k, v in r.items() if k != "made"} for r in record["runs"]]}
+    old["provenance"] = {**old["provenance"], "git_commit": "0123456789abcdef", "git_dirty": False, "finished": "then"}
+    path.write_text(json.dumps(old))  # a record written before runs carried their own provenance
+    again = reacher.measure(steps=100, seeds=(0,), learners=(first, second), eval_episodes=1, out=path,
+                            resume=True, report=print)  # fmt: skip
+    assert again["runs"][0]["made"] == {"git_commit": "0123456789abcdef", "git_dirty": False, "finished": "then"}
+    assert again["runs"][1]["made"]["git_commit"] == again["provenance"]["git_commit"]
+    made = f"runs made at commits 0123456 (1 run), {again['provenance']['git_commit'][:7]} (1 run)"
+    assert made in reacher.table(reacher.read(path))
 
 
 def test_the_command_never_replaces_a_file_it_did_not_make_or_a_record_without_resume(tmp_path, capsys):

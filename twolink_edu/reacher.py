@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -166,6 +167,9 @@ def _record(runs: list[dict[str, Any]], steps: int, seeds: tuple[int, ...], lear
     }
 
 
+MADE = ("git_commit", "git_dirty", "finished")  # what each run keeps of where it was made
+
+
 def _kept(out: Path, steps: int, eval_episodes: int) -> list[dict[str, Any]]:
     """The finished runs of the record at ``out`` to resume from; a clear error if they were made otherwise."""
     record = read(out)
@@ -179,7 +183,8 @@ def _kept(out: Path, steps: int, eval_episodes: int) -> list[dict[str, Any]]:
             f"{out} holds runs of {record.get('steps')} env steps, not the {steps} asked for: it is kept as it is; "
             f"resume it with --steps {record.get('steps')}, or give another --out to start a record of {steps}"
         )
-    return list(record["runs"])
+    made = {k: record["provenance"].get(k) for k in MADE}  # runs written before runs carried their own
+    return [{**r, "made": r.get("made", made)} for r in record["runs"]]
 
 
 def measure(
@@ -211,7 +216,10 @@ def measure(
 
     def finished(r: dict[str, Any]) -> None:
         nonlocal record
-        runs.append(r)
+        from twolink_edu.runs import made_here
+
+        here = made_here()
+        runs.append({**r, "made": {k: here[k] for k in MADE}})  # a resumed record mixes runs of two checkouts
         record = _record(runs, steps, seeds, learners, eval_episodes, jobs)
         if out is not None:  # written after every run: the last one writes the whole record
             write_record(out, record)
@@ -264,6 +272,9 @@ def table(record: dict[str, Any]) -> list[str]:
         seeds = " ".join(f"{v:7.2f}" for v in values)
         lines.append(f"{learner:28s} {interval}   {seeds:40s} {np.mean([np.mean(x) for x in late]):8.2f} "
                      f"(last {min(len(x) for x in late)})")  # fmt: skip
+    commits = Counter(r["made"]["git_commit"][:7] for r in record["runs"] if "made" in r)
+    if len(commits) > 1:  # a resumed record: which runs came from which checkout
+        lines.append("runs made at commits " + ", ".join(f"{c} ({n} run{'s' * (n > 1)})" for c, n in commits.items()))
     planned = record.get("planned", [])
     if len(record["runs"]) < len(planned):  # an interrupted record: say so rather than pass it off as whole
         lines.append(f"({len(record['runs'])} of the {len(planned)} planned runs finished; the others are not here)")
