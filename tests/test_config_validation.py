@@ -57,3 +57,16 @@ def test_an_unwritable_checkpoint_is_refused_before_training(tmp_path):
     with pytest.raises(ValueError, match="cannot write"):
         ddpg.train("twolink_edu/Reach-v0", ddpg.Config(), episodes=2000, checkpoint=blocker / "run.npz")
     assert time.perf_counter() - start < 2  # no episode was trained
+
+
+def test_checking_a_path_makes_no_folder_and_writing_the_file_makes_them(tmp_path):
+    from twolink_edu.algos.loop import EpisodeLog, check_writable
+
+    (tmp_path / "file").write_text("not a folder")
+    with pytest.raises(ValueError, match="is a file, not a folder"):
+        check_writable(tmp_path / "file" / "a" / "run.npz")
+    check_writable(tmp_path / "new" / "deeper" / "run.npz")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]  # nothing made by looking
+    log = EpisodeLog(tmp_path / "logs" / "episodes.csv")
+    log.write({"seed": 0, "episode": 1, "return": -1.5})
+    assert (tmp_path / "logs" / "episodes.csv").read_text().splitlines() == ["seed,episode,return", "0,1,-1.5"]

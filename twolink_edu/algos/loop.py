@@ -91,6 +91,8 @@ class EpisodeLog:
             return
         fresh = self.header is None
         self.header = self.header or list(row)
+        if fresh:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
         with self.path.open("a", newline="") as f:
             writer = csv.writer(f)
             if fresh:
@@ -228,13 +230,19 @@ def save_checkpoint(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[
 
 
 def check_writable(path: str | Path, what: str = "checkpoint", example: str = "run.npz") -> None:
-    """A clear error now, before any training, if a file cannot be written at ``path`` (a folder, say)."""
+    """A clear error now, before any training, if a file cannot be written at ``path`` (a folder, say).
+
+    Nothing is made on the way: the folders the path names are made when the file is written."""
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"{what} {path} is a folder: give the path of a {what} file in it, e.g. {path / example}")
+    there = path.parent
+    while not there.exists() and there != there.parent:  # the nearest folder that exists, where the others go
+        there = there.parent
+    if not there.is_dir():
+        raise ValueError(f"cannot write {path}: {there} is a file, not a folder; choose a {what} path in a folder")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path.parent):
+        with tempfile.TemporaryFile(dir=there):
             pass
     except OSError as err:
         raise ValueError(
