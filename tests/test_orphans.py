@@ -69,42 +69,63 @@ def test_reproduce_leaves_nothing_running_when_killed(tmp_path):
 
 POOL = textwrap.dedent(
     """
+    import multiprocessing
     import signal
+    import sys
     import time
+
+    from tqdm import tqdm
+
     from twolink_edu.algos.parallel import run_pool
+
+
+    def run(seconds):  # a run holds semaphores of its own and of its process (a progress bar's lock)
+        lock = multiprocessing.get_context("spawn").Lock()
+        tqdm.get_lock()
+        for _ in range(int(seconds * 10)):  # a run's main thread comes back to Python often: a signal that the
+            time.sleep(0.1)  # kernel gives another of its threads (BLAS's, say) is acted on there
+        return lock is not None
+
 
     if __name__ == "__main__":
         signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal (a background job ignores it)
         with run_pool(2) as pool:
-            futures = [pool.submit(time.sleep, 120) for _ in range(6)]
-            for future in futures:
-                future.result()
+            if sys.argv[1] == "busy":  # six runs on two workers
+                futures = [pool.submit(run, 120) for _ in range(6)]
+                for future in futures:
+                    future.result()
+            else:  # one worker, idle after its run
+                pool.submit(run, 0).result()
+                run(120)
     """
 )
 
 
-def test_ctrl_c_stops_a_pool_of_runs_at_once(tmp_path):
+@pytest.mark.parametrize("workers", ["busy", "idle"])
+def test_ctrl_c_stops_a_pool_of_runs_at_once_and_cleanly(tmp_path, workers):
     """Ctrl-C (SIGINT to the process group) leaves a pool at once: the queued tasks are cancelled, the running ones
-    killed; the executor's own exit would wait for every queued one (here six tasks of two minutes on two workers)."""
+    stopped; the executor's own exit would wait for every queued one (here six tasks of two minutes on two workers).
+    The workers release what they hold, so no warning of leaked semaphores follows the interruption."""
     script = tmp_path / "pool.py"
     script.write_text(POOL)
-    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                              start_new_session=True)  # fmt: skip
+    parent = subprocess.Popen([sys.executable, str(script), workers], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, start_new_session=True)  # fmt: skip
     try:
-        deadline = time.monotonic() + 120
+        deadline, n = time.monotonic() + 120, 2 if workers == "busy" else 1
         while (
-            len(busy := [p for p in psutil.Process(parent.pid).children() if "spawn_main" in " ".join(p.cmdline())]) < 2
+            len(busy := [p for p in psutil.Process(parent.pid).children() if "spawn_main" in " ".join(p.cmdline())]) < n
         ):
-            assert parent.poll() is None and time.monotonic() < deadline, "the pool did not start its two workers"
+            assert parent.poll() is None and time.monotonic() < deadline, f"the pool did not start its {n} workers"
             time.sleep(0.2)
-        time.sleep(2)  # the workers have taken their first tasks
+        time.sleep(3)  # the workers have taken their first tasks
         os.killpg(parent.pid, signal.SIGINT)
         start = time.monotonic()
         parent.wait(timeout=60)
         assert time.monotonic() - start < 30
-        assert b"KeyboardInterrupt" in parent.stderr.read()
         gone, alive = psutil.wait_procs(busy, timeout=GRACE_SECONDS)
         assert not alive, alive
+        stderr = parent.stderr.read().decode()  # its end: every process holding it has gone, the tracker too
+        assert "KeyboardInterrupt" in stderr and "leaked" not in stderr, stderr
     finally:
         if parent.poll() is None:
             os.killpg(parent.pid, signal.SIGKILL)
