@@ -65,6 +65,7 @@ def test_damaged_and_foreign_files_give_clear_errors(tiny, tmp_path):
 def test_reproduce_keeps_finished_runs_and_never_overwrites(tiny, tmp_path):
     runs = experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False, eval_episodes=1)
     assert [len(v) for v in runs["fig7"].values()] == [2]
+    assert not (tmp_path / ".checkpoints").exists()  # every run finished: no empty folder of checkpoints is left
     first = (tmp_path / "fig7_parameter-noise_seed0.json").read_text()
     experiments.reproduce(["fig7"], seeds=2, episodes=2, out_dir=tmp_path, progress=False)  # kept, not retrained
     assert (tmp_path / "fig7_parameter-noise_seed0.json").read_text() == first

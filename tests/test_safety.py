@@ -369,6 +369,26 @@ def test_an_unknown_run_is_named_in_a_short_line(capsys):
     assert main(["evaluate", "--run", "nonexistent"]) == 2
     err = _one_line_error(capsys)
     assert "no stored run 'nonexistent'" in err and "in all)" in err and len(err) < 400
+    assert "e.g. fig6_" in err and "fig6_3d_" in err  # a run of each figure, the paper's first
+
+
+def test_evaluating_a_run_names_what_is_wrong_with_its_options_and_paths(tmp_path, capsys):
+    run = ["evaluate", "--run", "fig6_ddpg_seed0"]
+    assert main([*run, "--env", "twolink_edu/Reach-v0", "--seed", "10000"]) == 2  # typed, though equal to defaults
+    assert _one_line_error(capsys).endswith("leave out --env, --seed")
+    assert main([*run, "--results", str(tmp_path / "none")]) == 2
+    assert "is not a folder of stored runs" in _one_line_error(capsys)
+    assert main(["evaluate", "--run", str(tmp_path / "mine.json")]) == 2
+    assert f"no file {tmp_path / 'mine.json'}" in _one_line_error(capsys)
+    (tmp_path / "notes.txt").write_text("mine")
+    assert (
+        main(["reproduce", "fig6", "--quick", "--results", str(tmp_path / "notes.txt"), "--out", str(tmp_path / "f")])
+        == 2
+    )
+    assert "is a file, not a folder" in _one_line_error(capsys)
+    assert (tmp_path / "notes.txt").read_text() == "mine" and sorted(p.name for p in tmp_path.iterdir()) == [
+        "notes.txt"
+    ]
 
 
 def test_replacing_a_folder_deletes_only_what_its_marker_lists(tmp_path, capsys):

@@ -14,11 +14,14 @@ from twolink_edu.runs import DamagedRun, load
 DESCRIPTION = """\
 The two-link arm of the book, its learners and its figures, from the command line.
 
-  twolink-edu reproduce                   every figure, Figs. 6 and 7 from the runs shipped with the package
+  twolink-edu reproduce                   the paper's figures, Figs. 6 and 7 from the runs shipped with the package
+  twolink-edu reproduce fig6_3d fig7_3d   Figs. 6 and 7 on the spatial arm (chapter 11), from its shipped runs
   twolink-edu reproduce --quick           the whole pipeline on small budgets (trains 2 seeds x 20 episodes)
   twolink-edu reproduce fig6 fig7 --results runs --resume
                                           train the paper's runs anew into runs/ (hours), then draw
   twolink-edu evaluate --policy ik        a baseline on the fixed evaluation set
+  twolink-edu evaluate --run fig6_3d_ddpg_seed0
+                                          re-score a shipped run (names: fig6_ddpg_seed0, fig7_action-noise_seed0, ...)
   twolink-edu grade NOTEBOOK              grade an exercise notebook
   twolink-edu exercises [--check]         (instructors) make exercises/ from solutions/, in a course checkout
   twolink-edu book build [--quick]        the book as a static web site, every chapter run, into site/
@@ -60,6 +63,8 @@ def _reproduce(args: argparse.Namespace) -> int:
         )
     seeds, episodes = (QUICK_SEEDS, QUICK_EPISODES) if args.quick else (args.seeds, args.episodes)
     out = Path(args.out or _figures_folder(names, args.quick, seeds, episodes))
+    if args.results and Path(args.results).exists() and not Path(args.results).is_dir():
+        raise ValueError(f"--results {args.results} is a file, not a folder: choose a folder for the runs, e.g. runs")
     own_folder(out, "figures", example="figures/mine")  # refused now, before any training
     if args.results:
         results = Path(args.results)
@@ -134,7 +139,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         return _evaluate_run(args)
     if args.results is not None:
         raise ValueError("--results is the folder of stored runs for --run")
-    args.policy = args.policy or "ik"
+    args.policy, args.env = args.policy or "ik", args.env or "twolink_edu/Reach-v0"
+    args.seed = config.EVAL_SEED if args.seed is None else args.seed
     ours = [k for k in gym.registry if k.startswith("twolink_edu/")]
     if args.env not in ours:
         raise ValueError(f"unknown environment {args.env!r}: twolink-edu evaluates its own arms, {', '.join(ours)}")
@@ -154,17 +160,33 @@ def _evaluate_run(args: argparse.Namespace) -> int:
     from twolink_edu import experiments
     from twolink_edu.evaluation import evaluate
 
-    if args.policy is not None or args.env != experiments.ENV_ID or args.seed != config.EVAL_SEED:
+    typed = [option for option in ("policy", "env", "seed") if getattr(args, option) is not None]
+    if typed:
         raise ValueError(
-            "--run scores a stored run's own policy on its own evaluation set: leave out --policy, --env, --seed"
+            "--run scores a stored run's own policy on its own evaluation set: leave out "
+            + ", ".join(f"--{option}" for option in typed)
         )
     folder = Path(args.results) if args.results else runs.RESULTS_DIR
+    if args.results and not folder.is_dir():
+        raise ValueError(
+            f"--results {folder} is not a folder of stored runs: give the folder a reproduce wrote them to"
+        )
     path = Path(args.run) if args.run.endswith(".json") else folder / f"{args.run}.json"
     if path.is_dir():
         raise ValueError(f"{path} is a folder, not a stored run: give a run's name or the path of its .json file")
+    if not path.exists() and args.run.endswith(".json"):
+        raise ValueError(f"no file {path}: give the path of a stored run's .json file, or a run's name")
     if not path.exists():
-        known = sorted(p.stem for p in folder.glob("*_seed*.json")) if folder.is_dir() else []
-        shown = ", ".join(known[:4]) + (f", ... ({len(known)} in all)" if len(known) > 4 else "")
+        known = sorted(p.stem for p in folder.glob("*_seed*.json"))
+        figures = sorted(experiments.EXPERIMENTS, key=len, reverse=True)  # fig6_3d before fig6
+        firsts = {}  # a run of each figure, named figure_curve_seedN
+        for name in known:
+            figure = next((f for f in figures if name.startswith(f"{f}_")), name)
+            firsts.setdefault(figure, name)
+        ordered = [firsts[f] for f in experiments.EXPERIMENTS if f in firsts] + [
+            n for f, n in firsts.items() if f not in experiments.EXPERIMENTS
+        ]
+        shown = ", ".join(ordered[:8]) + (f", ... ({len(known)} in all)" if len(known) > len(ordered[:8]) else "")
         raise ValueError(f"no stored run {args.run!r} in {folder}: give one of its runs, e.g. {shown or '(none)'}")
     stored = load(path)
     kept = stored.meta["evaluation"]
@@ -292,18 +314,20 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser(
         "reproduce",
-        help="draw every figure (PNG and PDF); Figs. 6 and 7 from stored runs, training what is missing",
+        help="draw the figures (PNG and PDF); Figs. 6 and 7 from stored runs, training what is missing",
         description="Draw the book's figures. Figs. 6 and 7 come from stored runs: by default the full-scale runs "
         "shipped with the package; with --results DIR, the runs in DIR, training the missing ones first. The "
         "experiments of chapter 10 (ablation: parameter noise set up four other ways; sound: Figs. 6-7 on the sound "
-        "reward; mismatch: DDPG on arms unlike the IK controller's model) are drawn when named.",
+        "reward; mismatch: DDPG on arms unlike the IK controller's model) and chapter 11's (fig6_3d, fig7_3d: Figs. "
+        "6-7 on the spatial arm) are drawn when named.",
     )
     rep.add_argument(
         "what",
         nargs="*",
         type=_figure_name,
         metavar="FIG",
-        help=f"figures to draw (default: all): {', '.join(drawn + trained)}",
+        help=f"figures to draw (default: all, the paper's: {', '.join([*drawn, 'fig6', 'fig7'])}); named: "
+        f"{', '.join(t for t in trained if t not in ('fig6', 'fig7'))}",
     )
     rep.add_argument("--out", help="output folder for the figures (default: figures/, or figures/quick/ with --quick)")
     rep.add_argument(
@@ -352,7 +376,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a stored run's final policy instead, e.g. fig6_ddpg_seed0 (a committed run) or a .json path",
     )
     ev.add_argument("--results", help="with --run: the folder of stored runs (default: the committed runs)")
-    ev.add_argument("--env", default="twolink_edu/Reach-v0", help="Gymnasium id (default: twolink_edu/Reach-v0)")
+    ev.add_argument("--env", help="Gymnasium id (default: twolink_edu/Reach-v0)")
     ev.add_argument(
         "--episodes",
         type=int,
@@ -361,7 +385,6 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--seed",
         type=int,
-        default=config.EVAL_SEED,
         help=f"seed of the first evaluation episode (default {config.EVAL_SEED})",
     )
     ev.set_defaults(func=_evaluate)

@@ -118,7 +118,11 @@ def draw_scene_3d(ax, q: Sequence[float], g: Sequence[float] | None, task: Reach
     ax.set_ylim(-lim, lim)
     ax.set_zlim(-lim, lim)
     ax.set_box_aspect((1, 1, 1), zoom=0.8)  # room for the axis labels inside the frame
-    ax.locator_params(nbins=4)
+    half = float(f"{lim / 2:.0e}")  # a round number near half the box: no tick at its corners, where labels meet
+    ticks = [-half, 0.0, half]
+    ax.set_xticks(ticks)
+    ax.set_yticks(ticks)
+    ax.set_zticks(ticks)
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")

@@ -14,6 +14,7 @@ runs go to a folder the caller names.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -366,6 +367,8 @@ def reproduce(
         _reproduce_on_ray(tasks, episodes, out_dir, eval_episodes, jobs, address, progress)
     else:
         _reproduce_here(tasks, episodes, out_dir, eval_episodes, jobs, progress)
+    with contextlib.suppress(OSError):  # every run finished: the checkpoints' folder, if empty, goes (rmdir)
+        (out_dir / ".checkpoints").rmdir()
     return {figure: stored_runs(figure, out_dir, seeds=seeds, episodes=episodes) for figure in figures}
 
 
