@@ -151,3 +151,11 @@ def test_an_interrupted_command_says_in_one_line_what_it_kept_and_how_to_go_on(t
     assert stop.value.code == 130 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert f"1 finished run(s) are kept in {path}" in err
     assert err.strip().endswith(f"python -m twolink_edu.reacher --out {path} --steps 100 --resume"), err
+
+
+def test_the_tables_intervals_stay_within_the_returns_reacher_can_give():
+    runs = [{"learner": "ours: A3C, Fig. 6 settings", "seed": s, "eval_return": v, "train_returns": [v]}
+            for s, v in enumerate([-38.3, -98.9, -106.1, -10.0, -1.0])]  # fmt: skip
+    row = reacher.table({"runs": runs, "planned": []})[1]
+    lo, hi = row.split("[")[1].split("]")[0].split(",")
+    assert float(hi) == 0.0 and float(lo) < -100  # a t-interval of these would reach above 0

@@ -21,6 +21,7 @@ Stable-Baselines3: ``pip install stable-baselines3``); the record is written aft
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 from collections import Counter
@@ -167,6 +168,8 @@ def _record(runs: list[dict[str, Any]], steps: int, seeds: tuple[int, ...], lear
     }
 
 
+RETURNS = (-math.inf, 0.0)
+"""The returns ``Reacher-v5`` can give: its reward, minus a distance minus a control cost, is never above 0."""
 MADE = ("git_commit", "git_dirty", "finished")  # what each run keeps of where it was made
 
 
@@ -264,7 +267,7 @@ def table(record: dict[str, Any]) -> list[str]:
         mine = sorted((r for r in record["runs"] if r["learner"] == learner), key=lambda r: r["seed"])
         values = np.array([r["eval_return"] for r in mine])
         if len(values) > 1:
-            mean, lo, hi = t_interval(values)
+            mean, lo, hi = t_interval(values, bounds=RETURNS)
             interval = f"{mean:8.2f} [{lo:7.2f}, {hi:7.2f}]"
         else:  # one seed: no interval to give
             interval = f"{values[0]:8.2f} {'(one seed)':>18s}"
