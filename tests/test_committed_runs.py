@@ -362,3 +362,30 @@ def test_chapter_11s_reading_of_the_spatial_runs_is_what_they_measure():
         evaluate(act, REACH_3D_ID, episodes=3)
         assert np.mean(np.abs(np.reshape(rates, (-1, 3))) > 0.99) > 0.95, run.meta["seed"]  # pinned at the bound
         assert abs(run.meta["evaluation"]["mean_return"] - still) < 0.1 * abs(still), run.meta["seed"]
+
+
+def test_chapter_11s_reading_of_the_reacher_comparison_is_what_it_measured():
+    """Chapter 11's reading of the committed Reacher-v5 comparison: our DDPG with Stable-Baselines3's settings
+    overlaps SB3's DDPG and TD3; with Fig. 6 settings our DDPG and DPPO beat a motionless arm on every seed but lie
+    wholly below SB3's intervals; A3C is worse than the motionless arm on most seeds and spreads the widest."""
+    from twolink_edu import reacher
+    from twolink_edu.evaluation import evaluate
+    from twolink_edu.stats import t_interval
+
+    record = reacher.read()
+    assert record["complete"] and len(record["runs"]) == len(reacher.LEARNERS) * len(reacher.SEEDS)
+    values = {name: [r["eval_return"] for r in record["runs"] if r["learner"] == name] for name in reacher.LEARNERS}
+    ci = {name: t_interval(v, bounds=reacher.RETURNS) for name, v in values.items()}
+    still = evaluate(lambda obs: np.zeros(2), reacher.ENV_ID, episodes=record["eval_episodes"]).mean_return
+
+    def overlap(a: str, b: str) -> bool:
+        return ci[a][1] <= ci[b][2] and ci[b][1] <= ci[a][2]
+
+    ours, theirs = "ours: DDPG, SB3's settings", ("SB3 DDPG", "SB3 TD3")
+    assert all(overlap(ours, name) for name in theirs), ci
+    for name in ("ours: DDPG, Fig. 6 settings", "ours: DPPO, Fig. 6 settings"):
+        assert min(values[name]) > still, (name, values[name], still)  # better than doing nothing, every seed
+        assert ci[name][2] < min(ci[t][1] for t in theirs), (name, ci)  # wholly below SB3's intervals
+    a3c = values["ours: A3C, Fig. 6 settings"]
+    assert sum(v < still for v in a3c) > len(a3c) / 2, (a3c, still)  # most seeds: worse than the still arm
+    assert np.std(a3c) == max(np.std(v) for v in values.values())
