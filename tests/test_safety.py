@@ -363,6 +363,8 @@ def test_a_trial_budget_without_results_says_to_pass_results(capsys):
     assert "another --results" not in err and "never overwritten" not in err
     assert main(["reproduce", "fig6", "--seeds", "0"]) == 2
     assert _one_line_error(capsys).endswith("--seeds must be >= 1, got 0")
+    assert main(["reproduce", "fig6", "--quick", "--seeds", "5"]) == 2  # typed, though it is the default
+    assert _one_line_error(capsys).endswith("--quick sets 2 seeds x 20 episodes: leave out --seeds and --episodes")
 
 
 def test_an_unknown_run_is_named_in_a_short_line(capsys):

@@ -55,13 +55,14 @@ def _reproduce(args: argparse.Namespace) -> int:
     if args.address is not None and args.executor != "ray":
         raise ValueError("--address is the address of a Ray cluster: use it with --executor ray")
     for option, value in (("--seeds", args.seeds), ("--episodes", args.episodes), ("--jobs", args.jobs)):
-        if value < 1:
+        if value is not None and value < 1:
             raise ValueError(f"{option} must be >= 1, got {value}")
-    if args.quick and (args.seeds, args.episodes) != (DEFAULT_SEEDS, DEFAULT_EPISODES):
+    if args.quick and (args.seeds, args.episodes) != (None, None):  # typed, even as the defaults
         raise ValueError(
             f"--quick sets {QUICK_SEEDS} seeds x {QUICK_EPISODES} episodes: leave out --seeds and --episodes"
         )
-    seeds, episodes = (QUICK_SEEDS, QUICK_EPISODES) if args.quick else (args.seeds, args.episodes)
+    seeds, episodes = (QUICK_SEEDS, QUICK_EPISODES) if args.quick else (args.seeds or DEFAULT_SEEDS,
+                                                                       args.episodes or DEFAULT_EPISODES)  # fmt: skip
     out = Path(args.out or _figures_folder(names, args.quick, seeds, episodes))
     if args.results and Path(args.results).exists() and not Path(args.results).is_dir():
         raise ValueError(f"--results {args.results} is a file, not a folder: choose a folder for the runs, e.g. runs")
@@ -330,13 +331,10 @@ def build_parser() -> argparse.ArgumentParser:
         f"{', '.join(t for t in trained if t not in ('fig6', 'fig7'))}",
     )
     rep.add_argument("--out", help="output folder for the figures (default: figures/, or figures/quick/ with --quick)")
-    rep.add_argument(
-        "--seeds", type=int, default=DEFAULT_SEEDS, help=f"seeds per curve for Figs. 6 and 7 (default {DEFAULT_SEEDS})"
-    )
+    rep.add_argument("--seeds", type=int, help=f"seeds per curve for Figs. 6 and 7 (default {DEFAULT_SEEDS})")
     rep.add_argument(
         "--episodes",
         type=int,
-        default=DEFAULT_EPISODES,
         help=f"episodes per run (default {DEFAULT_EPISODES}, the paper's)",
     )
     rep.add_argument(
