@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from twolink_edu import __version__, config, runs
+from twolink_edu.envs import REACH_ID
 from twolink_edu.files import own_folder
 from twolink_edu.runs import DamagedRun, load
 
@@ -140,7 +141,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         return _evaluate_run(args)
     if args.results is not None:
         raise ValueError("--results is the folder of stored runs for --run")
-    args.policy, args.env = args.policy or "ik", args.env or "twolink_edu/Reach-v0"
+    args.policy, args.env = args.policy or "ik", args.env or REACH_ID
     args.seed = config.EVAL_SEED if args.seed is None else args.seed
     ours = [k for k in gym.registry if k.startswith("twolink_edu/")]
     if args.env not in ours:
@@ -179,15 +180,11 @@ def _evaluate_run(args: argparse.Namespace) -> int:
         raise ValueError(f"no file {path}: give the path of a stored run's .json file, or a run's name")
     if not path.exists():
         known = sorted(p.stem for p in folder.glob("*_seed*.json"))
-        figures = sorted(experiments.EXPERIMENTS, key=len, reverse=True)  # fig6_3d before fig6
-        firsts = {}  # a run of each figure, named figure_curve_seedN
-        for name in known:
-            figure = next((f for f in figures if name.startswith(f"{f}_")), name)
-            firsts.setdefault(figure, name)
-        ordered = [firsts[f] for f in experiments.EXPERIMENTS if f in firsts] + [
-            n for f, n in firsts.items() if f not in experiments.EXPERIMENTS
-        ]
-        shown = ", ".join(ordered[:8]) + (f", ... ({len(known)} in all)" if len(known) > len(ordered[:8]) else "")
+        firsts = []  # seed 0 of a curve of each figure, the paper's first
+        for figure, curves in experiments.EXPERIMENTS.items():
+            firsts += [name for name in (runs.run_name(figure, c, 0) for c in curves) if name in known][:1]
+        shown = (firsts or known)[:8]
+        shown = ", ".join(shown) + (f", ... ({len(known)} in all)" if len(known) > len(shown) else "")
         raise ValueError(f"no stored run {args.run!r} in {folder}: give one of its runs, e.g. {shown or '(none)'}")
     stored = load(path)
     kept = stored.meta["evaluation"]
@@ -374,7 +371,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="a stored run's final policy instead, e.g. fig6_ddpg_seed0 (a committed run) or a .json path",
     )
     ev.add_argument("--results", help="with --run: the folder of stored runs (default: the committed runs)")
-    ev.add_argument("--env", help="Gymnasium id (default: twolink_edu/Reach-v0)")
+    ev.add_argument("--env", help=f"Gymnasium id (default: {REACH_ID})")
     ev.add_argument(
         "--episodes",
         type=int,

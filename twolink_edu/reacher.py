@@ -219,11 +219,9 @@ def measure(
 
     def finished(r: dict[str, Any]) -> None:
         nonlocal record
-        from twolink_edu.runs import made_here
-
-        here = made_here()
-        runs.append({**r, "made": {k: here[k] for k in MADE}})  # a resumed record mixes runs of two checkouts
+        runs.append(r)
         record = _record(runs, steps, seeds, learners, eval_episodes, jobs)
+        r["made"] = {k: record["provenance"][k] for k in MADE}  # r is in the record: a resumed one mixes checkouts
         if out is not None:  # written after every run: the last one writes the whole record
             write_record(out, record)
         report(f"seed {r['seed']}: {r['learner']:28s} evaluation return {r['eval_return']:7.2f}  ({r['wall_s']:.0f} s)")
