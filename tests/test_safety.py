@@ -6,6 +6,7 @@ tried on a folder or file that holds someone else's work: it is refused in one l
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 import shlex
@@ -82,7 +83,7 @@ def test_a_folder_we_made_is_replaced_whole_and_nothing_else(tmp_path):
     (site / "my-notes.txt").write_text("written into the site after it was built")
     third = tmp_path / "third"
     third.mkdir()
-    with pytest.raises(NotOurs, match=r"holds files added since twolink-edu made it \(my-notes.txt\)"):
+    with pytest.raises(NotOurs, match=r"did not make, or changed since it made them \(my-notes.txt\)"):
         replace_folder(third, site, "the site")
     assert (site / "my-notes.txt").is_file() and (site / "index.html").read_text() == "two"
     figures = own_folder(tmp_path / "figures", "figures")
@@ -241,7 +242,8 @@ def test_exercises_keeps_a_students_files_and_removes_only_what_it_made(tmp_path
     made = json.loads((folder / MARKER).read_text())["files"]
     stale = folder / "tests" / "q99.py"  # as if an earlier build had made a question no master has now
     stale.write_text("OK_FORMAT = True\n")
-    (folder / MARKER).write_text(json.dumps({"made_by": "twolink-edu", "what": "x", "files": [*made, "tests/q99.py"]}))
+    made["tests/q99.py"] = hashlib.sha256(stale.read_bytes()).hexdigest()
+    (folder / MARKER).write_text(json.dumps({"made_by": "twolink-edu", "what": "x", "files": made}))
     assert main(["exercises", "--root", str(course)]) == 0
     assert (folder / "my-notes.md").read_text().startswith("the critic's")
     assert (folder / ".ipynb_checkpoints" / "05_ddpg-checkpoint.ipynb").is_file()
@@ -396,19 +398,19 @@ def test_evaluating_a_run_names_what_is_wrong_with_its_options_and_paths(tmp_pat
 def test_replacing_a_folder_deletes_only_what_its_marker_lists(tmp_path, capsys):
     """The swapped-out folder goes file by file from its marker's list: a file that appears there between the check
     and the swap (the check cannot see the future) is kept, with its folder, and said so."""
-    from twolink_edu.files import _remove_ours, mark
+    from twolink_edu.files import _remove_ours, digest, mark
 
     ours = tmp_path / "site"
     (ours / "sub").mkdir(parents=True)
     for name in ("index.html", "sub/page.html"):
         (ours / name).write_text("made by a build")
-    mark(ours, "the web edition", ["index.html", "sub/page.html"])
+    mark(ours, "the web edition", {n: digest(ours / n) for n in ("index.html", "sub/page.html")}, ["sub"])
     _remove_ours(ours)
     assert not ours.exists()  # all of it ours: gone
     (ours / "sub").mkdir(parents=True)
     (ours / "index.html").write_text("made by a build")
     (ours / "sub" / "notes.txt").write_text("a reader's")
-    mark(ours, "the web edition", ["index.html"])
+    mark(ours, "the web edition", {"index.html": digest(ours / "index.html")}, ["sub"])
     _remove_ours(ours)
     assert sorted(p.relative_to(ours).as_posix() for p in ours.rglob("*")) == ["sub", "sub/notes.txt"]
     assert f"kept {ours}" in capsys.readouterr().err

@@ -408,7 +408,11 @@ def build_parser() -> argparse.ArgumentParser:
     ex = sub.add_parser("exercises", help="make exercises/ from the masters in solutions/ (otter assign)")
     ex.add_argument("--root", help="the course checkout holding solutions/ and exercises/ (default: this folder)")
     ex.add_argument("--check", action="store_true", help="only check that exercises/ is up to date")
-    ex.add_argument("--force", action="store_true", help="overwrite exercise notebooks that have been run")
+    ex.add_argument(
+        "--force",
+        action="store_true",
+        help="make fresh exercises where someone changed them too: each changed file is kept as NAME.mine.ipynb",
+    )
     ex.set_defaults(func=_exercises)
 
     bk = sub.add_parser("book", help="the book as a static web site (twolink-edu book build)")

@@ -10,6 +10,7 @@ The current folder, home and git checkouts are refused.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import shutil
@@ -39,35 +40,108 @@ def atomic_write(path: str | Path, write: Callable[[BinaryIO], object], mode: in
 # --- folders we may write into ---------------------------------------------------------
 MARKER = ".twolink-edu"
 """The file that marks a folder as made by twolink-edu: only such a folder (or an empty one) is ever replaced."""
+LOCK_SUFFIX = ".twolink-edu-lock"
+"""The end of the name of the lock file beside something being written (see :func:`locked`)."""
 
 
 class NotOurs(ValueError):
     """A folder or file that twolink-edu did not make: it is never replaced or deleted."""
 
 
+class InUse(ValueError):
+    """A folder or file that another twolink-edu command is writing now (its lock is held)."""
+
+
+def digest(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes: what a marker records, so that a file changed since it was made is not ours."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
 def _marker(folder: str | Path) -> dict:
     """The record of ``folder``'s marker (empty if it has none, or one not written by twolink-edu)."""
+    path = Path(folder) / MARKER
+    if path.is_symlink():
+        return {}  # a marker is a file we wrote, never a link to one
     try:
-        record = json.loads((Path(folder) / MARKER).read_text())
+        record = json.loads(path.read_text())
     except (OSError, ValueError):
         return {}
     return record if isinstance(record, dict) and record.get("made_by") == "twolink-edu" else {}
 
 
 def made_by_us(folder: str | Path) -> bool:
-    """Whether ``folder`` carries the marker of an earlier ``twolink-edu`` command."""
-    return bool(_marker(folder))
+    """Whether ``folder`` (itself, not a link to it) carries the marker of an earlier ``twolink-edu`` command."""
+    return not Path(folder).is_symlink() and bool(_marker(folder))
+
+
+def _inside(rel: object) -> bool:
+    return isinstance(rel, str) and bool(rel) and not Path(rel).is_absolute() and ".." not in Path(rel).parts
+
+
+def made_files(folder: str | Path) -> dict[str, str | None]:
+    """The files (relative paths) that the marker of ``folder`` lists as made by twolink-edu, with the SHA-256 of
+    each as it was written (None: a marker of an older version, which kept no fingerprint)."""
+    files = _marker(folder).get("files", {})
+    if isinstance(files, list):
+        files = dict.fromkeys(files)
+    if not isinstance(files, dict):
+        return {}
+    return {f: h if isinstance(h, str) else None for f, h in files.items() if _inside(f)}
 
 
 def files_we_made(folder: str | Path) -> list[str]:
     """The files (relative paths) that the marker of ``folder`` lists as made by twolink-edu."""
-    files = _marker(folder).get("files", [])
-    inside = [f for f in files if isinstance(f, str) and f and not Path(f).is_absolute()]
-    return [f for f in inside if ".." not in Path(f).parts]  # never a path outside the folder
+    return list(made_files(folder))
+
+
+def _folders_we_made(folder: Path) -> set[str]:
+    folders = _marker(folder).get("folders", [])
+    return {f for f in folders if _inside(f)} if isinstance(folders, list) else set()
+
+
+def no_link_on_the_way(folder: str | Path, rel: str) -> bool:
+    """Whether ``folder/rel`` lies in ``folder`` without a symbolic link on the way (``rel`` itself included)."""
+    path = Path(folder)
+    for part in Path(rel).parts:
+        path = path / part
+        if path.is_symlink():
+            return False
+    return True
+
+
+def is_ours(folder: str | Path, rel: str) -> bool:
+    """Whether ``folder/rel`` is a file twolink-edu made and nobody changed since: listed by the marker with the
+    SHA-256 it has now, a plain file reached without a symbolic link."""
+    expected = made_files(folder).get(rel)
+    path = Path(folder) / rel
+    return bool(expected) and no_link_on_the_way(folder, rel) and path.is_file() and digest(path) == expected
+
+
+def _entries(folder: Path) -> tuple[list[str], list[str], list[str]]:
+    """What ``folder`` holds, never following a symbolic link: ``(files, folders, links)`` as relative paths
+    (the marker and lock files left out)."""
+    files, folders, links = [], [], []
+    for top, dirs, names in os.walk(folder, followlinks=False):
+        base = Path(top).relative_to(folder)
+        for d in dirs:
+            (links if (Path(top) / d).is_symlink() else folders).append((base / d).as_posix())
+        for n in names:
+            if n == MARKER or n.endswith(LOCK_SUFFIX):
+                continue
+            (links if (Path(top) / n).is_symlink() else files).append((base / n).as_posix())
+    return sorted(files), sorted(folders), sorted(links)
 
 
 def _files_in(folder: Path) -> list[str]:
-    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file() and p.name != MARKER)
+    return _entries(folder)[0]
+
+
+def _shown(names: list[str]) -> str:
+    return ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
 
 
 def own_folder(folder: str | Path, what: str, option: str = "--out", example: str = "DIR", create: bool = True) -> Path:
@@ -75,22 +149,23 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
 
     A folder is ours when it does not exist yet, carries :data:`MARKER`, or holds nothing but folders
     that carry it (it is then marked, as are the folders made for it). The current
-    folder, its parents, the home folder, a git checkout and a folder holding anything else are
-    refused: nothing a user made is replaced. ``option`` names the option that chooses the folder.
+    folder, its parents, the home folder, a git checkout, a symbolic link and a folder holding anything
+    else are refused: nothing a user made is replaced. ``option`` names the option that chooses the folder.
+    Files are then written into it with :func:`write_owned`, which replaces only files it wrote.
     """
     folder = Path(folder)
+    _refuse_link(folder, what, option, example)
     _refuse_special(folder, what, option, example)
     if folder.exists() and not folder.is_dir():
         raise NotOurs(f"{folder} is a file, not a folder: choose a folder for {what} with {option} DIR")
     if folder.is_dir() and not made_by_us(folder):
         foreign = sorted(p.name for p in folder.iterdir() if not (p.is_dir() and made_by_us(p)))
         if foreign:
-            shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
             raise NotOurs(
-                f"{folder} already holds files twolink-edu did not make ({shown}): it is left as it is; "
+                f"{folder} already holds files twolink-edu did not make ({_shown(foreign)}): it is left as it is; "
                 f"choose a new or empty folder for {what}, e.g. {option} {example}"
             )
-    made = [p for p in [folder, *folder.parents] if not p.exists()]
+    made = [p for p in [folder, *folder.parents] if not p.exists() and not p.is_symlink()]
     folder.mkdir(parents=True, exist_ok=True)
     for p in made:  # the folders made for it are ours too (figures/ for figures/quick/)
         mark(p, what)
@@ -99,22 +174,60 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
     return folder
 
 
-def mark(folder: str | Path, what: str, files: list[str] | None = None) -> None:
-    """Write the marker that says ``folder`` holds ``what``, made by twolink-edu (and which ``files``, if given)."""
+def write_owned(folder: str | Path, rel: str, write: Callable[[BinaryIO], object], option: str = "--out") -> Path:
+    """Write ``folder/rel`` (a folder of :func:`own_folder`) atomically, and record its SHA-256 in the marker.
+
+    A file there already is replaced only if the marker says twolink-edu wrote it and it has not changed
+    since; anything else (a file of the same name put there by someone, a symbolic link) is refused.
+    """
+    folder = Path(folder)
+    path = folder / rel
+    if not no_link_on_the_way(folder, rel):
+        raise NotOurs(f"{path} is reached through a symbolic link: it is left as it is; choose another {option}")
+    if path.exists() and not is_ours(folder, rel):
+        raise NotOurs(
+            f"{path} was not made by twolink-edu, or was changed since: it is left as it is; move it out of "
+            f"{folder}, or choose another {option}"
+        )
+    atomic_write(path, write)
+    record = _marker(folder)
+    files = {**made_files(folder), rel: digest(path)}
+    mark(folder, record.get("what", "files"), files, sorted(_folders_we_made(folder)))
+    return path
+
+
+def mark(folder: str | Path, what: str, files: dict[str, str] | None = None, folders: list[str] | None = None) -> None:
+    """Write the marker that says ``folder`` holds ``what``, made by twolink-edu (which ``files``, by relative path
+    with the SHA-256 of each, and which of its ``folders`` it made, if given)."""
     from twolink_edu import __version__
 
-    record = {"made_by": "twolink-edu", "what": what, "version": __version__, **({"files": files} if files else {})}
-    atomic_write(Path(folder) / MARKER, lambda f: f.write(json.dumps(record).encode()))
+    record = {
+        "made_by": "twolink-edu",
+        "what": what,
+        "version": __version__,
+        **({"files": files} if files else {}),
+        **({"folders": folders} if folders else {}),
+    }
+    atomic_write(Path(folder) / MARKER, lambda f: f.write(json.dumps(record, indent=0, sort_keys=True).encode()))
+
+
+def mark_made(folder: str | Path, what: str) -> None:
+    """Mark ``folder`` as holding ``what``: every file and folder now in it, with the SHA-256 of each file."""
+    folder = Path(folder)
+    files, folders, _ = _entries(folder)
+    mark(folder, what, {f: digest(folder / f) for f in files}, folders)
 
 
 def check_replaceable(folder: str | Path, what: str, option: str = "--out", example: str = "DIR") -> None:
     """A one-line :class:`NotOurs` unless :func:`replace_folder` may replace ``folder`` with ``what``.
 
     It may if it does not exist, is empty, or is ``what`` made by an earlier command whose marker
-    lists every file it holds: a file added to it since (someone's notes) keeps it, as does a
-    folder made for something else. Nothing is made or moved.
+    lists every file it holds, each unchanged, and every folder: a file added or changed since
+    (someone's notes), a symbolic link or a folder added keeps it, as does a folder made for
+    something else. ``folder`` itself may not be a symbolic link. Nothing is made or moved.
     """
     folder = Path(folder)
+    _refuse_link(folder, what, option, example)
     _refuse_special(folder, what, option, example)
     if folder.exists() and not folder.is_dir():
         raise NotOurs(f"{folder} is a file, not a folder: choose a folder for {what} with {option} DIR")
@@ -122,18 +235,19 @@ def check_replaceable(folder: str | Path, what: str, option: str = "--out", exam
         return
     record = _marker(folder)
     if record.get("what") != what:
-        foreign = sorted(p.name for p in folder.iterdir())
-        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
         raise NotOurs(
-            f"{folder} already holds files twolink-edu did not make for {what} ({shown}): it is left as it is; "
+            f"{folder} already holds files twolink-edu did not make for {what} "
+            f"({_shown(sorted(p.name for p in folder.iterdir()))}): it is left as it is; "
             f"choose a new or empty folder for {what}, e.g. {option} {example}"
         )
-    added = sorted(set(_files_in(folder)) - set(files_we_made(folder)))
+    files, folders, links = _entries(folder)
+    ours = _folders_we_made(folder)
+    added = links + [d for d in folders if d not in ours] + [f for f in files if not is_ours(folder, f)]
     if added:
-        shown = ", ".join(added[:3]) + (", ..." if len(added) > 3 else "")
         raise NotOurs(
-            f"{folder} holds files added since twolink-edu made it ({shown}): it is left as it is; move them "
-            f"out of it, or choose a new or empty folder for {what}, e.g. {option} {example}"
+            f"{folder} holds files, folders or links that twolink-edu did not make, or changed since it made them "
+            f"({_shown(sorted(added))}): it is left as it is; move them out of it, or choose a new or empty folder "
+            f"for {what}, e.g. {option} {example}"
         )
 
 
@@ -142,13 +256,13 @@ def replace_folder(
 ) -> Path:
     """Put the finished folder ``staged`` in place of ``folder``, if :func:`check_replaceable` allows it.
 
-    The new folder's marker lists every file in it, so that the next build knows what it may
-    remove. ``staged`` is first moved beside ``folder`` (a copy, if it is on another disk), then the
-    two are swapped by renames: ``folder`` is the old one or the new one, never half of either.
+    The new folder's marker lists every file in it with its SHA-256, and every folder, so that the next
+    build knows what it may remove. ``staged`` is first moved beside ``folder`` (a copy, if it is on another
+    disk), then the two are swapped by renames: ``folder`` is the old one or the new one, never half of either.
     """
     folder, staged = Path(folder), Path(staged)
     check_replaceable(folder, what, option, example)
-    mark(staged, what, _files_in(staged))
+    mark_made(staged, what)
     folder.mkdir(parents=True, exist_ok=True)
     new, old = (folder.with_name(f".{folder.name}.{kind}-{os.getpid()}") for kind in ("new", "old"))
     shutil.move(str(staged), str(new))
@@ -159,17 +273,72 @@ def replace_folder(
 
 
 def _remove_ours(folder: Path) -> None:
-    """Delete the files ``folder``'s marker lists, the marker, and the folders left empty; anything else (a file
-    added since :func:`check_replaceable` looked) keeps ``folder`` where it is, and says so."""
-    for name in [*files_we_made(folder), MARKER]:
-        (folder / name).unlink(missing_ok=True)
-    for sub in sorted((p for p in folder.rglob("*") if p.is_dir()), key=lambda p: len(p.parts), reverse=True):
-        with contextlib.suppress(OSError):  # not empty: someone's files, kept
-            sub.rmdir()
+    """Delete the files ``folder``'s marker lists (each unchanged, none through a link), the marker, and the folders
+    it lists, left empty; anything else (a file added since :func:`check_replaceable` looked) keeps ``folder``
+    where it is, and says so. A symbolic link is never followed nor removed."""
+    folders = _folders_we_made(folder)
+    for name in made_files(folder):
+        if is_ours(folder, name):
+            (folder / name).unlink()
+    for sub in sorted(folders, key=lambda p: len(Path(p).parts), reverse=True):
+        path = folder / sub
+        if no_link_on_the_way(folder, sub) and path.is_dir():
+            with contextlib.suppress(OSError):  # not empty: someone's files, kept
+                path.rmdir()
+    (folder / MARKER).unlink(missing_ok=True)
     try:
         folder.rmdir()
     except OSError:
         print(f"kept {folder}: it holds files twolink-edu did not make", file=sys.stderr)
+
+
+@contextlib.contextmanager
+def locked(target: str | Path, what: str):
+    """Hold the lock of ``target`` (a file or folder being written) while the ``with`` block runs.
+
+    The lock is ``fcntl.flock`` on a hidden file beside ``target`` (``.NAME.twolink-edu-lock``), removed when
+    released; a second command that would write ``target`` meanwhile gets :class:`InUse`, one line.
+    Where ``fcntl`` is missing (Windows) nothing is locked.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on POSIX
+        yield
+        return
+    target = Path(target)
+    lock = target.parent / f".{target.name}{LOCK_SUFFIX}"
+    target.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise InUse(
+                f"{target} is being written by another twolink-edu command now: wait for it to finish, "
+                f"or choose another {what}"
+            ) from None
+        try:
+            same = os.fstat(fd).st_ino == os.lstat(lock).st_ino  # not a lock file removed while we waited
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(lock)  # removed while held: a waiter that opened it sees it gone and starts again
+        os.close(fd)
+
+
+def _refuse_link(folder: Path, what: str, option: str, example: str) -> None:
+    if folder.is_symlink():
+        raise NotOurs(
+            f"{option} {folder} is a symbolic link (to {os.readlink(folder)}): it is left as it is; give the folder "
+            f"itself, or a new one for {what}, e.g. {option} {example}"
+        )
 
 
 def _refuse_special(folder: Path, what: str, option: str, example: str) -> None:

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from twolink_edu.algos.parallel import CTX
 from twolink_edu.book.site_files import links_cell
-from twolink_edu.files import check_replaceable, replace_folder
+from twolink_edu.files import check_replaceable, locked, replace_folder
 from twolink_edu.processes import die_with_parent
 
 WIDGET = "application/vnd.jupyter.widget-view+json"
@@ -83,7 +83,7 @@ def build(
     out_dir = Path(out_dir)
     check_replaceable(out_dir, SITE, example=EXAMPLE)  # refused now, not after the chapters ran
     check_requirements()
-    with tempfile.TemporaryDirectory(prefix="twolink-site-") as tmp:
+    with locked(out_dir, "--out folder"), tempfile.TemporaryDirectory(prefix="twolink-site-") as tmp:
         src = Path(tmp) / "src"
         (src / "_files").mkdir(parents=True)
         workers = {"max_workers": min(jobs, len(found)), "mp_context": CTX}

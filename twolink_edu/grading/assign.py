@@ -10,13 +10,16 @@ cell ids numbered, so that the same master always gives the same files.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
+import os
 import shutil
+import sys
 import tempfile
 import threading
 from pathlib import Path
 
-from twolink_edu.files import atomic_write, files_we_made, mark
+from twolink_edu.files import atomic_write, is_ours, locked, made_files, mark
 
 ASSIGN_LOCK = threading.Lock()
 """otter assign changes the process's working directory (and this captures its stdout): one at a time, even
@@ -99,46 +102,72 @@ def assign(master: Path, out_dir: Path) -> dict[str, Path]:
     return folders
 
 
-def _worked_on(notebook: Path) -> bool:
-    """Whether a notebook has been run (outputs or execution counts): made ones have neither."""
-    import nbformat
-
-    try:
-        nb = nbformat.read(notebook, as_version=4)
-    except Exception:
-        return True  # unreadable: not ours to overwrite silently
-    return any(c.cell_type == "code" and (c.get("outputs") or c.get("execution_count")) for c in nb.cells)
+def _set_aside(path: Path) -> Path:
+    """Rename someone's ``path`` to a free name beside it (``NAME.mine.ipynb``, ``NAME.mine-2.ipynb``, ...)."""
+    n, dest = 1, path.with_name(f"{path.stem}.mine{path.suffix}")
+    while dest.exists() or dest.is_symlink():
+        n += 1
+        dest = path.with_name(f"{path.stem}.mine-{n}{path.suffix}")
+    os.rename(path, dest)  # a link is renamed, never followed
+    return dest
 
 
 def build(solutions: Path, exercises: Path, force: bool = False) -> list[Path]:
     """(Re)write ``exercises/`` from the masters; returns the exercise notebooks written.
 
-    Only files twolink-edu made are replaced: each exercise folder's marker lists the files an
-    earlier build wrote, and a build removes those it no longer makes; any other file there (a
-    student's notes, Jupyter's checkpoints) is left as it is. An exercise notebook that has been run
-    (someone's work) is not overwritten unless ``force``.
+    Only files twolink-edu made and nobody changed since are replaced: each exercise folder's marker
+    lists the files an earlier build wrote with the SHA-256 of each, and a build removes those it no
+    longer makes. A file there that differs from what the marker recorded (a student's answers, saved
+    or run), a symbolic link, or any file the marker does not list is someone's: the build refuses
+    before writing anything, unless ``force``, which first renames each such file to ``NAME.mine.ipynb``
+    beside it (nothing is deleted). A student's other files (notes, Jupyter's checkpoints) stay.
     """
-    worked = [p for m in masters(solutions) if (p := exercises / m.stem / m.name).is_file() and _worked_on(p)]
-    if worked and not force:
-        raise ValueError(
-            f"{', '.join(str(p) for p in worked)} {'has' if len(worked) == 1 else 'have'} outputs: it looks like "
-            "someone's work. Copy it elsewhere (or clear its outputs), or pass --force to overwrite it"
-        )
-    written = []
-    exercises.mkdir(exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:
-        for master in masters(solutions):
-            made = assign(master, Path(tmp) / master.stem)["student"]
+    if exercises.is_symlink():
+        raise ValueError(f"{exercises} is a symbolic link: it is left as it is; make the exercises in a folder")
+    with locked(exercises, "folder for the exercises"), tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:
+        made = {m: assign(m, Path(tmp) / m.stem)["student"] for m in masters(solutions)}
+        new = {
+            m: {p.relative_to(d).as_posix(): p.read_bytes() for p in d.rglob("*") if p.is_file()}
+            for m, d in made.items()
+        }
+        theirs = sorted({p for m, files in new.items() for rel, data in files.items()
+                         if (p := _someones(exercises / m.stem, rel, data))})  # fmt: skip
+        if theirs and not force:
+            shown = ", ".join(str(p) for p in theirs[:3]) + (", ..." if len(theirs) > 3 else "")
+            raise ValueError(
+                f"{shown} {'has' if len(theirs) == 1 else 'have'} changed since twolink-edu made "
+                f"{'it' if len(theirs) == 1 else 'them'} (someone's work, saved or run): nothing was written. "
+                f"Keep the work and get a fresh copy with `twolink-edu exercises --force` (it renames each changed "
+                f"file to NAME.mine.ipynb beside the new one), or move it elsewhere first"
+            )
+        for path in theirs:
+            print(f"kept the changed {path} as {_set_aside(path)}", file=sys.stderr)
+        written = []
+        for master, files in new.items():
             target = exercises / master.stem
-            new = sorted(p.relative_to(made).as_posix() for p in made.rglob("*") if p.is_file())
-            for rel in new:
-                data = (made / rel).read_bytes()
+            known = made_files(target)
+            for rel, data in files.items():
                 atomic_write(target / rel, lambda f, data=data: f.write(data))
-            for rel in set(files_we_made(target)) - set(new):  # made by an earlier build, no longer made
-                (target / rel).unlink(missing_ok=True)
-            mark(target, f"the exercise {master.stem}, made from {master.name} by `twolink-edu exercises`", new)
+            for rel in set(known) - set(files):  # made by an earlier build, no longer made; kept if changed since
+                if is_ours(target, rel):
+                    (target / rel).unlink()
+            hashes = {rel: hashlib.sha256(data).hexdigest() for rel, data in files.items()}
+            mark(target, f"the exercise {master.stem}, made from {master.name} by `twolink-edu exercises`", hashes)
             written.append(target / master.name)
     return written
+
+
+def _someones(folder: Path, rel: str, data: bytes) -> Path | None:
+    """What writing ``data`` to ``folder/rel`` would replace of someone's, or None: a symbolic link on the way (the
+    link itself), or a file there that the marker does not vouch for (changed since it was written, or never
+    listed) and that differs from ``data``."""
+    path = folder
+    for part in Path(rel).parts:
+        path = path / part
+        if path.is_symlink():
+            return path
+    path = folder / rel
+    return path if path.exists() and not is_ours(folder, rel) and path.read_bytes() != data else None
 
 
 def stale(solutions: Path, exercises: Path) -> list[str]:

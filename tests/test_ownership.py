@@ -1,0 +1,209 @@
+"""Nothing a user made is lost: what a writing command owns is decided by content, never through a symbolic link.
+
+Each command that writes (``exercises``, ``book build --out``, ``reproduce --results``/``--out``, ``grade --csv``)
+replaces only what it wrote itself, unchanged since (its marker records each file's SHA-256), and a second writer of
+the same target gets one line while the first holds its lock.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from twolink_edu.cli import main
+from twolink_edu.files import (
+    MARKER,
+    InUse,
+    NotOurs,
+    check_replaceable,
+    locked,
+    mark_made,
+    own_folder,
+    replace_folder,
+    write_owned,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("twolink-edu: error:") and "\n" not in err and "Traceback" not in err, err
+    return err
+
+
+def _tree(folder: Path) -> dict[str, bytes | str]:
+    """Everything under ``folder``, links as their targets, never followed."""
+    out: dict[str, bytes | str] = {}
+    for p in sorted(folder.rglob("*")):
+        rel = p.relative_to(folder).as_posix()
+        out[rel] = f"-> {p.readlink()}" if p.is_symlink() else (p.read_bytes() if p.is_file() else "dir")
+    return out
+
+
+# --- exercises -----------------------------------------------------------------------------------------
+@pytest.fixture
+def course(tmp_path) -> Path:
+    course = tmp_path / "course"
+    shutil.copytree(ROOT / "solutions", course / "solutions")
+    shutil.copytree(ROOT / "exercises", course / "exercises")
+    return course
+
+
+def _answer(notebook: Path) -> None:
+    """Type an answer into the first ``...`` of a code cell and save the notebook, without running it."""
+    nb = json.loads(notebook.read_text())
+    cell = next(c for c in nb["cells"] if c["cell_type"] == "code" and "..." in "".join(c["source"]))
+    cell["source"] = "".join(cell["source"]).replace("...", "my_answer = 42  # typed by a student", 1)
+    notebook.write_text(json.dumps(nb, indent=1))
+
+
+@pytest.mark.slow(seconds=45)
+def test_exercises_never_replaces_a_saved_answer_and_force_keeps_it_beside(course, capsys):
+    notebook = course / "exercises" / "01_two_link_arm" / "01_two_link_arm.ipynb"
+    _answer(notebook)  # saved, never run: no outputs, as a cleared notebook has none
+    saved = notebook.read_bytes()
+    assert main(["exercises", "--root", str(course)]) == 2
+    err = _one_line_error(capsys)
+    assert "01_two_link_arm.ipynb has changed since twolink-edu made it" in err and "nothing was written" in err
+    assert notebook.read_bytes() == saved
+    assert "twolink-edu exercises --force" in err  # the command it suggests works on this situation:
+    assert main(["exercises", "--root", str(course), "--force"]) == 0
+    kept = notebook.with_name("01_two_link_arm.mine.ipynb")
+    assert kept.read_bytes() == saved and "my_answer = 42" not in notebook.read_text()
+    assert main(["exercises", "--root", str(course), "--check"]) == 1  # the kept work is not made from a master
+    assert main(["exercises", "--root", str(course)]) == 0  # fresh files, vouched for by the marker: rewritten
+
+
+@pytest.mark.slow(seconds=30)
+def test_exercises_never_writes_through_a_symbolic_link(course, tmp_path, capsys):
+    elsewhere = tmp_path / "my-own-tests"
+    elsewhere.mkdir()
+    (elsewhere / "q1.py").write_text("a file of mine")
+    tests = course / "exercises" / "02_reaching_mdp" / "tests"
+    shutil.rmtree(tests)
+    tests.symlink_to(elsewhere, target_is_directory=True)
+    assert main(["exercises", "--root", str(course)]) == 2
+    assert "tests has changed since" in _one_line_error(capsys)
+    assert _tree(elsewhere) == {"q1.py": b"a file of mine"}
+    assert main(["exercises", "--root", str(course), "--force"]) == 0  # the link is renamed, not followed
+    assert _tree(elsewhere) == {"q1.py": b"a file of mine"}
+    assert (course / "exercises" / "02_reaching_mdp" / "tests.mine").is_symlink() and tests.is_dir()
+
+
+# --- a folder replaced whole (the site) ----------------------------------------------------------------------
+def _built(path: Path, files: dict[str, str]) -> Path:
+    staged = path.with_name(path.name + "-staged")
+    for rel, text in files.items():
+        (staged / rel).parent.mkdir(parents=True, exist_ok=True)
+        (staged / rel).write_text(text)
+    return replace_folder(staged, path, "the site")
+
+
+SITE = {"index.html": "home", "_static/basic.css": "ours", "_static/js/x.js": "js"}
+
+
+def test_a_site_whose_static_folder_is_a_link_to_the_users_is_refused_and_nothing_there_deleted(tmp_path):
+    site = _built(tmp_path / "site", SITE)
+    users = tmp_path / "my-styles"
+    users.mkdir()
+    (users / "basic.css").write_text("the user's own")
+    shutil.rmtree(site / "_static")
+    (site / "_static").symlink_to(users, target_is_directory=True)
+    with pytest.raises(NotOurs, match="_static"):
+        _built(site, SITE)
+    assert _tree(users) == {"basic.css": b"the user's own"}
+
+
+@pytest.mark.parametrize("added", ["link to a folder", "link to a file", "empty folder", "changed file"])
+def test_what_a_user_added_or_changed_in_a_site_keeps_it(tmp_path, added):
+    site = _built(tmp_path / "site", SITE)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "keep.txt").write_text("keep")
+    if added == "link to a folder":
+        (site / "_static" / "mine").symlink_to(other, target_is_directory=True)
+    elif added == "link to a file":
+        (site / "page.html").symlink_to(other / "keep.txt")
+    elif added == "empty folder":
+        (site / "drafts").mkdir()
+    else:
+        (site / "index.html").write_text("edited by hand")
+    before = _tree(site)
+    with pytest.raises(NotOurs, match="did not make, or changed since"):
+        check_replaceable(site, "the site")
+    with pytest.raises(NotOurs):
+        _built(site, {"index.html": "new"})
+    assert _tree(site) == before and _tree(other) == {"keep.txt": b"keep"}
+
+
+def test_a_marker_listing_a_linked_folder_cannot_make_it_ours(tmp_path):
+    """A forged or stale marker may list the files behind a link; they are still never deleted."""
+    site = _built(tmp_path / "site", SITE)
+    users = tmp_path / "users"
+    users.mkdir()
+    (users / "basic.css").write_text("the user's own")
+    shutil.rmtree(site / "_static")
+    (site / "_static").symlink_to(users, target_is_directory=True)
+    mark_made(site, "the site")  # walks without following: the link is not listed as ours
+    with pytest.raises(NotOurs, match="_static"):
+        check_replaceable(site, "the site")
+    from twolink_edu.files import _remove_ours
+
+    record = json.loads((site / MARKER).read_text())
+    record["files"]["_static/basic.css"] = "0" * 64
+    (site / MARKER).write_text(json.dumps(record))
+    _remove_ours(site)  # even asked to, it removes nothing through the link
+    assert _tree(users) == {"basic.css": b"the user's own"}
+
+
+def test_out_naming_a_link_to_a_built_site_is_refused(tmp_path, capsys):
+    site = _built(tmp_path / "site", SITE)
+    link = tmp_path / "published"
+    link.symlink_to(site, target_is_directory=True)
+    before = _tree(site)
+    assert main(["book", "build", "--quick", "--out", str(link)]) == 2
+    assert "is a symbolic link" in _one_line_error(capsys)
+    assert _tree(site) == before and link.is_symlink()
+
+
+def test_an_unchanged_site_is_replaced_whole_and_its_empty_folders_go(tmp_path):
+    site = _built(tmp_path / "site", {**SITE, "_sources/empty/.keep": ""})
+    (site / "_sources" / "empty" / ".keep").unlink()  # a folder the build made, now empty: still its own
+    _built(site, {"index.html": "again"})
+    assert sorted(_tree(site)) == [MARKER, "index.html"]
+
+
+# --- figures written into a folder of ours ---------------------------------------------------------------
+def test_a_figure_replaces_only_a_figure_it_wrote(tmp_path):
+    out = own_folder(tmp_path / "figures", "figures")
+    write_owned(out, "fig4.png", lambda f: f.write(b"one"))
+    write_owned(out, "fig4.png", lambda f: f.write(b"two"))  # ours, unchanged since: replaced
+    assert (out / "fig4.png").read_bytes() == b"two"
+    (out / "fig5.png").write_bytes(b"a picture of mine")
+    with pytest.raises(NotOurs, match="fig5.png was not made by twolink-edu"):
+        write_owned(out, "fig5.png", lambda f: f.write(b"figure"))
+    (out / "fig4.png").write_bytes(b"annotated by hand")
+    with pytest.raises(NotOurs, match="changed since"):
+        write_owned(out, "fig4.png", lambda f: f.write(b"three"))
+    assert (out / "fig5.png").read_bytes() == b"a picture of mine"
+    assert (out / "fig4.png").read_bytes() == b"annotated by hand"
+    link = tmp_path / "linked"
+    link.symlink_to(out, target_is_directory=True)
+    with pytest.raises(NotOurs, match="symbolic link"):
+        own_folder(link, "figures")
+
+
+# --- locks ------------------------------------------------------------------------------------------------
+def test_a_second_writer_of_a_locked_target_gets_one_line(tmp_path):
+    target = tmp_path / "runs"
+    with locked(target, "--results folder"):
+        with pytest.raises(InUse, match=r"runs is being written by another twolink-edu command now"):
+            with locked(target, "--results folder"):
+                pass
+    with locked(target, "--results folder"):  # released: free again, and no lock file is left
+        pass
+    assert list(tmp_path.iterdir()) == []
