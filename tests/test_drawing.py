@@ -10,6 +10,7 @@ from twolink_edu.book.figures import FIGURES, save_figure
 from twolink_edu.drawing import animate_episode, draw_scene
 from twolink_edu.envs.kinematic import ReachEnv
 from twolink_edu.evaluation import RandomPolicy, rollout
+from twolink_edu.files import MARKER
 from twolink_edu.runs import RESULTS_DIR, load
 
 
@@ -110,7 +111,8 @@ def test_every_figure_draws_and_saves_atomically(name, tmp_path):
     assert [p.name for p in paths] == [f"{name}.png", f"{name}.pdf"]
     assert all(p.stat().st_size > 1000 for p in paths)
     assert all(p.stat().st_mode & 0o777 == 0o644 for p in paths)  # readable by others, like any file a user saves
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in paths)  # no temp files left
+    # no temp files left; the folder's marker records each figure's SHA-256 (a later call replaces only those)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([MARKER, *(p.name for p in paths)])
 
 
 def test_the_ik_controller_with_the_nominal_model_misses_on_an_arm_with_other_links():

@@ -207,3 +207,73 @@ def test_a_second_writer_of_a_locked_target_gets_one_line(tmp_path):
     with locked(target, "--results folder"):  # released: free again, and no lock file is left
         pass
     assert list(tmp_path.iterdir()) == []
+
+
+# --- runs: a results folder locked while written; no file of a run replaced -------------------------------------
+@pytest.fixture
+def tiny_sound(monkeypatch):
+    """The `sound` experiment as one tiny DDPG curve (a few seconds to train)."""
+    from twolink_edu import experiments
+    from twolink_edu.algos import ddpg
+    from twolink_edu.envs import REACH_SOUND_ID
+
+    cfg = ddpg.Config(hidden_sizes=(16,), learning_starts=50, max_episode_steps=40)
+    monkeypatch.setitem(experiments.EXPERIMENTS, "sound", {"DDPG": experiments.Curve(ddpg, cfg, env=REACH_SOUND_ID)})
+
+
+def test_a_second_reproduce_into_a_results_folder_being_written_is_refused(tmp_path, tiny_sound, capsys):
+    results, figs = tmp_path / "runs", tmp_path / "figs"
+    common = ["reproduce", "sound", "--seeds", "1", "--results", str(results), "--no-progress"]
+    with locked(results, "--results folder"):  # as a first reproduce holds it while it trains
+        assert main([*common, "--episodes", "3", "--out", str(figs)]) == 2
+        assert "is being written by another twolink-edu command now" in _one_line_error(capsys)
+    assert not results.exists()
+    assert main([*common, "--episodes", "2", "--out", str(figs)]) == 0
+    stored = _tree(results)
+    assert main([*common, "--episodes", "3", "--out", str(tmp_path / "figs3")]) == 2  # another budget: kept
+    assert "never overwritten" in _one_line_error(capsys) and _tree(results) == stored
+
+
+def test_a_lone_file_named_like_a_runs_weights_is_never_overwritten(tmp_path, tiny_sound, capsys):
+    results = tmp_path / "runs"
+    results.mkdir()
+    mine = results / "sound_ddpg_seed0.weights.npz"
+    mine.write_bytes(b"my own weights")
+    common = ["reproduce", "sound", "--seeds", "1", "--episodes", "2", "--results", str(results), "--no-progress"]
+    assert main([*common, "--out", str(tmp_path / "f1")]) == 2
+    assert "cannot be read" in _one_line_error(capsys) and mine.read_bytes() == b"my own weights"
+    assert main([*common, "--resume", "--out", str(tmp_path / "f2")]) == 0  # moved aside, then trained anew
+    assert (results / "damaged" / mine.name).read_bytes() == b"my own weights"
+    from twolink_edu import runs
+
+    with pytest.raises(NotOurs, match="is there already"):  # and the writer itself never replaces a file
+        runs.write(results, "sound_ddpg_seed0", {}, runs.load(results / "sound_ddpg_seed0.json").history, {})
+
+
+# --- grades: a CSV written before keeps every row and column it did not grade now ---------------------------
+def _report(notebook: str, score: float):
+    from twolink_edu.grading.report import QuestionResult, Report
+
+    return Report(notebook, [QuestionResult("q1", score, 1.0), QuestionResult("q2", 0.0, 1.0, ["wrong"])])
+
+
+def test_regrading_keeps_a_hand_added_row_and_column_and_other_sections(tmp_path):
+    from twolink_edu.grading.class_run import write_csv
+
+    path = tmp_path / "grades.csv"
+    write_csv([_report("section-a/ada.ipynb", 1.0)], path)
+    lines = path.read_text().splitlines()
+    lines[0] += ",comment"
+    lines[1] += ",checked"
+    lines.append("section-a/late.ipynb,01_two_link_arm,,,,1,2,graded by hand: late hand-in,")
+    path.write_text("\n".join(lines) + "\n")
+    write_csv([_report("section-b/bob.ipynb", 0.0)], path)  # another section, in turn
+    write_csv([_report("section-a/ada.ipynb", 0.0)], path)  # regraded
+    import csv
+
+    with path.open(newline="") as f:
+        rows = {r["notebook"]: r for r in csv.DictReader(f)}
+    assert sorted(rows) == ["section-a/ada.ipynb", "section-a/late.ipynb", "section-b/bob.ipynb"]
+    assert rows["section-a/ada.ipynb"]["q1"] == "0" and rows["section-a/ada.ipynb"]["comment"] == "checked"
+    assert rows["section-a/late.ipynb"]["reasons"] == "graded by hand: late hand-in"
+    assert rows["section-b/bob.ipynb"]["total"] == "0"

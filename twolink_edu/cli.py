@@ -9,7 +9,7 @@ from pathlib import Path
 
 from twolink_edu import __version__, config, runs
 from twolink_edu.envs import REACH_ID
-from twolink_edu.files import own_folder
+from twolink_edu.files import locked, own_folder
 from twolink_edu.runs import DamagedRun, load
 
 DESCRIPTION = """\
@@ -107,13 +107,14 @@ def _reproduce(args: argparse.Namespace) -> int:
             executor=args.executor,
             address=args.address,
         )
-    for name in tqdm(names, desc="figures", unit="fig", disable=not args.progress):
-        if name in EXPERIMENT_FIGURES:
-            fig = EXPERIMENT_FIGURES[name](results_dir=results or runs.RESULTS_DIR, seeds=seeds, episodes=episodes)
-        else:
-            fig = FIGURES[name]()
-        for path in save_figure(fig, name, out):
-            print(path)
+    with locked(out, "--out folder"), tqdm(names, desc="figures", unit="fig", disable=not args.progress) as bar:
+        for name in bar:
+            if name in EXPERIMENT_FIGURES:
+                fig = EXPERIMENT_FIGURES[name](results_dir=results or runs.RESULTS_DIR, seeds=seeds, episodes=episodes)
+            else:
+                fig = FIGURES[name]()
+            for path in save_figure(fig, name, out):
+                bar.write(str(path), file=sys.stdout)  # a line of its own, above the bar, piped or not
     return 0
 
 

@@ -25,7 +25,7 @@ from twolink_edu import runs
 from twolink_edu.algos import a3c, ddpg, ppo, registry
 from twolink_edu.envs import REACH_3D_ID, REACH_ID, REACH_PHYSICS_ID, REACH_SOUND_ID, env_spec
 from twolink_edu.evaluation import evaluate
-from twolink_edu.files import atomic_write
+from twolink_edu.files import atomic_write, locked
 from twolink_edu.runs import (
     RESULTS_DIR,
     SCHEMA,
@@ -263,7 +263,7 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
             for seed in range(seeds):
                 name = run_name(figure, curve, seed)
                 path = out_dir / f"{name}.json"
-                if path.exists() or path.with_suffix(".npz").exists():
+                if any(p.exists() or p.is_symlink() for p in runs.files_of(out_dir, name)):
                     try:
                         stored = load(path)  # a damaged run: its own clear error, unless resuming
                     except DamagedRun:
@@ -362,13 +362,17 @@ def reproduce(
     if address is not None and executor != "ray":
         raise ValueError("an address is for executor='ray' (the address of a Ray cluster)")
     out_dir = Path(out_dir)
-    tasks = stacks(pending(figures, seeds, episodes, out_dir, resume), jobs)
-    if executor == "ray":
-        _reproduce_on_ray(tasks, episodes, out_dir, eval_episodes, jobs, address, progress)
-    else:
-        _reproduce_here(tasks, episodes, out_dir, eval_episodes, jobs, progress)
-    with contextlib.suppress(OSError):  # every run finished: the checkpoints' folder, if empty, goes (rmdir)
-        (out_dir / ".checkpoints").rmdir()
+    if out_dir.is_symlink() or (out_dir.exists() and not out_dir.is_dir()):
+        what = "a symbolic link" if out_dir.is_symlink() else "a file"
+        raise ValueError(f"--results {out_dir} is {what}, not a folder: choose a folder for the runs, e.g. runs")
+    with locked(out_dir, "--results folder"):  # a second reproduce into it: one line, nothing written
+        tasks = stacks(pending(figures, seeds, episodes, out_dir, resume), jobs)
+        if executor == "ray":
+            _reproduce_on_ray(tasks, episodes, out_dir, eval_episodes, jobs, address, progress)
+        else:
+            _reproduce_here(tasks, episodes, out_dir, eval_episodes, jobs, progress)
+        with contextlib.suppress(OSError):  # every run finished: the checkpoints' folder, if empty, goes (rmdir)
+            (out_dir / ".checkpoints").rmdir()
     return {figure: stored_runs(figure, out_dir, seeds=seeds, episodes=episodes) for figure in figures}
 
 
@@ -419,6 +423,8 @@ def _reproduce_on_ray(
             while waiting:
                 ready, waiting = ray.wait(waiting, num_returns=1)
                 files = ray.get(ready[0])
+                for stem in (n.removesuffix(".json") for n in files if n.endswith(".json")):
+                    runs.check_free(out_dir, stem)
                 for name in sorted(
                     files, key=lambda n: n.endswith(".json")
                 ):  # the .json last: a run is whole or absent

@@ -27,7 +27,7 @@ import numpy as np
 
 from twolink_edu.algos.common import History
 from twolink_edu.envs import REACH_ID, EnvSpec, env_spec
-from twolink_edu.files import atomic_write
+from twolink_edu.files import NotOurs, atomic_write
 
 RESULTS_DIR = Path(str(resources.files("twolink_edu") / "results"))
 """The runs shipped with the package (the committed full-scale runs): read them, never write into them."""
@@ -48,8 +48,31 @@ def run_name(figure: str, curve: str, seed: int) -> str:
     return f"{figure}_{curve.replace(' ', '-').lower()}_seed{seed}"
 
 
+RUN_FILES = (".npz", ".weights.npz", ".json")
+"""The suffixes of a run's three files, in the order they are written (the ``.json`` last: a run is whole or absent)."""
+
+
+def files_of(out_dir: Path, name: str) -> list[Path]:
+    """The paths of run ``name``'s three files in ``out_dir``."""
+    return [Path(out_dir) / f"{name}{suffix}" for suffix in RUN_FILES]
+
+
+def check_free(out_dir: Path, name: str) -> None:
+    """A one-line :class:`~twolink_edu.files.NotOurs` if any of run ``name``'s files is in ``out_dir`` already:
+    a stored run, or someone's file of that name, is never replaced."""
+    taken = [p for p in files_of(out_dir, name) if p.exists() or p.is_symlink()]
+    if taken:
+        raise NotOurs(
+            f"{taken[0]} is there already: a run is written only where none of its files is, and nothing is "
+            f"replaced; move it out of {out_dir}, or use another --results folder"
+        )
+
+
 def write(out_dir: Path, name: str, meta: dict, history: History, weights: dict[str, np.ndarray]) -> Path:
-    """Write a run's three files into ``out_dir``, each atomically, the ``.json`` last; returns its path."""
+    """Write a run's three files into ``out_dir``, each atomically, the ``.json`` last; returns its path.
+
+    Refused (:func:`check_free`) if any of them is there already."""
+    check_free(out_dir, name)
     arrays = {k: history[k] for k in history.keys()}
     atomic_write(out_dir / f"{name}.npz", lambda f: np.savez_compressed(f, **arrays))
     atomic_write(out_dir / f"{name}.weights.npz", lambda f: np.savez_compressed(f, **weights))

@@ -7,7 +7,7 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from twolink_edu.files import atomic_write
+from twolink_edu.files import own_folder, write_owned
 
 
 def new_figure(figsize: tuple[float, float]) -> Figure:
@@ -18,8 +18,13 @@ def new_figure(figsize: tuple[float, float]) -> Figure:
 
 
 def save_figure(fig: Figure, name: str, out_dir: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
-    """Write ``fig`` as ``out_dir/name.<fmt>`` for each format, atomically (temp file, then rename)."""
+    """Write ``fig`` as ``out_dir/name.<fmt>`` for each format, atomically (temp file, then rename).
+
+    ``out_dir`` is a folder of figures twolink-edu made, or a new or empty one
+    (:func:`~twolink_edu.files.own_folder`); a file there is replaced only if an earlier call wrote it and it has
+    not changed since (:func:`~twolink_edu.files.write_owned`).
+    """
+    folder = own_folder(out_dir, "figures")
     return [
-        atomic_write(Path(out_dir) / f"{name}.{fmt}", lambda f, fmt=fmt: fig.savefig(f, format=fmt, dpi=150))
-        for fmt in formats
+        write_owned(folder, f"{name}.{fmt}", lambda f, fmt=fmt: fig.savefig(f, format=fmt, dpi=150)) for fmt in formats
     ]

@@ -163,25 +163,38 @@ def _grade_or_problem(path: str, kw: dict) -> Report:
 
 
 CSV_FIRST, CSV_LAST = ["notebook", "exercise"], ["total", "possible", "reasons"]
-"""The first and last columns of a class's CSV: a file that starts and ends its header so is one ``grade`` wrote."""
+SEED_COLUMN = "hidden seed"
+"""The columns every grades CSV has: the notebook and exercise first, the hidden tests' seed and the totals last."""
+
+
+def _read_grades(path: Path) -> tuple[list[str], list[dict[str, str]]] | None:
+    """The header and rows of a grades CSV written before, or None where ``path`` is not one (or is missing)."""
+    try:
+        with path.open(newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, [])
+            rows = [dict(zip(header, row, strict=False)) for row in reader if row]
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return None
+    ours = (
+        header[:2] == CSV_FIRST
+        and all(c in header for c in [SEED_COLUMN, *CSV_LAST])
+        and len(set(header)) == len(header)
+    )
+    return (header, rows) if ours else None
 
 
 def check_csv_target(path: Path) -> None:
     """A one-line error now, before any grading, if ``path`` is not a file ``grade --csv`` may write.
 
-    It may be new, or a CSV of grades written before (its header says so); anything else is the
-    user's, and left as it is.
+    It may be new, or a CSV of grades written before (its header says so, columns added by hand
+    included); anything else is the user's, and left as it is.
     """
     if path.is_dir():
         raise ValueError(f"--csv {path} is a folder: give a file name, e.g. --csv {path / 'grades.csv'}")
-    if not path.exists():
-        return
-    try:
-        with path.open(newline="") as f:
-            header = next(csv.reader(f), [])
-    except (OSError, UnicodeDecodeError, csv.Error):
-        header = []
-    if header[:2] != CSV_FIRST or header[-3:] != CSV_LAST:
+    if path.is_symlink():
+        raise ValueError(f"--csv {path} is a symbolic link: it is left as it is; give the file itself, or a new name")
+    if path.exists() and _read_grades(path) is None:
         raise ValueError(
             f"--csv {path} exists and is not a CSV of grades that twolink-edu wrote: it is left as it is; "
             f"give a new file name, e.g. --csv {path.with_name(path.stem + '-grades.csv')}"
@@ -190,22 +203,61 @@ def check_csv_target(path: Path) -> None:
 
 def write_csv(reports: list[Report], path: Path) -> None:
     """One row per notebook: a column per question, the hidden tests' seed (``grade --seed`` grades with the same
-    inputs again), the total, the possible points and the reasons."""
-    from twolink_edu.files import atomic_write
+    inputs again), the total, the possible points and the reasons.
+
+    Into a grades CSV written before, the rows of the notebooks graded now are updated in place and
+    every other row and column is kept: rows and columns an instructor added by hand, and the rows of
+    other class sections graded into it before. The file is locked while it is read and written.
+    """
+    from twolink_edu.files import atomic_write, locked
 
     check_csv_target(path)
-    names = sorted({q.name for r in reports for q in r.questions}, key=question_order)
-    out = io.StringIO()
-    writer = csv.writer(out)
-    writer.writerow([*CSV_FIRST, *names, "hidden seed", *CSV_LAST])
-    for r in reports:
-        scores = {q.name: q.score for q in r.questions}
-        reasons = [f"not isolated: {r.isolation}"] if r.isolation else []
-        reasons += [r.problem] if r.problem else []
-        reasons += [f"{q.name}: {f}" for q in r.questions for f in q.failures[:1]]
-        writer.writerow(
-            [r.notebook, r.exercise, *[f"{scores[n]:g}" if n in scores else "" for n in names],
-             "" if r.seed is None else str(r.seed), f"{r.score:g}",
-             f"{r.possible:g}", one_line(" | ".join(reasons), 2000)]
-        )  # fmt: skip
-    atomic_write(path, lambda f: f.write(out.getvalue().encode()))
+    with locked(path, "--csv file"):
+        header, rows = _read_grades(path) if path.exists() else ([*CSV_FIRST, SEED_COLUMN, *CSV_LAST], [])
+        names = sorted({q.name for r in reports for q in r.questions}, key=question_order)
+        header = _with_questions(header, names)
+        by_notebook = {row.get("notebook"): row for row in rows}
+        for r in reports:
+            row = by_notebook.get(r.notebook)
+            if row is None:
+                row = by_notebook[r.notebook] = {}
+                rows.append(row)
+            row.update(_grade_cells(r, [c for c in header if _is_question(c)]))
+        out = io.StringIO()
+        writer = csv.writer(out)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([row.get(c, "") for c in header])
+        atomic_write(path, lambda f: f.write(out.getvalue().encode()))
+
+
+def _is_question(column: str) -> bool:
+    return column[:1] == "q" and column[1:].isdigit()
+
+
+def _with_questions(header: list[str], names: list[str]) -> list[str]:
+    """``header`` with a column for each question in ``names`` it lacks, in question order before the seed."""
+    missing = [n for n in names if n not in header]
+    if not missing:
+        return header
+    questions = sorted([c for c in header if _is_question(c)] + missing, key=question_order)
+    rest = [c for c in header if not _is_question(c)]
+    at = rest.index(SEED_COLUMN)
+    return rest[:at] + questions + rest[at:]
+
+
+def _grade_cells(r: Report, questions: list[str]) -> dict[str, str]:
+    """The cells of report ``r``'s row, by column: every question column (empty where it has no such question)."""
+    scores = {q.name: q.score for q in r.questions}
+    reasons = [f"not isolated: {r.isolation}"] if r.isolation else []
+    reasons += [r.problem] if r.problem else []
+    reasons += [f"{q.name}: {f}" for q in r.questions for f in q.failures[:1]]
+    return {
+        "notebook": r.notebook,
+        "exercise": r.exercise,
+        **{n: f"{scores[n]:g}" if n in scores else "" for n in questions},
+        SEED_COLUMN: "" if r.seed is None else str(r.seed),
+        "total": f"{r.score:g}",
+        "possible": f"{r.possible:g}",
+        "reasons": one_line(" | ".join(reasons), 2000),
+    }
