@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from twolink_edu import __version__, config, runs
-from twolink_edu.envs import REACH_ID
+from twolink_edu.envs import ENVS, REACH_ID
 from twolink_edu.files import locked, own_folder
 from twolink_edu.runs import DamagedRun, load
 
@@ -107,7 +107,8 @@ def _reproduce(args: argparse.Namespace) -> int:
             executor=args.executor,
             address=args.address,
         )
-    with locked(out, "--out folder"), tqdm(names, desc="figures", unit="fig", disable=not args.progress) as bar:
+    shown = args.progress and sys.stderr.isatty()  # piped: the figures' paths alone, one a line, no bar between
+    with locked(out, "--out folder"), tqdm(names, desc="figures", unit="fig", disable=not shown) as bar:
         for name in bar:
             if name in EXPERIMENT_FIGURES:
                 fig = EXPERIMENT_FIGURES[name](results_dir=results or runs.RESULTS_DIR, seeds=seeds, episodes=episodes)
@@ -144,6 +145,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         raise ValueError("--results is the folder of stored runs for --run")
     args.policy, args.env = args.policy or "ik", args.env or REACH_ID
     args.seed = config.EVAL_SEED if args.seed is None else args.seed
+    if args.seed < 0:
+        raise ValueError(f"--seed must be a whole number >= 0, got {args.seed}")
     ours = [k for k in gym.registry if k.startswith("twolink_edu/")]
     if args.env not in ours:
         raise ValueError(f"unknown environment {args.env!r}: twolink-edu evaluates its own arms, {', '.join(ours)}")
@@ -372,7 +375,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="a stored run's final policy instead, e.g. fig6_ddpg_seed0 (a committed run) or a .json path",
     )
     ev.add_argument("--results", help="with --run: the folder of stored runs (default: the committed runs)")
-    ev.add_argument("--env", help=f"Gymnasium id (default: {REACH_ID})")
+    ev.add_argument(
+        "--env",
+        metavar="ID",
+        help=f"one of the package's arms: {', '.join(e.id for e in ENVS)} (default: {REACH_ID})",
+    )
     ev.add_argument(
         "--episodes",
         type=int,

@@ -31,6 +31,17 @@ def _flag(name: str) -> bool:
 def check_environment() -> None:
     """A one-line :class:`ValueError` now if an environment variable of twolink-edu holds a value it cannot read."""
     _flag("TWOLINK_EDU_QUICK")
+    gl = os.environ.get("MUJOCO_GL", "").strip().lower()
+    if gl not in MUJOCO_GL_VALUES:
+        raise ValueError(
+            f"MUJOCO_GL={os.environ['MUJOCO_GL']!r} is not a value MuJoCo knows: set MUJOCO_GL=egl (offscreen, the "
+            "default), osmesa or glfw, or unset it"
+        )
+
+
+MUJOCO_GL_VALUES = ("", "egl", "osmesa", "glfw", "glx", "wgl", "cgl", "disable", "disabled", "off", "false", "0",
+                    "enable", "enabled", "on", "true", "1")  # fmt: skip
+"""The values of ``MUJOCO_GL`` that MuJoCo accepts (on some platform: it says which are its own)."""
 
 
 def __getattr__(name: str) -> bool:

@@ -287,8 +287,20 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
                         f"{interrupted} holds an interrupted run: pass --resume to continue it, "
                         "or use another --results folder to start over"
                     )
+                if interrupted.exists() and not _readable_checkpoint(interrupted):
+                    runs.move_into_damaged([interrupted], out_dir)  # as a damaged run is: kept, and trained anew
                 todo.append((figure, curve, seed))
     return todo
+
+
+def _readable_checkpoint(path: Path) -> bool:
+    from twolink_edu.algos.loop import load_checkpoint
+
+    try:
+        load_checkpoint(path)
+    except ValueError:
+        return False
+    return True
 
 
 EXECUTORS = ("local", "ray")

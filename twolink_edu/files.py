@@ -166,7 +166,13 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
                 f"choose a new or empty folder for {what}, e.g. {option} {example}"
             )
     made = [p for p in [folder, *folder.parents] if not p.exists() and not p.is_symlink()]
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise NotOurs(
+            f"cannot make {folder} ({err.strerror or err}): choose a folder you can write to for {what}, "
+            f"e.g. {option} {example}"
+        ) from None
     for p in made:  # the folders made for it are ours too (figures/ for figures/quick/)
         mark(p, what)
     if not made_by_us(folder):
@@ -307,9 +313,14 @@ def locked(target: str | Path, what: str):
         return
     target = Path(target)
     lock = target.parent / f".{target.name}{LOCK_SUFFIX}"
-    target.parent.mkdir(parents=True, exist_ok=True)
     while True:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as err:
+            raise ValueError(
+                f"cannot write {target} ({err.strerror or err}): choose another {what}, in a folder you can write to"
+            ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

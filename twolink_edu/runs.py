@@ -287,11 +287,18 @@ def set_aside(json_path: Path) -> list[Path]:
 
     A file already there of the same name is kept too: the new one gets a numbered name.
     """
-    into = json_path.parent / DAMAGED
+    return move_into_damaged(
+        [json_path, json_path.with_suffix(".npz"), json_path.with_suffix(".weights.npz")], json_path.parent
+    )
+
+
+def move_into_damaged(paths: list[Path], results: Path) -> list[Path]:
+    """Move ``paths`` (those that exist) into ``results/damaged/``, a file already there kept under a numbered name."""
+    into = results / DAMAGED
     into.mkdir(exist_ok=True)
     moved = []
-    for path in (json_path, json_path.with_suffix(".npz"), json_path.with_suffix(".weights.npz")):
-        if not path.exists():
+    for path in paths:
+        if not (path.exists() or path.is_symlink()):
             continue
         dest, n = into / path.name, 1
         while dest.exists():

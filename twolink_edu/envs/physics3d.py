@@ -23,8 +23,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import mujoco  # twolink_edu's own import has set MUJOCO_GL (offscreen rendering without a display)
 import numpy as np
+
+try:
+    import mujoco  # twolink_edu's own import has set MUJOCO_GL (offscreen rendering without a display)
+except RuntimeError as err:  # MuJoCo refuses a MUJOCO_GL it does not know, as it is imported
+    raise ValueError(
+        f"MuJoCo cannot start: {err}; set MUJOCO_GL=egl (offscreen, the default), osmesa or glfw, or unset it"
+    ) from None
 
 from twolink_edu import config
 from twolink_edu.dynamics import ArmParameters

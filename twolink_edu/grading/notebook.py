@@ -96,6 +96,13 @@ def find_tests(
         return folders["autograder"] / "tests", f"the instructor's tests from {master} (public and hidden)"
     if solutions is not None:
         raise GradingError(f"{master}: no master notebook of exercise {exercise!r} in {masters}")
+    from twolink_edu.grading.references import REFERENCES
+
+    if exercise not in REFERENCES:
+        raise GradingError(
+            f"unknown exercise {exercise!r}: the course's exercises are {', '.join(REFERENCES)}; pass --exercise with "
+            "one of them (or --tests DIR to grade with tests of your own)"
+        )
     public = Path.cwd() / "exercises" / exercise / "tests"
     if public.is_dir():
         return public, f"the course's public tests in {public} (a practice grade: the instructor's adds hidden tests)"
