@@ -36,13 +36,6 @@ REQUIRED_META = {"figure": str, "curve": str, "learner": str, "seed": int, "epis
 REQUIRED_HISTORY = ("return", "length", "success")
 
 
-def learners() -> dict[str, Any]:
-    """The learner modules by the name a run records (``meta["learner"]``): see :mod:`twolink_edu.algos.registry`."""
-    from twolink_edu.algos import registry
-
-    return {name: registry.get(name) for name in registry.LEARNERS}
-
-
 def run_name(figure: str, curve: str, seed: int) -> str:
     """The file stem of a run, e.g. ``fig7_parameter-noise_seed3``."""
     return f"{figure}_{curve.replace(' ', '-').lower()}_seed{seed}"
@@ -211,7 +204,12 @@ class StoredRun:
                 weights = {k: data[k] for k in data.files}
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
             raise DamagedRun(f"the weights of stored run {self.path} are damaged ({err})") from None
-        learner = learners()[self.meta["learner"]]
+        from twolink_edu.algos import registry
+
+        try:
+            learner = registry.get(self.meta["learner"])
+        except ValueError as err:
+            raise DamagedRun(f"stored run {self.path}: {err}") from None
         agent = learner.Agent.new(self.env, learner.Config.from_dict(self.meta["config"]), int(self.meta["seed"]))
         try:
             agent.set_weights(weights)
