@@ -109,3 +109,28 @@ def test_a_stacks_attribute_of_no_declared_kind_is_refused_when_agents_are_selec
     stack.scratch = {"buffer": [1, 2]}  # a new attribute, of no kind
     with pytest.raises(TypeError, match="'scratch'"):
         stack.select(1)
+
+
+def rooms(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """The import graph between the package's rooms: a top-level module, or a folder (``envs``, ``algos``, ...)."""
+    room = {m: ".".join(m.split(".")[:2]) for m in graph}
+    out: dict[str, set[str]] = {r: set() for r in room.values()}
+    for a, imported in graph.items():
+        out[room[a]] |= {room[b] for b in imported if room[b] != room[a]}
+    return out
+
+
+UPSTAIRS = {"twolink_edu.book", "twolink_edu.grading", "twolink_edu.cli", "twolink_edu.__main__"}
+"""The rooms that use the library (the book's support code, the grader, the command line); none of the library's
+rooms imports them."""
+
+
+def test_no_arrow_runs_back_up_between_rooms():
+    """The library's rooms never import the book, the grader or the command line (stored runs do not ask the book
+    for figure names), and no two rooms import each other, even through others (``dynamics`` and ``envs``)."""
+    graph = rooms(import_graph())
+    assert not cycles(graph), cycles(graph)
+    up = {r: sorted(graph[r] & UPSTAIRS) for r in graph if r not in UPSTAIRS and graph[r] & UPSTAIRS}
+    assert not up, up
+    assert cycles(rooms({"twolink_edu.a.x": {"twolink_edu.b.y"}, "twolink_edu.b.y": {"twolink_edu.a.z"},
+                         "twolink_edu.a.z": set()})) == [["twolink_edu.a", "twolink_edu.b"]]  # fmt: skip

@@ -11,9 +11,9 @@ from twolink_edu.dynamics import (
     kinetic_energy,
     mass_matrix,
     potential_energy,
-    pymunk_motion,
     simulate,
 )
+from twolink_edu.envs.physics import pymunk_motion
 
 ARM = ArmParameters(m1=1.3, m2=0.7)  # unequal masses: a swapped index would show
 RNG = np.random.default_rng(0)

@@ -76,7 +76,7 @@ POOL = textwrap.dedent(
 
     from tqdm import tqdm
 
-    from twolink_edu.algos.parallel import run_pool
+    from twolink_edu.processes import run_pool
 
 
     def run(seconds):  # a run holds semaphores of its own and of its process (a progress bar's lock)

@@ -190,7 +190,7 @@ def _evaluate_run(args: argparse.Namespace) -> int:
         shown = (firsts or known)[:8]
         shown = ", ".join(shown) + (f", ... ({len(known)} in all)" if len(known) > len(shown) else "")
         raise ValueError(f"no stored run {args.run!r} in {folder}: give one of its runs, e.g. {shown or '(none)'}")
-    stored = load(path)
+    stored = load(path, experiments.EXPERIMENTS)
     kept = stored.meta["evaluation"]
     episodes = args.episodes or kept["episodes"]
     result = evaluate(stored.agent().act, stored.env, episodes=episodes)

@@ -104,24 +104,3 @@ def simulate(q0, qd0, duration: float, dt: float = 1e-4, tau=(0.0, 0.0), arm: Ar
         k4 = f(x + dt * k3)
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return x[:2], x[2:]
-
-
-def pymunk_motion(q0, duration: float, tau=(0.0, 0.0), gravity: float = config.GRAVITY, steps: int = 3000):
-    """The same motion simulated by pymunk: the ``ReachPhysics-v0`` arm without its motors, torques ``tau`` applied.
-
-    Starts at rest at ``q0`` and runs ``steps`` physics steps over ``duration`` seconds; returns ``q`` and ``q'``.
-    The joint-2 torque turns link 2 and, as its reaction, link 1 back.
-    """
-    from twolink_edu.envs.physics import PhysicsArms
-    from twolink_edu.task import ReachTask
-
-    arms = PhysicsArms(1, ReachTask(), gravity=gravity)
-    arms.place(0, np.asarray(q0, dtype=float))
-    space, (link1, link2) = arms.spaces[0], arms.bodies[0]
-    space.remove(*arms.motors[0])
-    for _ in range(steps):
-        link1.torque, link2.torque = tau[0] - tau[1], tau[1]
-        space.step(duration / steps)
-    q = np.array([link1.angle, link2.angle - link1.angle])
-    qd = np.array([link1.angular_velocity, link2.angular_velocity - link1.angular_velocity])
-    return q, qd

@@ -265,7 +265,7 @@ def pending(figures: list[str], seeds: int, episodes: int, out_dir: str | Path, 
                 path = out_dir / f"{name}.json"
                 if any(p.exists() or p.is_symlink() for p in runs.files_of(out_dir, name)):
                     try:
-                        stored = load(path)  # a damaged run: its own clear error, unless resuming
+                        stored = load(path, EXPERIMENTS)  # a damaged run: its own clear error, unless resuming
                     except DamagedRun:
                         if not resume or out_dir.resolve() == runs.RESULTS_DIR.resolve():
                             raise
@@ -391,7 +391,7 @@ def reproduce(
 def _reproduce_here(tasks: list, episodes: int, out_dir: Path, eval_episodes: int, jobs: int, progress: bool) -> None:
     from tqdm.auto import tqdm
 
-    from twolink_edu.algos.parallel import run_pool
+    from twolink_edu.processes import run_pool
 
     todo = [(f, c, s, episodes, str(out_dir), eval_episodes) for f, c, s in tasks]
     bar = tqdm(total=sum(len(t[2]) for t in todo), desc="runs", unit="run", disable=not progress)
@@ -472,7 +472,7 @@ def stored_runs(
         paths.sort(key=lambda p: int(p.stem.rsplit("_seed", 1)[1]))
         if seeds is not None:
             paths = [p for p in paths if int(p.stem.rsplit("_seed", 1)[1]) < seeds]
-        found = [load(p) for p in paths]
+        found = [load(p, EXPERIMENTS) for p in paths]
         if episodes is not None:
             found = [r for r in found if r.meta["episodes"] == episodes]
         if found:

@@ -232,7 +232,7 @@ def measure(
     else:
         from concurrent.futures import as_completed
 
-        from twolink_edu.algos.parallel import run_pool
+        from twolink_edu.processes import run_pool
 
         with run_pool(jobs) as pool:  # Ctrl-C: the runs still training are stopped, not waited for
             for future in as_completed([pool.submit(_run_task, task) for task in tasks]):

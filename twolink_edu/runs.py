@@ -18,6 +18,7 @@ import platform
 import subprocess
 import time
 import zipfile
+from collections.abc import Collection
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -223,31 +224,33 @@ class DamagedRun(ValueError):
     """A stored run that cannot be read: damaged, incomplete, or not a twolink-edu run."""
 
 
-def load(json_path: str | Path) -> StoredRun:
-    """Read a stored run (``.json`` + ``.npz``); a :class:`DamagedRun` error if either is damaged or not ours."""
+def load(json_path: str | Path, figures: Collection[str] = ()) -> StoredRun:
+    """Read a stored run (``.json`` + ``.npz``); a :class:`DamagedRun` error if either is damaged or not ours.
+
+    ``figures``: the figures ``twolink-edu reproduce`` trains, which the error's remedy may name (the caller's to
+    know: :data:`twolink_edu.experiments.EXPERIMENTS`).
+    """
     json_path = Path(json_path)
     try:
         meta = _read_meta(json_path)
         arrays = _read_history(json_path.with_suffix(".npz"), meta["episodes"])
     except DamagedRun as err:
-        raise DamagedRun(f"stored run {json_path} cannot be read: {err}; {_remedy(json_path)}") from None
+        raise DamagedRun(f"stored run {json_path} cannot be read: {err}; {_remedy(json_path, figures)}") from None
     history = History(tuple(arrays))
     history.load({f"history_{k}": v for k, v in arrays.items()})
     return StoredRun(meta, history, json_path)
 
 
-def _remedy(json_path: Path) -> str:
+def _remedy(json_path: Path, figures: Collection[str]) -> str:
     """What to do about a damaged run: a command that works where it lies, never one that deletes it."""
-    from twolink_edu.book.catalogue import FROM_RUNS
-
     if json_path.parent.resolve() == RESULTS_DIR.resolve():
         return (
             "the runs shipped with twolink-edu are damaged: reinstall it from where you installed it "
             "(pip install --force-reinstall --no-deps followed by that wheel or folder), or in a git checkout "
             "restore them (git checkout -- twolink_edu/results)"
         )
-    figure = json_path.stem.split("_", 1)[0]
-    if figure in FROM_RUNS and json_path.stem.rsplit("_seed", 1)[-1].isdigit():
+    figure = next((f for f in sorted(figures, key=len, reverse=True) if json_path.stem.startswith(f"{f}_")), None)
+    if figure and json_path.stem.rsplit("_seed", 1)[-1].isdigit():
         return (
             f"train it again with `twolink-edu reproduce {figure} --results {json_path.parent} --resume"
             f"{_budget(json_path, figure)}`, which moves damaged runs' files into {json_path.parent / DAMAGED}/ "

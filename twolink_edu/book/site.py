@@ -29,10 +29,9 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from twolink_edu.algos.parallel import CTX
 from twolink_edu.book.site_files import links_cell
 from twolink_edu.files import check_replaceable, locked, replace_folder
-from twolink_edu.processes import die_with_parent
+from twolink_edu.processes import CTX, die_with_parent
 
 WIDGET = "application/vnd.jupyter.widget-view+json"
 WIDGET_NOTE = (

@@ -177,3 +177,21 @@ class ReachPhysicsEnv(ArmEnv):
         from twolink_edu.drawing import render_space_rgb
 
         return render_space_rgb(self.space, self.arms.g[0], self.task)
+
+
+def pymunk_motion(q0, duration: float, tau=(0.0, 0.0), gravity: float = config.GRAVITY, steps: int = 3000):
+    """The same motion simulated by pymunk: the ``ReachPhysics-v0`` arm without its motors, torques ``tau`` applied.
+
+    Starts at rest at ``q0`` and runs ``steps`` physics steps over ``duration`` seconds; returns ``q`` and ``q'``.
+    The joint-2 torque turns link 2 and, as its reaction, link 1 back.
+    """
+    arms = PhysicsArms(1, ReachTask(), gravity=gravity)
+    arms.place(0, np.asarray(q0, dtype=float))
+    space, (link1, link2) = arms.spaces[0], arms.bodies[0]
+    space.remove(*arms.motors[0])
+    for _ in range(steps):
+        link1.torque, link2.torque = tau[0] - tau[1], tau[1]
+        space.step(duration / steps)
+    q = np.array([link1.angle, link2.angle - link1.angle])
+    qd = np.array([link1.angular_velocity, link2.angular_velocity - link1.angular_velocity])
+    return q, qd

@@ -62,7 +62,7 @@ def grade_in_workers(paths: list[str], kw: dict, jobs: int = 1) -> list[Report]:
     temporary folder made here, removed here when it ends (a worker killed mid-way cannot remove its own)."""
     from multiprocessing.connection import wait
 
-    from twolink_edu.algos.parallel import CTX
+    from twolink_edu.processes import CTX
 
     reports: list[Report | None] = [None] * len(paths)
     tries = [0] * len(paths)
