@@ -373,8 +373,8 @@ def test_chapter_11s_reading_of_the_reacher_comparison_is_what_it_measured():
     from twolink_edu.stats import t_interval
 
     record = reacher.read()
-    assert record["complete"] and len(record["runs"]) == len(reacher.LEARNERS) * len(reacher.SEEDS)
-    values = {name: [r["eval_return"] for r in record["runs"] if r["learner"] == name] for name in reacher.LEARNERS}
+    assert record["complete"] and len(record["runs"]) == len(reacher.CONTENDERS) * len(reacher.SEEDS)
+    values = {name: [r["eval_return"] for r in record["runs"] if r["learner"] == name] for name in reacher.CONTENDERS}
     ci = {name: t_interval(v, bounds=reacher.RETURNS) for name, v in values.items()}
     still = evaluate(lambda obs: np.zeros(2), reacher.ENV_ID, episodes=record["eval_episodes"]).mean_return
 

@@ -180,3 +180,26 @@ def test_a_readings_bounds_are_written_once_and_move_its_verdict_and_its_criteri
     for claim in CLAIMS:  # every reading is one of the kinds, and names the curves its claim needs
         for reading in filter(None, claim.readings.values()):
             assert isinstance(reading, Reading) and set(reading.curves) <= set(claim.needs) and reading.criterion
+
+
+def test_the_criteria_are_worded_from_the_values_the_verdicts_use():
+    """A criterion's printed words come from the constants its verdict is judged with: change one and both move
+    (in a process of its own, so that no other test sees the changed constants)."""
+    import subprocess
+    import sys
+
+    from twolink_edu import stats
+    from twolink_edu.book import verdicts
+
+    assert stats.median_coverage(5) == 0.9375 and stats.median_coverage(3) == 0.75
+    assert "p <= 0.05" in verdicts.COMPARED and "93.75% for the median of 5" in verdicts.WITHIN
+    script = (
+        "from twolink_edu import config, stats\n"
+        "stats.ALPHA, stats.LEVEL, config.RUN_SEEDS = 0.01, 0.9, 3\n"
+        "from twolink_edu.book import verdicts as v\n"
+        "assert 'p <= 0.01' in v.COMPARED and 'the 90% t-interval' in v.MEAN_WITHIN, v.COMPARED\n"
+        "assert '75% for the median of 3' in v.WITHIN and v.AbruptRise('x', 'return').p == 0.01, v.WITHIN\n"
+        "assert 'of 3 seeds' in v.AbruptRise('x', 'return').criterion\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr

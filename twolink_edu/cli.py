@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from twolink_edu import __version__, config, runs
-from twolink_edu.envs import ENVS, REACH_ID
+from twolink_edu.envs import ENVS, REACH_ID, all_envs
 from twolink_edu.files import locked, own_folder
 from twolink_edu.runs import DamagedRun, load
 
@@ -28,7 +28,7 @@ The two-link arm of the book, its learners and its figures, from the command lin
   twolink-edu book build [--quick]        the book as a static web site, every chapter run, into site/
 """
 QUICK_SEEDS, QUICK_EPISODES, QUICK_EVAL_EPISODES = 2, 20, 10
-DEFAULT_SEEDS, DEFAULT_EPISODES = 5, 2000
+DEFAULT_SEEDS, DEFAULT_EPISODES = config.RUN_SEEDS, config.RUN_EPISODES
 
 
 def _figure_names() -> tuple[list[str], list[str]]:
@@ -147,7 +147,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     args.seed = config.EVAL_SEED if args.seed is None else args.seed
     if args.seed < 0:
         raise ValueError(f"--seed must be a whole number >= 0, got {args.seed}")
-    ours = [k for k in gym.registry if k.startswith("twolink_edu/")]
+    ours = [e.id for e in all_envs()]
     if args.env not in ours:
         raise ValueError(f"unknown environment {args.env!r}: twolink-edu evaluates its own arms, {', '.join(ours)}")
     env = gym.make(args.env)

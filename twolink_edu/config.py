@@ -59,7 +59,8 @@ DELTA_Q: float = 0.1  # lineage: an action of 1 turns a joint by 0.1 rad per ste
 
 # --- the target -------------------------------------------------------------------
 TARGET_SIZE: float = 20.0  # paper §6.2: "the side length of the target is 20"
-TARGET_RANGE: float = 100.0  # ours: target centre uniform in [-100, 100]^2, always inside the 200-reach disc
+# ours: target centres uniform in a box of half-width (l1 + l2) / 2, [-100, 100]^2 for the paper's arm, always
+# inside its 200-reach disc (ReachTask.target_box)
 FIXED_TARGET: tuple[float, float] = (100.0, 100.0)  # ours: default target of the "fixed" mode (reachable)
 
 # --- the reward and the episode (Eqs. 14-16; errata in the README) -------------------
@@ -79,6 +80,10 @@ GRAVITY: float = 981.0  # ours: with gravity on, 9.81 m/s^2 if one unit is 1 cm 
 # --- evaluation ---------------------------------------------------------------------
 EVAL_EPISODES: int = 100  # ours: large enough that a success rate is known to about +-3 points
 EVAL_SEED: int = 10_000  # ours: evaluation seeds 10000, 10001, ... never used for training
+
+# --- the full-scale runs (chapters 08-11) -------------------------------------------------
+RUN_EPISODES: int = 2000  # paper Figs. 6-7: the curves span 2000 episodes
+RUN_SEEDS: int = 5  # ours: seeds per curve (the paper shows one run; five give an interval and a rank test)
 
 # --- the traditional controller (chapter 02) -------------------------------------------
 IK_GAIN: float = 1.0  # ours: a = clip(K * (q* - q) / DELTA_Q); K = 1 moves at full speed until within one step

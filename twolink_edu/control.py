@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from twolink_edu.config import IK_GAIN, TASK_SPACE_DAMPING, TASK_SPACE_GAIN
-from twolink_edu.kinematics import inverse_kinematics, joint_angles, wrap_angle
+from twolink_edu.kinematics import inverse_kinematics, joint_angles, nearest_reachable, wrap_angle
 from twolink_edu.kinematics3d import inverse_kinematics_3d, jacobian_3d, joint_angles_3d
 from twolink_edu.task import ReachTask
 
@@ -53,9 +53,10 @@ def measured_angles(obs: np.ndarray, task: ReachTask, positions: tuple | None = 
 
 
 def ik_solutions(g: np.ndarray, task: ReachTask) -> np.ndarray:
-    """Every joint-angle solution that puts the tip at ``g``, shape (..., solutions, joints)."""
-    if task.dims == 2:
-        return np.stack(inverse_kinematics(g, task.l1, task.l2), axis=-2)
+    """Every joint-angle solution that puts the tip at ``g`` (in the plane: at the reachable point nearest ``g``),
+    shape (..., solutions, joints)."""
+    if task.dims == 2:  # a target beyond the arm's reach (in an inner hole, say): its nearest reachable point
+        return np.stack(inverse_kinematics(nearest_reachable(g, task.l1, task.l2), task.l1, task.l2), axis=-2)
     return inverse_kinematics_3d(g, task.l1, task.l2)
 
 

@@ -162,6 +162,19 @@ def inverse_kinematics(
     return solutions[0], solutions[1]
 
 
+def nearest_reachable(p: np.ndarray, l1: float = LINK_LENGTHS[0], l2: float = LINK_LENGTHS[1]) -> np.ndarray:
+    """The point of the workspace annulus ``|l1 - l2| <= |p| <= l1 + l2`` nearest each ``p`` (shape (..., 2)):
+    ``p`` itself where it is reachable, else moved along its ray to the nearer edge (the base itself, for an arm
+    with an inner edge, along the x-axis)."""
+    p = np.asarray(p, dtype=float)
+    r = np.linalg.norm(p, axis=-1, keepdims=True)
+    inner, outer = abs(l1 - l2), l1 + l2
+    if np.all((r >= inner) & (r <= outer)):
+        return p
+    direction = np.where(r > 0, p / np.where(r > 0, r, 1.0), np.array([1.0, 0.0]))
+    return direction * np.clip(r, inner, outer)
+
+
 def workspace(l1: float = LINK_LENGTHS[0], l2: float = LINK_LENGTHS[1], n: int = 60) -> np.ndarray:
     """Tip positions over an ``n x n`` grid of joint angles: a sampling of the workspace.
 

@@ -19,6 +19,8 @@ import copy
 
 import numpy as np
 
+from twolink_edu import plugins
+
 
 class GaussianNoise:
     """``N(0, sigma^2)`` per action dimension; ``sigma <- max(sigma_end, sigma * decay)`` per learning step."""
@@ -260,4 +262,27 @@ EXPLORATION: dict[str, type[Exploration]] = {
     "param": ParamExploration,
     "none": Exploration,
 }
-"""``Config.noise`` -> how the agent explores."""
+"""``Config.noise`` -> how the agent explores: the package's kinds (a new one: :func:`register_exploration`)."""
+
+
+def register_exploration(name: str, kind: type[Exploration]) -> None:
+    """Make ``kind`` (an :class:`Exploration` subclass) what ``Config(noise=name)`` explores with; a package of its
+    own declares it by an entry point instead (:mod:`twolink_edu.plugins`), so that every process knows it."""
+    if not (isinstance(kind, type) and issubclass(kind, Exploration)):
+        raise ValueError(f"an exploration kind is a subclass of twolink_edu.noise.Exploration, got {kind!r}")
+    if not (isinstance(name, str) and name) or EXPLORATION.get(name, kind) is not kind:
+        raise ValueError(f"{name!r} names an exploration kind already (or is no name): choose another")
+    EXPLORATION[name] = kind
+
+
+def exploration_kind(name: str) -> type[Exploration]:
+    """The exploration kind ``Config.noise`` names: the package's, registered, or declared by an entry point."""
+    kind = EXPLORATION.get(name)
+    if kind is None:
+        kind = plugins.load_declared("exploration", name)
+        if kind is not None:
+            register_exploration(name, kind)
+    if kind is None:
+        known = (*EXPLORATION, *(n for n in plugins.declared("exploration") if n not in EXPLORATION))
+        raise ValueError(f"Config.noise must be one of {known}, got {name!r}")
+    return kind

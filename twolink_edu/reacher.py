@@ -41,7 +41,7 @@ SEEDS = (0, 1, 2, 3, 4)
 EVAL_EPISODES = 50
 NOISE_STD = 0.1
 """Gaussian action noise of the off-policy learners, in units of the action half-range."""
-LEARNERS = (
+CONTENDERS = (
     "SB3 TD3",
     "SB3 DDPG",
     "ours: DDPG, SB3's settings",
@@ -99,9 +99,9 @@ def _sb3(learner: str, seed: int, steps: int) -> tuple[Callable[[np.ndarray], np
 
 
 def train(learner: str, seed: int, steps: int = STEPS) -> tuple[Callable[[np.ndarray], np.ndarray], list[float]]:
-    """Train one of :data:`LEARNERS` on ``Reacher-v5`` for ``steps`` env steps: its policy and training returns."""
-    if learner not in LEARNERS:
-        raise ValueError(f"unknown learner {learner!r}; known: {list(LEARNERS)}")
+    """Train one of :data:`CONTENDERS` on ``Reacher-v5`` for ``steps`` env steps: its policy and training returns."""
+    if learner not in CONTENDERS:
+        raise ValueError(f"unknown learner {learner!r}; known: {list(CONTENDERS)}")
     if learner.startswith("SB3"):
         return _sb3(learner, seed, steps)
     module, cfg = _ours(learner)
@@ -193,7 +193,7 @@ def _kept(out: Path, steps: int, eval_episodes: int) -> list[dict[str, Any]]:
 def measure(
     steps: int = STEPS,
     seeds: tuple[int, ...] = SEEDS,
-    learners: tuple[str, ...] = LEARNERS,
+    learners: tuple[str, ...] = CONTENDERS,
     eval_episodes: int = EVAL_EPISODES,
     report: Callable[[str], object] = print,
     jobs: int = 1,

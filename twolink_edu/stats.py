@@ -27,7 +27,15 @@ import numpy as np
 HOLDS, FAILS, INCONCLUSIVE = "holds", "does not hold", "inconclusive"
 STATES = (HOLDS, FAILS, INCONCLUSIVE)
 ALPHA = 0.05
-"""One-sided level of :func:`rank_test` in :func:`state_of_test`; intervals are 95% (two-sided)."""
+"""One-sided level of :func:`rank_test` in :func:`state_of_test`."""
+LEVEL = 0.95
+"""The two-sided level of every t-interval a verdict reads (:func:`t_interval`)."""
+
+
+def median_coverage(n: int) -> float:
+    """How often the interval from the smallest to the largest of ``n`` values holds their distribution's median:
+    ``1 - 2 / 2**n`` (93.75% for 5), whatever the distribution."""
+    return 1.0 - 2.0 * 0.5**n
 
 
 def t_cdf(t: float, df: int) -> float:
@@ -66,7 +74,7 @@ def t_quantile(p: float, df: int) -> float:
     return (lo + hi) / 2
 
 
-def t_interval(values, level: float = 0.95, bounds: tuple[float, float] | None = None) -> tuple[float, float, float]:
+def t_interval(values, level: float = LEVEL, bounds: tuple[float, float] | None = None) -> tuple[float, float, float]:
     """Mean of ``values`` (NaNs dropped) and its ``level`` t-interval; the interval is NaN with fewer than 2.
 
     ``bounds``: the values a quantity can take (``(0, 1)`` for a rate): the interval is cut to them.
@@ -84,7 +92,7 @@ def t_interval(values, level: float = 0.95, bounds: tuple[float, float] | None =
 
 
 def t_band(
-    curves: np.ndarray, level: float = 0.95, bounds: tuple[float, float] | None = None
+    curves: np.ndarray, level: float = LEVEL, bounds: tuple[float, float] | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`t_interval` at every point of ``curves`` (seeds x points): the mean curve and its band (cut to
     ``bounds``, as :func:`t_interval` cuts an interval: a success rate's band stays within 0-1)."""

@@ -52,7 +52,9 @@ class ReachTask:
     l2: float = config.LINK_LENGTHS[1]
     delta_q: float = config.DELTA_Q
     target_size: float = config.TARGET_SIZE
-    target_range: float = config.TARGET_RANGE
+    target_range: float | None = None
+    """Target centres are drawn uniform in ``[-target_range, target_range]^dims``; None: derived from the arm's
+    workspace, half its reach ``(l1 + l2) / 2`` (the paper's arm: 100)."""
     reach_scale: float = config.REACH_SCALE
     inside_reward: float = config.INSIDE_REWARD
     success_reward: float = config.SUCCESS_REWARD
@@ -79,6 +81,8 @@ class ReachTask:
     def __post_init__(self) -> None:
         for name in ("l1", "l2", "delta_q", "target_size", "target_range", "reach_scale"):
             value = getattr(self, name)
+            if name == "target_range" and value is None:
+                continue
             if isinstance(value, bool) or not (
                 isinstance(value, (int, float, np.number)) and np.isfinite(value) and value > 0
             ):
@@ -159,13 +163,18 @@ class ReachTask:
             raise ValueError(f"action holds NaN or inf: {a.tolist()}; a policy produced a non-finite value")
         return np.clip(a, -1.0, 1.0)
 
+    @property
+    def target_box(self) -> float:
+        """The half-width of the box target centres are drawn in: ``target_range``, or half the arm's reach."""
+        return float(self.target_range) if self.target_range is not None else (self.l1 + self.l2) / 2.0
+
     # --- an episode's start ---------------------------------------------------------
     def draw_start(
         self, rng: np.random.Generator, fixed_target: np.ndarray | None, options: dict | None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Target centre ``g`` and start angles ``q`` of a new episode.
 
-        ``g`` is uniform in ``[-target_range, target_range]^dims`` (drawn first) unless a
+        ``g`` is uniform in ``[-target_box, target_box]^dims`` (drawn first) unless a
         fixed target is given; ``q`` is uniform in ``[-pi, pi)^joints``.  ``options`` may set
         ``"target"`` and/or ``"q"`` for this episode (the random draws still happen, so
         the generator advances the same way).
@@ -175,7 +184,7 @@ class ReachTask:
         if unknown:
             raise ValueError(f"unknown reset options {sorted(unknown)}; known: {list(RESET_OPTIONS)}")
         if fixed_target is None:
-            g = rng.uniform(-self.target_range, self.target_range, size=self.dims)
+            g = rng.uniform(-self.target_box, self.target_box, size=self.dims)
         else:
             g = np.array(fixed_target, dtype=float)
         q = rng.uniform(-np.pi, np.pi, size=self.joints)

@@ -41,7 +41,7 @@ from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng
 from twolink_edu.algos.settings import SharedSettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
-from twolink_edu.noise import EXPLORATION, Exploration, GaussianNoise, policy_distance
+from twolink_edu.noise import Exploration, GaussianNoise, exploration_kind, policy_distance
 from twolink_edu.optim import Adam
 from twolink_edu.policies import ActionBounds, DeterministicActor
 from twolink_edu.replay import ReplayBuffer
@@ -120,8 +120,7 @@ class Config(SharedSettings):
             raise ValueError(
                 f"Config.param_alpha must be > 1 (sigma is multiplied or divided by it), got {self.param_alpha!r}"
             )
-        if self.noise not in EXPLORATION:
-            raise ValueError(f"Config.noise must be one of {tuple(EXPLORATION)}, got {self.noise!r}")
+        exploration_kind(self.noise)  # one of the package's kinds, or one registered or declared
         if self.param_delta is not None and not (
             isinstance(self.param_delta, (int, float))
             and not isinstance(self.param_delta, bool)
@@ -181,7 +180,7 @@ class DDPG:
         self.replay = ReplayBuffer(cfg.replay_size, obs_dim, self.act_dim, dtype=dtype, agents=k)
         self.schedule = GaussianNoise(cfg.sigma_start, cfg.sigma_end, cfg.sigma_decay)  # also delta's schedule
         n = len(self.seeds)
-        self.noise = EXPLORATION[cfg.noise](cfg, n, self.act_dim, self.schedule)  # how each agent explores
+        self.noise = exploration_kind(cfg.noise)(cfg, n, self.act_dim, self.schedule)  # how each agent explores
         self.perturbed = self.actor.net.copy()  # the actor that explores, under parameter noise
         self.probe = self.actor.net.copy()  # a fresh perturbation, to measure d(pi, pi~)
         self.grad_actor, self.grad_critic = np.empty_like(self.actor.net.theta), np.empty_like(self.critic.theta)

@@ -15,11 +15,12 @@ every process (the command line's included) finds when it looks a learner up.
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import entry_points
 from types import ModuleType
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+
+from twolink_edu import plugins
 
 
 @runtime_checkable
@@ -81,7 +82,7 @@ class StackingLearner(Learner, Protocol):
 
 LEARNERS = {"ddpg": "twolink_edu.algos.ddpg", "a3c": "twolink_edu.algos.a3c", "ppo": "twolink_edu.algos.ppo"}
 """The name a run records (``meta["learner"]``) -> the module of the learner (PPO and DPPO share ``ppo``)."""
-ENTRY_POINTS = "twolink_edu.learners"
+ENTRY_POINTS = plugins.GROUPS["learners"]
 """The entry-point group in which a package of its own declares a learner (``name = "package.module"``)."""
 
 
@@ -102,7 +103,7 @@ def names() -> list[str]:
 
 
 def _declared() -> dict[str, str]:
-    return {ep.name: ep.value for ep in entry_points(group=ENTRY_POINTS)}
+    return plugins.declared("learners")
 
 
 def get(name: str) -> Learner:

@@ -14,6 +14,8 @@ from typing import Any, Self
 
 import numpy as np
 
+from twolink_edu import config
+
 
 @dataclass(frozen=True)
 class SharedSettings:
@@ -27,8 +29,8 @@ class SharedSettings:
     """Adam learning rate of the critic / value network (paper §6.2)."""
     hidden_sizes: tuple[int, ...] = (200, 200)
     """Hidden layers (paper §6.2: two fully connected layers of 200, for all learners)."""
-    max_episode_steps: int = 300
-    """Cap on episode length (paper §6.2)."""
+    max_episode_steps: int = config.MAX_EPISODE_STEPS
+    """Cap on episode length (paper §6.2: 300, :data:`twolink_edu.config.MAX_EPISODE_STEPS`)."""
     dtype: str = "float32"
     """Network precision (ours: float32 for speed; the tests use float64)."""
     checkpoint_every: int = 50

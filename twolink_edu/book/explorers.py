@@ -87,7 +87,7 @@ def explorer(task: ReachTask | None = None):
         draw_scene(fig.add_subplot(), q, g, task, title=title)
         return fig, "state: " + np.array2string(obs, precision=3)
 
-    r = task.target_range
+    r = task.target_box
     return figure_explorer(
         draw,
         q1=_slider(0.5, -np.pi, np.pi, 0.01, "q1 (rad)"),

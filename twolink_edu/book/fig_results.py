@@ -7,15 +7,16 @@ curves on the sound reward; and the applicability sweep with DDPG trained on eac
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from twolink_edu import config
 from twolink_edu.control import IKController
 from twolink_edu.evaluation import EvalResult, evaluate
 
-PAPER_SEEDS, PAPER_EPISODES = 5, 2000
+PAPER_SEEDS, PAPER_EPISODES = config.RUN_SEEDS, config.RUN_EPISODES
 """The budget of the committed runs: a figure drawn from fewer seeds or episodes says so in its title."""
 
 
@@ -104,40 +105,38 @@ def figure_7_ablations(
     return _experiment_figure("ablation", title, results_dir, x, window, reference=paper, finished=finished, **select)
 
 
-def figure_sound(
-    results_dir: Path | None = None,
-    x: str = "episode",
-    window: int | None = None,
-    finished: bool | Mapping = False,
-    **select: int | None,
-) -> Figure:
-    """The five curves of Figs. 6 and 7 trained on ``ReachSound-v0``, the reward without the loophole (as above)."""
-    title = "Figs. 6 and 7 on the sound reward (a broken hold pays back its +1s)"
-    return _experiment_figure("sound", title, results_dir, x, window, finished=finished, **select)
+def _curves_of(figure: str, title: str, doc: str) -> Callable[..., Figure]:
+    """The drawing of an experiment's stored curves (``figure``'s runs), titled ``title``: :func:`figure_sound` and
+    the spatial figures are this one drawing, each of its own runs."""
+
+    def draw(
+        results_dir: Path | None = None,
+        x: str = "episode",
+        window: int | None = None,
+        finished: bool | Mapping = False,
+        **select: int | None,
+    ) -> Figure:
+        return _experiment_figure(figure, title, results_dir, x, window, finished=finished, **select)
+
+    draw.__doc__ = doc
+    return draw
 
 
-def figure_6_3d(
-    results_dir: Path | None = None,
-    x: str = "episode",
-    window: int | None = None,
-    finished: bool | Mapping = False,
-    **select: int | None,
-) -> Figure:
-    """Fig. 6's learners on the spatial arm (``fig6_3d`` runs, as :func:`figure_sound`)."""
-    title = "Fig. 6 in three dimensions: DDPG, A3C and DPPO on the spatial arm"
-    return _experiment_figure("fig6_3d", title, results_dir, x, window, finished=finished, **select)
-
-
-def figure_7_3d(
-    results_dir: Path | None = None,
-    x: str = "episode",
-    window: int | None = None,
-    finished: bool | Mapping = False,
-    **select: int | None,
-) -> Figure:
-    """Fig. 7's action and parameter noise on the spatial arm (``fig7_3d`` runs, as :func:`figure_sound`)."""
-    title = "Fig. 7 in three dimensions: action noise and parameter noise on the spatial arm"
-    return _experiment_figure("fig7_3d", title, results_dir, x, window, finished=finished, **select)
+figure_sound = _curves_of(
+    "sound",
+    "Figs. 6 and 7 on the sound reward (a broken hold pays back its +1s)",
+    "The five curves of Figs. 6 and 7 trained on ``ReachSound-v0``, the reward without the loophole (as above).",
+)
+figure_6_3d = _curves_of(
+    "fig6_3d",
+    "Fig. 6 in three dimensions: DDPG, A3C and DPPO on the spatial arm",
+    "Fig. 6's learners on the spatial arm (``fig6_3d`` runs, as :func:`figure_sound`).",
+)
+figure_7_3d = _curves_of(
+    "fig7_3d",
+    "Fig. 7 in three dimensions: action noise and parameter noise on the spatial arm",
+    "Fig. 7's action and parameter noise on the spatial arm (``fig7_3d`` runs, as :func:`figure_sound`).",
+)
 
 
 def figure_applicability(results_dir: Path | None = None, **select: int | None) -> Figure:

@@ -21,7 +21,7 @@ from twolink_edu.runs import RESULTS_DIR
 
 SCHEMA = "twolink-edu/sampled/1"
 FIGURES = ("fig6", "sound", "fig6_3d")
-LEARNERS = ("a3c", "ppo")
+SAMPLED_LEARNERS = ("a3c", "ppo")
 
 
 def key(run: Any) -> str:
@@ -50,7 +50,7 @@ def on_policy_runs(results_dir: Any = None) -> list[Any]:
         for figure in FIGURES
         for runs in experiments.complete(figure, results_dir).values()
         for run in runs
-        if run.meta["learner"] in LEARNERS
+        if run.meta["learner"] in SAMPLED_LEARNERS
     ]
 
 

@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from twolink_edu import stats
+from twolink_edu import config, stats
 from twolink_edu.curves import (
     NULL_RESAMPLES,
     RISE,
@@ -238,17 +238,20 @@ class Context:
 
 
 Summaries = Mapping[str, CurveSummary]
+SEEDS = config.RUN_SEEDS
+"""The seeds of each curve a verdict reads."""
 COMPARED = (
     "holds if a one-sided exact rank test over the seeds (Gehan's, which counts a seed that never got there as at "
-    "least the budget) finds the claimed order at p <= 0.05, does not hold if it finds the reverse, inconclusive "
-    "otherwise"
+    f"least the budget) finds the claimed order at p <= {stats.ALPHA:g}, does not hold if it finds the reverse, "
+    "inconclusive otherwise"
 )
 WITHIN = (
-    "holds if the interval from the fastest to the slowest seed (93.75% for the median of 5) lies within the range, "
-    "does not hold if it lies outside, inconclusive if it straddles a bound"
+    f"holds if the interval from the fastest to the slowest seed ({100 * stats.median_coverage(SEEDS):g}% for the "
+    f"median of {SEEDS}) lies within the range, does not hold if it lies outside, inconclusive if it straddles a bound"
 )
 MEAN_WITHIN = (
-    "holds if the 95% t-interval of the seed mean lies {}, does not hold if it lies {}, inconclusive if it straddles"
+    f"holds if the {100 * stats.LEVEL:g}% t-interval of the seed mean lies {{}}, does not hold if it lies {{}}, "
+    "inconclusive if it straddles"
 )
 
 
@@ -428,7 +431,7 @@ class AbruptRise(OfOneCurve):
 
     field: str  # "return" or "success"
     window: tuple[float, float] = (250, 1000)
-    p: float = 0.05
+    p: float = stats.ALPHA
     holds_from: int = 3
     fails_to: int = 1
 
@@ -450,7 +453,7 @@ class AbruptRise(OfOneCurve):
         return (f"the smoothed {'return' if self.field == 'return' else 'success rate'}'s largest 100-episode rise "
                 f"after episode {RISE['after']} ends within {lo:g}-{hi:g} and is larger than gradual learning gives "
                 f"(p <= {self.p:g} against {NULL_RESAMPLES} resamples of {noise}): holds in at least "
-                f"{self.holds_from} of 5 seeds, does not hold in at most {self.fails_to}, "
+                f"{self.holds_from} of {SEEDS} seeds, does not hold in at most {self.fails_to}, "
                 "inconclusive in between")  # fmt: skip
 
 

@@ -12,12 +12,15 @@ at its task's ``max_episode_steps`` (300).
 """
 
 import functools
+import re
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
 import gymnasium as gym
 
+from twolink_edu import plugins
 from twolink_edu.config import MAX_EPISODE_STEPS
 from twolink_edu.envs.kinematic import KinematicArms, ReachEnv, ReachVectorEnv
 from twolink_edu.envs.physics import PhysicsArms, ReachPhysicsEnv
@@ -106,6 +109,15 @@ class TaskVariant:
 
     changes: tuple[tuple[str, Any], ...]
 
+    @classmethod
+    def of(cls, **changes: Any) -> "TaskVariant":
+        """The variant that changes these :class:`ReachTask` fields, e.g. ``TaskVariant.of(l2=150.0)``, checked now."""
+        try:
+            ReachTask(**changes)  # a value it refuses: one line, now
+        except TypeError as err:  # a field that does not exist
+            raise ValueError(f"an arm variant changes fields of ReachTask: {err}") from None
+        return cls(tuple(sorted(changes.items())))
+
     def _changed(self, kwargs: dict[str, Any]) -> dict[str, Any]:
         return {**kwargs, "task": replace(kwargs.get("task") or ReachTask(), **dict(self.changes))}
 
@@ -171,13 +183,47 @@ ENVS = (
 :class:`TaskVariant` and a row)."""
 
 
+ADDED: list[Registered] = []
+"""The arms registered since (:func:`register_variant`, or declared by an entry point, :mod:`twolink_edu.plugins`)."""
+
+
+def all_envs() -> tuple[Registered, ...]:
+    """Every arm: the package's (:data:`ENVS`) and those added (:data:`ADDED`)."""
+    return (*ENVS, *ADDED)
+
+
 def native_vector(env: EnvSpec) -> bool:
     """Whether ``env`` is the id of an environment with a native vector form (``gym.make_vec``'s entry point)."""
-    return isinstance(env, str) and any(e.id == env and e.native_vector for e in ENVS)
+    return isinstance(env, str) and any(e.id == env and e.native_vector for e in all_envs())
+
+
+def register_variant(env_id: str, variant: TaskVariant) -> None:
+    """Register the kinematic arm with ``variant``'s rules (``TaskVariant.of(l2=150.0)``, say) as ``env_id``, a
+    Gymnasium id (``"mypackage/LongArm-v0"``) that every learner, ``evaluate`` and a stored run can name. A package of
+    its own declares it by an entry point instead (:mod:`twolink_edu.plugins`), so that every process knows it."""
+    if not isinstance(variant, TaskVariant):
+        raise ValueError(f"an arm variant is a twolink_edu.envs.TaskVariant, got {type(variant).__name__}")
+    if not (isinstance(env_id, str) and re.fullmatch(r"[\w.-]+/[\w.-]+-v\d+", env_id)):
+        raise ValueError(f"an env id has the form 'namespace/Name-v0', got {env_id!r}")
+    known = next((e for e in all_envs() if e.id == env_id), None)
+    if known is not None or env_id in gym.registry:
+        if known is not None and known.entry_point == variant.make:
+            return  # the same variant again
+        raise ValueError(f"{env_id} is registered already: choose another id")
+    ADDED.append(Registered(env_id, variant.make, variant.make_vec, True))
+    gym.register(id=env_id, entry_point=variant.make, vector_entry_point=variant.make_vec,
+                 max_episode_steps=MAX_EPISODE_STEPS)  # fmt: skip
 
 
 def register_envs() -> None:
-    """Register the environments of :data:`ENVS` with Gymnasium (idempotent; ``import twolink_edu`` calls it)."""
+    """Register the environments of :data:`ENVS` with Gymnasium, and the arms other packages declare (idempotent;
+    ``import twolink_edu`` calls it)."""
+    for env_id in plugins.declared("envs"):
+        if env_id not in gym.registry:
+            try:
+                register_variant(env_id, plugins.load_declared("envs", env_id))
+            except ValueError as err:
+                warnings.warn(f"the arm {env_id} declared by another package is left out: {err}", stacklevel=2)
     for e in ENVS:
         if e.id not in gym.registry:
             gym.register(
