@@ -245,7 +245,7 @@ def test_a_stack_of_seeds_gives_each_seed_its_own_ppo_run(parallel):
 
 @pytest.mark.parametrize("learner", [a3c, ppo], ids=["a3c", "ppo"])
 def test_an_interrupted_run_goes_on_from_its_checkpoint(learner, tmp_path):
-    """The parameters, optimiser statistics and history are kept; the episodes in progress start anew."""
+    """The parameters, optimiser statistics, history and the workers' episodes in progress are kept."""
     extra = {"n_steps": 5} if learner is a3c else {"rollout_steps": 64, "epochs": 2}
     cfg = learner.Config(**TINY, **extra, workers=2, parallel=False, checkpoint_every=2, max_episode_steps=40)
     path = tmp_path / "run.npz"

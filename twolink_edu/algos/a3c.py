@@ -179,11 +179,11 @@ def train(
     repeatable step for step; with ``parallel=False`` they take turns in this process and the same seed gives the
     same numbers.  Episodes that finish after the budget is reached (while the workers stop) are not recorded.
 
-    With ``checkpoint`` (a ``.npz`` path) the global parameters, the optimiser's statistics and the history are saved
-    every ``cfg.checkpoint_every`` episodes and at the end; a run started with an existing checkpoint goes on from
-    them, but not as the uninterrupted run would: the workers' episodes in progress are not saved, so the workers
-    start new ones, from generators drawn from the seed and the episodes done.  ``log`` (a CSV path, or a function of
-    one row) receives each episode as it ends.  :func:`textbook_train` is the same loop without the rest (chapter 06).
+    With ``checkpoint`` (a ``.npz`` path) the run saves itself every ``cfg.checkpoint_every`` episodes and at the end
+    (Ctrl-C writes none), and a run started with an existing checkpoint goes on from it: with ``parallel=False`` as
+    the uninterrupted run would (the workers' generators and episodes in progress are saved,
+    :class:`~twolink_edu.algos.onpolicy.EpisodeState`); a parallel run's workers start new episodes.  ``log`` (a CSV
+    path, or a function of one row) receives each episode as it ends.  :func:`textbook_train`: the loop alone.
     """
     cfg, budget, seed = config_for(cfg, Config, "a3c"), Budget(episodes, total_steps), check_seed(seed)
     check_parallel_env(env, cfg, "parallel A3C")
@@ -193,33 +193,34 @@ def train(
     ac, arrays, shared = global_networks(probe_env, cfg, init_seed, processes=cfg.parallel)
     history, saved = History(HISTORY_FIELDS), saver.read() if saver else None
     steps, wall_before = _resume(arrays, history, saved)
-    if saved:  # the workers start new episodes, from generators drawn from the seed and the episodes done
+    if saved and cfg.parallel:  # the workers start new episodes, from generators drawn from the seed and the episodes
         worker_seeds = np.random.SeedSequence([seed, len(history)]).spawn(cfg.n_workers)
     lock = CTX.Lock() if cfg.parallel else contextlib.nullcontext()
-    done = budget.reached(len(history), steps)
+    done, workers, turn = budget.reached(len(history), steps), [], 0
     with Training(f"A3C ({cfg.n_workers} workers)", budget.bar_total(), progress, len(history), wall_before,
                   EpisodeLog(log)) as run:  # fmt: skip
 
         def record(e: dict) -> bool:
             """Record one finished episode (checkpoint if one is due); True once the budget is reached."""
-            nonlocal steps, done
+            nonlocal steps, done, turn
             if done:
                 return True  # the budget is exact: episodes that end while the workers stop are dropped
-            steps += e["length"]
+            steps, turn = steps + e["length"], (e["worker"] + 1) % cfg.n_workers  # the worker that works next
             history.append(**e, steps=steps, wall_time=run.share())
             run.recorded(1, [history], [seed])
             done = budget.reached(len(history), steps)
             if saver and not done and saver.due(len(history) - 1, len(history)):
-                saver.write(*_snapshot(arrays, lock, history, steps))
+                saver.write(*_snapshot(arrays, lock, history, steps, workers, turn))
             return done
 
         if cfg.parallel:
             stats = _run_in_processes(env, cfg, worker_seeds, shared, lock, record)
         else:
             workers = [Worker(i, env if i else probe_env, cfg, s, arrays) for i, s in enumerate(worker_seeds)]
-            stats = _run_in_turn(workers, history, record, done)
+            turn = _resume_workers(workers, saved)
+            stats = _run_in_turn(workers, history, record, done, turn)
     if saver:
-        saver.write(*_snapshot(arrays, lock, history, steps))
+        saver.write(*_snapshot(arrays, lock, history, steps, workers, turn))
     ac.pi.theta[:], ac.value.theta[:] = arrays["pi"], arrays["v"]
     return A3C(ac, cfg, history, sorted(stats, key=lambda s: s["worker"]))
 
@@ -264,10 +265,11 @@ def global_networks(
     return ac, arrays, shared
 
 
-def _run_in_turn(workers: list[Worker], history: History, record, done: bool) -> list[dict]:
-    """The workers take turns in this process, one update each, until ``record`` says the budget is reached."""
+def _run_in_turn(workers: list[Worker], history: History, record, done: bool, turn: int = 0) -> list[dict]:
+    """The workers take turns in this process, one update each, from worker ``turn`` on, until ``record`` says the
+    budget is reached."""
     while not done:
-        for w in workers:
+        for w in workers[turn:]:
             try:
                 finished = w.work()  # pull, n steps, push (Eqs. 7-10)
             except TrainingDiverged as err:
@@ -275,14 +277,31 @@ def _run_in_turn(workers: list[Worker], history: History, record, done: bool) ->
             if any([record(e) for e in finished]):
                 done = True
                 break
+        turn = 0
     return [{"worker": w.wid, "pid": os.getpid(), "updates": w.updates} for w in workers]
 
 
-def _snapshot(arrays: dict[str, np.ndarray], lock, history: History, steps: int) -> tuple[dict, dict]:
-    """A checkpoint's arrays and values: the global arrays (as no push is half-way), the history, the steps."""
+def _snapshot(arrays: dict[str, np.ndarray], lock, history: History, steps: int, workers: list[Worker],
+              turn: int) -> tuple[dict, dict]:  # fmt: skip
+    """A checkpoint's arrays and values: the global arrays (as no push is half-way), the history, the steps; the
+    workers taking turns in this process (their generators, their episodes in progress) and whose turn is next."""
     with lock:
         copies = {k: v.copy() for k, v in arrays.items()}
-    return {**copies, **history.state()}, {"steps": steps}
+    kept = [w.state() for w in workers]
+    local = {k: v for w_arrays, _ in kept for k, v in w_arrays.items()}
+    workers_meta = [{**meta, "updates": w.updates} for w, (_, meta) in zip(workers, kept, strict=True)]
+    return {**copies, **local, **history.state()}, {"steps": steps, "workers": workers_meta, "turn": turn}
+
+
+def _resume_workers(workers: list[Worker], saved) -> int:
+    """The workers as a checkpoint has them (if it has: not a parallel run's); whose turn it is."""
+    if not saved or not saved[1].get("workers"):
+        return 0
+    arrays, run = saved
+    for w, meta in zip(workers, run["workers"], strict=True):
+        w.restore(arrays, meta)
+        w.updates = int(meta["updates"])
+    return int(run["turn"])
 
 
 def _run_in_processes(env: EnvSpec, cfg: Config, worker_seeds: list, shared: SharedArrays, lock, record) -> list[dict]:

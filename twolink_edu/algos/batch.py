@@ -2,11 +2,13 @@
 
 :class:`EnvBatch` gives a training loop what it needs from ``K`` environments in lockstep: one
 observation per agent, and from each step the transition to store (the state the step reached,
-even where the episode ended) and the state to continue from (the next episode's first one
-there).  An id with a native vector form (the kinematic arm's, :func:`~twolink_edu.envs.native_vector`)
-runs as one ``gym.make_vec`` of ``K`` arms as arrays; any other environment runs as ``K`` copies
-stepped in turn.  Either way agent
-``k``'s environment is seeded with its own seed and gives the numbers a single environment
+even where the episode ended).  An environment never restarts by itself: the loop restarts an
+ended episode with :meth:`EnvBatch.restart` when it is ready to, after any checkpoint, so a
+checkpoint written at the end of an episode holds the env's generator before the next episode is
+drawn, and a resumed run draws it as the uninterrupted run does.  An id with a native vector
+form (the kinematic arm's, :func:`~twolink_edu.envs.native_vector`) runs as one ``gym.make_vec``
+of ``K`` arms as arrays; any other environment runs as ``K`` copies stepped in turn.  Either way
+agent ``k``'s environment is seeded with its own seed and gives the numbers a single environment
 with that seed gives.
 """
 
@@ -28,7 +30,8 @@ class Step:
     next_obs: np.ndarray
     """The state each step reached (the last one of an ended episode): what the replay stores."""
     obs: np.ndarray
-    """The state to act on next: ``next_obs``, or the new episode's first state where one ended."""
+    """The state to act on next: a copy of ``next_obs``, in which :meth:`EnvBatch.restart` puts a new episode's
+    first state where one ended."""
     reward: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
@@ -44,8 +47,8 @@ class EnvBatch:
         self.vector = None
         if native_vector(env):  # its registered vector entry point: K arms as arrays
             self.vector = gym.make_vec(
-                env, num_envs=self.k, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.SAME_STEP
-            )  # an ended arm restarts in the step that ended it: every step's action is an agent's
+                env, num_envs=self.k, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.DISABLED
+            )  # an ended arm waits for restart(): every step's action is an agent's
             self.envs = []
             self.single_observation_space = self.vector.single_observation_space
             self.single_action_space = self.vector.single_action_space
@@ -67,38 +70,34 @@ class EnvBatch:
         return np.stack([env.reset(seed=int(s))[0] for env, s in zip(self.envs, seeds, strict=True)])
 
     def step(self, actions: np.ndarray) -> Step:
-        """One step of every live environment, ``actions`` of shape ``(live, act_dim)``; ended episodes restart."""
+        """One step of every live environment, ``actions`` of shape ``(live, act_dim)``; none restarts by itself."""
         actions = actions.astype(self.single_action_space.dtype)
         if self.vector is not None:
             full = np.zeros((self.k, actions.shape[-1]), dtype=actions.dtype)  # retired arms idle
             full[self.live] = actions
             obs, reward, terminated, truncated, info = self.vector.step(full)
-            done = terminated | truncated
-            next_obs, success = obs.copy(), info["is_success"].copy()
-            if np.any(done):
-                next_obs[done] = info["final_obs"][done]
-                success[done] = info["final_info"]["is_success"][done]
+            retired = np.ones(self.k, dtype=bool)
+            retired[self.live] = False
+            if np.any(retired & (terminated | truncated)):  # an idle arm goes on idling (its generator is no one's)
+                self.vector.reset(options={"reset_mask": retired & (terminated | truncated)})
             rows = self.live
-            return Step(next_obs[rows], obs[rows], reward[rows], terminated[rows], truncated[rows], success[rows])
+            next_obs = obs[rows]
+            return Step(next_obs, next_obs.copy(), reward[rows], terminated[rows], truncated[rows],
+                        info["is_success"][rows].copy())  # fmt: skip
         results = [env.step(a) for env, a in zip(self.envs, actions, strict=True)]
         next_obs = np.stack([r[0] for r in results])
-        terminated = np.array([r[2] for r in results])
-        truncated = np.array([r[3] for r in results])
-        obs = next_obs.copy()
-        for i, env in enumerate(self.envs):
-            if terminated[i] or truncated[i]:
-                obs[i] = env.reset()[0]
         return Step(
             next_obs,
-            obs,
+            next_obs.copy(),
             np.array([float(r[1]) for r in results]),
-            terminated,
-            truncated,
+            np.array([r[2] for r in results]),
+            np.array([r[3] for r in results]),
             np.array([bool(r[4].get("is_success", False)) for r in results]),
         )
 
     def restart(self, mask: np.ndarray, obs: np.ndarray) -> None:
-        """Start a new episode where ``mask`` (episodes the learner cut short); their first states into ``obs``."""
+        """Start a new episode where ``mask`` (episodes that ended, or that the learner cut short); their first states
+        into ``obs``."""
         if not np.any(mask):
             return
         if self.vector is not None:

@@ -452,7 +452,8 @@ def train(
     ``seed`` too, so the same seed gives the same numbers.  A ``total_steps`` budget ends after
     the episode in which it is reached.  With ``checkpoint`` (a ``.npz`` path) the run saves
     itself every ``cfg.checkpoint_every`` episodes and at the end, and a run started with an
-    existing checkpoint resumes from it -- giving the numbers the uninterrupted run would have.
+    existing checkpoint resumes from it -- giving the numbers the uninterrupted run would have (Ctrl-C
+    writes no checkpoint: a run stopped goes on from its last one).
     ``log`` (a CSV path, or a function of one row) receives each episode as it ends
     (:class:`~twolink_edu.algos.loop.EpisodeLog`).
 
@@ -532,6 +533,8 @@ def _train(
     cfg, n = agent.cfg, len(agent.seeds)
     obs, steps, wall_before = _start(agent, envs, saver)
     episode = np.array([len(h) for h in agent.histories])
+    if saver and budget.reached(int(episode[0]), steps):  # resumed at its budget: nothing more to train
+        return [agent.select(0)]
     finished: dict[int, DDPG] = {}  # position in the seeds -> the agent, once its budget is spent
     live = list(range(n))  # positions of the agents still training
     label = f"DDPG ({cfg.noise} noise)" + (f", {n} seeds" if n > 1 else "")
@@ -560,7 +563,7 @@ def _train(
             stay = np.array([not budget.reached(episode[k], steps) for k in live])
             if saver and stay[0] and saver.due(episode[0] - 1, episode[0]):
                 saver.write(*_snapshot(agent, envs, steps))
-            envs.restart(ended & stay & ~(step.terminated | step.truncated), obs)  # episodes cut at the cap
+            envs.restart(ended & stay, obs)  # after the checkpoint: it holds the env before the next draw
             ret[ended], length[ended], loss[ended] = 0.0, 0, np.nan
             agent.begin_episode(np.flatnonzero(ended & stay))
             if not stay.all():  # agents whose budget is spent leave the stack

@@ -20,6 +20,7 @@ import numpy as np
 
 from twolink_edu.algos import saving
 from twolink_edu.algos.common import History, box_spaces, set_weights
+from twolink_edu.algos.loop import rng_state, set_rng_state
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP
 from twolink_edu.policies import (
@@ -171,28 +172,60 @@ class Rollout:
     terminated: np.ndarray
     done: np.ndarray
     episodes: list[dict] = field(default_factory=list)
+    worker: tuple[dict[str, np.ndarray], dict] | None = None
+    """The worker of one agent as it was at the end of the rollout (:meth:`LocalWorker.state`), for a checkpoint."""
 
 
 class EpisodeState:
-    """An environment between :func:`collect` calls: its current observation and running episode."""
+    """An environment between :func:`collect` calls: its current observation and running episode.
+
+    It keeps what makes the episode in progress again (:meth:`state`, :meth:`restore`): the env's
+    generator before the episode was drawn and the actions taken since.  A checkpoint holds these
+    rather than the env itself (which may be any Gymnasium env, with no state to save): an env
+    whose episodes follow from its generator and the actions it is given, as Gymnasium asks of
+    every env, is brought back to the same state, number for number, by replaying them.
+    """
 
     def __init__(self, env: gym.Env, seed: int, max_episode_steps: int) -> None:
-        self.env, self.max_steps = env, max_episode_steps
-        self.obs, _ = env.reset(seed=seed)
+        self.env, self.max_steps, self.seed = env, max_episode_steps, int(seed)
+        self.obs, _ = env.reset(seed=self.seed)
         self.ret, self.length = 0.0, 0
+        self.drawn_from: dict | None = None  # the env's generator before this episode's draw (None: from the seed)
+        self.actions: list[np.ndarray] = []  # this episode's actions so far
 
     def step(self, action: np.ndarray) -> tuple[float, np.ndarray, bool, bool, dict | None]:
         """One step: ``(r, s', terminated, done, record)``; where the episode ended (``done``), its record (return,
         length, success) and the environment reset for the next one, else ``record`` None."""
         next_obs, r, terminated, truncated, info = self.env.step(action)
+        self.actions.append(np.array(action))
         self.ret, self.length, record = self.ret + float(r), self.length + 1, None
         done = bool(terminated or truncated or self.length >= self.max_steps)
         if done:
             record = {"return": self.ret, "length": self.length, "success": bool(info.get("is_success", False))}
+            self.drawn_from, self.actions = rng_state(self.env.unwrapped.np_random), []
             (self.obs, _), self.ret, self.length = self.env.reset(), 0.0, 0
         else:
             self.obs = next_obs
         return float(r), np.asarray(next_obs), bool(terminated), done, record
+
+    def state(self) -> tuple[np.ndarray, dict]:
+        """The episode in progress as data: its actions so far, ``(length, act_dim)``, and where it was drawn from."""
+        shape = (0, *self.env.action_space.shape)
+        actions = np.stack(self.actions) if self.actions else np.zeros(shape, self.env.action_space.dtype)
+        return actions, {"seed": self.seed, "drawn_from": self.drawn_from}
+
+    def restore(self, actions: np.ndarray, meta: dict) -> None:
+        """Make the episode :meth:`state` describes again: draw it from the same generator, replay its actions."""
+        self.seed, self.drawn_from = int(meta["seed"]), meta["drawn_from"]
+        self.obs, _ = self.env.reset(seed=self.seed)
+        if self.drawn_from is not None:
+            set_rng_state(self.env.unwrapped.np_random, self.drawn_from)
+            self.obs, _ = self.env.reset()
+        self.ret, self.length, self.actions = 0.0, 0, []
+        for action in actions:
+            self.obs, r, *_ = self.env.step(action)
+            self.actions.append(np.array(action))
+            self.ret, self.length = self.ret + float(r), self.length + 1
 
 
 class LocalWorker:
@@ -219,6 +252,18 @@ class LocalWorker:
         if self.stacked:
             return collect(self.states, self.local, n, self.rngs, stop_at_episode_end)
         return collect(self.states[0], self.local, n, self.rngs[0], stop_at_episode_end)
+
+    def state(self) -> tuple[dict[str, np.ndarray], dict]:
+        """What a checkpoint keeps of a worker of one agent: its generator and its episode in progress."""
+        if len(self.states) != 1:
+            raise ValueError("a checkpoint holds the worker of one agent, not of a stack")
+        actions, episode = self.states[0].state()
+        return {f"worker{self.wid}_actions": actions}, {"rng": rng_state(self.rngs[0]), "episode": episode}
+
+    def restore(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        """Go on as the worker :meth:`state` describes: the same generator, the same episode at the same step."""
+        set_rng_state(self.rngs[0], meta["rng"])
+        self.states[0].restore(arrays[f"worker{self.wid}_actions"], meta["episode"])
 
 
 def collect(

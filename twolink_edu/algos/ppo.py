@@ -210,13 +210,19 @@ class RolloutWorker(LocalWorker):
         Shown in chapter 07.
         """
         self.local.pi.theta[:] = theta_pi
-        return self.collect(self.cfg.rollout_steps)
+        ro = self.collect(self.cfg.rollout_steps)
+        ro.worker = self.state() if len(self.states) == 1 else None  # what a checkpoint keeps of the worker
+        return ro
 
 
-def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, round_, shape, *, messages, stop) -> None:
-    """A DPPO worker process: for each new policy the learner publishes, collect a rollout and send it."""
+def _process(wid: int, env: EnvSpec, cfg: Config, seed, saved, shared: SharedArrays, round_, shape, *, messages,
+             stop) -> None:  # fmt: skip
+    """A DPPO worker process: for each new policy the learner publishes, collect a rollout and send it (``saved``: the
+    worker as a checkpoint has it, or None)."""
     with single_blas_thread():
         worker, theta_pi = RolloutWorker(wid, env, cfg, seed), shared.arrays()["pi"].reshape(shape)
+        if saved is not None:
+            worker.restore(*saved)
         done_round = 0
         while not stop.is_set():
             if round_.value <= done_round:
@@ -250,10 +256,11 @@ def train(
     ``parallel=False`` is deterministic by seed.
 
     With ``checkpoint`` (a ``.npz`` path) the run saves the networks, Adam's statistics, the
-    learner's generator and the history after the update in which every ``cfg.checkpoint_every``-th
-    episode ends, and at the end.  A run started with an existing checkpoint goes on from there,
-    but not as the uninterrupted run would: the workers' episodes in progress are not saved, so
-    the workers start new episodes, from generators drawn from the seed and the updates done.
+    learner's generator, the history and each worker's generator and episode in progress
+    (:class:`~twolink_edu.algos.onpolicy.EpisodeState`) after the update in which every
+    ``cfg.checkpoint_every``-th episode ends, and at the end.  A run started with an existing
+    checkpoint goes on from there and gives the numbers the uninterrupted run would have (PPO and
+    DPPO alike).  Ctrl-C writes no checkpoint: a run stopped goes on from its last one.
     ``log`` (a CSV path, or a function of one row) receives each episode as it is recorded.
     """
     cfg, budget = config_for(cfg, Config, "ppo"), Budget(episodes, total_steps)
@@ -328,19 +335,21 @@ def _train(
     worker_seeds = [[s[2 + w] for s in streams] for w in range(cfg.n_workers)]  # each worker: a seed per agent
     histories = [History(HISTORY_FIELDS) for _ in seeds]
     saved = saver.read() if saver else None
-    steps, wall_before = _resume(learner, histories[0], saved)
-    if saved:  # the workers start new episodes, from generators drawn from the seed and the updates done
-        worker_seeds = [[s] for s in np.random.SeedSequence([seeds[0], learner.updates]).spawn(cfg.n_workers)]
+    steps, wall_before, kept, pending = _resume(learner, histories[0], saved, cfg.n_workers)
     done: dict[int, PPO] = {}  # seed position -> the agent as it was when its budget was reached
     name = f"{'DPPO' if cfg.parallel else 'PPO'} ({cfg.n_workers} workers{f', {len(seeds)} seeds' * (len(seeds) > 1)})"
 
     with Training(name, budget.bar_total(len(seeds)), progress, len(histories[0]), wall_before, log) as run:
+        pending = _take_pending(pending, histories[0], budget, run, seeds[0])
+        if saved and budget.reached(len(histories[0]), steps):  # resumed at its budget: nothing more to train
+            done[0] = PPO(ac.select(0), cfg, histories[0], [])
 
         def learn(rollouts: list[Rollout]) -> bool:
             """Record the rollouts' finished episodes, update; True once every seed's budget is reached."""
-            nonlocal steps
+            nonlocal steps, pending
             first_before = len(histories[0])
-            steps = _record(rollouts, histories, [k not in done for k in range(len(seeds))], steps, budget, run, seeds)
+            recording = [k not in done for k in range(len(seeds))]
+            steps, pending = _record(rollouts, histories, recording, steps, budget, run, seeds)
             try:
                 learner.update(rollouts)  # Eq. 12, epochs of minibatch steps
             except TrainingDiverged as err:
@@ -348,48 +357,74 @@ def _train(
             for k, history in enumerate(histories):
                 if k not in done and budget.reached(len(history), steps):
                     done[k] = PPO(ac.select(k), cfg, history, [])
-            if saver and not done and saver.due(first_before, len(histories[0])):
-                saver.write(*_snapshot(learner, histories[0], steps))
+            if saver:
+                kept[:] = [ro.worker for ro in rollouts]
+                if not done and saver.due(first_before, len(histories[0])):
+                    saver.write(*_snapshot(learner, histories[0], steps, kept, pending))
             return len(done) == len(seeds)
 
-        if cfg.parallel:
-            stats = _run_in_processes(env, cfg, worker_seeds, ac, learn)
-        else:
-            workers = [RolloutWorker(i, env, cfg, s) for i, s in enumerate(worker_seeds)]
-            while not learn([w.rollout(ac.pi.theta) for w in workers]):  # collect with pi_old, update
-                pass
-            stats = [{"worker": w.wid, "pid": os.getpid(), "rollouts": learner.updates} for w in workers]
+        run_workers = _run_in_processes if cfg.parallel else _run_in_turn
+        stats = [] if done else run_workers(env, cfg, worker_seeds, kept, ac, learn)
     if saver:
-        saver.write(*_snapshot(learner, histories[0], steps))
+        saver.write(*_snapshot(learner, histories[0], steps, kept, pending))
     for agent in done.values():
         agent.worker_stats = sorted(stats, key=lambda s: s["worker"])
     return [done[k] for k in range(len(seeds))]
 
 
+def _run_in_turn(env: EnvSpec, cfg: Config, worker_seeds: list, kept: list, ac: ActorCritic, learn) -> list[dict]:
+    """PPO's workers in this process (each as ``kept`` has it, if not None): they collect in turn, ``learn`` updates."""
+    workers = [RolloutWorker(i, env, cfg, s) for i, s in enumerate(worker_seeds)]
+    for w, state in zip(workers, kept, strict=True):
+        if state is not None:
+            w.restore(*state)
+    rounds = 1
+    while not learn([w.rollout(ac.pi.theta) for w in workers]):  # collect with pi_old, update
+        rounds += 1
+    return [{"worker": w.wid, "pid": os.getpid(), "rollouts": rounds} for w in workers]
+
+
 def _record(rollouts: list[Rollout], histories: list[History], recording: list[bool], steps: int, budget: Budget,
-            run: Training, seeds: list[int]) -> int:  # fmt: skip
+            run: Training, seeds: list[int]) -> tuple[int, list[dict]]:  # fmt: skip
     """Each seed's episodes finished in this round into its history, while it is ``recording`` and its budget takes
-    them; returns the env steps after the round.  Wall time: each seed's share of the time (a stack's seeds share it).
+    them; returns the env steps after the round, and the first seed's episodes its budget did not take (a checkpoint
+    keeps them for a run that goes on).  Wall time: each seed's share of the time (a stack's seeds share it).
     """
-    wall = run.share(len(seeds))
+    wall, left = run.share(len(seeds)), []
     for k, history in enumerate(histories):
         before, recorded = steps, len(history)  # the steps of the workers before this one count too
         for wid, ro in enumerate(rollouts):
             for e in ro.episodes[k]:
+                row = {**e, "worker": wid, "steps": before + e["length"], "wall_time": wall}
                 if recording[k] and budget.takes(len(history)):
-                    history.append(**e, worker=wid, steps=before + e["length"], wall_time=wall)
+                    history.append(**row)
+                elif recording[k] and k == 0:
+                    left.append(row)
             before += ro.rew.shape[-1]
         run.recorded(len(history) - recorded, [history], [seeds[k]])
-    return before
+    return before, left
 
 
-def _run_in_processes(env: EnvSpec, cfg: Config, worker_seeds: list, ac: ActorCritic, learn) -> list[dict]:
-    """DPPO's workers as processes: each round they collect with the published policy, ``learn`` updates."""
+def _take_pending(pending: list[dict], history: History, budget: Budget, run: Training, seed: int) -> list[dict]:
+    """Record the episodes a checkpoint kept beyond its run's budget (as the uninterrupted run recorded them, in the
+    round that ended them), as far as this budget takes them; those it does not take."""
+    taken = 0
+    while taken < len(pending) and budget.takes(len(history)):
+        history.append(**pending[taken])
+        taken += 1
+    run.recorded(taken, [history], [seed])
+    return pending[taken:]
+
+
+def _run_in_processes(env: EnvSpec, cfg: Config, worker_seeds: list, kept: list, ac: ActorCritic, learn) -> list[dict]:
+    """DPPO's workers as processes (each as ``kept`` has it, if not None): each round they collect with the published
+    policy, ``learn`` updates."""
     shared = SharedArrays({"pi": int(np.prod(ac.pi.theta.shape))}, dtype=np.dtype(cfg.dtype))
     theta_pi = shared.arrays()["pi"].reshape(ac.pi.theta.shape)
     theta_pi[:] = ac.pi.theta
     round_ = CTX.Value("i", 1)  # round 1: collect with the initial policy
-    args = [(env, cfg, s, shared, round_, ac.pi.theta.shape) for s in worker_seeds]
+    shape = ac.pi.theta.shape
+    args = [(env, cfg, s, state, shared, round_, shape) for s, state in zip(worker_seeds, kept, strict=True)]
     stats, batch, finished = [], {}, False
     with WorkerPool(_process, args) as pool:
         for kind, wid, payload in pool.messages():
@@ -408,20 +443,29 @@ def _run_in_processes(env: EnvSpec, cfg: Config, worker_seeds: list, ac: ActorCr
     return stats
 
 
-def _snapshot(learner: Learner, history: History, steps: int) -> tuple[dict[str, np.ndarray], dict]:
+def _snapshot(learner: Learner, history: History, steps: int, workers: list,
+              pending: list[dict]) -> tuple[dict[str, np.ndarray], dict]:  # fmt: skip
+    """A checkpoint after a round: the learner, the history, the steps, each worker (:meth:`LocalWorker.state`) and
+    the episodes of the round beyond the budget (``pending``: a run that goes on records them)."""
     arrays, meta = learner.state()
-    return {**arrays, **history.state()}, {"learner": meta, "steps": steps}
+    local = {k: v for w_arrays, _ in workers for k, v in w_arrays.items()}
+    run = {"learner": meta, "steps": steps, "workers": [w_meta for _, w_meta in workers], "pending": pending}
+    return {**arrays, **local, **history.state()}, run
 
 
-def _resume(learner: Learner, history: History, saved) -> tuple[int, float]:
+def _resume(learner: Learner, history: History, saved, workers: int) -> tuple[int, float, list, list[dict]]:
     """Load a checkpoint (if there is one) into a learner (a stack of one) and its history; the env steps and the
-    wall time done."""
+    wall time done, each worker as :meth:`LocalWorker.state` gave it (None: a new one) and the episodes kept beyond
+    the budget."""
     if saved is None:
-        return 0, 0.0
+        return 0, 0.0, [None] * workers, []
     arrays, run = saved
+    if "workers" not in run:
+        raise ValueError("the checkpoint keeps no workers (an older version's): give another checkpoint path to start")
     learner.load(arrays, run["learner"])
     history.load(arrays)
-    return int(run["steps"]), history.wall_time_so_far()
+    kept = [({f"worker{w}_actions": arrays[f"worker{w}_actions"]}, run["workers"][w]) for w in range(workers)]
+    return int(run["steps"]), history.wall_time_so_far(), kept, list(run.get("pending", []))
 
 
 Agent = PPO

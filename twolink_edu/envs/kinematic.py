@@ -82,13 +82,15 @@ class ReachVectorEnv(VectorEnv):
     """``num_envs`` kinematic arms stepped as arrays (Gymnasium ``VectorEnv`` conventions).
 
     ``autoreset_mode`` is ``AutoresetMode.NEXT_STEP`` (the default, as Gymnasium's own vector
-    envs and wrappers expect) or ``SAME_STEP``.  ``NEXT_STEP``: the step that ends an episode
-    returns its last observation, and the next ``step`` resets that arm (ignoring its action)
-    with reward 0.  ``SAME_STEP`` (what the learners use, :class:`~twolink_edu.algos.batch.EnvBatch`):
-    an arm whose episode ends is reset within the same ``step``; the observation returned is the
-    new episode's first one and the last one of the old episode is in ``info["final_obs"]`` (a
-    float array of shape ``(num_envs, 7)``, valid where ``info["_final_obs"]``), its info in
-    ``info["final_info"]``.
+    envs and wrappers expect), ``SAME_STEP`` or ``DISABLED``.  ``NEXT_STEP``: the step that ends an
+    episode returns its last observation, and the next ``step`` resets that arm (ignoring its
+    action) with reward 0.  ``SAME_STEP``: an arm whose episode ends is reset within the same
+    ``step``; the observation returned is the new episode's first one and the last one of the old
+    episode is in ``info["final_obs"]`` (a float array of shape ``(num_envs, 7)``, valid where
+    ``info["_final_obs"]``), its info in ``info["final_info"]``.  ``DISABLED`` (what the learners
+    use, :class:`~twolink_edu.algos.batch.EnvBatch`): an arm whose episode ended waits for
+    ``reset(options={"reset_mask": mask})``, and stepping it before is an error -- so a run can
+    save itself between the end of an episode and the draw of the next one.
     ``reset(seed=s)`` seeds arm ``i`` with ``s + i``, as ``SyncVectorEnv`` does, so arm
     ``i`` repeats a scalar :class:`ReachEnv` reset with seed ``s + i`` number for number.
     ``options={"reset_mask": mask}`` resets only the masked arms.  ``max_episode_steps``
@@ -97,7 +99,7 @@ class ReachVectorEnv(VectorEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
-    AUTORESET_MODES = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
+    AUTORESET_MODES = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED)
 
     def __init__(
         self,
@@ -133,7 +135,7 @@ class ReachVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._needs_reset = True
-        self._ended = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: arms to reset at the next step
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: to reset at the next step; DISABLED: ended
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict | None = None
@@ -159,9 +161,17 @@ class ReachVectorEnv(VectorEnv):
         if self._needs_reset:
             raise RuntimeError("call reset() before step()")
         a = self.task.check_action(actions, self.num_envs)
+        if self.autoreset_mode == AutoresetMode.DISABLED and np.any(self._ended):
+            raise RuntimeError(
+                f"arms {np.flatnonzero(self._ended).tolist()} ended their episodes: reset them with "
+                "reset(options={'reset_mask': mask}) before stepping again (autoreset_mode is DISABLED)"
+            )
         obs, reward, terminated, truncated, info = self.arms.step(a)
         done = terminated | truncated
         info = _with_masks({k: v.copy() for k, v in info.items()})  # own arrays: resets below must not touch results
+        if self.autoreset_mode == AutoresetMode.DISABLED:
+            self._ended = done
+            return obs, reward, terminated, truncated, info
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             restart = self._ended
             self._ended = done & ~restart
