@@ -317,6 +317,22 @@ class Network:
         for layer, views in zip(self.layers, self.views(value), strict=True):
             layer.params = views
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What a copy or a pickle takes: all but the layers' views into ``theta`` and into a gradient buffer.
+
+        Copied, a view would be an array of its own, no longer part of the copy's ``theta``: the copy
+        would act with frozen weights.  :meth:`__setstate__` points the copy's layers at its ``theta``.
+        """
+        state = {k: v for k, v in self.__dict__.items() if k not in ("_out", "_out_views")}
+        state["layers"] = [copy.copy(layer) for layer in self.layers]
+        for layer in state["layers"]:
+            layer.params = {}
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.theta = self._theta  # every layer's views into the copy's own flat array
+
     def views(self, flat: np.ndarray) -> list[dict[str, np.ndarray]]:
         """Per-layer views of a flat array laid out like ``theta`` (e.g. a gradient)."""
         lead = flat.shape[:-1]
@@ -383,16 +399,13 @@ class Network:
 
     def copy(self) -> Network:
         """An independent copy (same architecture, its own ``theta``): e.g. a target network."""
-        clone = copy.deepcopy(self)
-        clone.theta = self.theta.copy()  # re-point the clone's views at its own flat array
-        return clone
+        return copy.deepcopy(self)  # its layers' views point at its own flat array (__setstate__)
 
     def select(self, agents: int | Sequence[int]) -> Network:
         """From a stack: network ``k`` on its own (``agents`` an int) or a smaller stack (a list); a copy."""
         if self.agents is None:
             raise ValueError("select() picks networks from a stack; this is a single network")
-        clone = copy.deepcopy(self)
-        clone._out = None  # a gradient buffer of the old shape
+        clone = copy.deepcopy(self)  # without a gradient buffer (of the old shape): __getstate__
         clone.agents = None if isinstance(agents, (int, np.integer)) else len(agents)
         clone.theta = self.theta[agents].copy()
         return clone

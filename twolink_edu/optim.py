@@ -50,8 +50,21 @@ class Optimizer:
         elif not isinstance(state, np.ndarray) or state.shape != shape or state.dtype != self.dtype:
             raise ValueError(f"state must be a {self.dtype} array of shape {shape} (see state_size), got {state!r:.80}")
         self.state = state
-        self.slots = [state[..., k * self.size : (k + 1) * self.size] for k in range(self.n_slots)]
+        self.slots = self._slots()
         self._scratch = np.empty(self.shape, dtype=self.dtype)  # reused by every step: no allocations
+
+    def _slots(self) -> list[np.ndarray]:
+        """The moment arrays: views into ``state``."""
+        return [self.state[..., k * self.size : (k + 1) * self.size] for k in range(self.n_slots)]
+
+    def __getstate__(self) -> dict:
+        """What a copy or a pickle takes: all but the views into ``state`` (copied, they would be arrays of their
+        own), which :meth:`__setstate__` makes again into the copy's state."""
+        return {k: v for k, v in self.__dict__.items() if k != "slots"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.slots = self._slots()
 
     @classmethod
     def state_size(cls, size: int) -> int:
@@ -70,7 +83,7 @@ class Optimizer:
         clone = copy.copy(self)
         clone.state = self.state[agents].copy()
         clone.shape = (*clone.state.shape[:-1], self.size)
-        clone.slots = [clone.state[..., k * self.size : (k + 1) * self.size] for k in range(self.n_slots)]
+        clone.slots = clone._slots()
         clone._scratch = np.empty(clone.shape, dtype=self.dtype)
         return clone
 
