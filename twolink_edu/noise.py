@@ -134,6 +134,8 @@ class Exploration:
 
     additive = False
     adaptive = False  # parameter noise: the agent measures d(pi, pi~) and adapts sigma (Eq. 13)
+    STATE: dict[str, str] | None = None
+    """What :meth:`state` gives, as a saved agent's file is checked (:func:`twolink_edu.algos.saving.check_values`)."""
 
     def __init__(self, cfg, agents: int, act_dim: int, schedule: GaussianNoise) -> None:
         self.agents, self.act_dim, self.schedule = agents, act_dim, schedule
@@ -210,6 +212,7 @@ class OUExploration(PerAgentExploration):
     """An Ornstein-Uhlenbeck process per agent added to the action, reset at each of its episodes."""
 
     additive = True
+    STATE = {"x": "actions"}
 
     def new(self, cfg) -> OUNoise:
         return OUNoise(self.act_dim, cfg.ou_theta, cfg.ou_sigma)
@@ -228,6 +231,7 @@ class ParamExploration(PerAgentExploration):
     """Parameter-space noise (§4): each agent acts with its perturbed actor, drawn anew at each of its episodes."""
 
     adaptive = True
+    STATE = {"sigma": "positive"}
 
     def new(self, cfg) -> AdaptiveParamNoise:
         return AdaptiveParamNoise(cfg.param_sigma_init, cfg.param_alpha)

@@ -82,4 +82,7 @@ class ReplayBuffer:
                     f"checkpoint replay field {name} has shape {stored.shape}, expected {getattr(self, name).shape}"
                 )
             getattr(self, name)[...] = stored
-        self.ptr, self.size = (int(v) for v in state["replay_ptr_size"])
+        ptr, size = (int(v) for v in state["replay_ptr_size"])
+        if not (0 <= ptr < self.capacity and 0 <= size <= self.capacity):
+            raise ValueError(f"replay_ptr_size ({ptr}, {size}) must be a place and a count within the capacity")
+        self.ptr, self.size = ptr, size

@@ -145,6 +145,9 @@ class DDPG:
     ``select(k)``: the shape the book's equations and ``act`` work on.
     """
 
+    LEARNER, Config = "ddpg", Config
+    """The learner's module name (what a saved agent records) and its ``Config``, as every learner's agent has."""
+
     def __init__(self, obs_dim: int, action_space, cfg: Config, seed: int | list[int] = 0) -> None:
         self.cfg = cfg
         self.obs_dim = obs_dim
@@ -379,15 +382,22 @@ class DDPG:
         arrays, meta = self.state()
         if not replay:
             arrays = {k: v for k, v in arrays.items() if not k.startswith("replay_")}
-        return saving.save(path, "ddpg", self, arrays, {**meta, "seed": self.seeds[0]})
+        return saving.save(path, self.LEARNER, self, arrays, {**meta, "seed": self.seeds[0]})
 
     @classmethod
     def load(cls, path: str | Path) -> DDPG:
-        """The agent :meth:`save` wrote to ``path``."""
-        record, arrays = saving.read(path, "ddpg")
-        agent = cls(*saving.spaces(record), Config.from_dict(record["config"]), int(record["values"]["seed"]))
-        agent.load_state(arrays, record["values"])
-        return agent
+        """The agent :meth:`save` wrote to ``path``; a one-line error naming the field of a file that is not one.
+
+        Every field and array is checked before it is used (:func:`twolink_edu.algos.saving.load`).
+        """
+        return saving.load(path, cls, lambda obs_dim, space, cfg, values: cls(obs_dim, space, cfg, values["seed"]))
+
+    @staticmethod
+    def value_kinds(cfg: Config) -> dict[str, Any]:
+        """What the values of a saved agent are (:func:`twolink_edu.algos.saving.check_values`)."""
+        kinds = {"seed": "count", "learn_steps": "count", "last_distance": "number", "rng_noise": "rng"}
+        kinds |= {"rng_replay": "rng", "schedule": {"sigma": "nonnegative"}}
+        return {**kinds, "noise": EXPLORATION[cfg.noise].STATE}
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Every array and value of a single agent, or of a stack of one (for a checkpoint)."""

@@ -143,13 +143,21 @@ class OnPolicyAgent:
 
     @classmethod
     def load(cls, path: str | Path) -> OnPolicyAgent:
-        """The agent :meth:`save` wrote to ``path``."""
-        record, arrays = saving.read(path, cls.LEARNER)
-        cfg = cls.Config.from_dict(record["config"])
-        agent = cls(ActorCritic.for_config(*saving.spaces(record), cfg, np.random.default_rng(0)), cfg,
-                    History(HISTORY_FIELDS), [])  # fmt: skip
-        agent.load_state(arrays, record["values"])
-        return agent
+        """The agent :meth:`save` wrote to ``path``; a one-line error naming the field of a file that is not one.
+
+        Every field and array is checked before it is used (:func:`twolink_edu.algos.saving.load`).
+        """
+
+        def build(obs_dim: int, space: gym.spaces.Box, cfg, values: dict) -> OnPolicyAgent:
+            return cls(ActorCritic.for_config(obs_dim, space, cfg, np.random.default_rng(0)), cfg,
+                       History(HISTORY_FIELDS), [])  # fmt: skip
+
+        return saving.load(path, cls, build)
+
+    @staticmethod
+    def value_kinds(cfg) -> dict[str, str]:
+        """What the values of a saved agent are (:func:`twolink_edu.algos.saving.check_values`)."""
+        return {"worker_stats": "list"}
 
 
 def check_parallel_env(env: EnvSpec, cfg, name: str) -> None:
