@@ -36,7 +36,7 @@ import gymnasium as gym
 import numpy as np
 
 from twolink_edu.algos.common import History, TrainingDiverged, box_spaces, check_finite, check_seed, diverged_at
-from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, single_blas_thread
+from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, run_identity, single_blas_thread
 from twolink_edu.algos.onpolicy import (
     HISTORY_FIELDS,
     ActorCritic,
@@ -198,7 +198,7 @@ def train(
     lock = CTX.Lock() if cfg.parallel else contextlib.nullcontext()
     done, workers, turn = budget.reached(len(history), steps), [], 0
     with Training(f"A3C ({cfg.n_workers} workers)", budget.bar_total(), progress, len(history), wall_before,
-                  EpisodeLog(log)) as run:  # fmt: skip
+                  EpisodeLog(log, run_identity("a3c", [seed], cfg))) as run:  # fmt: skip
 
         def record(e: dict) -> bool:
             """Record one finished episode (checkpoint if one is due); True once the budget is reached."""

@@ -37,7 +37,7 @@ from twolink_edu.algos.common import (
     diverged_at,
     set_weights,
 )
-from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng_state, set_rng_state
+from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng_state, run_identity, set_rng_state
 from twolink_edu.algos.settings import SharedSettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
@@ -473,7 +473,8 @@ def train(
     seed = check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     envs = EnvBatch(env, 1)
-    return _train(DDPG(*box_spaces(envs), cfg, [seed]), envs, budget, progress, saver, EpisodeLog(log))[0]
+    log = EpisodeLog(log, run_identity("ddpg", [seed], cfg))
+    return _train(DDPG(*box_spaces(envs), cfg, [seed]), envs, budget, progress, saver, log)[0]
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
@@ -526,7 +527,8 @@ def train_seeds(
     """
     cfg, budget, seeds = config_for(cfg, Config, "ddpg"), Budget(episodes, total_steps), check_seeds(seeds)
     envs = EnvBatch(env, len(seeds))
-    return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, EpisodeLog(log))
+    log = EpisodeLog(log, run_identity("ddpg", seeds, cfg))
+    return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, log)
 
 
 def _train(

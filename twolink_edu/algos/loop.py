@@ -12,6 +12,8 @@
 from __future__ import annotations
 
 import csv
+import hashlib
+import io
 import json
 import tempfile
 import time
@@ -58,46 +60,102 @@ class Budget:
 class EpisodeLog:
     """Where each finished episode goes as it ends: a CSV file, a function, or nowhere (``log=`` of every ``train``).
 
-    ``log`` a path: one CSV row per episode (``seed``, ``episode``, then the history's fields),
-    written as the episodes end, so that another program can follow a run; a file that exists is
-    appended to if it is such a log (a resumed run), refused otherwise.  ``log`` a function: it is
-    called with each row as a dict (e.g. to write to TensorBoard, see the README).
+    ``log`` a function: it is called with each row as a dict (e.g. to write to TensorBoard, see the
+    README).  ``log`` a path: one CSV row per episode (``seed``, ``episode``, then the history's
+    fields), written as the episodes end, so that another program can follow a run.  The file is a
+    plain CSV; beside it a marker ``.NAME.twolink-edu`` (JSON) records whose it is -- the run (learner,
+    seeds, a hash of the config), its rows and the SHA-256 of its content.  So a log belongs to one
+    run, as a checkpoint does: when the run starts (:meth:`start`), a log of this run is cut back to
+    the episodes its checkpoint holds (none for a run started anew: the episodes after them are run
+    again and logged again, never twice), and any other file -- another run's log, or one that
+    twolink-edu did not write or that was changed since -- is refused and left as it is.
     """
 
-    def __init__(self, log: str | Path | Callable[[dict], object] | None) -> None:
-        self.path, self.call, self.header = None, None, None
+    SCHEMA = "twolink-edu/episode-log/1"
+
+    def __init__(self, log: str | Path | Callable[[dict], object] | None, run: dict[str, Any] | None = None) -> None:
+        self.path, self.call, self.header, self.run = None, None, None, run
         if log is None or callable(log):
             self.call = log
             return
         if not isinstance(log, (str, Path)):
             raise ValueError(f"log must be a CSV file's path or a function of one row, got {type(log).__name__}")
         self.path = Path(log)
+        self.marker = self.path.with_name(f".{self.path.name}.twolink-edu")
         check_writable(self.path, what="log", example="episodes.csv")  # a folder, or one we cannot write: refused
-        if self.path.exists():
-            with self.path.open(newline="") as f:
-                self.header = next(csv.reader(f), None)
-            if not self.header or self.header[:2] != ["seed", "episode"]:
-                raise ValueError(
-                    f"log {self.path} exists and is not an episode log of twolink-edu: it is left as it is; "
-                    "give a new file's path"
-                )
 
     def __bool__(self) -> bool:
         return self.path is not None or self.call is not None
+
+    def start(self, episodes: int) -> None:
+        """The run begins with ``episodes`` episodes done (from its checkpoint): a log of its own is cut back to them,
+        any other file refused (see the class)."""
+        if self.path is None or not self.path.exists():
+            return
+        kept = self._ours()
+        if kept.get("run") != self.run:
+            raise ValueError(
+                f"log {self.path} is the episode log of another run ({_run_text(kept.get('run'))}): it is left as it "
+                "is; give this run a new file's path"
+            )
+        with self.path.open(newline="") as f:
+            lines = f.read().splitlines(keepends=True)
+        self.header = next(csv.reader(lines[:1]), None)
+        self.rows = min(episodes, len(lines) - 1)
+        content = "".join(lines[: 1 + self.rows]).encode()
+        atomic_write(self.path, lambda f: f.write(content))
+        self._sha = hashlib.sha256(content)
+        self._mark()
 
     def write(self, row: dict) -> None:
         if self.call is not None:
             self.call(row)
             return
         fresh = self.header is None
-        self.header = self.header or list(row)
         if fresh:
+            self.header, self.rows, self._sha = list(row), 0, hashlib.sha256()
             self.path.parent.mkdir(parents=True, exist_ok=True)
-        with self.path.open("a", newline="") as f:
-            writer = csv.writer(f)
-            if fresh:
-                writer.writerow(self.header)
-            writer.writerow([_cell(row.get(k, "")) for k in self.header])
+        text = io.StringIO()
+        csv.writer(text).writerows([*([self.header] if fresh else []), [_cell(row.get(k, "")) for k in self.header]])
+        data = text.getvalue().encode()
+        with self.path.open("wb" if fresh else "ab") as f:
+            f.write(data)
+        self.rows += 1
+        self._sha.update(data)
+        self._mark()
+
+    def _ours(self) -> dict:
+        """The marker of a log twolink-edu wrote and that is as it left it; an error for any other file."""
+        try:
+            kept = json.loads(self.marker.read_text())
+            ours = (
+                kept["schema"] == self.SCHEMA and kept["sha256"] == hashlib.sha256(self.path.read_bytes()).hexdigest()
+            )
+        except (OSError, ValueError, KeyError, TypeError):
+            ours = False
+        if not ours:
+            raise ValueError(
+                f"log {self.path} exists and is not an episode log of twolink-edu: it is left as it is (nor is a log "
+                "it wrote that was changed since); give a new file's path"
+            )
+        return kept
+
+    def _mark(self) -> None:
+        """Record in the marker whose the log is and what it holds now."""
+        record = {"schema": self.SCHEMA, "run": self.run, "rows": self.rows, "sha256": self._sha.hexdigest()}
+        atomic_write(self.marker, lambda f: f.write(json.dumps(record).encode()))
+
+
+def run_identity(learner: str, seeds: list[int], cfg: Any) -> dict[str, Any]:
+    """What makes a run the one it is, as its episode log records it: the learner, the seeds, the config's hash."""
+    config = json.dumps(cfg.as_dict(), sort_keys=True)
+    return {"learner": learner, "seeds": [int(s) for s in seeds], "config": hashlib.sha256(config.encode()).hexdigest()}
+
+
+def _run_text(run: Any) -> str:
+    if not isinstance(run, dict):
+        return "unknown"
+    return f"{run.get('learner')}, seeds {run.get('seeds')}, config {str(run.get('config'))[:8]}"
 
 
 def _cell(value: object) -> object:
@@ -127,6 +185,7 @@ class Training:
         self._logged: dict[int, int] = {}
 
     def __enter__(self) -> Training:
+        self.log.start(self.done)
         self._blas = single_blas_thread()
         self.bar = progress_bar(self.total, self.progress, self.label)
         self.bar.update(self.done)

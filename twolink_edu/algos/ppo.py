@@ -42,6 +42,7 @@ from twolink_edu.algos.loop import (
     EpisodeLog,
     Training,
     rng_state,
+    run_identity,
     set_rng_state,
     single_blas_thread,
 )
@@ -266,7 +267,8 @@ def train(
     cfg, budget = config_for(cfg, Config, "ppo"), Budget(episodes, total_steps)
     seed = check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
-    return _train(env, cfg, [seed], budget, progress, saver=saver, log=EpisodeLog(log))[0]  # a stack of one
+    log = EpisodeLog(log, run_identity("ppo", [seed], cfg))
+    return _train(env, cfg, [seed], budget, progress, saver=saver, log=log)[0]  # a stack of one
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> PPO:
@@ -311,7 +313,7 @@ def train_seeds(
     time over the number of seeds.
     """
     cfg, budget, seeds = config_for(cfg, Config, "ppo"), Budget(episodes, total_steps), check_seeds(seeds)
-    return _train(env, cfg, seeds, budget, progress, log=EpisodeLog(log))
+    return _train(env, cfg, seeds, budget, progress, log=EpisodeLog(log, run_identity("ppo", seeds, cfg)))
 
 
 def _train(
