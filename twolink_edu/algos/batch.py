@@ -62,6 +62,12 @@ class EnvBatch:
         self.live = np.arange(self.k)
         """The environments still in use (see :meth:`keep`), in the order of the agents."""
 
+    @property
+    def episode_limit(self) -> int | None:
+        """The env's own cap on an episode's steps (its ``TimeLimit``, as its spec says), None if it has none known."""
+        spec = self.vector.spec if self.vector is not None else self.envs[0].spec
+        return getattr(spec, "max_episode_steps", None)
+
     def reset(self, seeds: list[int]) -> np.ndarray:
         """Start every environment's first episode from its seed; the first observations, ``(K, obs_dim)``."""
         if self.vector is not None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -473,6 +474,7 @@ def train(
     seed = check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     envs = EnvBatch(env, 1)
+    warn_if_nothing_is_learned(cfg, budget, envs.episode_limit)
     log = EpisodeLog(log, run_identity("ddpg", [seed], cfg))
     return _train(DDPG(*box_spaces(envs), cfg, [seed]), envs, budget, progress, saver, log)[0]
 
@@ -527,8 +529,29 @@ def train_seeds(
     """
     cfg, budget, seeds = config_for(cfg, Config, "ddpg"), Budget(episodes, total_steps), check_seeds(seeds)
     envs = EnvBatch(env, len(seeds))
+    warn_if_nothing_is_learned(cfg, budget, envs.episode_limit)
     log = EpisodeLog(log, run_identity("ddpg", seeds, cfg))
     return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, log)
+
+
+def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | None) -> None:
+    """A warning (one line) when a budget cannot take the replay past ``learning_starts``, where learning begins: a
+    step budget not above it, or episodes that, all as long as they may be, are not."""
+    if budget.total_steps is not None and budget.total_steps <= cfg.learning_starts:
+        warnings.warn(
+            f"total_steps={budget.total_steps} is not more than learning_starts={cfg.learning_starts}: DDPG learns "
+            "only once the replay holds more transitions than that, so little or nothing is learned (critic_loss NaN "
+            "until then); give a larger budget or a smaller learning_starts",
+            stacklevel=3,
+        )
+    longest = min(cfg.max_episode_steps, env_limit or cfg.max_episode_steps)
+    if budget.episodes is not None and budget.episodes * longest <= cfg.learning_starts:
+        warnings.warn(
+            f"{budget.episodes} episodes of at most {longest} steps are not more than learning_starts="
+            f"{cfg.learning_starts} env steps: DDPG learns nothing (critic_loss stays NaN); give more episodes or a "
+            "smaller learning_starts",
+            stacklevel=3,
+        )
 
 
 def _train(

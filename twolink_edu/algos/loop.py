@@ -179,6 +179,8 @@ class Training:
         wall_before: float = 0.0,
         log: EpisodeLog | None = None,
     ):
+        if not isinstance(progress, (bool, np.bool_)):
+            raise ValueError(f"progress must be True or False (show a progress bar or not), got {progress!r}")
         self.label, self.total, self.progress, self.done = label, total, progress, done
         self._share = wall_before
         self.log = log or EpisodeLog(None)

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import copy
+import pickle
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -161,9 +162,20 @@ class OnPolicyAgent:
 
 
 def check_parallel_env(env: EnvSpec, cfg, name: str) -> None:
-    """Worker processes build their own envs: with ``cfg.parallel`` an instance cannot be used."""
-    if cfg.parallel and not isinstance(env, str) and not callable(env):
+    """Worker processes build their own envs: with ``cfg.parallel`` an instance cannot be used, nor a factory that
+    cannot be sent to them (a lambda, a function defined inside another)."""
+    if not cfg.parallel or isinstance(env, str):
+        return
+    if not callable(env):
         raise ValueError(f"{name} needs an env id or a picklable factory, not an env instance (or parallel=False)")
+    try:
+        pickle.dumps(env)
+    except (pickle.PicklingError, AttributeError, TypeError) as err:
+        raise ValueError(
+            f"{name}'s worker processes cannot be sent the env factory {getattr(env, '__qualname__', env)!r} "
+            f"({type(err).__name__}): pass an env id, a factory defined at a module's top level "
+            "(or functools.partial(gym.make, id, ...)), or run with parallel=False"
+        ) from None
 
 
 @dataclass
