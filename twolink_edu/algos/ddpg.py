@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +38,7 @@ from twolink_edu.algos.common import (
     diverged_at,
     set_weights,
 )
-from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng_state, set_rng_state
+from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng_state, run_identity, set_rng_state
 from twolink_edu.algos.settings import SharedSettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
@@ -143,6 +144,9 @@ class DDPG:
     of one, :func:`train_seeds` a stack of ``K``) and hands back single agents, taken out with
     ``select(k)``: the shape the book's equations and ``act`` work on.
     """
+
+    LEARNER, Config = "ddpg", Config
+    """The learner's module name (what a saved agent records) and its ``Config``, as every learner's agent has."""
 
     def __init__(self, obs_dim: int, action_space, cfg: Config, seed: int | list[int] = 0) -> None:
         self.cfg = cfg
@@ -378,15 +382,22 @@ class DDPG:
         arrays, meta = self.state()
         if not replay:
             arrays = {k: v for k, v in arrays.items() if not k.startswith("replay_")}
-        return saving.save(path, "ddpg", self, arrays, {**meta, "seed": self.seeds[0]})
+        return saving.save(path, self.LEARNER, self, arrays, {**meta, "seed": self.seeds[0]})
 
     @classmethod
     def load(cls, path: str | Path) -> DDPG:
-        """The agent :meth:`save` wrote to ``path``."""
-        record, arrays = saving.read(path, "ddpg")
-        agent = cls(*saving.spaces(record), Config.from_dict(record["config"]), int(record["values"]["seed"]))
-        agent.load_state(arrays, record["values"])
-        return agent
+        """The agent :meth:`save` wrote to ``path``; a one-line error naming the field of a file that is not one.
+
+        Every field and array is checked before it is used (:func:`twolink_edu.algos.saving.load`).
+        """
+        return saving.load(path, cls, lambda obs_dim, space, cfg, values: cls(obs_dim, space, cfg, values["seed"]))
+
+    @staticmethod
+    def value_kinds(cfg: Config) -> dict[str, Any]:
+        """What the values of a saved agent are (:func:`twolink_edu.algos.saving.check_values`)."""
+        kinds = {"seed": "count", "learn_steps": "count", "last_distance": "number", "rng_noise": "rng"}
+        kinds |= {"rng_replay": "rng", "schedule": {"sigma": "nonnegative"}}
+        return {**kinds, "noise": EXPLORATION[cfg.noise].STATE}
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Every array and value of a single agent, or of a stack of one (for a checkpoint)."""
@@ -451,7 +462,8 @@ def train(
     ``seed`` too, so the same seed gives the same numbers.  A ``total_steps`` budget ends after
     the episode in which it is reached.  With ``checkpoint`` (a ``.npz`` path) the run saves
     itself every ``cfg.checkpoint_every`` episodes and at the end, and a run started with an
-    existing checkpoint resumes from it -- giving the numbers the uninterrupted run would have.
+    existing checkpoint resumes from it -- giving the numbers the uninterrupted run would have (Ctrl-C
+    writes no checkpoint: a run stopped goes on from its last one).
     ``log`` (a CSV path, or a function of one row) receives each episode as it ends
     (:class:`~twolink_edu.algos.loop.EpisodeLog`).
 
@@ -461,7 +473,9 @@ def train(
     seed = check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     envs = EnvBatch(env, 1)
-    return _train(DDPG(*box_spaces(envs), cfg, [seed]), envs, budget, progress, saver, EpisodeLog(log))[0]
+    warn_if_nothing_is_learned(cfg, budget, envs.episode_limit)
+    log = EpisodeLog(log, run_identity("ddpg", [seed], cfg))
+    return _train(DDPG(*box_spaces(envs), cfg, [seed]), envs, budget, progress, saver, log)[0]
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
@@ -514,7 +528,29 @@ def train_seeds(
     """
     cfg, budget, seeds = config_for(cfg, Config, "ddpg"), Budget(episodes, total_steps), check_seeds(seeds)
     envs = EnvBatch(env, len(seeds))
-    return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, EpisodeLog(log))
+    warn_if_nothing_is_learned(cfg, budget, envs.episode_limit)
+    log = EpisodeLog(log, run_identity("ddpg", seeds, cfg))
+    return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, log)
+
+
+def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | None) -> None:
+    """A warning (one line) when a budget cannot take the replay past ``learning_starts``, where learning begins: a
+    step budget not above it, or episodes that, all as long as they may be, are not."""
+    if budget.total_steps is not None and budget.total_steps <= cfg.learning_starts:
+        warnings.warn(
+            f"total_steps={budget.total_steps} is not more than learning_starts={cfg.learning_starts}: DDPG learns "
+            "only once the replay holds more transitions than that, so little or nothing is learned (critic_loss NaN "
+            "until then); give a larger budget or a smaller learning_starts",
+            stacklevel=3,
+        )
+    longest = min(cfg.max_episode_steps, env_limit or cfg.max_episode_steps)
+    if budget.episodes is not None and budget.episodes * longest <= cfg.learning_starts:
+        warnings.warn(
+            f"{budget.episodes} episodes of at most {longest} steps are not more than learning_starts="
+            f"{cfg.learning_starts} env steps: DDPG learns nothing (critic_loss stays NaN); give more episodes or a "
+            "smaller learning_starts",
+            stacklevel=3,
+        )
 
 
 def _train(
@@ -531,6 +567,8 @@ def _train(
     cfg, n = agent.cfg, len(agent.seeds)
     obs, steps, wall_before = _start(agent, envs, saver)
     episode = np.array([len(h) for h in agent.histories])
+    if saver and budget.reached(int(episode[0]), steps):  # resumed at its budget: nothing more to train
+        return [agent.select(0)]
     finished: dict[int, DDPG] = {}  # position in the seeds -> the agent, once its budget is spent
     live = list(range(n))  # positions of the agents still training
     label = f"DDPG ({cfg.noise} noise)" + (f", {n} seeds" if n > 1 else "")
@@ -559,7 +597,7 @@ def _train(
             stay = np.array([not budget.reached(episode[k], steps) for k in live])
             if saver and stay[0] and saver.due(episode[0] - 1, episode[0]):
                 saver.write(*_snapshot(agent, envs, steps))
-            envs.restart(ended & stay & ~(step.terminated | step.truncated), obs)  # episodes cut at the cap
+            envs.restart(ended & stay, obs)  # after the checkpoint: it holds the env before the next draw
             ret[ended], length[ended], loss[ended] = 0.0, 0, np.nan
             agent.begin_episode(np.flatnonzero(ended & stay))
             if not stay.all():  # agents whose budget is spent leave the stack
