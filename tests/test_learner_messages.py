@@ -1,5 +1,5 @@
-"""A learner told something it cannot do says so in one line: a budget that never learns, a bad progress flag, a factory workers cannot be sent."""
-cannot be sent is refused in one line that says what to pass."""
+"""A learner told something it cannot do says so in one line: a budget that never passes learning_starts, a bad
+progress flag, an env factory that worker processes cannot be sent."""
 
 import warnings
 

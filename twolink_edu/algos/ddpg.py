@@ -397,7 +397,7 @@ class DDPG:
         """What the values of a saved agent are (:func:`twolink_edu.algos.saving.check_values`)."""
         kinds = {"seed": "count", "learn_steps": "count", "last_distance": "number", "rng_noise": "rng"}
         kinds |= {"rng_replay": "rng", "schedule": {"sigma": "nonnegative"}}
-        return {**kinds, "noise": EXPLORATION[cfg.noise].STATE}
+        return {**kinds, "noise": exploration_kind(cfg.noise).STATE}
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Every array and value of a single agent, or of a stack of one (for a checkpoint)."""
