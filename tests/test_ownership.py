@@ -277,3 +277,35 @@ def test_regrading_keeps_a_hand_added_row_and_column_and_other_sections(tmp_path
     assert rows["section-a/ada.ipynb"]["q1"] == "0" and rows["section-a/ada.ipynb"]["comment"] == "checked"
     assert rows["section-a/late.ipynb"]["reasons"] == "graded by hand: late hand-in"
     assert rows["section-b/bob.ipynb"]["total"] == "0"
+
+
+def test_a_checkpoint_another_process_trains_on_is_refused_in_one_line(tmp_path):
+    """Two runs on one checkpoint would each overwrite the other's state: the second, in another process, is refused;
+    in one process, a run that ended by an exception (its traceback still holding its checkpoint) gives way."""
+    import subprocess
+    import sys
+
+    from twolink_edu.algos import ddpg
+
+    path = tmp_path / "run.npz"
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from twolink_edu.files import Lock; "
+         f"Lock({str(path)!r}, 'checkpoint path').acquire(); print('held', flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(InUse, match="run.npz is being written by another twolink-edu command now"):
+            ddpg.train("twolink_edu/Reach-v0", ddpg.Config(hidden_sizes=(8,)), seed=0, episodes=1, checkpoint=path)
+    finally:
+        holder.kill()
+        holder.wait()
+    cfg = ddpg.Config(hidden_sizes=(8,), learning_starts=10, max_episode_steps=20)
+
+    def stop(row: dict) -> None:
+        raise KeyboardInterrupt  # as Ctrl-C after the first episode
+
+    with pytest.raises(KeyboardInterrupt) as kept:  # a run stopped mid-way, its traceback (and checkpoint) kept
+        ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=3, checkpoint=path, log=stop)
+    ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=1, checkpoint=path)  # the same process: not refused
+    assert kept.value is not None and path.is_file()

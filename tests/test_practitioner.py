@@ -134,6 +134,14 @@ def test_the_readmes_save_load_and_log_example_runs_as_written(tmp_path, monkeyp
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     (block,) = [b for b in re.findall(r"```python\n(.*?)```", readme, flags=re.S) if "Agent.load(" in b]
     monkeypatch.chdir(tmp_path)
-    exec(compile(block, "README.md", "exec"), {})
+    import csv
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a budget that never learns would warn
+        exec(compile(block, "README.md", "exec"), {})
     assert "mean return" in capsys.readouterr().out
-    assert (tmp_path / "pendulum.npz").is_file() and len((tmp_path / "pendulum.csv").read_text().splitlines()) == 6
+    with (tmp_path / "pendulum.csv").open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert (tmp_path / "pendulum.npz").is_file() and len(rows) == 20
+    assert rows[-1]["critic_loss"] not in ("", "nan")  # it learned: the last episodes have a critic loss

@@ -298,50 +298,77 @@ def _remove_ours(folder: Path) -> None:
         print(f"kept {folder}: it holds files twolink-edu did not make", file=sys.stderr)
 
 
-@contextlib.contextmanager
-def locked(target: str | Path, what: str):
-    """Hold the lock of ``target`` (a file or folder being written) while the ``with`` block runs.
+class Lock:
+    """The lock of ``target`` (a file or folder being written): ``fcntl.flock`` on a hidden file beside it
+    (``.NAME.twolink-edu-lock``), removed when released; while one command holds it, another that would write
+    ``target`` gets :class:`InUse`, one line. The kernel releases it when the holding process ends, however it
+    ends. Where ``fcntl`` is missing (Windows) nothing is locked."""
 
-    The lock is ``fcntl.flock`` on a hidden file beside ``target`` (``.NAME.twolink-edu-lock``), removed when
-    released; a second command that would write ``target`` meanwhile gets :class:`InUse`, one line.
-    Where ``fcntl`` is missing (Windows) nothing is locked.
-    """
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not on POSIX
-        yield
-        return
-    target = Path(target)
-    lock = target.parent / f".{target.name}{LOCK_SUFFIX}"
-    while True:
+    def __init__(self, target: str | Path, what: str) -> None:
+        self.target, self.what = Path(target), what
+        self.path = Path(os.path.abspath(self.target.parent / f".{self.target.name}{LOCK_SUFFIX}"))
+        self.fd: int | None = None
+
+    def acquire(self, take_over: bool = False) -> Lock:
+        """Take the lock, or raise :class:`InUse`; ``take_over``: a lock of ``target`` this process holds already
+        (an object of an earlier call not yet collected) is released first, so only another process is refused."""
         try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
-        except OSError as err:
-            raise ValueError(
-                f"cannot write {target} ({err.strerror or err}): choose another {what}, in a folder you can write to"
-            ) from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+            import fcntl
+        except ImportError:  # pragma: no cover - not on POSIX
+            return self
+        if take_over and (earlier := _HELD.get(self.path)) is not None:
+            earlier.release()
+        while True:
+            try:
+                self.target.parent.mkdir(parents=True, exist_ok=True)
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+            except OSError as err:
+                raise ValueError(
+                    f"cannot write {self.target} ({err.strerror or err}): choose another {self.what}, in a folder "
+                    "you can write to"
+                ) from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise InUse(
+                    f"{self.target} is being written by another twolink-edu command now: wait for it to finish, "
+                    f"or choose another {self.what}"
+                ) from None
+            try:
+                same = os.fstat(fd).st_ino == os.lstat(self.path).st_ino  # not a lock file removed while we waited
+            except FileNotFoundError:
+                same = False
+            if same:
+                self.fd = fd
+                _HELD[self.path] = self
+                return self
             os.close(fd)
-            raise InUse(
-                f"{target} is being written by another twolink-edu command now: wait for it to finish, "
-                f"or choose another {what}"
-            ) from None
-        try:
-            same = os.fstat(fd).st_ino == os.lstat(lock).st_ino  # not a lock file removed while we waited
-        except FileNotFoundError:
-            same = False
-        if same:
-            break
-        os.close(fd)
-    try:
-        yield
-    finally:
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        if _HELD.get(self.path) is self:
+            del _HELD[self.path]
         with contextlib.suppress(OSError):
-            os.unlink(lock)  # removed while held: a waiter that opened it sees it gone and starts again
-        os.close(fd)
+            os.unlink(self.path)  # removed while held: a waiter that opened it sees it gone and starts again
+        os.close(self.fd)
+        self.fd = None
+
+    def __enter__(self) -> Lock:
+        return self.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+_HELD: dict[Path, Lock] = {}
+"""The locks this process holds, by lock file."""
+
+
+def locked(target: str | Path, what: str) -> Lock:
+    """``with locked(target, what):`` -- hold :class:`Lock` of ``target`` while the block runs."""
+    return Lock(target, what)
 
 
 def _refuse_link(folder: Path, what: str, option: str, example: str) -> None:

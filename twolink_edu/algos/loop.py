@@ -17,6 +17,7 @@ import io
 import json
 import tempfile
 import time
+import weakref
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from twolink_edu.files import atomic_write
+from twolink_edu.files import Lock, atomic_write
 
 
 @dataclass(frozen=True)
@@ -231,6 +232,10 @@ class Checkpoint:
     def __init__(self, path: str | Path, seed: int, cfg: Any) -> None:
         check_writable(path)
         self.path, self.seed, self.cfg = Path(path), int(seed), cfg
+        # another process training on this checkpoint: one line, now (an earlier run of this process, stopped by an
+        # exception whose traceback still holds its checkpoint, gives its lock up)
+        lock = Lock(self.path, "checkpoint path").acquire(take_over=True)
+        weakref.finalize(self, lock.release)  # released when the run lets go of its checkpoint
 
     def read(self) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
         """The state saved in the file, or None if there is none; an error if it is another run's."""
