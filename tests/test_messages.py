@@ -29,7 +29,7 @@ def test_evaluate_refuses_a_negative_seed_and_its_help_lists_the_arms(capsys):
     with pytest.raises(SystemExit):
         main(["evaluate", "--help"])
     shown = " ".join(capsys.readouterr().out.split())
-    assert all(e.id in shown for e in ENVS) and "Gymnasium id" not in shown
+    assert all(e.id in shown for e in ENVS) and "--env ID one of the package's arms" in shown
 
 
 def test_folders_that_cannot_be_made_say_so_without_an_errno(tmp_path, capsys):
@@ -81,3 +81,26 @@ def test_piped_figure_paths_stand_on_lines_of_their_own(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stdout
     assert done.stdout.splitlines() == [str(out / f"{n}.{e}") for n in ("fig4", "table1") for e in ("png", "pdf")]
+
+
+def test_evaluate_scores_a_saved_agent_on_any_env_it_acts_in(tmp_path, capsys):
+    from twolink_edu.algos import a3c, ddpg
+
+    pendulum = ddpg.train("Pendulum-v1", ddpg.Config(hidden_sizes=(8,), learning_starts=50), seed=0, episodes=1)
+    pendulum.save(tmp_path / "pendulum.npz")
+    arm = a3c.train(
+        "twolink_edu/Reach-v0", a3c.Config(hidden_sizes=(8,), workers=2, parallel=False), seed=0, episodes=1
+    )
+    arm.save(tmp_path / "arm.npz")
+    capsys.readouterr()
+    assert main(["evaluate", "--agent", str(tmp_path / "pendulum.npz"), "--env", "Pendulum-v1", "--episodes", "2"]) == 0
+    assert "pendulum.npz on Pendulum-v1: mean return" in capsys.readouterr().out
+    assert main(["evaluate", "--agent", str(tmp_path / "arm.npz"), "--episodes", "2"]) == 0
+    assert "arm.npz on twolink_edu/Reach-v0: mean return" in capsys.readouterr().out
+    assert main(["evaluate", "--agent", str(tmp_path / "pendulum.npz")]) == 2  # the arm by default: other spaces
+    assert "acts on 3 observed values with 1 actions; twolink_edu/Reach-v0 observes (7,)" in _one_line_error(capsys)
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main(["evaluate", "--agent", str(tmp_path / "notes.txt")]) == 2
+    assert "is not an agent saved by twolink-edu" in _one_line_error(capsys)
+    assert main(["evaluate", "--agent", str(tmp_path / "arm.npz"), "--run", "fig6_ddpg_seed0"]) == 2
+    assert "give one of them" in _one_line_error(capsys)

@@ -139,10 +139,14 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     if args.episodes is not None and args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.run is not None and args.agent is not None:
+        raise ValueError("--run and --agent each name the policy to score: give one of them")
     if args.run is not None:
         return _evaluate_run(args)
     if args.results is not None:
         raise ValueError("--results is the folder of stored runs for --run")
+    if args.agent is not None:
+        return _evaluate_agent(args)
     args.policy, args.env = args.policy or "ik", args.env or REACH_ID
     args.seed = config.EVAL_SEED if args.seed is None else args.seed
     if args.seed < 0:
@@ -158,6 +162,34 @@ def _evaluate(args: argparse.Namespace) -> int:
               "random": lambda: RandomPolicy(env.action_space, seed=0)}[args.policy]()  # fmt: skip
     result = evaluate(policy, env, episodes=args.episodes or config.EVAL_EPISODES, seed=args.seed)
     print(f"{args.policy:9s} on {args.env}: {result.summary()}")
+    return 0
+
+
+def _evaluate_agent(args: argparse.Namespace) -> int:
+    """Score an agent file (``agent.save(path)``) on the evaluation set of an env (any Gymnasium id with its spaces)."""
+    import gymnasium as gym
+
+    from twolink_edu.algos import registry, saving
+    from twolink_edu.evaluation import evaluate
+
+    if args.policy is not None:
+        raise ValueError("--agent scores the saved agent's own policy: leave out --policy")
+    agent = registry.get(saving.learner_of(args.agent)).Agent.load(args.agent)
+    env_id = args.env or REACH_ID
+    if env_id not in gym.registry:
+        raise ValueError(f"unknown environment {env_id!r}: give the Gymnasium id the agent was trained on")
+    env = gym.make(env_id)
+    shape, box = env.observation_space.shape, env.action_space
+    if shape != (agent.obs_dim,) or not isinstance(box, gym.spaces.Box) or box.shape != agent.bounds.low.shape:
+        raise ValueError(
+            f"{args.agent} acts on {agent.obs_dim} observed values with {agent.bounds.low.size} actions; {env_id} "
+            f"observes {shape} and acts with {box}: give the env it was trained on with --env ID"
+        )
+    seed = config.EVAL_SEED if args.seed is None else args.seed
+    if seed < 0:
+        raise ValueError(f"--seed must be a whole number >= 0, got {seed}")
+    result = evaluate(agent.act, env, episodes=args.episodes or config.EVAL_EPISODES, seed=seed)
+    print(f"{Path(args.agent).name} on {env_id}: {result.summary()}")
     return 0
 
 
@@ -376,9 +408,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--results", help="with --run: the folder of stored runs (default: the committed runs)")
     ev.add_argument(
+        "--agent",
+        metavar="FILE",
+        help="an agent saved with agent.save(FILE) instead, on --env",
+    )
+    ev.add_argument(
         "--env",
         metavar="ID",
-        help=f"one of the package's arms: {', '.join(e.id for e in ENVS)} (default: {REACH_ID})",
+        help=f"one of the package's arms: {', '.join(e.id for e in ENVS)} (default: {REACH_ID}); with --agent, any "
+        "registered id the agent acts in",
     )
     ev.add_argument(
         "--episodes",
