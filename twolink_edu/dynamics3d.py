@@ -4,16 +4,19 @@ The links are the planar arm's square bars (:class:`~twolink_edu.dynamics.ArmPar
 ``l_i``, width ``w``), now free to turn about the vertical: a link's centre lies at ``l_i / 2`` along it, its
 moment about that centre is ``P_i = m_i (l_i^2 + w^2) / 12`` across the link (about either axis) and
 ``A_i = m_i w^2 / 6`` along it.  With ``q = (q1, q2, q3)`` (base yaw, shoulder and elbow pitch), the links'
-elevations ``theta_1 = q2`` and ``theta_2 = q2 + q3``, ``c = l2 / 2`` and ``rho_i`` the distance of link ``i``'s
-centre from the vertical axis (``rho_1 = (l1 / 2) cos q2``, ``rho_2 = l1 cos q2 + c cos(q2 + q3)``):
+elevations ``theta_1 = q2`` and ``theta_2 = q2 + q3``, and ``rho_i`` the distance of link ``i``'s centre from the
+vertical axis. The upper arm and forearm are ``arm.l1`` and ``arm.l2`` here (``ArmParameters``' names, those of the
+planar arm), the ``l2`` and ``l3`` of :mod:`~twolink_edu.kinematics3d` and chapter 11, which number the links from
+the base joint's: ``rho_1 = (arm.l1 / 2) cos q2``, ``rho_2 = arm.l1 cos q2 + (arm.l2 / 2) cos(q2 + q3)``.
 
 * The base's turn ``q1'`` moves each centre across the arm's plane at speed ``rho_i q1'``, and turns each link
   about the vertical, which lies ``sin theta_i`` along the link and ``cos theta_i`` across it:
   ``M11 = sum_i m_i rho_i^2 + A_i sin^2 theta_i + P_i cos^2 theta_i``.
 * The pitch joints move the centres within the plane and turn the links about the plane's normal: the planar
   arm's energy with its angles ``(q2, q3)``, so the pitch block of ``M`` is the planar arm's mass matrix there.
-* Motion across the plane and within it are orthogonal, and the vertical and the plane's normal are principal
-  axes of a bar: ``M12 = M13 = 0``.
+* Motion across the plane and within it are orthogonal; and each link lies in the plane, so the plane's normal is
+  a principal axis of it, perpendicular to the vertical the base turns it about (the vertical itself is no
+  principal axis of an inclined link): ``M12 = M13 = 0``.
 * Gravity ``g0`` along ``-z`` acts within the plane: the holding torques are the planar arm's at ``(q2, q3)``,
   and none at the base.
 
