@@ -3,8 +3,11 @@
 :func:`atomic_write` writes into a temporary file beside the target and renames it over the
 target, so an interrupted or failed write never leaves a half-written file behind.
 :func:`own_folder` writes only into folders twolink-edu made (they carry the :data:`MARKER` file) or
-new, empty ones; :func:`replace_folder` replaces only a folder whose marker lists every file in it.
-The current folder, home and git checkouts are refused.
+new, empty ones, and :func:`write_owned` replaces there only a file it wrote; :func:`replace_folder`
+replaces only a folder whose marker lists every file in it, unchanged (each file's SHA-256), and every
+folder. What a command owns is decided by content, never by a name alone; no symbolic link is followed
+out of a folder or removed. The current folder, home and git checkouts are refused. :class:`Lock` (and
+:func:`locked`) keeps a second command from writing what one is writing.
 """
 
 from __future__ import annotations
@@ -134,10 +137,6 @@ def _entries(folder: Path) -> tuple[list[str], list[str], list[str]]:
                 continue
             (links if (Path(top) / n).is_symlink() else files).append((base / n).as_posix())
     return sorted(files), sorted(folders), sorted(links)
-
-
-def _files_in(folder: Path) -> list[str]:
-    return _entries(folder)[0]
 
 
 def _shown(names: list[str]) -> str:
