@@ -309,3 +309,28 @@ def test_a_checkpoint_another_process_trains_on_is_refused_in_one_line(tmp_path)
         ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=3, checkpoint=path, log=stop)
     ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=1, checkpoint=path)  # the same process: not refused
     assert kept.value is not None and path.is_file()
+
+
+def test_no_writer_follows_a_symbolic_link_out_of_what_it_owns(tmp_path, tiny_sound, capsys):
+    """A checkpoint, a log, an agent file or a results folder's inner folders given as links to someone's files."""
+    from twolink_edu.algos import ddpg
+
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    (theirs / "keep.npz").write_bytes(b"mine")
+    cfg = ddpg.Config(hidden_sizes=(8,), learning_starts=10, max_episode_steps=20)
+    link = tmp_path / "run.npz"
+    link.symlink_to(theirs / "keep.npz")
+    for option in ("checkpoint", "log"):
+        with pytest.raises(ValueError, match="is a symbolic link"):
+            ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=1, **{option: link})
+    agent = ddpg.train("twolink_edu/Reach-v0", cfg, seed=0, episodes=1)
+    with pytest.raises(ValueError, match="is a symbolic link"):
+        agent.save(link)
+    results = tmp_path / "runs"
+    results.mkdir()
+    (results / ".checkpoints").symlink_to(theirs, target_is_directory=True)
+    args = ["reproduce", "sound", "--seeds", "1", "--episodes", "2", "--results", str(results), "--no-progress"]
+    assert main([*args, "--out", str(tmp_path / "figs")]) == 2
+    assert ".checkpoints is a symbolic link" in _one_line_error(capsys)
+    assert _tree(theirs) == {"keep.npz": b"mine"}

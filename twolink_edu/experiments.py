@@ -377,6 +377,9 @@ def reproduce(
     if out_dir.is_symlink() or (out_dir.exists() and not out_dir.is_dir()):
         what = "a symbolic link" if out_dir.is_symlink() else "a file"
         raise ValueError(f"--results {out_dir} is {what}, not a folder: choose a folder for the runs, e.g. runs")
+    for inner in (".checkpoints", runs.DAMAGED):  # written into by reproduce: never through a link out of the folder
+        if (out_dir / inner).is_symlink():
+            raise ValueError(f"{out_dir / inner} is a symbolic link: it is left as it is; move it out of {out_dir}")
     with locked(out_dir, "--results folder"):  # a second reproduce into it: one line, nothing written
         tasks = stacks(pending(figures, seeds, episodes, out_dir, resume), jobs)
         if executor == "ray":

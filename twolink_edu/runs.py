@@ -296,6 +296,8 @@ def set_aside(json_path: Path) -> list[Path]:
 def move_into_damaged(paths: list[Path], results: Path) -> list[Path]:
     """Move ``paths`` (those that exist) into ``results/damaged/``, a file already there kept under a numbered name."""
     into = results / DAMAGED
+    if into.is_symlink() or (into.exists() and not into.is_dir()):
+        raise NotOurs(f"{into} is not a folder of {results} (a link, or a file): move it out of the way, and resume")
     into.mkdir(exist_ok=True)
     moved = []
     for path in paths:

@@ -300,6 +300,8 @@ def check_writable(path: str | Path, what: str = "checkpoint", example: str = "r
 
     Nothing is made on the way: the folders the path names are made when the file is written."""
     path = Path(path)
+    if path.is_symlink():
+        raise ValueError(f"{what} {path} is a symbolic link: it is left as it is; give the path of the {what} itself")
     if path.is_dir():
         raise ValueError(f"{what} {path} is a folder: give the path of a {what} file in it, e.g. {path / example}")
     there = path.parent

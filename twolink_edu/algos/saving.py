@@ -45,6 +45,8 @@ def save(path: str | Path, learner: str, agent: Any, arrays: dict[str, np.ndarra
     A file already at ``path`` is replaced only if it is an agent saved by twolink-edu (only its record is read).
     """
     path = Path(path)
+    if path.is_symlink():
+        raise ValueError(f"{path} is a symbolic link: it is left as it is; save the agent to a file's own path")
     if path.is_dir():
         raise ValueError(f"{path} is a folder: give the path of a file to save the agent to, e.g. {path / 'agent.npz'}")
     if path.exists() and not is_agent_file(path):
