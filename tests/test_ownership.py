@@ -8,6 +8,8 @@ the same target gets one line while the first holds its lock.
 from __future__ import annotations
 
 import json
+import re
+import shlex
 import shutil
 from pathlib import Path
 
@@ -70,8 +72,9 @@ def test_exercises_never_replaces_a_saved_answer_and_force_keeps_it_beside(cours
     err = _one_line_error(capsys)
     assert "01_two_link_arm.ipynb has changed since twolink-edu made it" in err and "nothing was written" in err
     assert notebook.read_bytes() == saved
-    assert "twolink-edu exercises --force" in err  # the command it suggests works on this situation:
-    assert main(["exercises", "--root", str(course), "--force"]) == 0
+    (suggested,) = re.findall(r"`(twolink-edu [^`]*)`", err)
+    assert suggested == f"twolink-edu exercises --root {course} --force"  # and it works on this situation:
+    assert main(shlex.split(suggested)[1:]) == 0
     kept = notebook.with_name("01_two_link_arm.mine.ipynb")
     assert kept.read_bytes() == saved and "my_answer = 42" not in notebook.read_text()
     assert main(["exercises", "--root", str(course), "--check"]) == 1  # the kept work is not made from a master

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -315,7 +316,8 @@ def _exercises(args: argparse.Namespace) -> int:
             return 1
         print(f"{exercises} is up to date with {solutions}")
         return 0
-    for path in assign.build(solutions, exercises, force=args.force):
+    command = "twolink-edu exercises" + (f" --root {shlex.quote(args.root)}" if args.root else "")
+    for path in assign.build(solutions, exercises, force=args.force, command=command):
         print(path)
     return 0
 

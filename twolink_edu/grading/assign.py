@@ -112,7 +112,7 @@ def _set_aside(path: Path) -> Path:
     return dest
 
 
-def build(solutions: Path, exercises: Path, force: bool = False) -> list[Path]:
+def build(solutions: Path, exercises: Path, force: bool = False, command: str = "twolink-edu exercises") -> list[Path]:
     """(Re)write ``exercises/`` from the masters; returns the exercise notebooks written.
 
     Only files twolink-edu made and nobody changed since are replaced: each exercise folder's marker
@@ -120,7 +120,8 @@ def build(solutions: Path, exercises: Path, force: bool = False) -> list[Path]:
     longer makes. A file there that differs from what the marker recorded (a student's answers, saved
     or run), a symbolic link, or any file the marker does not list is someone's: the build refuses
     before writing anything, unless ``force``, which first renames each such file to ``NAME.mine.ipynb``
-    beside it (nothing is deleted). A student's other files (notes, Jupyter's checkpoints) stay.
+    beside it (nothing is deleted). A student's other files (notes, Jupyter's checkpoints) stay. ``command``: how
+    the refusal names the command that made it, for the one it suggests.
     """
     if exercises.is_symlink():
         raise ValueError(f"{exercises} is a symbolic link: it is left as it is; make the exercises in a folder")
@@ -137,7 +138,7 @@ def build(solutions: Path, exercises: Path, force: bool = False) -> list[Path]:
             raise ValueError(
                 f"{shown} {'has' if len(theirs) == 1 else 'have'} changed since twolink-edu made "
                 f"{'it' if len(theirs) == 1 else 'them'} (someone's work, saved or run): nothing was written. "
-                f"Keep the work and get a fresh copy with `twolink-edu exercises --force` (it renames each changed "
+                f"Keep the work and get a fresh copy with `{command} --force` (it renames each changed "
                 f"file to NAME.mine.ipynb beside the new one), or move it elsewhere first"
             )
         for path in theirs:
