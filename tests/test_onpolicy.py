@@ -164,20 +164,42 @@ def evaluate_against_random(agent, episodes=20):
     )
 
 
+# How the learning tests below were measured: each seed 0-11 with the test's budget, under four floating-point
+# settings, since training amplifies rounding chaotically and another CPU is another run: this machine's (OpenBLAS's
+# Haswell kernel, NumPy's AVX-512 loops), NumPy without AVX-512 (NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL
+# AVX512_SPR"), OPENBLAS_CORETYPE=SkylakeX, and OpenBLAS's Nehalem kernel with NumPy's SSE4.2 baseline (as
+# OTHER_MACHINE in test_committed_runs.py).  A "gain" is the mean return over the 20 evaluation episodes minus the
+# random policy's (-218.2 under every setting); with learning rates of 1e-12 (nothing learned) the gain is 2.3-2.6.
+
+
 @pytest.mark.slow(seconds=25)
 def test_a3c_learns_on_a_small_budget():
-    """Learning test: 100 episodes of single-process A3C (2 workers) beat random actions clearly."""
-    agent = a3c.train("twolink_edu/Reach-v0", a3c.Config(workers=2, parallel=False), seed=0, episodes=100)
-    learned, random = evaluate_against_random(agent)
-    assert learned.mean_return > random.mean_return + 100
+    """Learning test: 100 episodes of single-process A3C (2 workers); the median of seeds 0-2 beats random clearly.
+
+    One seed is a coin toss here: the gains of single seeds spread from 42.2 to 215.3 (median 120.8) over the 48
+    runs measured, and seed 0 alone gave 97.3 under this machine's setting (below the old single-seed bound of 100),
+    134.4 to 141.1 under the others.  The median of three seeds is steadier: over every 3 of the 12 seeds under every
+    setting it was at least 80.8 (seeds 0-2: 88.1 to 141.1), 30.8 above the bound of 50.
+    """
+    env = gym.make("twolink_edu/Reach-v0")
+    random = evaluate(RandomPolicy(env.action_space, seed=0), env, episodes=20)
+    gains = []
+    for seed in (0, 1, 2):
+        agent = a3c.train("twolink_edu/Reach-v0", a3c.Config(workers=2, parallel=False), seed=seed, episodes=100)
+        gains.append(evaluate(agent.act, env, episodes=20).mean_return - random.mean_return)
+    assert np.median(gains) > 50, gains
 
 
 @pytest.mark.slow(seconds=25)
 def test_ppo_learns_on_a_small_budget():
-    """Learning test: about 60 episodes of single-process PPO (2 workers) beat random actions clearly."""
+    """Learning test: about 60 episodes of single-process PPO (2 workers) beat random actions clearly.
+
+    One seed suffices: the gains of single seeds spread from 157.0 to 239.8 (median 187.3) over the 48 runs
+    measured (seed 0: 170.7 to 200.1), so the bound of 100 is 57 below the worst.
+    """
     agent = ppo.train("twolink_edu/Reach-v0", ppo.Config(workers=2, parallel=False), seed=0, episodes=60)
     learned, random = evaluate_against_random(agent)
-    assert learned.mean_return > random.mean_return + 100
+    assert learned.mean_return > random.mean_return + 100, learned.mean_return - random.mean_return
 
 
 CTRL_C_SCRIPT = """
