@@ -235,13 +235,23 @@ def test_other_box_envs_and_action_bounds():
 
 
 def test_ddpg_learns_to_reach_on_a_small_budget():
-    """Learning test: 30 episodes of DDPG with the paper's Fig. 6 defaults beat random actions by far."""
+    """Learning test: 30 episodes of DDPG with the paper's Fig. 6 defaults beat random actions by far.
+
+    Training amplifies rounding chaotically, so another CPU is another run.  Measured with this budget, seeds 0-11
+    under four floating-point settings (this machine's OpenBLAS Haswell kernel and NumPy's AVX-512 loops; NumPy
+    without AVX-512, ``NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR"``; ``OPENBLAS_CORETYPE=SkylakeX``;
+    OpenBLAS Nehalem with NumPy's SSE4.2 baseline) and seeds 12-23 under the first and the last: the mean return
+    over the 20 evaluation episodes beat random's (-218.2) by 118.1 to 259.3 in the 72 runs (median 209.8, every
+    other run at least 167.8; seed 0: 208.0 to 245.7).  The bound of 90 is 28 below the worst run; with learning
+    rates of 1e-12 (nothing learned) the gain is 1.8-4.7.  The success rate is not tested: after 30 episodes it was
+    0 in 33 of the 72 runs (at most 0.55), and the old bound of 0.15 failed for seed 0 under the last setting.
+    """
     agent = ddpg.train("twolink_edu/Reach-v0", ddpg.Config(), seed=0, episodes=30)
     env = gym.make("twolink_edu/Reach-v0")
     learned = evaluate(agent.act, env, episodes=20)
     random = evaluate(RandomPolicy(env.action_space, seed=0), env, episodes=20)
-    assert learned.success_rate >= 0.15 and random.success_rate == 0.0
-    assert learned.mean_return > random.mean_return + 150
+    assert random.success_rate == 0.0
+    assert learned.mean_return > random.mean_return + 90, learned.mean_return - random.mean_return
 
 
 def test_the_pytorch_port_gives_the_same_numbers():
