@@ -182,7 +182,15 @@ def test_bad_input():
 
 
 def test_a_tiny_supervised_fit_learns():
-    """Learning test: fit y = sin(x) on [-pi, pi] with Adam; the loss falls by 20x in 300 steps."""
+    """Learning test: fit y = sin(x) on [-pi, pi] with Adam; the loss falls by 20x in 300 steps.
+
+    Measured with seeds 0-11 (the generator of the weights and the data) and this budget, each under four
+    floating-point settings (this machine's OpenBLAS Haswell kernel and NumPy's AVX-512 loops; NumPy without AVX-512,
+    ``NPY_DISABLE_CPU_FEATURES="X86_V4 AVX512_ICL AVX512_SPR"``; ``OPENBLAS_CORETYPE=SkylakeX``; OpenBLAS Nehalem with
+    NumPy's SSE4.2 baseline): the loss fell by 1,082x to 110,570x (median 34,694x; seed 0: 22,231x), the same under
+    every setting, as a supervised fit does not amplify rounding as RL training does.  The bound is 54x below the
+    worst seed; with a learning rate of 1e-12 (nothing learned) the loss falls by 1.0x.
+    """
     from twolink_edu.optim import Adam
 
     rng = np.random.default_rng(0)
