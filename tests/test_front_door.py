@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import types
@@ -14,6 +15,9 @@ import pytest
 from twolink_edu.algos import registry
 
 OUTSIDE = Path(__file__).parent / "outside"
+AGREES = re.compile(r"-> (the same|within rounding on another CPU)")
+"""What a re-score says when it agrees with the stored evaluation: bit for bit where the platform fingerprint matches
+(a test process may see other BLAS or SIMD settings than the command it starts), within rounding elsewhere."""
 
 
 @pytest.fixture
@@ -47,7 +51,7 @@ def test_a_learner_from_outside_is_trained_stored_rescored_and_evaluated_through
                           capture_output=True, text=True, env=env, timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "mine_random_seed0 (random, seed 0, 2 episodes trained)" in done.stdout
-    assert "the same" in done.stdout  # re-scored from its stored weights, as it was stored
+    assert AGREES.search(done.stdout), done.stdout  # re-scored from its stored weights, as it was stored
 
 
 def test_a_learner_lacking_part_of_the_surface_is_refused_in_one_line_naming_it(monkeypatch):
@@ -90,7 +94,7 @@ def test_an_outside_exploration_kind_and_arm_are_named_by_a_run_and_found_by_the
     monkeypatch.setitem(experiments.EXPERIMENTS, "long", {"uniform": curve})
     path = experiments.run("long", "uniform", 0, episodes=2, out_dir=tmp_path / "runs", eval_episodes=3)
     done = _cli(declared, "evaluate", "--run", str(path))
-    assert done.returncode == 0 and "the same" in done.stdout, done.stderr
+    assert done.returncode == 0 and AGREES.search(done.stdout), done.stderr
     done = _cli(declared, "evaluate", "--env", "outside/LongArm-v0", "--episodes", "30")
     assert done.returncode == 0, done.stderr  # targets in the arm's inner hole: aimed at the nearest reachable point
     assert "success" in done.stdout

@@ -326,8 +326,10 @@ def test_building_exercises_keeps_someones_work(tmp_path):
     with pytest.raises(ValueError, match="someone's work"):
         assign.build(solutions, exercises)
     assert _digest(made) == before
-    assign.build(solutions, exercises, force=True)
-    assert not assign.stale(solutions, exercises)
+    assign.build(solutions, exercises, force=True)  # fresh files; the student's run kept beside them
+    assert _digest(made.with_name(made.stem + ".mine.ipynb")) == before
+    assert assign.stale(solutions, exercises) == [f"exercises/{made.parent.name}/{made.stem}.mine.ipynb is not made "
+                                                  "from any master"]  # fmt: skip
 
 
 def test_points_come_from_the_hidden_tests_and_the_report_says_how():

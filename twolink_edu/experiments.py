@@ -119,6 +119,7 @@ EXPERIMENTS["mismatch"] = {
     for name, (env, kwargs) in MISMATCHED_ARMS.items()
 }
 """DDPG (the Fig. 6 set-up) trained on each mismatched arm itself; the IK controller keeps the nominal model."""
+runs.trained_figures(EXPERIMENTS)  # a damaged run's remedy names the figure that trains it again
 SHIPPED = ("fig6", "fig7")
 """The paper's figures: their full-scale runs ship complete (in :data:`RESULTS_DIR`), and ``reproduce`` draws them
 by default.  The further experiments of chapter 10 ship their finished curves and are drawn when named."""

@@ -224,13 +224,24 @@ class DamagedRun(ValueError):
     """A stored run that cannot be read: damaged, incomplete, or not a twolink-edu run."""
 
 
-def load(json_path: str | Path, figures: Collection[str] = ()) -> StoredRun:
+TRAINED: dict[str, Collection[str]] = {"figures": ()}
+"""The figures ``twolink-edu reproduce`` trains, as the layer above says (:mod:`twolink_edu.experiments` hands its
+table over when it is imported): the remedy of a damaged run may name them, this module knows none of its own."""
+
+
+def trained_figures(figures: Collection[str]) -> None:
+    """Say which figures ``reproduce`` trains (``figures``, a live view: a figure added to it later counts too)."""
+    TRAINED["figures"] = figures
+
+
+def load(json_path: str | Path, figures: Collection[str] | None = None) -> StoredRun:
     """Read a stored run (``.json`` + ``.npz``); a :class:`DamagedRun` error if either is damaged or not ours.
 
-    ``figures``: the figures ``twolink-edu reproduce`` trains, which the error's remedy may name (the caller's to
-    know: :data:`twolink_edu.experiments.EXPERIMENTS`).
+    ``figures``: the figures ``twolink-edu reproduce`` trains, which the error's remedy may name (default: those
+    :func:`trained_figures` was handed).
     """
     json_path = Path(json_path)
+    figures = TRAINED["figures"] if figures is None else figures
     try:
         meta = _read_meta(json_path)
         arrays = _read_history(json_path.with_suffix(".npz"), meta["episodes"])

@@ -234,19 +234,24 @@ class Checkpoint:
         self.path, self.seed, self.cfg = Path(path), int(seed), cfg
         # another process training on this checkpoint: one line, now (an earlier run of this process, stopped by an
         # exception whose traceback still holds its checkpoint, gives its lock up)
-        lock = Lock(self.path, "checkpoint path").acquire(take_over=True)
-        weakref.finalize(self, lock.release)  # released when the run lets go of its checkpoint
+        self.lock = Lock(self.path, "checkpoint path").acquire(take_over=True)
+        weakref.finalize(self, self.lock.release)  # released when the run lets go of its checkpoint
 
     def read(self) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
         """The state saved in the file, or None if there is none; an error if it is another run's."""
         if not self.path.exists():
             return None
-        arrays, meta = load_checkpoint(self.path)
+        try:
+            arrays, meta = load_checkpoint(self.path)
+        except ValueError:
+            self.lock.release()  # refused: this run writes nothing here, and leaves no lock file beside it
+            raise
         try:
             same = meta["seed"] == self.seed and type(self.cfg).from_dict(meta["config"]) == self.cfg
         except (KeyError, TypeError, ValueError):
             same = False
         if not same or "run" not in meta:
+            self.lock.release()
             raise ValueError(
                 f"checkpoint {self.path} was made with another seed or config: give another checkpoint path to "
                 "start this run (the checkpoint is left as it is, to resume with its own seed and config)"
