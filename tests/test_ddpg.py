@@ -49,7 +49,7 @@ def test_critic_and_actor_gradients_match_pytorch():
     y = agent.bellman_target(batch)
     loss, grad_q = agent.critic_gradient(batch, y)
     grad_q = grad_q.copy()
-    grad_mu = agent.actor_gradient(batch["obs"]).copy()
+    grad_mu = agent.actor_gradient(batch["obs"])[1].copy()
 
     critic_t, actor_t = torch_twin(agent.critic), torch_twin(agent.actor.net)
     s, a = torch.from_numpy(batch["obs"]), torch.from_numpy(batch["act"])

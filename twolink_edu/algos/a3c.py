@@ -51,6 +51,7 @@ from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
 from twolink_edu.algos.settings import OnPolicySettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import OPTIMIZERS
+from twolink_edu.policies import gaussian_entropy
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,8 @@ class Worker(LocalWorker):
         self.updates = 0
 
     def work(self) -> list[dict]:
-        """Pull, run up to ``n_steps`` (or to the end of the episode), push; returns finished episodes (chapter 06).
+        """Pull, run up to ``n_steps`` (or to the end of the episode), push; returns finished episodes (chapter 06),
+        each with this update's policy loss and mean entropy.
 
         Shown in chapter 06.
         """
@@ -132,7 +134,9 @@ class Worker(LocalWorker):
             self.opt_pi.step(self.global_pi, g_pi)
             self.opt_v.step(self.global_v, g_v)
         self.updates += 1
-        return [{**e, "worker": self.wid} for e in ro.episodes]
+        loss_pi = -np.mean(advantage * ro.logp)  # the policy-gradient loss whose gradient Eqs. 8-9 take
+        entropy = np.mean(gaussian_entropy(self.local.policy.forward(ro.obs)[1]))
+        return [{**e, "worker": self.wid, "actor_loss": loss_pi, "entropy": entropy} for e in ro.episodes]
 
 
 def _process(wid: int, env: EnvSpec, cfg: Config, seed, shared: SharedArrays, lock, ready, *, messages, stop) -> None:

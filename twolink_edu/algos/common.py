@@ -22,6 +22,11 @@ class TrainingDiverged(FloatingPointError):
     """A loss or a parameter became NaN or infinite."""
 
 
+ADDED_FIELDS = frozenset({"actor_loss", "entropy"})
+"""History fields the learners record since a later version: an agent file or checkpoint saved before lacks them, and
+reads them as NaN."""
+
+
 class History:
     """Per-episode training records: ``history["return"]`` is an array over the episodes."""
 
@@ -66,6 +71,10 @@ class History:
         return {f"history_{k}": self[k] for k in self.fields}
 
     def load(self, state: dict[str, np.ndarray]) -> None:
+        """The records :meth:`state` gave (a field of :data:`ADDED_FIELDS` that an older file lacks: NaN)."""
+        n = len(state[f"history_{self.fields[0]}"])
+        missing = {f"history_{k}": np.full(n, np.nan) for k in ADDED_FIELDS}
+        state = {**missing, **state}
         self._data = {k: list(np.asarray(state[f"history_{k}"], dtype=float)) for k in self.fields}
 
 

@@ -49,9 +49,13 @@ from twolink_edu.replay import ReplayBuffer
 
 SHARED = frozenset({"cfg", "obs_dim", "bounds", "act_dim", "stacked", "learn_steps"})
 """What a stack's agents share (settings, read-only bounds, counters all of them step together)."""
-PER_AGENT = frozenset({"seeds", "rng_noise", "rng_replay", "last_distance", "histories"})
+PER_AGENT = frozenset({"seeds", "rng_noise", "rng_replay", "last_distance", "last_actor_loss", "histories"})
 """What each agent of a stack has one of, in a list (or a vector) in the order of the seeds."""
-HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "sigma", "distance", "delta", "critic_loss")
+HISTORY_FIELDS = (
+    "return", "length", "success", "steps", "wall_time", "sigma", "distance", "delta", "critic_loss", "actor_loss",
+)  # fmt: skip
+"""What DDPG records of each episode: ``critic_loss`` and ``actor_loss`` (``-mean Q(s, mu(s))``) are those of the
+episode's last learning step (NaN in an episode without one: before ``learning_starts``)."""
 
 
 @dataclass(frozen=True)
@@ -190,6 +194,7 @@ class DDPG:
         self.grad_actor, self.grad_critic = np.empty_like(self.actor.net.theta), np.empty_like(self.critic.theta)
         self.learn_steps = 0
         self.last_distance = np.full(n, np.nan)  # the last d(pi, pi~) measured (parameter noise), per agent
+        self.last_actor_loss = np.full(n, np.nan)  # the last learning step's -mean Q(s, mu(s)), per agent
         self.histories = [History(HISTORY_FIELDS) for _ in range(n)]
 
     @classmethod
@@ -277,24 +282,26 @@ class DDPG:
         _, grad = self.critic.backward(tape, 2.0 * err / err.shape[-2], out=self.grad_critic)
         return self.per_agent(np.mean(err**2, axis=(-2, -1))), grad
 
-    def actor_gradient(self, obs: np.ndarray) -> np.ndarray:
-        """Eq. 5 as a gradient of the loss ``-J = -mean Q(s, mu(s))``: ``dQ/da`` from the critic, through the actor.
+    def actor_gradient(self, obs: np.ndarray) -> tuple[float, np.ndarray]:
+        """Actor loss ``-J = -mean Q(s, mu(s))`` and its gradient, Eq. 5: ``dQ/da`` from the critic, through the actor.
 
         Shown in chapter 05.
         """
         a, tape_mu = self.actor.forward(obs, keep=True)
-        _, tape_q = self.critic.forward(np.concatenate([obs, a], axis=-1), keep=True)
+        q, tape_q = self.critic.forward(np.concatenate([obs, a], axis=-1), keep=True)
         dy = np.full((*obs.shape[:-1], 1), -1.0 / obs.shape[-2], dtype=self.critic.dtype)
         dx, _ = self.critic.backward(tape_q, dy, params=False)  # only the input gradient is needed
         dq_da = dx[..., self.obs_dim :]  # the action part of the critic's input gradient  # Eq. 5
-        return self.actor.backward(tape_mu, dq_da, out=self.grad_actor)[1]  # Eq. 5: chain rule into theta_mu
+        grad = self.actor.backward(tape_mu, dq_da, out=self.grad_actor)[1]  # Eq. 5: chain rule into theta_mu
+        return self.per_agent(-np.mean(q, axis=(-2, -1))), grad
 
     def sample(self) -> dict[str, np.ndarray]:
         """A replay minibatch (one per agent of a stack, each from the agent's own generator)."""
         return self.replay.sample(self.cfg.batch_size, self.rng_replay if self.stacked else self.rng_replay[0])
 
     def learn(self, batch: dict[str, np.ndarray] | None = None) -> float | np.ndarray:
-        """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss.
+        """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss (the actor's loss
+        is kept in ``last_actor_loss``, one per agent).
 
         Shown in chapter 05.
         """
@@ -304,7 +311,9 @@ class DDPG:
         loss, grad_q = self.critic_gradient(batch, y)
         check_finite("the critic loss", loss)
         self.opt_critic.step(self.critic.theta, grad_q)
-        self.opt_actor.step(self.actor.net.theta, self.actor_gradient(batch["obs"]))
+        loss_mu, grad_mu = self.actor_gradient(batch["obs"])
+        self.opt_actor.step(self.actor.net.theta, grad_mu)
+        self.last_actor_loss[:] = loss_mu
         soft_update(self.critic_target.theta, self.critic.theta, self.cfg.tau)  # Eq. 6
         soft_update(self.actor_target.theta, self.actor.net.theta, self.cfg.tau)  # Eq. 6
         self.schedule.decay_step()
@@ -504,7 +513,7 @@ def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
         agent.history.append(
             **{"return": ret, "length": length, "success": bool(info.get("is_success")), "steps": steps},
             sigma=agent.sigma, distance=agent.last_distance[0], delta=delta,
-            wall_time=time.perf_counter() - start, critic_loss=loss,
+            wall_time=time.perf_counter() - start, critic_loss=loss, actor_loss=agent.last_actor_loss[0],
         )  # fmt: skip
         obs, _ = env.reset()
     return agent
@@ -574,7 +583,7 @@ def _train(
     label = f"DDPG ({cfg.noise} noise)" + (f", {n} seeds" if n > 1 else "")
     with Training(label, budget.bar_total(n), progress, int(episode.sum()), wall_before, log) as run:
         agent.begin_episode()
-        ret, length, loss = np.zeros(n), np.zeros(n, dtype=int), np.full(n, np.nan)
+        ret, length, loss = np.zeros(n), np.zeros(n, dtype=int), np.full((2, n), np.nan)  # critic's, actor's
         while live:
             a = agent.explore(obs)  # Eq. 1, or the perturbed actor
             step = envs.step(a)
@@ -582,7 +591,7 @@ def _train(
             steps, ret, length = steps + 1, ret + step.reward, length + 1
             if steps > cfg.learning_starts:
                 try:
-                    loss[:] = agent.learn()  # Eqs. 4-6
+                    loss[:] = agent.learn(), agent.last_actor_loss  # Eqs. 4-6
                 except TrainingDiverged as err:
                     raise diverged_at(err, int(episode[live].min()), int(length.max()) - 1) from None
             if agent.noise.adaptive and steps % cfg.param_adapt_every == 0 and steps >= cfg.param_adapt_starts:
@@ -598,7 +607,7 @@ def _train(
             if saver and stay[0] and saver.due(episode[0] - 1, episode[0]):
                 saver.write(*_snapshot(agent, envs, steps))
             envs.restart(ended & stay, obs)  # after the checkpoint: it holds the env before the next draw
-            ret[ended], length[ended], loss[ended] = 0.0, 0, np.nan
+            ret[ended], length[ended], loss[:, ended] = 0.0, 0, np.nan
             agent.begin_episode(np.flatnonzero(ended & stay))
             if not stay.all():  # agents whose budget is spent leave the stack
                 for i in np.flatnonzero(~stay):
@@ -607,7 +616,7 @@ def _train(
                     keep = np.flatnonzero(stay)
                     agent = agent.select(list(keep))
                     envs.keep(keep)
-                    obs, ret, length, loss = obs[keep], ret[keep], length[keep], loss[keep]
+                    obs, ret, length, loss = obs[keep], ret[keep], length[keep], loss[:, keep]
                 live = [k for k, s in zip(live, stay, strict=True) if s]
     if saver:
         saver.write(*_snapshot(finished[0], envs, steps))
@@ -615,7 +624,7 @@ def _train(
 
 
 def _record(agent: DDPG, ended, ret, length, success, steps: int, wall: float, loss) -> None:
-    """Append each ended episode to its agent's history."""
+    """Append each ended episode to its agent's history (``loss``: each agent's last critic and actor losses)."""
     sigma, delta = agent.sigma, agent.delta
     for i in np.flatnonzero(ended):
         agent.histories[i].append(
@@ -624,7 +633,8 @@ def _record(agent: DDPG, ended, ret, length, success, steps: int, wall: float, l
             distance=agent.last_distance[i],
             delta=delta[i] if agent.noise.adaptive else float("nan"),
             wall_time=wall,
-            critic_loss=loss[i],
+            critic_loss=loss[0, i],
+            actor_loss=loss[1, i],
         )
 
 

@@ -32,8 +32,11 @@ from twolink_edu.policies import (
     gaussian_log_prob_grad,
 )
 
-HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker")
-"""What A3C and PPO record of each episode (``worker``: the worker that ran it)."""
+HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker", "actor_loss", "entropy")
+"""What A3C and PPO record of each episode: ``worker``, the worker that ran it; ``actor_loss`` and ``entropy``, the
+policy loss (without the entropy bonus) and the policy's mean entropy ``H(pi(.|s))`` of the update that learned from
+the episode's last steps -- A3C: the worker's update in which the episode ended (its last ``n_steps`` states, or
+fewer); PPO/DPPO: the update of the round in which it ended, their means over the update's minibatch steps."""
 
 
 class ActorCritic:

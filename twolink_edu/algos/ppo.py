@@ -61,7 +61,7 @@ from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
 from twolink_edu.algos.settings import OnPolicySettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import Adam
-from twolink_edu.policies import gaussian_log_prob
+from twolink_edu.policies import gaussian_entropy, gaussian_log_prob
 
 
 @dataclass(frozen=True)
@@ -138,7 +138,8 @@ class Learner:
         return A, A + v
 
     def update(self, rollouts: list[Rollout]) -> dict[str, float | np.ndarray]:
-        """``epochs`` passes of minibatch steps on the clipped surrogate and the value loss.
+        """``epochs`` passes of minibatch steps on the clipped surrogate and the value loss; returns the policy loss
+        (Eq. 12's, without the entropy bonus) and the policy's entropy, each the mean over the minibatch steps.
 
         Shown in chapter 07.
         """
@@ -154,7 +155,7 @@ class Learner:
         if self.cfg.normalize_advantages and n > 1:
             A = (A - A.mean(axis=-1, keepdims=True)) / (A.std(axis=-1, keepdims=True) + 1e-8)
         m = self.cfg.minibatch_size
-        rows = np.arange(len(self.rngs))[:, None]
+        rows, losses = np.arange(len(self.rngs))[:, None], []  # each step's policy loss and entropy
         for _ in range(self.cfg.epochs):
             orders = [rng.permutation(n) for rng in self.rngs]  # each agent shuffles with its own generator
             for start in range(0, n, m):
@@ -174,8 +175,10 @@ class Learner:
                 check_finite("the value loss", loss_v)
                 self.opt_pi.step(self.ac.pi.theta, g_pi)
                 self.opt_v.step(self.ac.value.theta, g_v)
+                losses.append((loss_pi, np.mean(gaussian_entropy(std), axis=-1)))
         self.updates += 1
-        return {"policy_loss": loss_pi, "value_loss": loss_v}
+        actor_loss, entropy = np.mean(losses, axis=0)  # one per agent for a stack
+        return {"actor_loss": actor_loss, "entropy": entropy}
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         """One learner's (or a stack of one's) arrays (networks, Adam statistics) and values (generator, updates)."""
@@ -287,11 +290,12 @@ def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> PPO:
     history, steps, start = History(HISTORY_FIELDS), 0, time.perf_counter()
     while len(history) < episodes:
         rollouts = [w.rollout(ac.pi.theta) for w in workers]  # rollout_steps each, with pi_old
+        losses = learner.update(rollouts)  # Eq. 12: epochs of minibatch steps on the clipped surrogate, and the critic
         for wid, ro in enumerate(rollouts):
             for e in ro.episodes[: episodes - len(history)]:  # the episodes they finished, up to the budget
-                history.append(**e, worker=wid, steps=steps + e["length"], wall_time=time.perf_counter() - start)
+                history.append(**e, **losses, worker=wid, steps=steps + e["length"],
+                               wall_time=time.perf_counter() - start)  # fmt: skip
             steps += ro.rew.shape[-1]
-        learner.update(rollouts)  # Eq. 12: epochs of minibatch steps on the clipped surrogate, and the critic
     return PPO(ac, cfg, history, [])
 
 
@@ -347,15 +351,15 @@ def _train(
             done[0] = PPO(ac.select(0), cfg, histories[0], [])
 
         def learn(rollouts: list[Rollout]) -> bool:
-            """Record the rollouts' finished episodes, update; True once every seed's budget is reached."""
+            """Update, record the rollouts' finished episodes with its losses; True once every seed's budget is done."""
             nonlocal steps, pending
             first_before = len(histories[0])
             recording = [k not in done for k in range(len(seeds))]
-            steps, pending = _record(rollouts, histories, recording, steps, budget, run, seeds)
             try:
-                learner.update(rollouts)  # Eq. 12, epochs of minibatch steps
+                losses = learner.update(rollouts)  # Eq. 12, epochs of minibatch steps
             except TrainingDiverged as err:
                 raise diverged_at(err, min(len(h) for h in histories), steps) from None
+            steps, pending = _record(rollouts, histories, recording, steps, budget, run, seeds, losses)
             for k, history in enumerate(histories):
                 if k not in done and budget.reached(len(history), steps):
                     done[k] = PPO(ac.select(k), cfg, history, [])
@@ -387,10 +391,11 @@ def _run_in_turn(env: EnvSpec, cfg: Config, worker_seeds: list, kept: list, ac: 
 
 
 def _record(rollouts: list[Rollout], histories: list[History], recording: list[bool], steps: int, budget: Budget,
-            run: Training, seeds: list[int]) -> tuple[int, list[dict]]:  # fmt: skip
-    """Each seed's episodes finished in this round into its history, while it is ``recording`` and its budget takes
-    them; returns the env steps after the round, and the first seed's episodes its budget did not take (a checkpoint
-    keeps them for a run that goes on).  Wall time: each seed's share of the time (a stack's seeds share it).
+            run: Training, seeds: list[int], losses: dict[str, np.ndarray]) -> tuple[int, list[dict]]:  # fmt: skip
+    """Each seed's episodes finished in this round into its history, with the round's update's ``losses`` (one per
+    seed), while it is ``recording`` and its budget takes them; returns the env steps after the round, and the first
+    seed's episodes its budget did not take (a checkpoint keeps them for a run that goes on).  Wall time: each seed's
+    share of the time (a stack's seeds share it).
     """
     wall, left = run.share(len(seeds)), []
     for k, history in enumerate(histories):
@@ -398,6 +403,7 @@ def _record(rollouts: list[Rollout], histories: list[History], recording: list[b
         for wid, ro in enumerate(rollouts):
             for e in ro.episodes[k]:
                 row = {**e, "worker": wid, "steps": before + e["length"], "wall_time": wall}
+                row |= {name: float(value[k]) for name, value in losses.items()}
                 if recording[k] and budget.takes(len(history)):
                     history.append(**row)
                 elif recording[k] and k == 0:

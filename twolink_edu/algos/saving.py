@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.lib import format as npy
 
+from twolink_edu.algos.common import ADDED_FIELDS
 from twolink_edu.files import atomic_write
 
 SCHEMA = "twolink-edu/agent/1"
@@ -228,8 +229,9 @@ def _check_size(path: Path, cfg: Any, obs_dim: int, act_dim: int) -> None:
 def _arrays(path: Path, headers: dict, expected: dict[str, tuple[tuple[int, ...], np.dtype]]) -> dict[str, np.ndarray]:
     """The file's arrays, read once each header matches what the agent needs; weights must be finite.
 
-    Every array of ``expected`` but the history's (``history_*``, any one length) and the replay's
-    (``replay_*``, all or none) must be there with its shape and dtype; nothing else may be.
+    Every array of ``expected`` but the history's (``history_*``, any one length; a field of
+    :data:`~twolink_edu.algos.common.ADDED_FIELDS` may be absent) and the replay's (``replay_*``, all or none) must be
+    there with its shape and dtype; nothing else may be.
     """
     history = {k for k in expected if k.startswith("history_")}
     replay = {k for k in expected if k.startswith("replay_")}
@@ -240,6 +242,8 @@ def _arrays(path: Path, headers: dict, expected: dict[str, tuple[tuple[int, ...]
     if replay & set(headers):
         need |= replay
     for name in sorted(need | history):
+        if name not in headers and name.removeprefix("history_") in ADDED_FIELDS:
+            continue  # a field the learners record since a later version: the history reads it as NaN
         if name not in headers:
             raise ValueError(f"{path} lacks the array {name!r}: the file is not a whole agent; save it again")
         shape, dtype = headers[name]
@@ -252,7 +256,7 @@ def _arrays(path: Path, headers: dict, expected: dict[str, tuple[tuple[int, ...]
                 f"{path}: the array {name!r} is {dtype} of shape {shape}; this agent's config needs {want_dtype} "
                 f"of shape {want_shape}"
             )
-    if len({headers[k][0] for k in history}) > 1:
+    if len({headers[k][0] for k in history if k in headers}) > 1:
         raise ValueError(f"{path}: the history's arrays are not all as long (one value per episode each)")
     with np.load(path, allow_pickle=False) as data:
         arrays = {name: data[name] for name in headers}
