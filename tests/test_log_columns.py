@@ -100,3 +100,44 @@ def test_an_agent_file_saved_before_the_losses_were_recorded_reads_them_as_nan(l
     assert np.isnan(back.history["actor_loss"]).all() and len(back.history) == 2
     np.testing.assert_array_equal(back.history["return"], arrays["history_return"])
     assert json.loads(str(arrays["__agent__"]))["learner"] == learner
+
+
+PENDULUM = "Pendulum-v1"  # its info has no is_success
+PENDULUM_CFGS = {
+    "ddpg": (ddpg, ddpg.Config(hidden_sizes=(8,), learning_starts=150, max_episode_steps=100)),
+    "a3c": (a3c, a3c.Config(hidden_sizes=(8,), workers=1, parallel=False, max_episode_steps=100)),
+    "ppo": (ppo, ppo.Config(hidden_sizes=(8,), workers=1, parallel=False, max_episode_steps=100, rollout_steps=64)),
+}
+
+
+@pytest.mark.parametrize("name", list(PENDULUM_CFGS))
+def test_an_env_that_reports_no_success_leaves_the_success_cell_empty_and_the_history_nan(name, tmp_path):
+    learner, cfg = PENDULUM_CFGS[name]
+    log = tmp_path / "episodes.csv"
+    agent = learner.train(PENDULUM, cfg, seed=0, episodes=2, log=log)
+    assert agent.history["success"].dtype == float and np.isnan(agent.history["success"]).all()
+    with log.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["success"] for r in rows] == ["", ""]
+    assert all(float(r["return"]) < 0 for r in rows)  # the rest of the row is there
+
+
+def test_the_reaching_arm_still_records_its_successes_as_0_or_1_and_the_stack_too(tmp_path):
+    log = tmp_path / "episodes.csv"
+    agents = ddpg.train_seeds(REACH, DDPG_CFG, seeds=[0, 1], episodes=2, log=log)
+    for agent in agents:
+        assert set(agent.history["success"]) <= {0.0, 1.0}
+    with log.open(newline="") as f:
+        assert {r["success"] for r in csv.DictReader(f)} <= {"0", "1"}
+    stack = ddpg.train_seeds(PENDULUM, PENDULUM_CFGS["ddpg"][1], seeds=[0, 1], episodes=2)
+    assert all(np.isnan(a.history["success"]).all() for a in stack)
+
+
+def test_the_progress_bar_leaves_out_a_success_the_env_does_not_report(capsys):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        ddpg.train(PENDULUM, PENDULUM_CFGS["ddpg"][1], seed=0, episodes=2, progress=True)
+    bar = capsys.readouterr().err
+    assert "ret=" in bar and "success" not in bar and "nan" not in bar

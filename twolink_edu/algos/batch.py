@@ -36,7 +36,8 @@ class Step:
     terminated: np.ndarray
     truncated: np.ndarray
     success: np.ndarray
-    """``info["is_success"]`` of each step (of the last step where an episode ended)."""
+    """``info["is_success"]`` of each step (of the last step where an episode ended), as a float: NaN where the
+    env's ``info`` has none (an env without a notion of success, e.g. Pendulum-v1)."""
 
 
 class EnvBatch:
@@ -98,7 +99,7 @@ class EnvBatch:
             np.array([float(r[1]) for r in results]),
             np.array([r[2] for r in results]),
             np.array([r[3] for r in results]),
-            np.array([bool(r[4].get("is_success", False)) for r in results]),
+            np.array([float(r[4].get("is_success", np.nan)) for r in results]),
         )
 
     def restart(self, mask: np.ndarray, obs: np.ndarray) -> None:

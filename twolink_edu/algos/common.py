@@ -28,7 +28,12 @@ reads them as NaN."""
 
 
 class History:
-    """Per-episode training records: ``history["return"]`` is an array over the episodes."""
+    """Per-episode training records: ``history["return"]`` is an array over the episodes.
+
+    Every learner records ``success`` from ``info["is_success"]`` of an episode's last step: 1 or 0, and NaN where
+    ``info`` has no ``is_success`` (an env without a notion of success, e.g. Pendulum-v1), as ``evaluate`` gives NaN
+    for its success rate there; the episode log leaves such a cell empty.
+    """
 
     def __init__(self, fields: tuple[str, ...]) -> None:
         self.fields = fields

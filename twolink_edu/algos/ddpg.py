@@ -54,7 +54,8 @@ PER_AGENT = frozenset({"seeds", "rng_noise", "rng_replay", "last_distance", "las
 HISTORY_FIELDS = (
     "return", "length", "success", "steps", "wall_time", "sigma", "distance", "delta", "critic_loss", "actor_loss",
 )  # fmt: skip
-"""What DDPG records of each episode: ``critic_loss`` and ``actor_loss`` (``-mean Q(s, mu(s))``) are those of the
+"""What DDPG records of each episode (``success`` NaN on an env whose ``info`` has no ``is_success``; see
+:class:`~twolink_edu.algos.common.History`): ``critic_loss`` and ``actor_loss`` (``-mean Q(s, mu(s))``) are those of the
 episode's last learning step (NaN in an episode without one: before ``learning_starts``)."""
 
 
@@ -511,7 +512,7 @@ def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
             obs, done = next_obs, terminated or truncated or length >= cfg.max_episode_steps
         delta = agent.delta if agent.noise.adaptive else float("nan")
         agent.history.append(
-            **{"return": ret, "length": length, "success": bool(info.get("is_success")), "steps": steps},
+            **{"return": ret, "length": length, "success": info.get("is_success", np.nan), "steps": steps},
             sigma=agent.sigma, distance=agent.last_distance[0], delta=delta,
             wall_time=time.perf_counter() - start, critic_loss=loss, actor_loss=agent.last_actor_loss[0],
         )  # fmt: skip
@@ -628,7 +629,7 @@ def _record(agent: DDPG, ended, ret, length, success, steps: int, wall: float, l
     sigma, delta = agent.sigma, agent.delta
     for i in np.flatnonzero(ended):
         agent.histories[i].append(
-            **{"return": ret[i], "length": length[i], "success": bool(success[i]), "steps": steps},
+            **{"return": ret[i], "length": length[i], "success": success[i], "steps": steps},
             sigma=sigma[i],
             distance=agent.last_distance[i],
             delta=delta[i] if agent.noise.adaptive else float("nan"),

@@ -63,7 +63,8 @@ class EpisodeLog:
 
     ``log`` a function: it is called with each row as a dict (e.g. to write to TensorBoard, see the
     README).  ``log`` a path: one CSV row per episode (``seed``, ``episode``, then the history's
-    fields), written as the episodes end, so that another program can follow a run.  The file is a
+    fields; a NaN, such as a loss before learning starts or the success of an env that reports none, is an empty
+    cell), written as the episodes end, so that another program can follow a run.  The file is a
     plain CSV; beside it a marker ``.NAME.twolink-edu`` (JSON) records whose it is -- the run (learner,
     seeds, a hash of the config), its rows and the SHA-256 of its content.  So a log belongs to one
     run, as a checkpoint does: when the run starts (:meth:`start`), a log of this run is cut back to
@@ -160,7 +161,10 @@ def _run_text(run: Any) -> str:
 
 
 def _cell(value: object) -> object:
-    """A CSV cell: a whole number without its ``.0`` (lengths, steps, successes), anything else as it is."""
+    """A CSV cell: a whole number without its ``.0`` (lengths, steps, successes), nothing for NaN (a value not there:
+    a loss before learning starts, a success an env does not report), anything else as it is."""
+    if isinstance(value, float) and value != value:  # NaN
+        return ""
     return int(value) if isinstance(value, float) and value.is_integer() else value
 
 
@@ -216,8 +220,8 @@ class Training:
         started = [h for h in histories if len(h)] if self.progress else []
         if started:
             ret = np.mean([h["return"][-1] for h in started])
-            recent = np.mean([h["success"][-100:].mean() for h in started])
-            self.bar.set_postfix(ret=f"{ret:.1f}", success=f"{recent:.0%}")
+            recent = np.mean([h["success"][-100:].mean() for h in started])  # NaN: an env that reports no success
+            self.bar.set_postfix(ret=f"{ret:.1f}", **({"success": f"{recent:.0%}"} if recent == recent else {}))
         if self.log:
             for history, seed in zip(histories, seeds, strict=True):
                 first = self._logged.setdefault(seed, self.done if len(seeds) == 1 else 0)

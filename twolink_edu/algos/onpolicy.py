@@ -33,10 +33,11 @@ from twolink_edu.policies import (
 )
 
 HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker", "actor_loss", "entropy")
-"""What A3C and PPO record of each episode: ``worker``, the worker that ran it; ``actor_loss`` and ``entropy``, the
-policy loss (without the entropy bonus) and the policy's mean entropy ``H(pi(.|s))`` of the update that learned from
-the episode's last steps -- A3C: the worker's update in which the episode ended (its last ``n_steps`` states, or
-fewer); PPO/DPPO: the update of the round in which it ended, their means over the update's minibatch steps."""
+"""What A3C and PPO record of each episode (``success`` as :class:`~twolink_edu.algos.common.History` says):
+``worker``, the worker that ran it; ``actor_loss`` and ``entropy``, the policy loss (without the entropy bonus) and
+the policy's mean entropy ``H(pi(.|s))`` of the update that learned from the episode's last steps -- A3C: the worker's
+update in which the episode ended (its last ``n_steps`` states, or fewer); PPO/DPPO: the update of the round in which
+it ended, their means over the update's minibatch steps."""
 
 
 class ActorCritic:
@@ -218,13 +219,14 @@ class EpisodeState:
 
     def step(self, action: np.ndarray) -> tuple[float, np.ndarray, bool, bool, dict | None]:
         """One step: ``(r, s', terminated, done, record)``; where the episode ended (``done``), its record (return,
-        length, success) and the environment reset for the next one, else ``record`` None."""
+        length, success: NaN if ``info`` has no ``is_success``) and the environment reset for the next one, else
+        ``record`` None."""
         next_obs, r, terminated, truncated, info = self.env.step(action)
         self.actions.append(np.array(action))
         self.ret, self.length, record = self.ret + float(r), self.length + 1, None
         done = bool(terminated or truncated or self.length >= self.max_steps)
         if done:
-            record = {"return": self.ret, "length": self.length, "success": bool(info.get("is_success", False))}
+            record = {"return": self.ret, "length": self.length, "success": float(info.get("is_success", np.nan))}
             self.drawn_from, self.actions = rng_state(self.env.unwrapped.np_random), []
             (self.obs, _), self.ret, self.length = self.env.reset(), 0.0, 0
         else:
