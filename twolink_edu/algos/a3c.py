@@ -35,7 +35,16 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from twolink_edu.algos.common import History, TrainingDiverged, box_spaces, check_finite, check_seed, diverged_at
+from twolink_edu.algos.common import (
+    History,
+    TrainingDiverged,
+    box_spaces,
+    check_finite,
+    check_same_spaces,
+    check_seed,
+    continued,
+    diverged_at,
+)
 from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, run_identity, single_blas_thread
 from twolink_edu.algos.onpolicy import (
     HISTORY_FIELDS,
@@ -166,6 +175,11 @@ class A3C(OnPolicyAgent):
 
     LEARNER, Config = "a3c", Config
 
+    @staticmethod
+    def optimiser(cfg: Config) -> type:
+        """The optimiser the config names (Adam or RMSProp), whose statistics the workers share."""
+        return OPTIMIZERS[cfg.optimizer]
+
 
 def train(
     env: EnvSpec,
@@ -176,6 +190,7 @@ def train(
     progress: bool = False,
     checkpoint: str | Path | None = None,
     log: str | Path | Callable[[dict], object] | None = None,
+    agent: A3C | None = None,
 ) -> A3C:
     """Train A3C on ``env`` for ``episodes`` (counted over all workers) or ``total_steps``.
 
@@ -188,20 +203,18 @@ def train(
     the uninterrupted run would (the workers' generators and episodes in progress are saved,
     :class:`~twolink_edu.algos.onpolicy.EpisodeState`); a parallel run's workers start new episodes.  ``log`` (a CSV
     path, or a function of one row) receives each episode as it ends.  :func:`textbook_train`: the loop alone.
+    ``agent`` goes on training (see :func:`twolink_edu.algos.ppo.train`; here its workers' generators are drawn from
+    ``seed`` and the agent's episodes).
     """
-    cfg, budget, seed = config_for(cfg, Config, "a3c"), Budget(episodes, total_steps), check_seed(seed)
+    cfg = config_for(cfg, Config, "a3c") if agent is None else continued(agent, A3C, cfg, checkpoint)
+    budget, seed = Budget(episodes, total_steps), check_seed(seed)
     check_parallel_env(env, cfg, "parallel A3C")
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
-    probe_env = make_env(env)
-    init_seed, *worker_seeds = np.random.SeedSequence(seed).spawn(1 + cfg.n_workers)
-    ac, arrays, shared = global_networks(probe_env, cfg, init_seed, processes=cfg.parallel)
-    history, saved = History(HISTORY_FIELDS), saver.read() if saver else None
-    steps, wall_before = _resume(arrays, history, saved)
-    if saved and cfg.parallel:  # the workers start new episodes, from generators drawn from the seed and the episodes
-        worker_seeds = np.random.SeedSequence([seed, len(history)]).spawn(cfg.n_workers)
+    probe_env, ac, arrays, shared, history, saved, steps, wall, worker_seeds = _begin(env, cfg, seed, saver, agent)
+    budget = budget if agent is None else budget.more(len(history), steps)
     lock = CTX.Lock() if cfg.parallel else contextlib.nullcontext()
     done, workers, turn = budget.reached(len(history), steps), [], 0
-    with Training(f"A3C ({cfg.n_workers} workers)", budget.bar_total(), progress, len(history), wall_before,
+    with Training(f"A3C ({cfg.n_workers} workers)", budget.bar_total(), progress, len(history), wall,
                   EpisodeLog(log, run_identity("a3c", [seed], cfg))) as run:  # fmt: skip
 
         def record(e: dict) -> bool:
@@ -226,7 +239,26 @@ def train(
     if saver:
         saver.write(*_snapshot(arrays, lock, history, steps, workers, turn))
     ac.pi.theta[:], ac.value.theta[:] = arrays["pi"], arrays["v"]
-    return A3C(ac, cfg, history, sorted(stats, key=lambda s: s["worker"]))
+    optimiser_state = {k: arrays[k].copy() for k in ("opt_pi", "opt_v")}
+    return A3C(ac, cfg, history, sorted(stats, key=lambda s: s["worker"]), optimiser_state)
+
+
+def _begin(env: EnvSpec, cfg: Config, seed: int, saver: Checkpoint | None, agent: A3C | None) -> tuple:
+    """What a run starts from: an env, the global networks and the arrays the workers share, the history, the
+    checkpoint read (or the agent that goes on, as if it were one), the env steps and the wall time done, and each
+    worker's seed."""
+    probe_env = make_env(env)
+    init_seed, *worker_seeds = np.random.SeedSequence(seed).spawn(1 + cfg.n_workers)
+    ac, arrays, shared = global_networks(probe_env, cfg, init_seed, processes=cfg.parallel)
+    history, saved = History(HISTORY_FIELDS), saver.read() if saver else None
+    if agent is not None:
+        check_same_spaces(agent, *box_spaces(probe_env))
+        weights = {"pi": agent.ac.pi.theta, "v": agent.ac.value.theta, **agent.optimiser_state}
+        saved = {**weights, **agent.history.state()}, {"steps": agent.history.steps_so_far()}
+    steps, wall_before = _resume(arrays, history, saved)
+    if saved and (cfg.parallel or agent is not None):  # new episodes, from generators drawn from the seed and episodes
+        worker_seeds = np.random.SeedSequence([seed, len(history)]).spawn(cfg.n_workers)
+    return probe_env, ac, arrays, shared, history, saved, steps, wall_before, worker_seeds
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> A3C:

@@ -58,6 +58,10 @@ class History:
         """The wall time recorded with the last episode (0 before any): where a resumed run's clock goes on from."""
         return float(self._data["wall_time"][-1]) if len(self) else 0.0
 
+    def steps_so_far(self) -> int:
+        """The env steps recorded with the last episode (0 before any): where an agent that goes on counts from."""
+        return int(self._data["steps"][-1]) if len(self) else 0
+
     def row(self, i: int) -> dict[str, float]:
         """Episode ``i``'s records, by field."""
         return {k: self._data[k][i] for k in self.fields}
@@ -125,6 +129,51 @@ def check_seeds(seeds) -> list[int]:
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct whole numbers, at least one, got {seeds}")
     return seeds
+
+
+def continued(agent: Any, cls: type, cfg: Any, checkpoint: Any) -> Any:
+    """The config of a run that continues ``agent`` (``cfg`` None: the agent's); a one-line error for an agent of
+    another learner or a stack, another config, or a checkpoint beside it."""
+    learner = cls.LEARNER
+    if not isinstance(agent, cls):
+        other = getattr(agent, "LEARNER", None)
+        what = f"an agent of {other}" if other else f"a {type(agent).__name__}"
+        use = f"continue it with twolink_edu.algos.{other}.train" if other else f"pass a {learner} agent"
+        raise ValueError(f"agent is {what}: {learner}.train continues an agent of {learner}; {use}")
+    if getattr(agent, "stacked", False):
+        raise ValueError("agent is a stack of agents: continue one of them, taken out with select(k)")
+    if checkpoint is not None:
+        raise ValueError(
+            "give agent= (continue a trained agent) or checkpoint= (resume a run from its checkpoint), not both"
+        )
+    if cfg is not None and not isinstance(cfg, type(agent.cfg)):
+        raise ValueError(
+            f"cfg is a {type(cfg).__module__}.{type(cfg).__qualname__}: {learner} goes on with the agent's "
+            f"twolink_edu.algos.{learner}.Config; pass cfg=None"
+        )
+    if cfg is not None and cfg != agent.cfg:
+        ours, theirs = agent.cfg.as_dict(), cfg.as_dict()
+        changed = [k for k in ours if theirs.get(k) != ours[k]]
+        raise ValueError(
+            f"cfg differs from the agent's config in {', '.join(changed[:4])}: pass cfg=None (or agent.cfg) to go on "
+            "with the agent's, or train a new agent with this one"
+        )
+    return agent.cfg
+
+
+def check_same_spaces(agent: Any, obs_dim: int, action_space: gym.spaces.Box) -> None:
+    """A one-line error if ``env``'s spaces are not those ``agent`` was made for (it cannot act or learn there)."""
+    low, high = np.asarray(action_space.low, dtype=float), np.asarray(action_space.high, dtype=float)
+    if (
+        obs_dim != agent.obs_dim
+        or low.shape != agent.bounds.low.shape
+        or not (np.array_equal(low, agent.bounds.low) and np.array_equal(high, agent.bounds.high))
+    ):
+        raise ValueError(
+            f"the env's spaces (observations of {obs_dim}, actions in {low.tolist()}..{high.tolist()}) are not the "
+            f"agent's ({agent.obs_dim}, {agent.bounds.low.tolist()}..{agent.bounds.high.tolist()}): continue it on "
+            "an env like the one it was trained on"
+        )
 
 
 def set_weights(nets: dict[str, Any], weights: dict[str, np.ndarray]) -> None:

@@ -33,12 +33,23 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     check_finite,
+    check_same_spaces,
     check_seed,
     check_seeds,
+    continued,
     diverged_at,
     set_weights,
 )
-from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng_state, run_identity, set_rng_state
+from twolink_edu.algos.loop import (
+    Budget,
+    Checkpoint,
+    EpisodeLog,
+    Training,
+    going_on_seed,
+    rng_state,
+    run_identity,
+    set_rng_state,
+)
 from twolink_edu.algos.settings import SharedSettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
@@ -465,6 +476,7 @@ def train(
     progress: bool = False,
     checkpoint: str | Path | None = None,
     log: str | Path | Callable[[dict], object] | None = None,
+    agent: DDPG | None = None,
 ) -> DDPG:
     """Train DDPG on ``env`` (an id, a factory or an instance) for ``episodes`` or ``total_steps``.
 
@@ -477,15 +489,34 @@ def train(
     ``log`` (a CSV path, or a function of one row) receives each episode as it ends
     (:class:`~twolink_edu.algos.loop.EpisodeLog`).
 
+    ``agent`` (trained, or loaded with ``DDPG.load``) goes on training: its networks, optimiser statistics, noise,
+    generators, history and replay (an agent loaded from a file saved without it has an empty replay: learning then
+    starts again after ``learning_starts`` new transitions).  ``episodes`` or ``total_steps`` count what is trained
+    more, as Stable-Baselines3's ``learn(reset_num_timesteps=False)`` does; ``cfg`` None means the agent's (another
+    is refused).  The env's generator is not part of an agent: the env's episodes are drawn anew, from ``seed`` and
+    the episodes the agent has done, so 3 episodes and 3 more are not in general the 6-episode run (a checkpoint
+    gives that).  The agent given is left as it was; the one returned has the seed of this run.
+
     Raises :class:`~twolink_edu.algos.common.TrainingDiverged` if a loss becomes NaN or inf.
     """
-    cfg, budget = config_for(cfg, Config, "ddpg"), Budget(episodes, total_steps)
-    seed = check_seed(seed)
+    cfg = config_for(cfg, Config, "ddpg") if agent is None else continued(agent, DDPG, cfg, checkpoint)
+    budget, seed = Budget(episodes, total_steps), check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     envs = EnvBatch(env, 1)
-    warn_if_nothing_is_learned(cfg, budget, envs.episode_limit)
+    stack = DDPG(*box_spaces(envs), cfg, [seed])
+    if agent is not None:
+        check_same_spaces(agent, *box_spaces(envs))
+        stack.load_state(*agent.state())
+        budget = budget.more(len(agent.history), _steps_done(agent))
+    warn_if_nothing_is_learned(cfg, Budget(episodes, total_steps), envs.episode_limit, _steps_done(stack, stored=True))
     log = EpisodeLog(log, run_identity("ddpg", [seed], cfg))
-    return _train(DDPG(*box_spaces(envs), cfg, [seed]), envs, budget, progress, saver, log)[0]
+    return _train(stack, envs, budget, progress, saver, log)[0]
+
+
+def _steps_done(agent: DDPG, stored: bool = False) -> int:
+    """The env steps an agent (a single one, or a stack of one) has trained for; ``stored``: those its replay has
+    received towards ``learning_starts`` (none if its replay is empty)."""
+    return 0 if stored and len(agent.replay) == 0 else agent.histories[0].steps_so_far()
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
@@ -543,10 +574,14 @@ def train_seeds(
     return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, log)
 
 
-def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | None) -> None:
+def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | None, stored: int = 0) -> None:
     """A warning (one line) when a budget cannot take the replay past ``learning_starts``, where learning begins: a
-    step budget not above it, or episodes that, all as long as they may be, are not."""
-    if budget.total_steps is not None and budget.total_steps <= cfg.learning_starts:
+    step budget not above it, or episodes that, all as long as they may be, are not (``stored``: steps an agent that
+    goes on has put in its replay towards it already)."""
+    left = cfg.learning_starts - stored
+    if left <= 0:
+        return
+    if budget.total_steps is not None and budget.total_steps <= left:
         warnings.warn(
             f"total_steps={budget.total_steps} is not more than learning_starts={cfg.learning_starts}: DDPG learns "
             "only once the replay holds more transitions than that, so little or nothing is learned (critic_loss NaN "
@@ -554,7 +589,7 @@ def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | Non
             stacklevel=3,
         )
     longest = min(cfg.max_episode_steps, env_limit or cfg.max_episode_steps)
-    if budget.episodes is not None and budget.episodes * longest <= cfg.learning_starts:
+    if budget.episodes is not None and budget.episodes * longest <= left:
         warnings.warn(
             f"{budget.episodes} episodes of at most {longest} steps are not more than learning_starts="
             f"{cfg.learning_starts} env steps: DDPG learns nothing (critic_loss stays NaN); give more episodes or a "
@@ -575,7 +610,7 @@ def _train(
     :func:`textbook_train` is the same loop for one agent, without the rest (what chapter 05 prints).
     """
     cfg, n = agent.cfg, len(agent.seeds)
-    obs, steps, wall_before = _start(agent, envs, saver)
+    obs, steps, wall_before, learns_after = _start(agent, envs, saver)
     episode = np.array([len(h) for h in agent.histories])
     if saver and budget.reached(int(episode[0]), steps):  # resumed at its budget: nothing more to train
         return [agent.select(0)]
@@ -590,7 +625,7 @@ def _train(
             step = envs.step(a)
             agent.store(obs, a, step)
             steps, ret, length = steps + 1, ret + step.reward, length + 1
-            if steps > cfg.learning_starts:
+            if steps > learns_after:  # the replay holds more than learning_starts transitions
                 try:
                     loss[:] = agent.learn(), agent.last_actor_loss  # Eqs. 4-6
                 except TrainingDiverged as err:
@@ -645,22 +680,25 @@ def _snapshot(agent: DDPG, envs: EnvBatch, steps: int) -> tuple[dict[str, np.nda
     return arrays, {"agent": meta, "steps": steps, "env_rng": rng_state(envs.rngs[0])}
 
 
-def _start(agent: DDPG, envs: EnvBatch, saver: Checkpoint | None) -> tuple[np.ndarray, int, float]:
-    """The first observations, the env steps done and the wall time spent: none, or a checkpoint's.
+def _start(agent: DDPG, envs: EnvBatch, saver: Checkpoint | None) -> tuple[np.ndarray, int, float, int]:
+    """The first observations, the env steps done, the wall time spent, and the step after which learning begins:
+    none and ``learning_starts``, a checkpoint's, or those of an agent trained before that goes on.
 
     From a checkpoint the agent (a stack of one) is loaded and its env starts the next episode as
-    the uninterrupted run would.
+    the uninterrupted run would.  An agent that goes on with an empty replay (loaded from a file saved
+    without it) learns again once it holds more than ``learning_starts`` new transitions.
     """
-    obs = envs.reset(agent.seeds)
+    done = len(agent.histories[0])  # an agent trained before goes on: its env's episodes drawn from the seed and them
+    obs = envs.reset([going_on_seed(agent.seeds[0], done)] if done else agent.seeds)
     resumed = saver.read() if saver else None
-    if not resumed:
-        return obs, 0, 0.0
-    arrays, run = resumed
-    agent.load_state(arrays, run["agent"])
-    envs.set_rng_states([run["env_rng"]])
-    envs.restart(np.ones(1, dtype=bool), obs)
-    history = agent.histories[0]
-    return obs, int(run["steps"]), history.wall_time_so_far()
+    steps, wall = _steps_done(agent), agent.histories[0].wall_time_so_far()  # a trained agent going on, or none
+    if resumed:
+        arrays, run = resumed
+        agent.load_state(arrays, run["agent"])
+        envs.set_rng_states([run["env_rng"]])
+        envs.restart(np.ones(1, dtype=bool), obs)
+        steps, wall = int(run["steps"]), agent.histories[0].wall_time_so_far()
+    return obs, steps, wall, agent.cfg.learning_starts + (steps if len(agent.replay) == 0 else 0)
 
 
 Agent = DDPG

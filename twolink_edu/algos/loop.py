@@ -53,6 +53,13 @@ class Budget:
         """Whether one more finished episode is recorded after ``episodes``: an episode budget is exact."""
         return self.episodes is None or episodes < self.episodes
 
+    def more(self, episodes: int, steps: int) -> Budget:
+        """This budget counted on from ``episodes`` and ``steps`` already done (an agent trained before, going on): as
+        Stable-Baselines3's ``learn(total_timesteps, reset_num_timesteps=False)``, it is what is trained more."""
+        if self.episodes is not None:
+            return Budget(episodes=self.episodes + int(episodes))
+        return Budget(total_steps=self.total_steps + int(steps))
+
     def bar_total(self, agents: int = 1) -> int | None:
         """The progress bar's length in episodes (unknown for a step budget)."""
         return None if self.episodes is None else self.episodes * agents
@@ -152,6 +159,12 @@ def run_identity(learner: str, seeds: list[int], cfg: Any) -> dict[str, Any]:
     """What makes a run the one it is, as its episode log records it: the learner, the seeds, the config's hash."""
     config = json.dumps(cfg.as_dict(), sort_keys=True)
     return {"learner": learner, "seeds": [int(s) for s in seeds], "config": hashlib.sha256(config.encode()).hexdigest()}
+
+
+def going_on_seed(seed: int, episodes: int) -> int:
+    """The env seed of a run that continues an agent of ``episodes`` episodes: drawn from the run's ``seed`` and them,
+    so that it draws other episodes than the run that made the agent did."""
+    return int(np.random.SeedSequence([seed, episodes]).generate_state(1)[0])
 
 
 def _run_text(run: Any) -> str:

@@ -93,15 +93,27 @@ class ActorCritic:
 
 
 class OnPolicyAgent:
-    """A trained A3C or PPO agent: the actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
+    """A trained A3C or PPO agent: the actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``,
+    and ``optimiser_state``, the statistics of its optimisers (``opt_pi``, ``opt_v``; zeros, as new, if not given)
+    with which ``train(..., agent=)`` goes on."""
 
     LEARNER = ""
     """The learner's module name (``a3c``, ``ppo``): what a saved agent records."""
     Config: type = object
     """The learner's ``Config``, to read a saved agent's back."""
 
-    def __init__(self, ac: ActorCritic, cfg, history: History, worker_stats: list[dict]) -> None:
+    def __init__(self, ac: ActorCritic, cfg, history: History, worker_stats: list[dict],
+                 optimiser_state: dict[str, np.ndarray] | None = None) -> None:  # fmt: skip
         self.ac, self.cfg, self.history, self.worker_stats = ac, cfg, history, worker_stats
+        if optimiser_state is None:
+            opt, sizes = self.optimiser(cfg), {"opt_pi": ac.pi.size, "opt_v": ac.value.size}
+            optimiser_state = {k: np.zeros(opt.state_size(n), np.dtype(cfg.dtype)) for k, n in sizes.items()}
+        self.optimiser_state = optimiser_state
+
+    @staticmethod
+    def optimiser(cfg) -> type:
+        """The learner's optimiser class (its state's size)."""
+        raise NotImplementedError
 
     @property
     def obs_dim(self) -> int:
@@ -134,11 +146,16 @@ class OnPolicyAgent:
         set_weights({"policy": self.ac.pi, "value": self.ac.value}, weights)
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
-        """The agent's arrays (weights and history) and values, as :meth:`load_state` takes them back."""
-        return {**self.weights(), **self.history.state()}, {"worker_stats": self.worker_stats}
+        """The agent's arrays (weights, optimiser statistics and history) and values, as :meth:`load_state` takes
+        them back."""
+        return {**self.weights(), **self.optimiser_state, **self.history.state()}, {"worker_stats": self.worker_stats}
 
     def load_state(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        """Take back :meth:`state` (a file saved before optimiser statistics were kept: they stay as new)."""
         self.set_weights(arrays)
+        for name, target in self.optimiser_state.items():
+            if name in arrays:
+                target[...] = arrays[name]
         self.history.load(arrays)
         self.worker_stats = list(meta.get("worker_stats", []))
 

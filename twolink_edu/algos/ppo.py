@@ -32,8 +32,10 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     check_finite,
+    check_same_spaces,
     check_seed,
     check_seeds,
+    continued,
     diverged_at,
 )
 from twolink_edu.algos.loop import (
@@ -242,6 +244,11 @@ class PPO(OnPolicyAgent):
 
     LEARNER, Config = "ppo", Config
 
+    @staticmethod
+    def optimiser(cfg: Config) -> type:
+        """The learner's optimiser: Adam."""
+        return Adam
+
 
 def train(
     env: EnvSpec,
@@ -252,6 +259,7 @@ def train(
     progress: bool = False,
     checkpoint: str | Path | None = None,
     log: str | Path | Callable[[dict], object] | None = None,
+    agent: PPO | None = None,
 ) -> PPO:
     """Train PPO (``parallel=False``) or DPPO (``parallel=True``, worker processes) on ``env``.
 
@@ -266,12 +274,22 @@ def train(
     checkpoint goes on from there and gives the numbers the uninterrupted run would have (PPO and
     DPPO alike).  Ctrl-C writes no checkpoint: a run stopped goes on from its last one.
     ``log`` (a CSV path, or a function of one row) receives each episode as it is recorded.
+
+    ``agent`` (trained, or loaded with ``PPO.load``) goes on training: its networks, Adam's statistics and history;
+    ``episodes`` or ``total_steps`` count what is trained more, as Stable-Baselines3's
+    ``learn(reset_num_timesteps=False)`` does, and ``cfg`` None means the agent's (another is refused).  The
+    generators are not part of an agent: the workers' and the learner's are drawn from ``seed`` and the episodes the
+    agent has done, so 3 episodes and 3 more are not in general the 6-episode run (a checkpoint gives that).  The
+    agent given is left as it was.
     """
-    cfg, budget = config_for(cfg, Config, "ppo"), Budget(episodes, total_steps)
-    seed = check_seed(seed)
+    cfg = config_for(cfg, Config, "ppo") if agent is None else continued(agent, PPO, cfg, checkpoint)
+    budget, seed = Budget(episodes, total_steps), check_seed(seed)
+    if agent is not None:
+        check_same_spaces(agent, *box_spaces(make_env(env)))
+        budget = budget.more(len(agent.history), agent.history.steps_so_far())
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     log = EpisodeLog(log, run_identity("ppo", [seed], cfg))
-    return _train(env, cfg, [seed], budget, progress, saver=saver, log=log)[0]  # a stack of one
+    return _train(env, cfg, [seed], budget, progress, saver=saver, log=log, agent=agent)[0]  # a stack of one
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> PPO:
@@ -328,6 +346,7 @@ def _train(
     progress: bool,
     saver: Checkpoint | None = None,
     log: EpisodeLog | None = None,
+    agent: PPO | None = None,
 ) -> list[PPO]:
     """The PPO/DPPO loop (chapter 07) for a stack of agents (one per seed): every worker collects, the learner updates.
 
@@ -335,20 +354,23 @@ def _train(
     """
     check_parallel_env(env, cfg, "DPPO")
     obs_dim, action_space = box_spaces(make_env(env))
-    streams = [np.random.SeedSequence(s).spawn(2 + cfg.n_workers) for s in seeds]  # init, learner, workers
+    entropy = [[s, len(agent.history)] if agent else s for s in seeds]  # an agent going on: from its episodes too
+    streams = [np.random.SeedSequence(e).spawn(2 + cfg.n_workers) for e in entropy]  # init, learner, workers
     ac = ActorCritic.for_config(obs_dim, action_space, cfg, [np.random.default_rng(s[0]) for s in streams])
     learner = Learner(ac, cfg, [np.random.default_rng(s[1]) for s in streams])
     worker_seeds = [[s[2 + w] for s in streams] for w in range(cfg.n_workers)]  # each worker: a seed per agent
     histories = [History(HISTORY_FIELDS) for _ in seeds]
     saved = saver.read() if saver else None
     steps, wall_before, kept, pending = _resume(learner, histories[0], saved, cfg.n_workers)
+    if agent is not None:
+        steps, wall_before = _go_on(learner, histories[0], agent)
     done: dict[int, PPO] = {}  # seed position -> the agent as it was when its budget was reached
     name = f"{'DPPO' if cfg.parallel else 'PPO'} ({cfg.n_workers} workers{f', {len(seeds)} seeds' * (len(seeds) > 1)})"
 
     with Training(name, budget.bar_total(len(seeds)), progress, len(histories[0]), wall_before, log) as run:
         pending = _take_pending(pending, histories[0], budget, run, seeds[0])
         if saved and budget.reached(len(histories[0]), steps):  # resumed at its budget: nothing more to train
-            done[0] = PPO(ac.select(0), cfg, histories[0], [])
+            done[0] = _agent(learner, 0, histories[0])
 
         def learn(rollouts: list[Rollout]) -> bool:
             """Update, record the rollouts' finished episodes with its losses; True once every seed's budget is done."""
@@ -362,7 +384,7 @@ def _train(
             steps, pending = _record(rollouts, histories, recording, steps, budget, run, seeds, losses)
             for k, history in enumerate(histories):
                 if k not in done and budget.reached(len(history), steps):
-                    done[k] = PPO(ac.select(k), cfg, history, [])
+                    done[k] = _agent(learner, k, history)
             if saver:
                 kept[:] = [ro.worker for ro in rollouts]
                 if not done and saver.due(first_before, len(histories[0])):
@@ -376,6 +398,22 @@ def _train(
     for agent in done.values():
         agent.worker_stats = sorted(stats, key=lambda s: s["worker"])
     return [done[k] for k in range(len(seeds))]
+
+
+def _agent(learner: Learner, k: int, history: History) -> PPO:
+    """Agent ``k`` of the learner's stack as it is now: its networks, its optimisers' statistics, its history."""
+    optimiser_state = {"opt_pi": learner.opt_pi.state[k].copy(), "opt_v": learner.opt_v.state[k].copy()}
+    return PPO(learner.ac.select(k), learner.cfg, history, [], optimiser_state)
+
+
+def _go_on(learner: Learner, history: History, agent: PPO) -> tuple[int, float]:
+    """An agent trained before, into the learner (a stack of one) and its history: its networks, optimiser statistics
+    and episodes; the env steps and the wall time done."""
+    arrays = {**agent.weights(), **agent.optimiser_state}
+    for name, target in learner._state_arrays():
+        target[...] = arrays[name]
+    history.load(agent.history.state())
+    return history.steps_so_far(), history.wall_time_so_far()
 
 
 def _run_in_turn(env: EnvSpec, cfg: Config, worker_seeds: list, kept: list, ac: ActorCritic, learn) -> list[dict]:

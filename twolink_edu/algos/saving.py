@@ -231,7 +231,8 @@ def _arrays(path: Path, headers: dict, expected: dict[str, tuple[tuple[int, ...]
 
     Every array of ``expected`` but the history's (``history_*``, any one length; a field of
     :data:`~twolink_edu.algos.common.ADDED_FIELDS` may be absent) and the replay's (``replay_*``, all or none) must be
-    there with its shape and dtype; nothing else may be.
+    there with its shape and dtype; nothing else may be.  A3C's and PPO's optimiser statistics (``opt_pi``, ``opt_v``)
+    may be absent too: files saved before they were kept have none.
     """
     history = {k for k in expected if k.startswith("history_")}
     replay = {k for k in expected if k.startswith("replay_")}
@@ -242,8 +243,8 @@ def _arrays(path: Path, headers: dict, expected: dict[str, tuple[tuple[int, ...]
     if replay & set(headers):
         need |= replay
     for name in sorted(need | history):
-        if name not in headers and name.removeprefix("history_") in ADDED_FIELDS:
-            continue  # a field the learners record since a later version: the history reads it as NaN
+        if name not in headers and (name.removeprefix("history_") in ADDED_FIELDS or name in ("opt_pi", "opt_v")):
+            continue  # what the learners save since a later version: a history reads NaN, an optimiser starts anew
         if name not in headers:
             raise ValueError(f"{path} lacks the array {name!r}: the file is not a whole agent; save it again")
         shape, dtype = headers[name]
