@@ -33,12 +33,23 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     check_finite,
+    check_same_spaces,
     check_seed,
     check_seeds,
+    continued,
     diverged_at,
     set_weights,
 )
-from twolink_edu.algos.loop import Budget, Checkpoint, EpisodeLog, Training, rng_state, run_identity, set_rng_state
+from twolink_edu.algos.loop import (
+    Budget,
+    Checkpoint,
+    EpisodeLog,
+    Training,
+    going_on_seed,
+    rng_state,
+    run_identity,
+    set_rng_state,
+)
 from twolink_edu.algos.settings import SharedSettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
@@ -49,9 +60,14 @@ from twolink_edu.replay import ReplayBuffer
 
 SHARED = frozenset({"cfg", "obs_dim", "bounds", "act_dim", "stacked", "learn_steps"})
 """What a stack's agents share (settings, read-only bounds, counters all of them step together)."""
-PER_AGENT = frozenset({"seeds", "rng_noise", "rng_replay", "last_distance", "histories"})
+PER_AGENT = frozenset({"seeds", "rng_noise", "rng_replay", "last_distance", "last_actor_loss", "histories"})
 """What each agent of a stack has one of, in a list (or a vector) in the order of the seeds."""
-HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "sigma", "distance", "delta", "critic_loss")
+HISTORY_FIELDS = (
+    "return", "length", "success", "steps", "wall_time", "sigma", "distance", "delta", "critic_loss", "actor_loss",
+)  # fmt: skip
+"""What DDPG records of each episode (``success`` NaN on an env whose ``info`` has no ``is_success``; see
+:class:`~twolink_edu.algos.common.History`): ``critic_loss`` and ``actor_loss`` (``-mean Q(s, mu(s))``) are those of the
+episode's last learning step (NaN in an episode without one: before ``learning_starts``)."""
 
 
 @dataclass(frozen=True)
@@ -190,6 +206,7 @@ class DDPG:
         self.grad_actor, self.grad_critic = np.empty_like(self.actor.net.theta), np.empty_like(self.critic.theta)
         self.learn_steps = 0
         self.last_distance = np.full(n, np.nan)  # the last d(pi, pi~) measured (parameter noise), per agent
+        self.last_actor_loss = np.full(n, np.nan)  # the last learning step's -mean Q(s, mu(s)), per agent
         self.histories = [History(HISTORY_FIELDS) for _ in range(n)]
 
     @classmethod
@@ -277,24 +294,26 @@ class DDPG:
         _, grad = self.critic.backward(tape, 2.0 * err / err.shape[-2], out=self.grad_critic)
         return self.per_agent(np.mean(err**2, axis=(-2, -1))), grad
 
-    def actor_gradient(self, obs: np.ndarray) -> np.ndarray:
-        """Eq. 5 as a gradient of the loss ``-J = -mean Q(s, mu(s))``: ``dQ/da`` from the critic, through the actor.
+    def actor_gradient(self, obs: np.ndarray) -> tuple[float, np.ndarray]:
+        """Actor loss ``-J = -mean Q(s, mu(s))`` and its gradient, Eq. 5: ``dQ/da`` from the critic, through the actor.
 
         Shown in chapter 05.
         """
         a, tape_mu = self.actor.forward(obs, keep=True)
-        _, tape_q = self.critic.forward(np.concatenate([obs, a], axis=-1), keep=True)
+        q, tape_q = self.critic.forward(np.concatenate([obs, a], axis=-1), keep=True)
         dy = np.full((*obs.shape[:-1], 1), -1.0 / obs.shape[-2], dtype=self.critic.dtype)
         dx, _ = self.critic.backward(tape_q, dy, params=False)  # only the input gradient is needed
         dq_da = dx[..., self.obs_dim :]  # the action part of the critic's input gradient  # Eq. 5
-        return self.actor.backward(tape_mu, dq_da, out=self.grad_actor)[1]  # Eq. 5: chain rule into theta_mu
+        grad = self.actor.backward(tape_mu, dq_da, out=self.grad_actor)[1]  # Eq. 5: chain rule into theta_mu
+        return self.per_agent(-np.mean(q, axis=(-2, -1))), grad
 
     def sample(self) -> dict[str, np.ndarray]:
         """A replay minibatch (one per agent of a stack, each from the agent's own generator)."""
         return self.replay.sample(self.cfg.batch_size, self.rng_replay if self.stacked else self.rng_replay[0])
 
     def learn(self, batch: dict[str, np.ndarray] | None = None) -> float | np.ndarray:
-        """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss.
+        """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss (the actor's loss
+        is kept in ``last_actor_loss``, one per agent).
 
         Shown in chapter 05.
         """
@@ -304,7 +323,9 @@ class DDPG:
         loss, grad_q = self.critic_gradient(batch, y)
         check_finite("the critic loss", loss)
         self.opt_critic.step(self.critic.theta, grad_q)
-        self.opt_actor.step(self.actor.net.theta, self.actor_gradient(batch["obs"]))
+        loss_mu, grad_mu = self.actor_gradient(batch["obs"])
+        self.opt_actor.step(self.actor.net.theta, grad_mu)
+        self.last_actor_loss[:] = loss_mu
         soft_update(self.critic_target.theta, self.critic.theta, self.cfg.tau)  # Eq. 6
         soft_update(self.actor_target.theta, self.actor.net.theta, self.cfg.tau)  # Eq. 6
         self.schedule.decay_step()
@@ -455,6 +476,7 @@ def train(
     progress: bool = False,
     checkpoint: str | Path | None = None,
     log: str | Path | Callable[[dict], object] | None = None,
+    agent: DDPG | None = None,
 ) -> DDPG:
     """Train DDPG on ``env`` (an id, a factory or an instance) for ``episodes`` or ``total_steps``.
 
@@ -467,15 +489,34 @@ def train(
     ``log`` (a CSV path, or a function of one row) receives each episode as it ends
     (:class:`~twolink_edu.algos.loop.EpisodeLog`).
 
+    ``agent`` (trained, or loaded with ``DDPG.load``) goes on training: its networks, optimiser statistics, noise,
+    generators, history and replay (an agent loaded from a file saved without it has an empty replay: learning then
+    starts again after ``learning_starts`` new transitions).  ``episodes`` or ``total_steps`` count what is trained
+    more, as Stable-Baselines3's ``learn(reset_num_timesteps=False)`` does; ``cfg`` None means the agent's (another
+    is refused).  The env's generator is not part of an agent: the env's episodes are drawn anew, from ``seed`` and
+    the episodes the agent has done, so 3 episodes and 3 more are not in general the 6-episode run (a checkpoint
+    gives that).  The agent given is left as it was; the one returned has the seed of this run.
+
     Raises :class:`~twolink_edu.algos.common.TrainingDiverged` if a loss becomes NaN or inf.
     """
-    cfg, budget = config_for(cfg, Config, "ddpg"), Budget(episodes, total_steps)
-    seed = check_seed(seed)
+    cfg = config_for(cfg, Config, "ddpg") if agent is None else continued(agent, DDPG, cfg, checkpoint)
+    budget, seed = Budget(episodes, total_steps), check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     envs = EnvBatch(env, 1)
-    warn_if_nothing_is_learned(cfg, budget, envs.episode_limit)
+    stack = DDPG(*box_spaces(envs), cfg, [seed])
+    if agent is not None:
+        check_same_spaces(agent, *box_spaces(envs))
+        stack.load_state(*agent.state())
+        budget = budget.more(len(agent.history), _steps_done(agent))
+    warn_if_nothing_is_learned(cfg, Budget(episodes, total_steps), envs.episode_limit, _steps_done(stack, stored=True))
     log = EpisodeLog(log, run_identity("ddpg", [seed], cfg))
-    return _train(DDPG(*box_spaces(envs), cfg, [seed]), envs, budget, progress, saver, log)[0]
+    return _train(stack, envs, budget, progress, saver, log)[0]
+
+
+def _steps_done(agent: DDPG, stored: bool = False) -> int:
+    """The env steps an agent (a single one, or a stack of one) has trained for; ``stored``: those its replay has
+    received towards ``learning_starts`` (none if its replay is empty)."""
+    return 0 if stored and len(agent.replay) == 0 else agent.histories[0].steps_so_far()
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
@@ -502,9 +543,9 @@ def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> DDPG:
             obs, done = next_obs, terminated or truncated or length >= cfg.max_episode_steps
         delta = agent.delta if agent.noise.adaptive else float("nan")
         agent.history.append(
-            **{"return": ret, "length": length, "success": bool(info.get("is_success")), "steps": steps},
+            **{"return": ret, "length": length, "success": info.get("is_success", np.nan), "steps": steps},
             sigma=agent.sigma, distance=agent.last_distance[0], delta=delta,
-            wall_time=time.perf_counter() - start, critic_loss=loss,
+            wall_time=time.perf_counter() - start, critic_loss=loss, actor_loss=agent.last_actor_loss[0],
         )  # fmt: skip
         obs, _ = env.reset()
     return agent
@@ -533,10 +574,14 @@ def train_seeds(
     return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, log)
 
 
-def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | None) -> None:
+def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | None, stored: int = 0) -> None:
     """A warning (one line) when a budget cannot take the replay past ``learning_starts``, where learning begins: a
-    step budget not above it, or episodes that, all as long as they may be, are not."""
-    if budget.total_steps is not None and budget.total_steps <= cfg.learning_starts:
+    step budget not above it, or episodes that, all as long as they may be, are not (``stored``: steps an agent that
+    goes on has put in its replay towards it already)."""
+    left = cfg.learning_starts - stored
+    if left <= 0:
+        return
+    if budget.total_steps is not None and budget.total_steps <= left:
         warnings.warn(
             f"total_steps={budget.total_steps} is not more than learning_starts={cfg.learning_starts}: DDPG learns "
             "only once the replay holds more transitions than that, so little or nothing is learned (critic_loss NaN "
@@ -544,7 +589,7 @@ def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | Non
             stacklevel=3,
         )
     longest = min(cfg.max_episode_steps, env_limit or cfg.max_episode_steps)
-    if budget.episodes is not None and budget.episodes * longest <= cfg.learning_starts:
+    if budget.episodes is not None and budget.episodes * longest <= left:
         warnings.warn(
             f"{budget.episodes} episodes of at most {longest} steps are not more than learning_starts="
             f"{cfg.learning_starts} env steps: DDPG learns nothing (critic_loss stays NaN); give more episodes or a "
@@ -565,7 +610,7 @@ def _train(
     :func:`textbook_train` is the same loop for one agent, without the rest (what chapter 05 prints).
     """
     cfg, n = agent.cfg, len(agent.seeds)
-    obs, steps, wall_before = _start(agent, envs, saver)
+    obs, steps, wall_before, learns_after = _start(agent, envs, saver)
     episode = np.array([len(h) for h in agent.histories])
     if saver and budget.reached(int(episode[0]), steps):  # resumed at its budget: nothing more to train
         return [agent.select(0)]
@@ -574,15 +619,15 @@ def _train(
     label = f"DDPG ({cfg.noise} noise)" + (f", {n} seeds" if n > 1 else "")
     with Training(label, budget.bar_total(n), progress, int(episode.sum()), wall_before, log) as run:
         agent.begin_episode()
-        ret, length, loss = np.zeros(n), np.zeros(n, dtype=int), np.full(n, np.nan)
+        ret, length, loss = np.zeros(n), np.zeros(n, dtype=int), np.full((2, n), np.nan)  # critic's, actor's
         while live:
             a = agent.explore(obs)  # Eq. 1, or the perturbed actor
             step = envs.step(a)
             agent.store(obs, a, step)
             steps, ret, length = steps + 1, ret + step.reward, length + 1
-            if steps > cfg.learning_starts:
+            if steps > learns_after:  # the replay holds more than learning_starts transitions
                 try:
-                    loss[:] = agent.learn()  # Eqs. 4-6
+                    loss[:] = agent.learn(), agent.last_actor_loss  # Eqs. 4-6
                 except TrainingDiverged as err:
                     raise diverged_at(err, int(episode[live].min()), int(length.max()) - 1) from None
             if agent.noise.adaptive and steps % cfg.param_adapt_every == 0 and steps >= cfg.param_adapt_starts:
@@ -598,7 +643,7 @@ def _train(
             if saver and stay[0] and saver.due(episode[0] - 1, episode[0]):
                 saver.write(*_snapshot(agent, envs, steps))
             envs.restart(ended & stay, obs)  # after the checkpoint: it holds the env before the next draw
-            ret[ended], length[ended], loss[ended] = 0.0, 0, np.nan
+            ret[ended], length[ended], loss[:, ended] = 0.0, 0, np.nan
             agent.begin_episode(np.flatnonzero(ended & stay))
             if not stay.all():  # agents whose budget is spent leave the stack
                 for i in np.flatnonzero(~stay):
@@ -607,7 +652,7 @@ def _train(
                     keep = np.flatnonzero(stay)
                     agent = agent.select(list(keep))
                     envs.keep(keep)
-                    obs, ret, length, loss = obs[keep], ret[keep], length[keep], loss[keep]
+                    obs, ret, length, loss = obs[keep], ret[keep], length[keep], loss[:, keep]
                 live = [k for k, s in zip(live, stay, strict=True) if s]
     if saver:
         saver.write(*_snapshot(finished[0], envs, steps))
@@ -615,16 +660,17 @@ def _train(
 
 
 def _record(agent: DDPG, ended, ret, length, success, steps: int, wall: float, loss) -> None:
-    """Append each ended episode to its agent's history."""
+    """Append each ended episode to its agent's history (``loss``: each agent's last critic and actor losses)."""
     sigma, delta = agent.sigma, agent.delta
     for i in np.flatnonzero(ended):
         agent.histories[i].append(
-            **{"return": ret[i], "length": length[i], "success": bool(success[i]), "steps": steps},
+            **{"return": ret[i], "length": length[i], "success": success[i], "steps": steps},
             sigma=sigma[i],
             distance=agent.last_distance[i],
             delta=delta[i] if agent.noise.adaptive else float("nan"),
             wall_time=wall,
-            critic_loss=loss[i],
+            critic_loss=loss[0, i],
+            actor_loss=loss[1, i],
         )
 
 
@@ -634,22 +680,25 @@ def _snapshot(agent: DDPG, envs: EnvBatch, steps: int) -> tuple[dict[str, np.nda
     return arrays, {"agent": meta, "steps": steps, "env_rng": rng_state(envs.rngs[0])}
 
 
-def _start(agent: DDPG, envs: EnvBatch, saver: Checkpoint | None) -> tuple[np.ndarray, int, float]:
-    """The first observations, the env steps done and the wall time spent: none, or a checkpoint's.
+def _start(agent: DDPG, envs: EnvBatch, saver: Checkpoint | None) -> tuple[np.ndarray, int, float, int]:
+    """The first observations, the env steps done, the wall time spent, and the step after which learning begins:
+    none and ``learning_starts``, a checkpoint's, or those of an agent trained before that goes on.
 
     From a checkpoint the agent (a stack of one) is loaded and its env starts the next episode as
-    the uninterrupted run would.
+    the uninterrupted run would.  An agent that goes on with an empty replay (loaded from a file saved
+    without it) learns again once it holds more than ``learning_starts`` new transitions.
     """
-    obs = envs.reset(agent.seeds)
+    done = len(agent.histories[0])  # an agent trained before goes on: its env's episodes drawn from the seed and them
+    obs = envs.reset([going_on_seed(agent.seeds[0], done)] if done else agent.seeds)
     resumed = saver.read() if saver else None
-    if not resumed:
-        return obs, 0, 0.0
-    arrays, run = resumed
-    agent.load_state(arrays, run["agent"])
-    envs.set_rng_states([run["env_rng"]])
-    envs.restart(np.ones(1, dtype=bool), obs)
-    history = agent.histories[0]
-    return obs, int(run["steps"]), history.wall_time_so_far()
+    steps, wall = _steps_done(agent), agent.histories[0].wall_time_so_far()  # a trained agent going on, or none
+    if resumed:
+        arrays, run = resumed
+        agent.load_state(arrays, run["agent"])
+        envs.set_rng_states([run["env_rng"]])
+        envs.restart(np.ones(1, dtype=bool), obs)
+        steps, wall = int(run["steps"]), agent.histories[0].wall_time_so_far()
+    return obs, steps, wall, agent.cfg.learning_starts + (steps if len(agent.replay) == 0 else 0)
 
 
 Agent = DDPG

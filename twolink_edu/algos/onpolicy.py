@@ -32,8 +32,12 @@ from twolink_edu.policies import (
     gaussian_log_prob_grad,
 )
 
-HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker")
-"""What A3C and PPO record of each episode (``worker``: the worker that ran it)."""
+HISTORY_FIELDS = ("return", "length", "success", "steps", "wall_time", "worker", "actor_loss", "entropy")
+"""What A3C and PPO record of each episode (``success`` as :class:`~twolink_edu.algos.common.History` says):
+``worker``, the worker that ran it; ``actor_loss`` and ``entropy``, the policy loss (without the entropy bonus) and
+the policy's mean entropy ``H(pi(.|s))`` of the update that learned from the episode's last steps -- A3C: the worker's
+update in which the episode ended (its last ``n_steps`` states, or fewer); PPO/DPPO: the update of the round in which
+it ended, their means over the update's minibatch steps."""
 
 
 class ActorCritic:
@@ -89,15 +93,27 @@ class ActorCritic:
 
 
 class OnPolicyAgent:
-    """A trained A3C or PPO agent: the actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``."""
+    """A trained A3C or PPO agent: the actor-critic, ``act(obs)`` (the policy mean), ``history``, ``worker_stats``,
+    and ``optimiser_state``, the statistics of its optimisers (``opt_pi``, ``opt_v``; zeros, as new, if not given)
+    with which ``train(..., agent=)`` goes on."""
 
     LEARNER = ""
     """The learner's module name (``a3c``, ``ppo``): what a saved agent records."""
     Config: type = object
     """The learner's ``Config``, to read a saved agent's back."""
 
-    def __init__(self, ac: ActorCritic, cfg, history: History, worker_stats: list[dict]) -> None:
+    def __init__(self, ac: ActorCritic, cfg, history: History, worker_stats: list[dict],
+                 optimiser_state: dict[str, np.ndarray] | None = None) -> None:  # fmt: skip
         self.ac, self.cfg, self.history, self.worker_stats = ac, cfg, history, worker_stats
+        if optimiser_state is None:
+            opt, sizes = self.optimiser(cfg), {"opt_pi": ac.pi.size, "opt_v": ac.value.size}
+            optimiser_state = {k: np.zeros(opt.state_size(n), np.dtype(cfg.dtype)) for k, n in sizes.items()}
+        self.optimiser_state = optimiser_state
+
+    @staticmethod
+    def optimiser(cfg) -> type:
+        """The learner's optimiser class (its state's size)."""
+        raise NotImplementedError
 
     @property
     def obs_dim(self) -> int:
@@ -130,11 +146,16 @@ class OnPolicyAgent:
         set_weights({"policy": self.ac.pi, "value": self.ac.value}, weights)
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
-        """The agent's arrays (weights and history) and values, as :meth:`load_state` takes them back."""
-        return {**self.weights(), **self.history.state()}, {"worker_stats": self.worker_stats}
+        """The agent's arrays (weights, optimiser statistics and history) and values, as :meth:`load_state` takes
+        them back."""
+        return {**self.weights(), **self.optimiser_state, **self.history.state()}, {"worker_stats": self.worker_stats}
 
     def load_state(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
+        """Take back :meth:`state` (a file saved before optimiser statistics were kept: they stay as new)."""
         self.set_weights(arrays)
+        for name, target in self.optimiser_state.items():
+            if name in arrays:
+                target[...] = arrays[name]
         self.history.load(arrays)
         self.worker_stats = list(meta.get("worker_stats", []))
 
@@ -215,13 +236,14 @@ class EpisodeState:
 
     def step(self, action: np.ndarray) -> tuple[float, np.ndarray, bool, bool, dict | None]:
         """One step: ``(r, s', terminated, done, record)``; where the episode ended (``done``), its record (return,
-        length, success) and the environment reset for the next one, else ``record`` None."""
+        length, success: NaN if ``info`` has no ``is_success``) and the environment reset for the next one, else
+        ``record`` None."""
         next_obs, r, terminated, truncated, info = self.env.step(action)
         self.actions.append(np.array(action))
         self.ret, self.length, record = self.ret + float(r), self.length + 1, None
         done = bool(terminated or truncated or self.length >= self.max_steps)
         if done:
-            record = {"return": self.ret, "length": self.length, "success": bool(info.get("is_success", False))}
+            record = {"return": self.ret, "length": self.length, "success": float(info.get("is_success", np.nan))}
             self.drawn_from, self.actions = rng_state(self.env.unwrapped.np_random), []
             (self.obs, _), self.ret, self.length = self.env.reset(), 0.0, 0
         else:

@@ -32,8 +32,10 @@ from twolink_edu.algos.common import (
     TrainingDiverged,
     box_spaces,
     check_finite,
+    check_same_spaces,
     check_seed,
     check_seeds,
+    continued,
     diverged_at,
 )
 from twolink_edu.algos.loop import (
@@ -61,7 +63,7 @@ from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
 from twolink_edu.algos.settings import OnPolicySettings, check_config, config_for
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import Adam
-from twolink_edu.policies import gaussian_log_prob
+from twolink_edu.policies import gaussian_entropy, gaussian_log_prob
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,8 @@ class Learner:
         return A, A + v
 
     def update(self, rollouts: list[Rollout]) -> dict[str, float | np.ndarray]:
-        """``epochs`` passes of minibatch steps on the clipped surrogate and the value loss.
+        """``epochs`` passes of minibatch steps on the clipped surrogate and the value loss; returns the policy loss
+        (Eq. 12's, without the entropy bonus) and the policy's entropy, each the mean over the minibatch steps.
 
         Shown in chapter 07.
         """
@@ -154,7 +157,7 @@ class Learner:
         if self.cfg.normalize_advantages and n > 1:
             A = (A - A.mean(axis=-1, keepdims=True)) / (A.std(axis=-1, keepdims=True) + 1e-8)
         m = self.cfg.minibatch_size
-        rows = np.arange(len(self.rngs))[:, None]
+        rows, losses = np.arange(len(self.rngs))[:, None], []  # each step's policy loss and entropy
         for _ in range(self.cfg.epochs):
             orders = [rng.permutation(n) for rng in self.rngs]  # each agent shuffles with its own generator
             for start in range(0, n, m):
@@ -174,8 +177,10 @@ class Learner:
                 check_finite("the value loss", loss_v)
                 self.opt_pi.step(self.ac.pi.theta, g_pi)
                 self.opt_v.step(self.ac.value.theta, g_v)
+                losses.append((loss_pi, np.mean(gaussian_entropy(std), axis=-1)))
         self.updates += 1
-        return {"policy_loss": loss_pi, "value_loss": loss_v}
+        actor_loss, entropy = np.mean(losses, axis=0)  # one per agent for a stack
+        return {"actor_loss": actor_loss, "entropy": entropy}
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         """One learner's (or a stack of one's) arrays (networks, Adam statistics) and values (generator, updates)."""
@@ -239,6 +244,11 @@ class PPO(OnPolicyAgent):
 
     LEARNER, Config = "ppo", Config
 
+    @staticmethod
+    def optimiser(cfg: Config) -> type:
+        """The learner's optimiser: Adam."""
+        return Adam
+
 
 def train(
     env: EnvSpec,
@@ -249,6 +259,7 @@ def train(
     progress: bool = False,
     checkpoint: str | Path | None = None,
     log: str | Path | Callable[[dict], object] | None = None,
+    agent: PPO | None = None,
 ) -> PPO:
     """Train PPO (``parallel=False``) or DPPO (``parallel=True``, worker processes) on ``env``.
 
@@ -263,12 +274,22 @@ def train(
     checkpoint goes on from there and gives the numbers the uninterrupted run would have (PPO and
     DPPO alike).  Ctrl-C writes no checkpoint: a run stopped goes on from its last one.
     ``log`` (a CSV path, or a function of one row) receives each episode as it is recorded.
+
+    ``agent`` (trained, or loaded with ``PPO.load``) goes on training: its networks, Adam's statistics and history;
+    ``episodes`` or ``total_steps`` count what is trained more, as Stable-Baselines3's
+    ``learn(reset_num_timesteps=False)`` does, and ``cfg`` None means the agent's (another is refused).  The
+    generators are not part of an agent: the workers' and the learner's are drawn from ``seed`` and the episodes the
+    agent has done, so 3 episodes and 3 more are not in general the 6-episode run (a checkpoint gives that).  The
+    agent given is left as it was.
     """
-    cfg, budget = config_for(cfg, Config, "ppo"), Budget(episodes, total_steps)
-    seed = check_seed(seed)
+    cfg = config_for(cfg, Config, "ppo") if agent is None else continued(agent, PPO, cfg, checkpoint)
+    budget, seed = Budget(episodes, total_steps), check_seed(seed)
+    if agent is not None:
+        check_same_spaces(agent, *box_spaces(make_env(env)))
+        budget = budget.more(len(agent.history), agent.history.steps_so_far())
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     log = EpisodeLog(log, run_identity("ppo", [seed], cfg))
-    return _train(env, cfg, [seed], budget, progress, saver=saver, log=log)[0]  # a stack of one
+    return _train(env, cfg, [seed], budget, progress, saver=saver, log=log, agent=agent)[0]  # a stack of one
 
 
 def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> PPO:
@@ -287,11 +308,12 @@ def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> PPO:
     history, steps, start = History(HISTORY_FIELDS), 0, time.perf_counter()
     while len(history) < episodes:
         rollouts = [w.rollout(ac.pi.theta) for w in workers]  # rollout_steps each, with pi_old
+        losses = learner.update(rollouts)  # Eq. 12: epochs of minibatch steps on the clipped surrogate, and the critic
         for wid, ro in enumerate(rollouts):
             for e in ro.episodes[: episodes - len(history)]:  # the episodes they finished, up to the budget
-                history.append(**e, worker=wid, steps=steps + e["length"], wall_time=time.perf_counter() - start)
+                history.append(**e, **losses, worker=wid, steps=steps + e["length"],
+                               wall_time=time.perf_counter() - start)  # fmt: skip
             steps += ro.rew.shape[-1]
-        learner.update(rollouts)  # Eq. 12: epochs of minibatch steps on the clipped surrogate, and the critic
     return PPO(ac, cfg, history, [])
 
 
@@ -324,6 +346,7 @@ def _train(
     progress: bool,
     saver: Checkpoint | None = None,
     log: EpisodeLog | None = None,
+    agent: PPO | None = None,
 ) -> list[PPO]:
     """The PPO/DPPO loop (chapter 07) for a stack of agents (one per seed): every worker collects, the learner updates.
 
@@ -331,34 +354,37 @@ def _train(
     """
     check_parallel_env(env, cfg, "DPPO")
     obs_dim, action_space = box_spaces(make_env(env))
-    streams = [np.random.SeedSequence(s).spawn(2 + cfg.n_workers) for s in seeds]  # init, learner, workers
+    entropy = [[s, len(agent.history)] if agent else s for s in seeds]  # an agent going on: from its episodes too
+    streams = [np.random.SeedSequence(e).spawn(2 + cfg.n_workers) for e in entropy]  # init, learner, workers
     ac = ActorCritic.for_config(obs_dim, action_space, cfg, [np.random.default_rng(s[0]) for s in streams])
     learner = Learner(ac, cfg, [np.random.default_rng(s[1]) for s in streams])
     worker_seeds = [[s[2 + w] for s in streams] for w in range(cfg.n_workers)]  # each worker: a seed per agent
     histories = [History(HISTORY_FIELDS) for _ in seeds]
     saved = saver.read() if saver else None
     steps, wall_before, kept, pending = _resume(learner, histories[0], saved, cfg.n_workers)
+    if agent is not None:
+        steps, wall_before = _go_on(learner, histories[0], agent)
     done: dict[int, PPO] = {}  # seed position -> the agent as it was when its budget was reached
     name = f"{'DPPO' if cfg.parallel else 'PPO'} ({cfg.n_workers} workers{f', {len(seeds)} seeds' * (len(seeds) > 1)})"
 
     with Training(name, budget.bar_total(len(seeds)), progress, len(histories[0]), wall_before, log) as run:
         pending = _take_pending(pending, histories[0], budget, run, seeds[0])
         if saved and budget.reached(len(histories[0]), steps):  # resumed at its budget: nothing more to train
-            done[0] = PPO(ac.select(0), cfg, histories[0], [])
+            done[0] = _agent(learner, 0, histories[0])
 
         def learn(rollouts: list[Rollout]) -> bool:
-            """Record the rollouts' finished episodes, update; True once every seed's budget is reached."""
+            """Update, record the rollouts' finished episodes with its losses; True once every seed's budget is done."""
             nonlocal steps, pending
             first_before = len(histories[0])
             recording = [k not in done for k in range(len(seeds))]
-            steps, pending = _record(rollouts, histories, recording, steps, budget, run, seeds)
             try:
-                learner.update(rollouts)  # Eq. 12, epochs of minibatch steps
+                losses = learner.update(rollouts)  # Eq. 12, epochs of minibatch steps
             except TrainingDiverged as err:
                 raise diverged_at(err, min(len(h) for h in histories), steps) from None
+            steps, pending = _record(rollouts, histories, recording, steps, budget, run, seeds, losses)
             for k, history in enumerate(histories):
                 if k not in done and budget.reached(len(history), steps):
-                    done[k] = PPO(ac.select(k), cfg, history, [])
+                    done[k] = _agent(learner, k, history)
             if saver:
                 kept[:] = [ro.worker for ro in rollouts]
                 if not done and saver.due(first_before, len(histories[0])):
@@ -374,6 +400,22 @@ def _train(
     return [done[k] for k in range(len(seeds))]
 
 
+def _agent(learner: Learner, k: int, history: History) -> PPO:
+    """Agent ``k`` of the learner's stack as it is now: its networks, its optimisers' statistics, its history."""
+    optimiser_state = {"opt_pi": learner.opt_pi.state[k].copy(), "opt_v": learner.opt_v.state[k].copy()}
+    return PPO(learner.ac.select(k), learner.cfg, history, [], optimiser_state)
+
+
+def _go_on(learner: Learner, history: History, agent: PPO) -> tuple[int, float]:
+    """An agent trained before, into the learner (a stack of one) and its history: its networks, optimiser statistics
+    and episodes; the env steps and the wall time done."""
+    arrays = {**agent.weights(), **agent.optimiser_state}
+    for name, target in learner._state_arrays():
+        target[...] = arrays[name]
+    history.load(agent.history.state())
+    return history.steps_so_far(), history.wall_time_so_far()
+
+
 def _run_in_turn(env: EnvSpec, cfg: Config, worker_seeds: list, kept: list, ac: ActorCritic, learn) -> list[dict]:
     """PPO's workers in this process (each as ``kept`` has it, if not None): they collect in turn, ``learn`` updates."""
     workers = [RolloutWorker(i, env, cfg, s) for i, s in enumerate(worker_seeds)]
@@ -387,10 +429,11 @@ def _run_in_turn(env: EnvSpec, cfg: Config, worker_seeds: list, kept: list, ac: 
 
 
 def _record(rollouts: list[Rollout], histories: list[History], recording: list[bool], steps: int, budget: Budget,
-            run: Training, seeds: list[int]) -> tuple[int, list[dict]]:  # fmt: skip
-    """Each seed's episodes finished in this round into its history, while it is ``recording`` and its budget takes
-    them; returns the env steps after the round, and the first seed's episodes its budget did not take (a checkpoint
-    keeps them for a run that goes on).  Wall time: each seed's share of the time (a stack's seeds share it).
+            run: Training, seeds: list[int], losses: dict[str, np.ndarray]) -> tuple[int, list[dict]]:  # fmt: skip
+    """Each seed's episodes finished in this round into its history, with the round's update's ``losses`` (one per
+    seed), while it is ``recording`` and its budget takes them; returns the env steps after the round, and the first
+    seed's episodes its budget did not take (a checkpoint keeps them for a run that goes on).  Wall time: each seed's
+    share of the time (a stack's seeds share it).
     """
     wall, left = run.share(len(seeds)), []
     for k, history in enumerate(histories):
@@ -398,6 +441,7 @@ def _record(rollouts: list[Rollout], histories: list[History], recording: list[b
         for wid, ro in enumerate(rollouts):
             for e in ro.episodes[k]:
                 row = {**e, "worker": wid, "steps": before + e["length"], "wall_time": wall}
+                row |= {name: float(value[k]) for name, value in losses.items()}
                 if recording[k] and budget.takes(len(history)):
                     history.append(**row)
                 elif recording[k] and k == 0:
