@@ -250,7 +250,10 @@ class ParamExploration(PerAgentExploration):
         """
         net = agent.actor.net
         self.scales[k].perturb(
-            agent.rows(net.theta)[k], net.perturbable, agent.rng_noise[k], agent.rows(agent.perturbed.theta)[k]
+            agent.stack.rows(net.theta)[k],
+            net.perturbable,
+            agent.rng_noise[k],
+            agent.stack.rows(agent.perturbed.theta)[k],
         )
 
     def actor(self, agent):

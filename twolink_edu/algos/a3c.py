@@ -58,6 +58,7 @@ from twolink_edu.algos.onpolicy import (
 )
 from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
 from twolink_edu.algos.settings import OnPolicySettings, check_config, config_for
+from twolink_edu.algos.stack import Stack
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import OPTIMIZERS
 from twolink_edu.policies import gaussian_entropy
@@ -359,13 +360,7 @@ def _resume(arrays: dict[str, np.ndarray], history: History, saved) -> tuple[int
     if saved is None:
         return 0, 0.0
     saved, run = saved
-    for name, target in arrays.items():
-        if name not in saved or saved[name].shape != target.shape:
-            raise ValueError(
-                f"the checkpoint lacks {name!r} of shape {target.shape}: "
-                "give another checkpoint path to start over (this one is left as it is)"
-            )
-        target[:] = saved[name]
+    Stack(0).load_one(arrays.items(), saved)  # the global arrays of one agent, each checked
     history.load(saved)
     return int(run["steps"]), history.wall_time_so_far()
 

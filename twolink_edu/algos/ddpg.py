@@ -16,7 +16,6 @@ does not -- the state after it still has a future.
 
 from __future__ import annotations
 
-import copy
 import time
 import warnings
 from collections.abc import Callable
@@ -51,16 +50,17 @@ from twolink_edu.algos.loop import (
     set_rng_state,
 )
 from twolink_edu.algos.settings import SharedSettings, check_config, config_for
+from twolink_edu.algos.stack import Stack
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP, soft_update
-from twolink_edu.noise import Exploration, GaussianNoise, exploration_kind, policy_distance
+from twolink_edu.noise import GaussianNoise, exploration_kind, policy_distance
 from twolink_edu.optim import Adam
 from twolink_edu.policies import ActionBounds, DeterministicActor
 from twolink_edu.replay import ReplayBuffer
 
-SHARED = frozenset({"cfg", "obs_dim", "bounds", "act_dim", "stacked", "learn_steps"})
+SHARED = frozenset({"cfg", "obs_dim", "bounds", "act_dim", "learn_steps"})
 """What a stack's agents share (settings, read-only bounds, counters all of them step together)."""
-PER_AGENT = frozenset({"seeds", "rng_noise", "rng_replay", "last_distance", "last_actor_loss", "histories"})
+PER_AGENT = frozenset({"rng_noise", "rng_replay", "last_distance", "last_actor_loss", "histories"})
 """What each agent of a stack has one of, in a list (or a vector) in the order of the seeds."""
 HISTORY_FIELDS = (
     "return", "length", "success", "steps", "wall_time", "sigma", "distance", "delta", "critic_loss", "actor_loss",
@@ -169,14 +169,10 @@ class DDPG:
         self.obs_dim = obs_dim
         self.bounds = ActionBounds.of(action_space)
         self.act_dim = len(self.bounds.low)
-        self.stacked = isinstance(seed, (list, tuple))
-        self.seeds = [int(s) for s in seed] if self.stacked else [int(seed)]
-        if not self.seeds:
-            raise ValueError("a stack of agents needs at least one seed")
-        k = len(self.seeds) if self.stacked else None
-        dtype = np.dtype(cfg.dtype)
+        self.stack = Stack(seed)  # one agent, or K of them in one set of arrays
+        k, dtype = self.stack.agents, np.dtype(cfg.dtype)
         streams = [[np.random.default_rng(g) for g in np.random.SeedSequence(s).spawn(3)] for s in self.seeds]
-        init = [g[0] for g in streams] if self.stacked else streams[0][0]
+        init = self.stack.pick([g[0] for g in streams])
         self.rng_noise = [g[1] for g in streams]  # one generator per agent
         self.rng_replay = [g[2] for g in streams]
         hidden, ln = list(cfg.hidden_sizes), cfg.layer_norm
@@ -225,14 +221,15 @@ class DDPG:
     def history(self, history: History) -> None:
         self.histories = [history]
 
-    def rows(self, x: np.ndarray) -> np.ndarray:
-        """``x`` with one leading row per agent: as it is for a stack, ``x[None]`` for a single agent (a view)."""
-        return x if self.stacked else x[None]
+    @property
+    def seeds(self) -> list[int]:
+        """The seed of each agent, in the stack's order (a single agent: one)."""
+        return self.stack.seeds
 
-    def per_agent(self, values) -> float | np.ndarray:
-        """A float for a single agent, an array of ``K`` values for a stack."""
-        values = np.asarray(values, dtype=float)
-        return values if self.stacked else float(values.reshape(-1)[0])
+    @property
+    def stacked(self) -> bool:
+        """Whether this is a stack of agents (its arrays a row per agent), not a single agent."""
+        return self.stack.stacked
 
     # --- acting --------------------------------------------------------------------------
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -265,13 +262,13 @@ class DDPG:
     @property
     def sigma(self) -> float | np.ndarray:
         """The exploration scale now: the parameter-noise std, or the action-noise std."""
-        return self.per_agent(self.noise.sigmas())
+        return self.stack.per_agent(self.noise.sigmas())
 
     @property
     def delta(self) -> float | np.ndarray:
         """The target distance of Eq. 13 (parameter noise): fixed, or the Gaussian schedule's std now."""
         delta = self.cfg.param_delta if self.cfg.param_delta is not None else self.schedule.sigma
-        return self.per_agent([delta] * len(self.seeds))
+        return self.stack.per_agent([delta] * len(self.seeds))
 
     # --- learning ------------------------------------------------------------------------
     def bellman_target(self, batch: dict[str, np.ndarray]) -> np.ndarray:
@@ -292,7 +289,7 @@ class DDPG:
         q, tape = self.critic.forward(np.concatenate([batch["obs"], batch["act"]], axis=-1), keep=True)
         err = q - y
         _, grad = self.critic.backward(tape, 2.0 * err / err.shape[-2], out=self.grad_critic)
-        return self.per_agent(np.mean(err**2, axis=(-2, -1))), grad
+        return self.stack.per_agent(np.mean(err**2, axis=(-2, -1))), grad
 
     def actor_gradient(self, obs: np.ndarray) -> tuple[float, np.ndarray]:
         """Actor loss ``-J = -mean Q(s, mu(s))`` and its gradient, Eq. 5: ``dQ/da`` from the critic, through the actor.
@@ -305,11 +302,11 @@ class DDPG:
         dx, _ = self.critic.backward(tape_q, dy, params=False)  # only the input gradient is needed
         dq_da = dx[..., self.obs_dim :]  # the action part of the critic's input gradient  # Eq. 5
         grad = self.actor.backward(tape_mu, dq_da, out=self.grad_actor)[1]  # Eq. 5: chain rule into theta_mu
-        return self.per_agent(-np.mean(q, axis=(-2, -1))), grad
+        return self.stack.per_agent(-np.mean(q, axis=(-2, -1))), grad
 
     def sample(self) -> dict[str, np.ndarray]:
         """A replay minibatch (one per agent of a stack, each from the agent's own generator)."""
-        return self.replay.sample(self.cfg.batch_size, self.rng_replay if self.stacked else self.rng_replay[0])
+        return self.replay.sample(self.cfg.batch_size, self.stack.pick(self.rng_replay))
 
     def learn(self, batch: dict[str, np.ndarray] | None = None) -> float | np.ndarray:
         """One DDPG update from a replay minibatch (sampled unless given); returns the critic loss (the actor's loss
@@ -339,12 +336,12 @@ class DDPG:
         """
         obs = self.sample()["obs"]
         for k, noise in enumerate(self.noise.scales):
-            theta, probe = self.rows(self.actor.net.theta)[k], self.rows(self.probe.theta)[k]
+            theta, probe = self.stack.rows(self.actor.net.theta)[k], self.stack.rows(self.probe.theta)[k]
             noise.perturb(theta, self.actor.net.perturbable, self.rng_noise[k], probe)
         d = policy_distance(self.actor.net.forward(obs), self.probe.forward(obs))  # half-range units: tanh outputs
         delta = self.delta
         for k, noise in enumerate(self.noise.scales):
-            noise.adapt(float(self.rows(np.asarray(d))[k]), float(self.rows(np.asarray(delta))[k]))
+            noise.adapt(float(self.stack.rows(np.asarray(d))[k]), float(self.stack.rows(np.asarray(delta))[k]))
         self.last_distance[:] = d
         return d
 
@@ -364,30 +361,12 @@ class DDPG:
     def select(self, agents: int | list[int]) -> DDPG:
         """From a stack: agent ``k`` as a single agent (an int), or a smaller stack (a list); copies of their arrays.
 
-        Every attribute is split the one way its kind says (:data:`SHARED`, :data:`PER_AGENT`, an array
-        with a row per agent, or a part with its own ``select``); one of no kind is an error, so an
-        attribute added later cannot end up shared between agents.  The agents take their generators and
-        histories along (the same objects, not copies), so a selected agent goes on as it would have in
-        the stack: go on with the selected agents, not with the stack.  ``select([k])`` is a stack of one.
+        Each attribute is split as :data:`SHARED` and :data:`PER_AGENT` say
+        (:meth:`~twolink_edu.algos.stack.Stack.split`).  The agents take their generators and histories along (the
+        same objects, not copies), so a selected agent goes on as it would have in the stack: go on with the
+        selected agents, not with the stack.  ``select([k])`` is a stack of one.
         """
-        if not self.stacked:
-            raise ValueError("select() picks agents from a stack; this is a single agent")
-        picked = Exploration.picked(agents)
-        rows = agents if isinstance(agents, (int, np.integer)) else picked
-        clone = copy.copy(self)
-        for name, value in vars(self).items():
-            if name in SHARED:
-                continue
-            if name in PER_AGENT:
-                picks = [value[k] for k in picked]
-                setattr(clone, name, np.array(picks) if isinstance(value, np.ndarray) else picks)
-            elif isinstance(value, np.ndarray):  # a row per agent (the gradient buffers)
-                setattr(clone, name, value[rows].copy())
-            elif hasattr(value, "select"):  # networks, optimisers, replay, exploration, schedule
-                setattr(clone, name, value.select(rows))
-            else:
-                raise TypeError(f"DDPG.select does not know how to split {name!r}: name it in SHARED or PER_AGENT")
-        clone.stacked = isinstance(rows, list)
+        clone = self.stack.split(self, agents, SHARED, PER_AGENT)
         clone.noise.schedule = clone.schedule  # the copied exploration follows the copied schedule
         return clone
 
@@ -422,8 +401,8 @@ class DDPG:
 
     def state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Every array and value of a single agent, or of a stack of one (for a checkpoint)."""
-        arrays = {name: self.rows(target)[0] for name, target in self._state_arrays()}
-        replay = {k: v if k == "replay_ptr_size" else self.rows(v)[0] for k, v in self.replay.state().items()}
+        arrays = self.stack.arrays_of_one(self._parts())
+        replay = {k: v if k == "replay_ptr_size" else self.stack.rows(v)[0] for k, v in self.replay.state().items()}
         meta = {
             "learn_steps": self.learn_steps,
             "last_distance": float(self.last_distance[0]),
@@ -437,11 +416,7 @@ class DDPG:
     def load_state(self, arrays: dict[str, np.ndarray], meta: dict[str, Any]) -> None:
         """Restore a single agent (or a stack of one) from :meth:`state` (without ``replay_*`` arrays, the replay
         buffer stays empty)."""
-        for name, target in self._state_arrays():
-            target = self.rows(target)[0]
-            if arrays[name].shape != target.shape:
-                raise ValueError(f"checkpoint {name} has shape {arrays[name].shape}, this agent needs {target.shape}")
-            target[...] = arrays[name]
+        self.stack.load_one(self._parts(), arrays)
         if "replay_ptr_size" in arrays:
             lead = (1,) if self.stacked else ()
             self.replay.load({k: v.reshape(lead + v.shape) if k != "replay_ptr_size" else v for k, v in arrays.items()})
@@ -453,9 +428,8 @@ class DDPG:
         self.schedule.load(meta["schedule"])
         self.noise.load(0, meta["noise"] if "noise" in meta else meta.get("ou") or meta.get("param_noise"))
 
-    def _state_arrays(self) -> list[tuple[str, np.ndarray]]:
-        if len(self.seeds) != 1:
-            raise ValueError("a checkpoint holds one agent: take agent k out of the stack with select(k) first")
+    def _parts(self) -> list[tuple[str, np.ndarray]]:
+        """The arrays a checkpoint or a file keeps (:meth:`~twolink_edu.algos.stack.Stack.arrays_of_one`)."""
         return [
             ("actor", self.actor.net.theta),
             ("critic", self.critic.theta),

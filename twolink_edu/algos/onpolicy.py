@@ -22,6 +22,7 @@ import numpy as np
 from twolink_edu.algos import saving
 from twolink_edu.algos.common import History, box_spaces, set_weights
 from twolink_edu.algos.loop import rng_state, set_rng_state
+from twolink_edu.algos.stack import Stack
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.nn import MLP
 from twolink_edu.policies import (
@@ -277,13 +278,12 @@ class LocalWorker:
     """
 
     def __init__(self, wid: int, env: EnvSpec, cfg, seed) -> None:
-        self.wid, self.cfg = wid, cfg
-        self.stacked = isinstance(seed, list)
-        seeds = seed if self.stacked else [seed]
+        self.wid, self.cfg, self.stack = wid, cfg, Stack.over(seed)
+        seeds = seed if self.stack.stacked else [seed]
         envs = [make_env(env) for _ in seeds]
         obs_dim, action_space = box_spaces(envs[0])
         self.rngs = [np.random.default_rng(s) for s in seeds]
-        self.local = ActorCritic.for_config(obs_dim, action_space, cfg, self.rngs if self.stacked else self.rngs[0])
+        self.local = ActorCritic.for_config(obs_dim, action_space, cfg, self.stack.pick(self.rngs))
         self.states = [
             EpisodeState(e, int(rng.integers(2**31)), cfg.max_episode_steps)
             for e, rng in zip(envs, self.rngs, strict=True)
@@ -291,9 +291,7 @@ class LocalWorker:
 
     def collect(self, n: int, stop_at_episode_end: bool = False) -> Rollout:
         """Up to ``n`` steps of the local policy (see :func:`collect`)."""
-        if self.stacked:
-            return collect(self.states, self.local, n, self.rngs, stop_at_episode_end)
-        return collect(self.states[0], self.local, n, self.rngs[0], stop_at_episode_end)
+        return collect(self.stack.pick(self.states), self.local, n, self.stack.pick(self.rngs), stop_at_episode_end)
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         """What a checkpoint keeps of a worker of one agent: its generator and its episode in progress."""

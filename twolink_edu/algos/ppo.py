@@ -61,6 +61,7 @@ from twolink_edu.algos.onpolicy import (
 )
 from twolink_edu.algos.parallel import CTX, SharedArrays, WorkerPool
 from twolink_edu.algos.settings import OnPolicySettings, check_config, config_for
+from twolink_edu.algos.stack import Stack
 from twolink_edu.envs import EnvSpec, make_env
 from twolink_edu.optim import Adam
 from twolink_edu.policies import gaussian_entropy, gaussian_log_prob
@@ -119,9 +120,9 @@ class Learner:
 
     def __init__(self, ac: ActorCritic, cfg: Config, rng: np.random.Generator | list[np.random.Generator]) -> None:
         self.ac, self.cfg = ac, cfg
-        self.stacked = isinstance(rng, list)
-        self.rngs = rng if self.stacked else [rng]
-        dtype, agents = np.dtype(cfg.dtype), (len(rng) if self.stacked else None)
+        self.stack = Stack.over(rng)
+        self.rngs = rng if self.stack.stacked else [rng]
+        dtype, agents = np.dtype(cfg.dtype), self.stack.agents
         self.opt_pi = Adam(ac.pi.size, lr=cfg.lr_actor, dtype=dtype, agents=agents)
         self.opt_v = Adam(ac.value.size, lr=cfg.lr_critic, dtype=dtype, agents=agents)
         self.grad_pi, self.grad_v = np.empty_like(ac.pi.theta), np.empty_like(ac.value.theta)
@@ -132,7 +133,7 @@ class Learner:
         v = self.ac.value.forward(ro.obs)[..., 0]
         v_next = self.ac.value.forward(ro.next_obs)[..., 0]
         lam, gamma = self.cfg.gae_lambda, self.cfg.gamma
-        if self.stacked:  # one agent's rollout per row
+        if self.stack.stacked:  # one agent's rollout per row
             A = np.stack([gae(*(x[k] for x in (ro.rew, ro.terminated, ro.done, v, v_next)), gamma, lam)
                           for k in range(len(v))])  # fmt: skip
         else:
@@ -146,7 +147,7 @@ class Learner:
         Shown in chapter 07.
         """
         parts = [self.advantages(ro) for ro in rollouts]
-        steps = 1 if self.stacked else 0  # the axis of time: rows are agents in a stack
+        steps = 1 if self.stack.stacked else 0  # the axis of time: rows are agents in a stack
 
         def union(arrays):
             return np.concatenate(arrays, axis=steps)
@@ -161,7 +162,7 @@ class Learner:
         for _ in range(self.cfg.epochs):
             orders = [rng.permutation(n) for rng in self.rngs]  # each agent shuffles with its own generator
             for start in range(0, n, m):
-                if self.stacked:
+                if self.stack.stacked:
                     idx = (rows, np.stack([order[start : start + m] for order in orders]))
                 else:
                     idx = orders[0][start : start + m]
@@ -184,25 +185,16 @@ class Learner:
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         """One learner's (or a stack of one's) arrays (networks, Adam statistics) and values (generator, updates)."""
-        return dict(self._state_arrays()), {"rng": rng_state(self.rngs[0]), "updates": self.updates}
+        return self.stack.arrays_of_one(self._parts()), {"rng": rng_state(self.rngs[0]), "updates": self.updates}
 
-    def _state_arrays(self) -> list[tuple[str, np.ndarray]]:
-        """The arrays a checkpoint keeps, as a single learner's (views into a stack of one's)."""
-        if len(self.rngs) != 1:
-            raise ValueError("a checkpoint holds one learner, not a stack")
-        pairs = (("policy", self.ac.pi.theta), ("value", self.ac.value.theta),
-                 ("opt_pi", self.opt_pi.state), ("opt_v", self.opt_v.state))  # fmt: skip
-        return [(name, target[0] if self.stacked else target) for name, target in pairs]
+    def _parts(self) -> list[tuple[str, np.ndarray]]:
+        """The arrays a checkpoint keeps (:meth:`~twolink_edu.algos.stack.Stack.arrays_of_one`)."""
+        return [("policy", self.ac.pi.theta), ("value", self.ac.value.theta),
+                ("opt_pi", self.opt_pi.state), ("opt_v", self.opt_v.state)]  # fmt: skip
 
     def load(self, arrays: dict[str, np.ndarray], meta: dict) -> None:
         """Restore a single learner (or a stack of one) from :meth:`state`."""
-        for name, target in self._state_arrays():
-            if name not in arrays or arrays[name].shape != target.shape:
-                raise ValueError(
-                    f"the checkpoint lacks {name!r} of shape {target.shape}: "
-                    "give another checkpoint path to start over (this one is left as it is)"
-                )
-            target[...] = arrays[name]
+        self.stack.load_one(self._parts(), arrays)
         set_rng_state(self.rngs[0], meta["rng"])
         self.updates = int(meta["updates"])
 
