@@ -546,7 +546,7 @@ CLAIMS: tuple[Claim, ...] = (
     Claim(
         "A3C converges less well than DDPG.",
         Smaller(
-            "fig6/A3C", (DDPG,), "train_return", "final 100-episode training return is below", "final training return"
+            "fig6/A3C", (DDPG,), "train_return", "final 100-episode training return is lower", "final training return"
         ),
         SmallerAlsoSampled(
             "fig6/A3C",
