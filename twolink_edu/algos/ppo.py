@@ -401,9 +401,7 @@ def _agent(learner: Learner, k: int, history: History) -> PPO:
 def _go_on(learner: Learner, history: History, agent: PPO) -> tuple[int, float]:
     """An agent trained before, into the learner (a stack of one) and its history: its networks, optimiser statistics
     and episodes; the env steps and the wall time done."""
-    arrays = {**agent.weights(), **agent.optimiser_state}
-    for name, target in learner._state_arrays():
-        target[...] = arrays[name]
+    learner.stack.load_one(learner._parts(), {**agent.weights(), **agent.optimiser_state})
     history.load(agent.history.state())
     return history.steps_so_far(), history.wall_time_so_far()
 
