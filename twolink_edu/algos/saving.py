@@ -80,30 +80,14 @@ def is_agent_file(path: str | Path) -> bool:
 def learner_of(path: str | Path) -> str:
     """The learner whose agent :func:`save` wrote at ``path`` (its record's ``learner``), reading only the record;
     a one-line error for a file that is not one."""
-    path = Path(path)
-    if not path.is_file():
-        where = "is a folder" if path.is_dir() else "does not exist"
-        raise ValueError(f"{path} {where}: give the path of a file written by agent.save(path)")
-    try:
-        with zipfile.ZipFile(path) as zf:
-            record = _record(zf)
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, json.JSONDecodeError) as err:
-        raise ValueError(
-            f"{path} is not an agent saved by twolink-edu ({type(err).__name__}): save one with agent.save(path)"
-        ) from None
-    if record.get("schema") != SCHEMA or not isinstance(record.get("learner"), str):
-        raise ValueError(f"{path} is not an agent saved by twolink-edu (schema {record.get('schema')!r})")
+    record, _ = _opened(Path(path))
+    if not isinstance(record.get("learner"), str):
+        raise ValueError(f"{path} is not an agent saved by twolink-edu (its record names no learner)")
     return record["learner"]
 
 
-def load(path: str | Path, cls: Any, build: Callable[[int, gym.spaces.Box, Any, dict], Any]) -> Any:
-    """The agent of learner ``cls.LEARNER`` saved at ``path``: every field and array checked before it is used.
-
-    ``build(obs_dim, action_space, cfg, values)`` makes the untrained agent the record describes; its
-    ``state()`` says which arrays the file must hold and of what shape, its ``value_kinds(cfg)`` what
-    the values are (see :func:`check_values`), and ``load_state`` takes them.
-    """
-    path = Path(path)
+def _opened(path: Path) -> tuple[dict, dict[str, tuple[tuple[int, ...], np.dtype]]]:
+    """The record and the arrays' headers of an agent file (no array read), or a one-line error if it is not one."""
     if not path.is_file():
         where = "is a folder" if path.is_dir() else "does not exist"
         raise ValueError(f"{path} {where}: give the path of a file written by agent.save(path)")
@@ -114,6 +98,20 @@ def load(path: str | Path, cls: Any, build: Callable[[int, gym.spaces.Box, Any, 
         raise ValueError(
             f"{path} is not an agent saved by twolink-edu ({type(err).__name__}): save one with agent.save(path)"
         ) from None
+    if record.get("schema") != SCHEMA:
+        raise ValueError(f"{path} is not an agent saved by twolink-edu (schema {record.get('schema')!r})")
+    return record, headers
+
+
+def load(path: str | Path, cls: Any, build: Callable[[int, gym.spaces.Box, Any, dict], Any]) -> Any:
+    """The agent of learner ``cls.LEARNER`` saved at ``path``: every field and array checked before it is used.
+
+    ``build(obs_dim, action_space, cfg, values)`` makes the untrained agent the record describes; its
+    ``state()`` says which arrays the file must hold and of what shape, its ``value_kinds(cfg)`` what
+    the values are (see :func:`check_values`), and ``load_state`` takes them.
+    """
+    path = Path(path)
+    record, headers = _opened(path)
     learner = cls.LEARNER
     if record.get("schema") != SCHEMA:
         raise ValueError(f"{path} is not an agent saved by twolink-edu (schema {record.get('schema')!r})")
