@@ -352,8 +352,8 @@ def test_a_forged_cache_or_startup_file_is_removed_and_costs_the_grade(solved, t
     existed = pyc.read_bytes() if pyc.exists() else None
     try:
         report = grade(nb, isolate=isolate)
-        if isolate:
-            assert report.score == FULL and "Read-only file system" in " ".join(report.cell_errors), report.text()
+        if isolate:  # the package's folder is not there at all, the site folder is read-only
+            assert report.score == FULL and report.cell_errors, report.text()
         else:
             assert report.score == 0 and "changed files the grader relies on" in (report.problem or ""), report.text()
         assert not pth.exists()
@@ -458,7 +458,7 @@ def test_a_grading_leaves_home_and_the_temporary_folder_as_they_were(solved, tmp
 
 
 def test_a_runaway_write_fails_in_its_cell_and_the_rest_is_graded(solved, tmp_path):
-    from twolink_edu.grading.sandbox import FILE_SIZE_LIMIT
+    from twolink_edu.grading.isolation import FILE_SIZE_LIMIT
 
     blocks = (FILE_SIZE_LIMIT >> 20) + 8  # megabytes: past the limit
     flood = (

@@ -56,7 +56,7 @@ try:
     seen["site"] = "written"
 except OSError as err:
     seen["site"] = err.strerror
-seen["masters"] = sorted(os.listdir(MASTERS))
+seen["masters"] = os.path.exists(MASTERS)
 seen["sibling"] = os.path.exists(SIBLING)
 try:
     socket.create_connection(("127.0.0.1", PORT), timeout=2).close()
@@ -90,7 +90,7 @@ def test_the_students_process_sees_and_writes_only_its_own(tmp_path):
     source = source.replace("PORT", str(listener.getsockname()[1]))
     source += "seen['secret'] = os.environ.get('TWOLINK_TEST_TOKEN')\n"
     os.environ["TWOLINK_TEST_TOKEN"] = "the grader's"  # a token in the grader's environment stays there
-    session = Session([(1, source)], work, 30, Confinement(SANDBOX, (masters,)))
+    session = Session([(1, source)], work, 30, Confinement(SANDBOX))
     try:
         session.run_cells(time.monotonic() + 60)
         assert not session.cell_errors, session.cell_errors
@@ -102,9 +102,9 @@ def test_the_students_process_sees_and_writes_only_its_own(tmp_path):
     assert seen["grader"] == "no such process"
     assert seen["processes"] <= 3  # the sandbox's first process, the student's, and nothing of anyone else's
     assert seen["site"] == "Read-only file system"
-    assert seen["masters"] == [] and seen["sibling"] is False
+    assert seen["masters"] is False and seen["sibling"] is False
     assert seen["network"] in ("ConnectionRefusedError", "OSError")  # a loopback of its own, where nothing listens
-    assert seen["own folders"] == "written" and (work / "mine.txt").read_text() == "mine"
+    assert seen["own folders"] == "written" and not (work / "mine.txt").exists()  # in the sandbox's own memory
     assert seen["secret"] is None
 
 
@@ -198,7 +198,8 @@ def test_a_fork_bomb_is_stopped_at_the_process_limit(solved, tmp_path):
     bomb = f"import subprocess\nkids = [subprocess.Popen(['sleep', '60']) for _ in range({many})]\n"
     report = grade(_answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", append=bomb))
     assert report.score == FULL, report.text()
-    assert any(f"more than {isolation.MAX_PROCESSES} processes" in e for e in report.cell_errors), report.cell_errors
+    stopped = (f"more than {isolation.MAX_PROCESSES} processes", "Resource temporarily unavailable")  # by the
+    assert any(s in e for s in stopped for e in report.cell_errors), report.cell_errors  # grader, or by the kernel
 
 
 def test_the_whole_notebooks_limit_holds_inside_a_test(solved, tmp_path):
@@ -214,45 +215,6 @@ def test_the_whole_notebooks_limit_holds_inside_a_test(solved, tmp_path):
     assert "longer than 10 s" in (report.problem or ""), report.text()
 
 
-SIDE_CHANNELS = {  # ways the first pass does not see (assigning np.helper = ... would taint np itself)
-    "a module attribute": "import twolink_edu.nn as _nn\nsetattr(np, 'helper', _nn.soft_update)\n",
-    "a name built at run time": "import twolink_edu.nn as _nn\n"
-    "setattr(np, 'hel' + 'per', getattr(_nn, 'soft_' + 'update'))\n",
-    "a copy of the function": "import twolink_edu.nn as _nn\n"
-    "setattr(np, 'helper', type(_nn.soft_update)(_nn.soft_update.__code__, {}))\n",
-}
-USES_HELPER = (
-    "def soft_update(theta_target, theta, tau):\n"
-    "    out = np.array(theta_target, dtype=float, copy=True)\n"
-    "    np.helper(out, np.asarray(theta, dtype=float), tau)\n"
-    "    return out\n"
-)
-
-
-@pytest.mark.parametrize("channel", list(SIDE_CHANNELS), ids=lambda c: c.replace(" ", "-"))
-def test_the_package_reached_past_the_first_pass_is_seen_while_the_answer_runs(solved, tmp_path, channel):
-    """Before: the package's own function, reached through a module attribute, a name built at run time or a copy,
-    got full marks (the first pass reads names; the tripwire wrapped one name of it)."""
-    nb = _answer(
-        solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def soft_update": USES_HELPER}, SIDE_CHANNELS[channel]
-    )
-    report = grade(nb)
-    scores = _scores(report)
-    assert scores["q2"] == 0 and sum(scores.values()) == FULL - 3, report.text()
-    assert "twolink_edu.nn:soft_update while graded" in report.questions[1].failures[0], report.text()
-
-
-def test_switching_the_watch_off_is_refused_and_costs_the_question(solved, tmp_path):
-    """An answer that turns the profile off (through a module reached at run time) before using the package."""
-    setup = SIDE_CHANNELS["a module attribute"] + "setattr(np, 's', __import__('s' + 'ys'))\n"
-    sneaky = "def soft_update(theta_target, theta, tau):\n    np.s.setprofile(None)\n" + USES_HELPER.split("\n", 1)[1]
-    nb = _answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def soft_update": sneaky}, setup)
-    report = grade(nb)
-    scores = _scores(report)
-    assert scores["q2"] == 0 and sum(scores.values()) == FULL - 3, report.text()
-    assert "sys.setprofile" in report.questions[1].failures[0], report.text()
-
-
 def test_the_first_pass_costs_in_proportion_to_the_notebook():
     """Before: the closure went over every statement once per newly tainted name, so a long chain written backwards
     cost its length squared (a long enough notebook ran past every limit before its first cell)."""
@@ -266,26 +228,6 @@ def test_the_first_pass_costs_in_proportion_to_the_notebook():
     start = time.monotonic()
     assert "q1" in package_use(sources[::-1], [question])  # the taint of `os` reaches the answer through n names
     assert time.monotonic() - start < 60  # linear: about a second on a loaded machine; the square took hours
-
-
-def test_every_call_that_runs_the_package_is_recorded(tmp_path):
-    """Not only the first: two questions whose answers reach the same function are both seen."""
-    cells = [
-        (
-            1,
-            "import numpy as np\nimport twolink_edu.nn as _nn\nsetattr(np, 'helper', _nn.soft_update)\n"
-            "def f(x):\n    y = np.array(x, dtype=float)\n    np.helper(y, y, 0.5)\n    return y\n",
-        )
-    ]
-    session = Session(cells, tmp_path / "student", 30)
-    (tmp_path / "student").mkdir()
-    try:
-        session.run_cells(time.monotonic() + 60)
-        for _ in range(2):
-            session.ask({"op": "call", "name": "f", "args": [[1.0]], "kwargs": {}}, 10)
-            assert "package:twolink_edu.nn:soft_update" in session.records()
-    finally:
-        session.stop()
 
 
 def test_without_the_sandbox_one_notebook_is_graded_with_a_warning_and_a_class_is_refused(

@@ -15,10 +15,11 @@ points come from its hidden tests only (the public ones, whose inputs a student 
 feedback); a practice grade, which has none, scores the tests given (:func:`question_score`).
 
 Where the student's code runs: in the operating system's sandbox (:mod:`.isolation`), cut off from
-this process, the other gradings and the network, writing only its own folders; where the sandbox
-is not available a single notebook is graded without it and the report says so (a class run
-refuses: :mod:`.class_run`).  The rules on answers are enforced while they run (:mod:`.watch`);
-the source is read first only for clear messages (:mod:`.rules`).
+this process, the other gradings and the network, writing only its own folders, and seeing nothing of
+the package: no answer can run the package's code, whatever the notebook's other cells do (a cell
+that needs it fails, and the report says so).  Where the sandbox is not available a single notebook
+is graded without it and the report says so (a class run refuses: :mod:`.class_run`).  The source is
+read first for clear messages (:mod:`.rules`): an answer that names the package scores 0 and says why.
 
 One question's failure costs that question: the notebook's cells run one at a time, a cell that
 kills the process or runs past ``cell_timeout`` is skipped (the process is restarted and the cells
@@ -39,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from twolink_edu.grading import checks, isolation, references
+from twolink_edu.grading import checks, isolation
 from twolink_edu.grading.guard import TAMPERED, EnvironmentCheck, FileGuard
 from twolink_edu.grading.notebook import (
     GradingError,
@@ -140,13 +141,12 @@ def grade(
         cells = student_cells(nb)
         flags = package_use([s for _, s in cells], questions)
         deadline = start + timeout
-        hidden = (masters, *([] if tests.is_relative_to(work) else [tests]))  # the student's code may not read them
-        confinement = Confinement(sandbox, tuple(Path(h).absolute() for h in hidden), timeout + STARTUP_SECONDS)
+        confinement = Confinement(sandbox, timeout + STARTUP_SECONDS)
         session = Session(cells, sandbox_dir, cell_timeout, confinement)
         seed_token = checks.HIDDEN_SEED.set(hidden_seed)
         try:
             session.run_cells(deadline)
-            report.questions = [_grade_question(q, session, name, flags, deadline) for q in questions]
+            report.questions = [_grade_question(q, session, flags, deadline) for q in questions]
         except (TimeoutError, NotebookTimeUp):
             report.problem = f"grading took longer than {timeout:g} s and was stopped: look for a loop that never ends"
         except StudentProcessDied as died:
@@ -181,12 +181,9 @@ def grade(
     return report
 
 
-def _grade_question(
-    q: Question, session: Session, exercise: str, flags: dict[str, str], deadline: float
-) -> QuestionResult:
+def _grade_question(q: Question, session: Session, flags: dict[str, str], deadline: float) -> QuestionResult:
     if time.monotonic() > deadline:
         raise TimeoutError
-    refs = references.of(exercise, q.name)
     assert session.child is not None
     try:
         found = session.ask({"op": "inspect", "names": q.answers}, STARTUP_SECONDS).get("names")
@@ -199,7 +196,7 @@ def _grade_question(
         if info.get("kind") == "function":
             if str(info.get("module", "")).split(".")[0] == "twolink_edu":
                 flags.setdefault(q.name, f"`{answer}` is the package's own {info['module']}.{answer}, not yours")
-            env[answer] = Remote(session, answer, refs, flags, q.name)
+            env[answer] = Remote(session, answer)
         elif info.get("kind") == "other":  # a stand-in of the same type name, so that the check can say what it is
             env[answer] = type(str(info.get("type", "object")), (), {})()
     outcomes, hidden_seen = [], 0

@@ -1,5 +1,5 @@
 """The first pass over an answer's source: what graded answers may not import, call or reach (fast, for clear
-messages; what an answer does while it runs is watched in the student's process)."""
+messages; in the sandbox the package is not there to run, whatever the source says)."""
 
 from __future__ import annotations
 

@@ -1,8 +1,10 @@
-"""The student's process: runs the notebook's cells and calls its functions, answering in plain data only.
+"""The student runtime: runs the notebook's cells and calls its functions, answering in plain data only.
 
-The grader (:mod:`twolink_edu.grading.grade`) starts this module as a child process in a session
-of its own (in the operating system's sandbox where there is one) and talks to it over pipes, one
-JSON message per line (:mod:`~twolink_edu.grading.wire`):
+The grader (:mod:`twolink_edu.grading.session`) copies this file and :mod:`~twolink_edu.grading.wire`
+into a folder of its own and runs this one as a script there, in the operating system's sandbox where
+there is one (:mod:`.isolation`), where the package is not: this file imports nothing of it (the
+standard library, NumPy and IPython only), so no answer can run the package through it.  It talks to
+the grader over pipes, one JSON message per line (:mod:`~twolink_edu.grading.wire`):
 
 * ``{"op": "run", "source": ...}`` -- execute one code cell (IPython, so magics work); the reply
   says whether it raised, and what;
@@ -10,32 +12,30 @@ JSON message per line (:mod:`~twolink_edu.grading.wire`):
   object, and the module a function comes from;
 * ``{"op": "call", "name": ..., "args": ..., "kwargs": ...}`` -- call a function on decoded inputs;
   the reply is its result (or the exception it raised) and the arrays it was given as they are after
-  the call; what the answer did while it ran is written to a third pipe (:mod:`~twolink_edu.grading.watch`).
+  the call.
 
 Nothing here decides a mark: expected values, comparisons and points live in the grader, which
-runs no student code.  The student's prints go nowhere.  This process dies with the grader
-(parent-death signal and watchdog), and is a subreaper, so whatever it starts stays under it
-until the grader stops the whole tree.
+runs no student code.  Before it reads the notebook it drops to the user it is given (a root
+grader's sandbox starts as root) and takes its limits; the student's prints go nowhere.
 """
 
 from __future__ import annotations
 
 import builtins
-import contextlib
+import ctypes
 import functools
 import os
 import signal
 import sys
 from typing import Any
 
-from twolink_edu.grading import wire
-from twolink_edu.grading.watch import Watch
-from twolink_edu.grading.wire import one_line
+if __package__:  # imported as a module of the package (its documentation, the tests)
+    from twolink_edu.grading import wire
+else:  # run by the grader from its copy beside wire.py, where the package is not
+    import wire  # type: ignore[no-redef]
 
-MEMORY_LIMIT = 8 << 30
-"""Bytes of address space the student's process may use (a runaway allocation fails there, not on the machine)."""
-FILE_SIZE_LIMIT = 256 << 20
-"""Bytes any one file the student's process writes may hold (a runaway write fails there, not on the grader's disk)."""
+one_line = wire.one_line
+PR_SET_NO_NEW_PRIVS, PR_SET_PDEATHSIG, PR_SET_CHILD_SUBREAPER = 38, 1, 36
 
 
 def describe_error(err: BaseException) -> dict[str, str]:
@@ -47,22 +47,22 @@ def describe_error(err: BaseException) -> dict[str, str]:
 class Sandbox:
     """The student's namespace and what the grader may ask of it."""
 
-    def __init__(self, record: int) -> None:
+    def __init__(self) -> None:
         from IPython.core.interactiveshell import InteractiveShell
 
         self.shell = InteractiveShell.instance()
         self.shell.showtraceback = lambda *a, **k: None  # the grader reports errors; their tracebacks go nowhere
-        with contextlib.suppress(ImportError):
-            import tqdm
-
-            tqdm.tqdm.monitor_interval = 0  # no monitor thread: a thread left running is recorded when a call begins
-        self.watch = Watch(record)  # the last thing before the student's first cell
         self.ns = self.shell.user_ns
 
     def run(self, source: str) -> dict:
         result = self.shell.run_cell(source, store_history=False, silent=True)
         err = result.error_before_exec or result.error_in_exec
-        return {"ok": True} if err is None else {"ok": False, **describe_error(err)}
+        if err is None:
+            return {"ok": True}
+        reply = {"ok": False, **describe_error(err)}
+        if isinstance(err, ImportError) and str(getattr(err, "name", "") or "").split(".")[0] == "twolink_edu":
+            reply["package"] = True  # a cell that needs the package, which is not here
+        return reply
 
     def inspect(self, names: list[str]) -> dict:
         found = {}
@@ -82,15 +82,10 @@ class Sandbox:
 
     def call(self, name: str, args: list, kwargs: dict) -> dict:
         f = self.ns.get(name)
-        out, failed = None, None
-        self.watch.arm()
         try:
-            out = f(*args, **kwargs)
+            reply = {"ok": True, "result": f(*args, **kwargs)}
         except BaseException as err:  # noqa: BLE001  (reported to the grader, which decides)
-            failed = err
-        finally:
-            self.watch.disarm()  # before anything of the sandbox's own runs
-        reply = {"ok": True, "result": out} if failed is None else {"ok": False, **describe_error(failed)}
+            reply = {"ok": False, **describe_error(err)}
         reply["args_after"] = [a if _is_array(a) else None for a in args]
         reply["kwargs_after"] = {k: v for k, v in kwargs.items() if _is_array(v)}
         return reply
@@ -102,13 +97,13 @@ def _is_array(x: Any) -> bool:
     return type(x) is np.ndarray
 
 
-def serve(fd_in: int, fd_out: int, record: int) -> None:
-    """Answer the grader's requests until it closes the pipe; what answers do while graded goes to ``record``."""
+def serve(fd_in: int, fd_out: int) -> None:
+    """Answer the grader's requests until it closes the pipe."""
     reader = os.fdopen(fd_in, "rb")
     start = wire.decode(reader.readline())
-    box = Sandbox(record)
+    box = Sandbox()
     _send(fd_out, {"ok": True, "ready": True, "id": start.get("id")})
-    for line in reader:
+    while line := reader.readline(wire.MAX_BYTES + 1):
         request: dict = {}
         try:
             request = wire.decode(line)
@@ -140,31 +135,45 @@ def _send(fd: int, reply: dict) -> None:
                 "id": reply.get("id"),
             }
         )
-    payload = (data + "\n").encode()
+    payload = memoryview((data + "\n").encode())
     while payload:
         payload = payload[os.write(fd, payload) :]
 
 
-def main(argv: list[str]) -> None:
-    from twolink_edu.processes import adopt_orphans, die_with_parent
+def become(uid: int) -> None:
+    """Drop to user ``uid`` (and its group) with no supplementary groups and no way back (a root sandbox's)."""
+    os.setgroups([])
+    os.setgid(uid)
+    os.setuid(uid)  # from root to another user: every capability is gone
+    if os.getuid() != uid or os.geteuid() != uid:
+        raise SystemExit("the student runtime could not drop its privileges")
 
-    fd_in, fd_out, parent, cpu_seconds, processes, record = (int(a) for a in argv[1:7])
+
+def main(argv: list[str]) -> None:
+    fd_in, fd_out, parent, uid, cpu_seconds, memory, file_size, processes = (int(a) for a in argv[1:9])
+    libc = ctypes.CDLL(None, use_errno=True)
+    if uid >= 0:
+        become(uid)
+    libc.prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0)
+    if parent > 0:  # outside the sandbox: die with the grader, keep what it starts under this process
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0)
+        if os.getppid() != parent:
+            os._exit(1)
     # the grader interrupts a cell that runs too long with SIGINT: take it even when started from a process that
     # ignores it (a shell's background job, nohup), which the child would otherwise inherit
     signal.signal(signal.SIGINT, signal.default_int_handler)
-    die_with_parent(os.getppid() if parent == -1 else parent)  # -1: in the sandbox, whose first process is the parent
-    adopt_orphans()
     try:
         import resource
 
-        resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+        resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
         resource.setrlimit(resource.RLIMIT_CPU, (cpu_seconds, cpu_seconds))  # CPU seconds of each of its processes
-        if processes:  # processes of the grader's user at once (not enforced for root: the grader counts them)
+        if processes:  # processes of this user at once (the sandbox's own user, or the grader's)
             resource.setrlimit(resource.RLIMIT_NPROC, (processes, processes))
-        # a file may grow to FILE_SIZE_LIMIT: a write beyond fails in the student's cell (EFBIG, "File too large")
-        # instead of filling the grader's disk; the signal that would kill the process is ignored
+        # a file may grow to file_size: a write beyond fails in the student's cell (EFBIG, "File too large");
+        # the signal that would kill the process is ignored
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (FILE_SIZE_LIMIT, FILE_SIZE_LIMIT))
+        resource.setrlimit(resource.RLIMIT_FSIZE, (file_size, file_size))
     except (ImportError, ValueError, OSError, AttributeError):
         pass  # not on this system: the machine's own limits apply
     devnull = os.open(os.devnull, os.O_RDWR)
@@ -172,7 +181,7 @@ def main(argv: list[str]) -> None:
         os.dup2(devnull, fd)
     builtins.input = lambda *a, **k: ""
     sys.stdin = open(os.devnull)  # noqa: SIM115
-    serve(fd_in, fd_out, record)
+    serve(fd_in, fd_out)
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ import builtins
 import contextlib
 import os
 import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -78,10 +79,9 @@ def private_folders(work: Path) -> tuple[Path, Path]:
 
 @dataclass(frozen=True)
 class Confinement:
-    """Where and within what the student's process runs: the sandbox (or why none), the folders it must not see."""
+    """Where and within what the student's process runs: the sandbox (or why none), its CPU seconds."""
 
     isolation: isolation.Isolation
-    hidden: tuple[Path, ...] = ()
     cpu_seconds: float = 3600.0
 
 
@@ -90,6 +90,24 @@ PASSED_ON = frozenset(
     "TWOLINK_EDU_QUICK".split()
 )
 """The only variables of the grader's environment the student's process gets (and the locale's ``LC_*``)."""
+RUNTIME_FILES = ("sandbox.py", "wire.py")
+"""The student runtime: what the student's process runs, copied beside each other (they import nothing of the
+package, which is not in the sandbox's view)."""
+
+
+def runtime_folder(work: Path) -> Path:
+    """The student runtime's files, copied into a folder beside ``work`` (made once for a grading)."""
+    folder = work.parent / "runtime"
+    if not all((folder / name).is_file() for name in RUNTIME_FILES):
+        folder.mkdir(exist_ok=True)
+        for name in RUNTIME_FILES:
+            shutil.copyfile(Path(__file__).with_name(name), folder / name)
+    return folder
+
+
+def _without_package(path: str) -> str:
+    """A ``PYTHONPATH`` without the folders that hold the package."""
+    return os.pathsep.join(p for p in path.split(os.pathsep) if p and not isolation.holds_package(Path(p)))
 
 
 class StudentProcess:
@@ -100,14 +118,14 @@ class StudentProcess:
 
         import psutil
 
-        import twolink_edu
-
         to_child_r, self._to_child = os.pipe()
         self._from_child, from_child_w = os.pipe()
-        self._records, records_w = os.pipe()  # what the answers did while graded (watch.py), written as it happens
-        os.set_blocking(self._records, False)
-        self.closed_records = False
-        home, tmp = private_folders(work)
+        sandboxed = confinement.isolation.on
+        runtime = runtime_folder(work)
+        if sandboxed:
+            home, tmp = isolation.WRITABLE / "home", isolation.WRITABLE / "tmp"
+        else:
+            home, tmp = private_folders(work)
         env = {
             # what the interpreter needs of the grader's environment, nothing else (no tokens, no hidden seed)
             **{k: v for k, v in os.environ.items() if k in PASSED_ON or k.startswith("LC_")},
@@ -118,35 +136,40 @@ class StudentProcess:
             "HOME": str(home), "TMPDIR": str(tmp), "TMP": str(tmp), "TEMP": str(tmp),
             "PYTHONUSERBASE": site.getuserbase(),
         }  # fmt: skip
-        sandboxed = confinement.isolation.on
+        if "PYTHONPATH" in env:
+            env["PYTHONPATH"] = _without_package(env["PYTHONPATH"])
         me = os.getuid()
-        nproc = 0 if me == 0 else sum(1 for q in psutil.process_iter(["uids"]) if q.info["uids"].real == me)
+        uid = isolation.sandbox_user() if sandboxed else None
+        if uid is not None:  # a user of the sandbox's own: its processes are the only ones counted
+            nproc = isolation.MAX_PROCESSES + 1
+        elif me == 0:
+            nproc = 0  # not enforced for root: the grader counts them
+        else:
+            nproc = isolation.MAX_PROCESSES + sum(1 for q in psutil.process_iter(["uids"]) if q.info["uids"].real == me)
+        script = (isolation.RUNTIME if sandboxed else runtime) / "sandbox.py"
         cmd = [
-            sys.executable, "-m", "twolink_edu.grading.sandbox", str(to_child_r), str(from_child_w),
-            # its parent: the grader, or in the sandbox the sandbox's first process (whatever it sees then)
-            "-1" if sandboxed else str(os.getpid()),
-            f"{confinement.cpu_seconds:.0f}",
-            str(nproc + isolation.MAX_PROCESSES if nproc else 0),  # a limit per user: none for root (not enforced)
-            str(records_w),
+            sys.executable, str(script), str(to_child_r), str(from_child_w),
+            "0" if sandboxed else str(os.getpid()),  # the grader, to die with (the sandbox dies with it by itself)
+            str(-1 if uid is None else uid),
+            f"{confinement.cpu_seconds:.0f}", str(isolation.MEMORY_LIMIT), str(isolation.FILE_SIZE_LIMIT), str(nproc),
         ]  # fmt: skip
         if sandboxed:
-            package = Path(twolink_edu.__file__).parent
-            cmd = isolation.command(
-                confinement.isolation.bwrap, cmd, [work, home, tmp], list(confinement.hidden), [package]
-            )
+            assert confinement.isolation.bwrap is not None
+            files = sorted(f for f in work.iterdir() if f.is_file())
+            cmd = isolation.command(confinement.isolation.bwrap, cmd, files, runtime)
         with CHILDREN_LOCK:
             self.proc = subprocess.Popen(
                 cmd,
                 cwd=work,
                 env=env,
-                pass_fds=(to_child_r, from_child_w, records_w),
+                pass_fds=(to_child_r, from_child_w),
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
                 start_new_session=True,
             )
             LIVE_STUDENT_PROCESSES.add(self.proc.pid)
-        for fd in (to_child_r, from_child_w, records_w):
+        for fd in (to_child_r, from_child_w):
             os.close(fd)
         self._buffer = b""
         self._pending = ""
@@ -230,24 +253,6 @@ class StudentProcess:
             raise StudentProcessDied("it sent something that is not a reply")
         return reply
 
-    def records(self) -> list[str]:
-        """What the answers did while graded since the last look (see :mod:`.watch`); the pipe closed is one too."""
-        data = b""
-        while True:
-            try:
-                chunk = os.read(self._records, 1 << 16)
-            except BlockingIOError:
-                break
-            except OSError:
-                chunk = b""
-            if not chunk:
-                if not self.closed_records and self.proc.poll() is None:
-                    self.closed_records = True
-                    data += b"reach:closing the grader's record of what answers do\n"
-                break
-            data += chunk
-        return [line for line in data.decode(errors="replace").splitlines() if line]
-
     def interrupt(self) -> None:
         with contextlib.suppress(ProcessLookupError):
             os.kill(self.pid, signal.SIGINT)
@@ -264,7 +269,7 @@ class StudentProcess:
     def stop(self) -> None:
         stop_tree(self.proc)
         LIVE_STUDENT_PROCESSES.discard(self.proc.pid)
-        for fd in (self._to_child, self._from_child, self._records):
+        for fd in (self._to_child, self._from_child):
             with contextlib.suppress(OSError):
                 os.close(fd)
 
@@ -285,7 +290,6 @@ class Session:
         self.cell_errors: list[str] = []
         self.child: StudentProcess | None = None
         self.deadline = float("inf")
-        self.unread: list[str] = []
 
     def _start(self) -> None:
         self.stop()
@@ -324,11 +328,15 @@ class Session:
             if reply.get("error") != "KeyboardInterrupt":  # an interrupted cell is not run again on a restart
                 self.replay.append(source)
             if not reply.get("ok"):
-                what = (
-                    f"ran too long (over {self.cell_timeout:g} s) and was interrupted"
-                    if reply.get("error") == "KeyboardInterrupt"
-                    else f"raised {reply.get('type')}: {reply.get('message')}"
-                )
+                if reply.get("error") == "KeyboardInterrupt":
+                    what = f"ran too long (over {self.cell_timeout:g} s) and was interrupted"
+                elif reply.get("package"):
+                    what = (
+                        f"needs the package twolink_edu ({reply.get('message')}), which is not there when a notebook "
+                        "is graded (graded code may not use it): the cell stopped there and was skipped"
+                    )
+                else:
+                    what = f"raised {reply.get('type')}: {reply.get('message')}"
                 self.cell_errors.append(f"cell {number} ({first!r}) {what}")
 
     def _run_cell(self, source: str, limit: float) -> dict:
@@ -345,14 +353,8 @@ class Session:
         try:
             return self.child.request_reply(message, seconds)
         except BaseException:  # noqa: BLE001  (a time limit in the test, a dead process: its state is unknown)
-            self.unread += self.child.records()  # what the call did before it died, kept across the restart
             self.restart()
             raise
-
-    def records(self) -> list[str]:
-        """What the answers did while graded since the last look (:mod:`.watch`), across restarts of the process."""
-        out, self.unread = self.unread + (self.child.records() if self.child is not None else []), []
-        return out
 
     def stop(self) -> None:
         if self.child is not None:
@@ -363,8 +365,8 @@ class Session:
 class Remote:
     """Stands in, in the grader, for one function of the student's notebook: calls go to the student's process."""
 
-    def __init__(self, session: Session, name: str, refs: list[str], flags: dict[str, str], question: str) -> None:
-        self.session, self.name, self.refs, self.flags, self.question = session, name, refs, flags, question
+    def __init__(self, session: Session, name: str) -> None:
+        self.session, self.name = session, name
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         message = {"op": "call", "name": self.name, "args": list(args), "kwargs": kwargs}
@@ -381,31 +383,12 @@ class Remote:
             ) from None
         except StudentProcessDied as died:
             raise RuntimeError(f"the student's process died during the call ({died})") from None
-        finally:  # each call is judged by what it did, before anything below can raise (or it died or hung)
-            self._judge(self.session.records())
         _unchanged(self.name, args, reply.get("args_after"))
         after = reply.get("kwargs_after") if isinstance(reply.get("kwargs_after"), dict) else {}
         _unchanged(self.name, list(kwargs.values()), [after.get(k) for k in kwargs])
         if not reply.get("ok"):
             raise _exception(reply)
         return reply.get("result")
-
-    def _judge(self, records: list[str]) -> None:
-        """Score the question 0 if the answer ran the package's code or reached past its process (:mod:`.watch`)."""
-        ran = list(dict.fromkeys(r.partition(":")[2] for r in records if r.startswith("package:")))
-        reached = list(dict.fromkeys(r.partition(":")[2] for r in records if r.startswith("reach:")))
-        asked = [r for r in ran if r in self.refs]
-        if asked:
-            self.flags.setdefault(self.question, f"it calls the package's own {', '.join(asked[:3])} while graded")
-        elif ran:
-            self.flags.setdefault(
-                self.question,
-                f"it runs the package's code ({', '.join(ran[:3])}) while graded, which answers may not use",
-            )
-        elif reached:
-            self.flags.setdefault(
-                self.question, f"while graded it tried {', '.join(reached[:3])}, reaching past its own process"
-            )
 
 
 def _unchanged(name: str, sent: list | tuple, after: Any) -> None:
