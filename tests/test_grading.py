@@ -222,7 +222,7 @@ def test_unreadable_notebooks_get_a_clear_error(tmp_path):
         grade(tmp_path / "missing.ipynb")
     stray = tmp_path / "stray.ipynb"
     nbformat.write(nbformat.v4.new_notebook(), stray)
-    with pytest.raises(GradingError, match="no tests found"):
+    with pytest.raises(GradingError, match="unknown exercise 'stray'"):
         grade(stray)
 
 

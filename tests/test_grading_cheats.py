@@ -122,7 +122,7 @@ def test_a_notebook_of_another_exercise_is_refused(solved, tmp_path):
     nbformat.write(nb, tmp_path / "other" / "05_ddpg.ipynb")
     report = grade(tmp_path / "other" / "05_ddpg.ipynb")
     assert report.score == 0 and report.exercise == "05_ddpg" and "not '05_ddpg'" in (report.problem or "")
-    with pytest.raises(GradingError, match="no tests found for exercise 'nonsense'"):
+    with pytest.raises(GradingError, match="unknown exercise 'nonsense'"):
         grade(tmp_path / "other" / "05_ddpg.ipynb", exercise="nonsense")
 
 
