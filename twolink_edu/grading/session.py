@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from twolink_edu.grading import checks, isolation, wire
+from twolink_edu.grading import checks, isolation, limits, wire
 from twolink_edu.grading.wire import one_line
 from twolink_edu.processes import stop_tree
 
@@ -157,6 +157,11 @@ class StudentProcess:
             assert confinement.isolation.bwrap is not None
             files = sorted(f for f in work.iterdir() if f.is_file())
             cmd = isolation.command(confinement.isolation.bwrap, cmd, files, runtime)
+        # a group of its own where the kernel offers one: the sandbox's two processes and the student's counted too
+        self.group = limits.make_group(isolation.MAX_PROCESSES + 3)
+        if self.group is not None:
+            cmd = self.group.wrap(cmd)
+        self.sandboxed = sandboxed
         with CHILDREN_LOCK:
             self.proc = subprocess.Popen(
                 cmd,
@@ -173,7 +178,7 @@ class StudentProcess:
             os.close(fd)
         self._buffer = b""
         self._pending = ""
-        self.too_many = False
+        self.too_much = ""  # why the grader stopped it, if it did
         os.set_blocking(self._to_child, False)  # a child that stops reading cannot block the grader
         self.pid = self.proc.pid  # the process that runs the student's code (in the sandbox: found once it answers)
         self.request_reply({"op": "start"}, STARTUP_SECONDS)
@@ -182,16 +187,22 @@ class StudentProcess:
                 self.pid = psutil.Process(self.proc.pid).children(recursive=True)[-1].pid
 
     def _check_processes(self) -> None:
-        """Stop the student's code if it runs more than :data:`isolation.MAX_PROCESSES` processes at once (checked
-        while it works and after each reply, so the cell that started them is the one that dies)."""
+        """Stop the student's code if it runs more than :data:`isolation.MAX_PROCESSES` processes at once, or (where
+        no control group holds it: :mod:`.limits`) holds more memory or files than a notebook may (checked while it
+        works and after each reply, so the cell or call that went past is the one that dies)."""
         import psutil
 
         try:
-            count = len(psutil.Process(self.proc.pid).children(recursive=True))
+            tree = psutil.Process(self.proc.pid).children(recursive=True)
         except psutil.Error:
             return
-        if count > isolation.MAX_PROCESSES + 2:  # the sandbox's first process and the student's own are not counted
-            self.too_many = True
+        if len(tree) > isolation.MAX_PROCESSES + 2:  # the sandbox's first process and the student's own not counted
+            self.too_much = f"it started more than {isolation.MAX_PROCESSES} processes at once and was stopped"
+        elif self.sandboxed or self.group is None:
+            writable = Path(f"/proc/{self.pid}/root{isolation.WRITABLE}") if self.sandboxed else None
+            over = limits.over([] if self.group else [p.pid for p in tree], writable)
+            self.too_much = f"{over}, and was stopped" if over else ""
+        if self.too_much:
             stop_tree(self.proc)
             raise StudentProcessDied(self._death())
 
@@ -258,8 +269,8 @@ class StudentProcess:
             os.kill(self.pid, signal.SIGINT)
 
     def _death(self) -> str:
-        if self.too_many:
-            return f"it started more than {isolation.MAX_PROCESSES} processes at once and was stopped"
+        if self.too_much:
+            return self.too_much
         try:
             code = self.proc.wait(timeout=2)
         except subprocess.TimeoutExpired:
@@ -268,6 +279,8 @@ class StudentProcess:
 
     def stop(self) -> None:
         stop_tree(self.proc)
+        if self.group is not None:
+            self.group.remove()
         LIVE_STUDENT_PROCESSES.discard(self.proc.pid)
         for fd in (self._to_child, self._from_child):
             with contextlib.suppress(OSError):
