@@ -8,6 +8,8 @@ delegated) are not available -- as on a machine whose cgroups are v1 -- the grad
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from test_grading_cheats import _answer
 from test_grading_isolation import needs_sandbox
@@ -88,3 +90,73 @@ def test_where_the_limits_come_from_is_said():
     assert (found.parent is None) == bool(found.reason)
     if found.parent is None:
         assert "cgroup" in found.reason
+
+
+# --- the grader's own time and memory -------------------------------------------------------------
+def test_a_reply_too_large_to_hold_is_refused_before_the_grader_holds_it(solved, tmp_path):
+    """Before: a reply of 24 MiB per call took the grader to 1.1-1.9 GB (every number a Python object)."""
+    huge = "def bellman_target(r, terminated, q_next, gamma=0.9):\n    return np.zeros(3_000_000)\n"
+    report = grade(_answer(solved["05_ddpg"], tmp_path / "05_ddpg.ipynb", {"def bellman_target": huge}))
+    q1 = next(q for q in report.questions if q.name == "q1")
+    assert q1.score == 0 and "more than an answer can hold" in " ".join(q1.failures), report.text()
+    assert report.score == FULL - 3, report.text()
+
+
+def test_a_forged_line_past_the_cap_stops_its_cell_at_once(solved, tmp_path):
+    """Before: the grader read up to 64 MiB of a line that never ended, copying its buffer at every read."""
+    from twolink_edu.grading import wire
+
+    forge = f"import os, sys\nos.write(int(sys.argv[2]), b'x' * {wire.MAX_BYTES + (4 << 20)})\n"
+    report = _graded_with(solved, tmp_path, forge)
+    assert any(f"more than {wire.MAX_BYTES >> 20} MiB in one reply" in e for e in report.cell_errors), report.text()
+
+
+def test_arrays_cross_exactly_and_in_time_proportional_to_their_size():
+    import time
+
+    import numpy as np
+
+    from twolink_edu.grading import wire
+
+    rng = np.random.default_rng(0)
+    values = [
+        np.array([0.1, np.nan, np.inf, -np.inf, -0.0]),
+        rng.normal(size=(3, 4)).astype(np.float32),
+        np.array([[True, False]]),
+        np.arange(-5, 5, dtype=np.int64),
+        np.zeros((0, 3)),
+        np.float64(1.75e-6),
+    ]
+    for v in values:
+        back = wire.decode(wire.encode(v))
+        assert type(back) is type(v) and back.dtype == v.dtype and back.shape == v.shape
+        assert np.array_equal(back, v, equal_nan=True)
+    big = rng.normal(size=1_000_000)  # 8 MB of numbers: 10.7 MB on the wire, under the cap
+    start = time.perf_counter()
+    assert np.array_equal(wire.decode(wire.encode(big)), big)
+    assert time.perf_counter() - start < 5  # a tenth of a second on a quiet machine
+    with pytest.raises(wire.WireError, match="larger than"):
+        wire.decode(b"[" + b"0," * (wire.MAX_BYTES // 2) + b"0]")
+    forged = {"$array": {"dtype": "float64", "shape": [10**12], "bytes": "AAAA"}}  # a shape its data do not fill
+    with pytest.raises(wire.WireError, match="does not match"):
+        wire.decode(json.dumps(forged))
+
+
+def test_restarts_and_replays_keep_to_the_notebooks_time(tmp_path):
+    """Before: the restart after a call that hung replayed every cell whatever time was left (a grading with
+    --timeout 100 took 139-145 s)."""
+    import time
+
+    from twolink_edu.grading.session import Session
+
+    cells = [(1, "import time\ntime.sleep(6)\n"), (2, "def hang():\n    while True:\n        pass\n")]
+    session = Session(cells, tmp_path, 30)
+    try:
+        session.run_cells(time.monotonic() + 60)
+        session.deadline = time.monotonic() + 3  # 3 s of the notebook's time left
+        start = time.monotonic()
+        with pytest.raises(BaseException):  # noqa: B017  (hung; the time is up while the process restarts)
+            session.ask({"op": "call", "name": "hang", "args": [], "kwargs": {}}, 2)
+        assert time.monotonic() - start < 3 + 2  # the restart stopped at the limit; the replay alone takes 6 s
+    finally:
+        session.stop()

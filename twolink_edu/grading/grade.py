@@ -184,7 +184,6 @@ def grade(
 def _grade_question(q: Question, session: Session, flags: dict[str, str], deadline: float) -> QuestionResult:
     if time.monotonic() > deadline:
         raise TimeoutError
-    assert session.child is not None
     try:
         found = session.ask({"op": "inspect", "names": q.answers}, STARTUP_SECONDS).get("names")
     except (StudentProcessDied, StudentProcessHung):

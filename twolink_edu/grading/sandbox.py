@@ -125,6 +125,10 @@ def serve(fd_in: int, fd_out: int) -> None:
 def _send(fd: int, reply: dict) -> None:
     try:
         data = wire.encode(reply)
+        if len(data) > wire.MAX_BYTES:
+            raise wire.WireError(
+                f"{len(data) >> 20} MiB of it, more than an answer can hold ({wire.MAX_BYTES >> 20} MiB)"
+            )
     except wire.WireError as err:  # the student's function returned something that is not plain data
         data = wire.encode(
             {

@@ -113,7 +113,7 @@ def _without_package(path: str) -> str:
 class StudentProcess:
     """The child that runs the student's code; requests and replies in plain data, with time limits."""
 
-    def __init__(self, work: Path, confinement: Confinement) -> None:
+    def __init__(self, work: Path, confinement: Confinement, startup: float = STARTUP_SECONDS) -> None:
         import site
 
         import psutil
@@ -176,12 +176,14 @@ class StudentProcess:
             LIVE_STUDENT_PROCESSES.add(self.proc.pid)
         for fd in (to_child_r, from_child_w):
             os.close(fd)
-        self._buffer = b""
+        self._buffer = b""  # the rest of the last chunk that held a line's end (it may hold more lines)
+        self._parts: list[bytes] = []  # the chunks of a line not yet ended, and their bytes
+        self._held = 0
         self._pending = ""
         self.too_much = ""  # why the grader stopped it, if it did
         os.set_blocking(self._to_child, False)  # a child that stops reading cannot block the grader
         self.pid = self.proc.pid  # the process that runs the student's code (in the sandbox: found once it answers)
-        self.request_reply({"op": "start"}, STARTUP_SECONDS)
+        self.request_reply({"op": "start"}, startup)
         if sandboxed:  # before any student code runs, the sandbox holds its first process and ours: the deepest
             with contextlib.suppress(psutil.Error, IndexError):
                 self.pid = psutil.Process(self.proc.pid).children(recursive=True)[-1].pid
@@ -211,7 +213,7 @@ class StudentProcess:
 
         # the reply must carry this id: stale or forged lines are dropped
         self._pending = message["id"] = secrets.token_hex(8)
-        data = (wire.encode(message) + "\n").encode()
+        data = memoryview((wire.encode(message) + "\n").encode())  # a view: each write moves on, copies nothing
         while data:
             left = deadline - time.monotonic()
             if left <= 0:
@@ -240,7 +242,9 @@ class StudentProcess:
                 return reply
 
     def _read_line(self, deadline: float) -> dict:
-        while b"\n" not in self._buffer:
+        """The next line the child sends, decoded; at most :data:`wire.MAX_BYTES` of it are ever held (a longer one is
+        no reply), and each byte is looked at once (a long reply costs its length, not its square)."""
+        while (end := self._buffer.find(b"\n")) < 0:
             left = deadline - time.monotonic()
             if left <= 0:
                 raise StudentProcessHung()
@@ -250,12 +254,19 @@ class StudentProcess:
                 chunk = os.read(self._from_child, 1 << 20)
                 if not chunk:
                     raise StudentProcessDied(self._death())
-                self._buffer += chunk
-                if len(self._buffer) > wire.MAX_BYTES:
-                    raise StudentProcessDied("it sent more data than an answer can hold")
+                if chunk.find(b"\n") < 0:
+                    self._parts.append(chunk)
+                    self._held += len(chunk)
+                    if self._held > wire.MAX_BYTES:
+                        raise StudentProcessDied(f"it sent more than {wire.MAX_BYTES >> 20} MiB in one reply")
+                    continue
+                self._buffer = b"".join([*self._parts, chunk])
+                self._parts, self._held = [], 0
             elif self.proc.poll() is not None:
                 raise StudentProcessDied(self._death())
-        line, self._buffer = self._buffer.split(b"\n", 1)
+        line, self._buffer = self._buffer[:end], self._buffer[end + 1 :]
+        if len(line) > wire.MAX_BYTES:
+            raise StudentProcessDied(f"it sent more than {wire.MAX_BYTES >> 20} MiB in one reply")
         try:
             reply = wire.decode(line)
         except wire.WireError as err:
@@ -299,19 +310,50 @@ class Session:
     ) -> None:
         self.cells, self.work, self.cell_timeout = cells, work, cell_timeout
         self.confinement = confinement or Confinement(isolation.available())
-        self.replay: list[str] = []  # the sources of the cells that ran to the end (with or without an error)
+        self.replay: list[tuple[int, str]] = []  # the cells that ran to the end (with or without an error)
         self.cell_errors: list[str] = []
         self.child: StudentProcess | None = None
         self.deadline = float("inf")
+        self.broken = ""  # why the process could not be started again, if it could not
 
     def _start(self) -> None:
+        """A new student process, the cells that ran before run again in it, all within the notebook's time
+        (``TimeoutError`` when it is up); a cell that stops the process when run again is left out from then on."""
         self.stop()
-        self.child = StudentProcess(self.work, self.confinement)
-        for source in self.replay:
-            self.child.request_reply({"op": "run", "source": source}, self.cell_timeout + INTERRUPT_GRACE_SECONDS)
+        left = self.deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        try:
+            self.child = StudentProcess(self.work, self.confinement, min(STARTUP_SECONDS, left))
+        except StudentProcessHung:
+            if left < STARTUP_SECONDS:
+                raise TimeoutError from None
+            raise
+        for number, source in list(self.replay):
+            left = self.deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError
+            limit = self.cell_timeout + INTERRUPT_GRACE_SECONDS
+            try:
+                self.child.request_reply({"op": "run", "source": source}, min(limit, left))
+            except (StudentProcessDied, StudentProcessHung) as err:
+                if isinstance(err, StudentProcessHung) and left < limit:
+                    raise TimeoutError from None
+                self.replay.remove((number, source))
+                self.cell_errors.append(
+                    f"cell {number} stopped the student's process when it ran again after a restart; left out since"
+                )
+                return self._start()
+        return None
 
     def restart(self) -> None:
-        self._start()
+        """:meth:`_start`; if the process cannot be started again, the next request says so (``TimeoutError`` when
+        the notebook's time is up)."""
+        try:
+            self._start()
+        except (StudentProcessDied, StudentProcessHung) as err:
+            self.stop()
+            self.broken = f"it could not be started again: {err or 'it did not answer'}"
 
     def run_cells(self, deadline: float) -> None:
         """Run every cell; one that kills the process or will not stop is skipped; ``TimeoutError`` at ``deadline``."""
@@ -339,7 +381,7 @@ class Session:
                 self.restart()
                 continue
             if reply.get("error") != "KeyboardInterrupt":  # an interrupted cell is not run again on a restart
-                self.replay.append(source)
+                self.replay.append((number, source))
             if not reply.get("ok"):
                 if reply.get("error") == "KeyboardInterrupt":
                     what = f"ran too long (over {self.cell_timeout:g} s) and was interrupted"
@@ -362,11 +404,15 @@ class Session:
 
     def ask(self, message: dict, seconds: float) -> dict:
         """One request; if the process dies or hangs, restart it (for the next request) and re-raise."""
-        assert self.child is not None
+        if self.child is None:
+            raise StudentProcessDied(self.broken or "it is not running")
         try:
             return self.child.request_reply(message, seconds)
         except BaseException:  # noqa: BLE001  (a time limit in the test, a dead process: its state is unknown)
-            self.restart()
+            try:
+                self.restart()
+            except TimeoutError:
+                raise NotebookTimeUp from None
             raise
 
     def stop(self) -> None:

@@ -5,16 +5,19 @@ The grader sends a student's function its inputs and gets back its result; both 
 
 * ``None``, ``Ellipsis``, bools, ints, floats (NaN and infinities included), strings;
 * lists, tuples and dicts with string keys, of the above;
-* NumPy arrays and scalars of bool, integer and float dtypes (shape and dtype kept);
+* NumPy arrays and scalars of bool, integer and float dtypes (shape and dtype kept; their bytes, little-endian,
+  in base64: encoded and decoded in time and memory proportional to their size);
 * NumPy ``Generator`` objects (their bit generator's state), so a test can hand over a seeded rng.
 
 So an object the student's code returns cannot carry behaviour into the grader (an ``__eq__``
 that is always true, say): the grader gets fresh arrays and numbers built from the values.
-Anything else is refused with :class:`WireError`.
+Anything else is refused with :class:`WireError`, and so is a message longer than :data:`MAX_BYTES`.
 """
 
 from __future__ import annotations
 
+import base64
+import binascii
 import json
 import math
 from typing import Any
@@ -35,8 +38,9 @@ DTYPES = {
     "float32",
     "float64",
 }
-MAX_BYTES = 64 * 1024 * 1024
-"""The largest message either side accepts (an answer is numbers, not a data set)."""
+MAX_BYTES = 16 * 1024 * 1024
+"""The largest message either side accepts: an answer is numbers, not a data set (the largest test's reply, an
+array of 200,000 numbers, is 2 MB)."""
 MAX_DEPTH = 20
 
 
@@ -105,10 +109,8 @@ def _to_json(v: Any, depth: int) -> Any:
 def _array(a: np.ndarray) -> dict:
     if a.dtype.name not in DTYPES:
         raise WireError(f"an array of dtype {a.dtype} is not plain data (bool, integer or float arrays only)")
-    flat = a.ravel().tolist()
-    if a.dtype.kind == "f":
-        flat = [_float(x) for x in flat]
-    return {"dtype": a.dtype.name, "shape": list(a.shape), "data": flat}
+    data = np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<")).tobytes()
+    return {"dtype": a.dtype.name, "shape": list(a.shape), "bytes": base64.b64encode(data).decode("ascii")}
 
 
 def _from_json(v: Any, depth: int) -> Any:
@@ -138,18 +140,20 @@ def _from_json(v: Any, depth: int) -> Any:
 
 
 def _build_array(body: dict) -> np.ndarray:
-    dtype, shape, data = body.get("dtype"), body.get("shape"), body.get("data")
-    if dtype not in DTYPES or type(shape) is not list or type(data) is not list:
+    dtype, shape, data = body.get("dtype"), body.get("shape"), body.get("bytes")
+    if dtype not in DTYPES or type(shape) is not list or type(data) is not str or len(body) != 3:
         raise WireError("not a valid array")
-    if not all(type(n) is int and n >= 0 for n in shape) or math.prod(shape) != len(data):
+    if len(shape) > 32 or not all(type(n) is int and n >= 0 for n in shape):
+        raise WireError("not a valid array (its shape is not a list of sizes)")
+    kind = np.dtype(dtype).newbyteorder("<")
+    if 4 * ((math.prod(shape) * kind.itemsize + 2) // 3) != len(data):  # checked before anything is decoded
         raise WireError("not a valid array (its shape does not match its data)")
-    values = [float(x["$float"]) if type(x) is dict and set(x) == {"$float"} else x for x in data]
-    if not all(type(x) in (int, float, bool) for x in values):
-        raise WireError("not a valid array (its data are not numbers)")
     try:
-        return np.array(values, dtype=dtype).reshape(shape)
-    except (ValueError, OverflowError, TypeError) as err:
-        raise WireError(f"not a valid array ({err})") from None
+        raw = base64.b64decode(data, validate=True)
+    except (binascii.Error, ValueError):
+        raise WireError("not a valid array (its data are not base64)") from None
+    values = np.frombuffer(raw, dtype=np.uint8) != 0 if dtype == "bool" else np.frombuffer(raw, dtype=kind)
+    return values.astype(dtype).reshape(shape)
 
 
 def _build_generator(state: dict) -> np.random.Generator:
