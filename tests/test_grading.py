@@ -279,13 +279,14 @@ def test_checks_messages():
         checks.close([[1.0, 2.0]], [1.0, 2.0], "x")
     with pytest.raises(AssertionError, match="holds NaN"):
         checks.close([np.nan], [1.0], "x")
-    with pytest.raises(AssertionError, match="at index \\(1,\\) \\(largest error 0.5\\)"):
+    with pytest.raises(AssertionError, match="at index \\(1,\\) \\(1 of 2 entries are wrong; largest error 0.5\\)"):
         checks.close([1.0, 2.5], [1.0, 2.0], "x")
     wrong = np.eye(6)
     wrong[4, 2] = 0.5
     with pytest.raises(AssertionError) as failed:
         checks.close(wrong, np.eye(6), "J")
-    assert "at index (4, 2) (largest error 0.5)" in one_line(failed.value)  # kept where a report cuts a long line
+    where = "at index (4, 2) (1 of 36 entries are wrong; largest error 0.5)"
+    assert where in one_line(failed.value)  # kept where a report cuts a long line
     with pytest.raises(AssertionError, match=r"^det is wrong \(largest error 1\): expected"):
         checks.close(2.0, 1.0, "det")  # a single number: no index to name
     wrong3 = np.full((3, 3), -97.15234567)

@@ -238,3 +238,15 @@ def test_root_only_files_and_the_courses_are_not_there(tmp_path):
     assert seen["course"] == seen["package"] == seen["home"] == "FileNotFoundError", seen
     if os.getuid() == 0:
         assert seen["uid"] != 0, seen  # a root grader's students run as a user of no privilege
+
+
+def test_no_answer_of_any_exercise_needs_the_package(solved):
+    """The exercises are laid out so that the package is needed by their tests only (run on the grader's side)."""
+    import nbformat
+
+    from twolink_edu.grading.notebook import student_cells
+
+    notebooks = [*solved.values(), *sorted(Path("exercises").glob("*/*.ipynb"))]
+    for path in notebooks:
+        for number, source in student_cells(nbformat.read(path, as_version=4)):
+            assert "twolink_edu" not in source, f"{path}, cell {number}: {source[:200]}"

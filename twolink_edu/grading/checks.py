@@ -93,6 +93,8 @@ def _run(f: Any, name: str, args: tuple, kwargs: dict, seconds: float) -> tuple[
         raise AssertionError(f"`{name}` should be a function, but it is a {type(f).__name__}")
     shown = f"{name}({_show(args, kwargs)})"
     try:
+        if getattr(f, "limits_itself", False):  # the grader's stand-in: the student's process is timed by its CPU
+            return shown, f(*args, **kwargs), None
         with time_limit(seconds, shown):
             return shown, f(*args, **kwargs), None
     except TimeLimitExceeded:
@@ -137,15 +139,26 @@ def close(got: Any, want: Any, what: str, rtol: float = 1e-6, atol: float = 1e-8
         raise AssertionError(f"{what} has shape {got_a.shape}, expected {want.shape}")
     if not np.all(np.isfinite(got_a) | ~np.isfinite(want)):
         raise AssertionError(f"{what} holds NaN or inf: {np.array2string(got_a, precision=4)}")
-    if not np.allclose(got_a, want, rtol=rtol, atol=atol, equal_nan=True):
+    wrong = ~np.isclose(got_a, want, rtol=rtol, atol=atol, equal_nan=True)
+    if wrong.any():
         err = np.abs(got_a - want)
         i = np.unravel_index(int(np.argmax(np.where(np.isfinite(err), err, 0.0))), err.shape) if err.ndim else ()
         where = tuple(int(k) for k in i)
         at = f" at index {where}" if where else ""  # a single number has no index to name
+        many = f"{int(wrong.sum())} of {wrong.size} entries are wrong; " if wrong.ndim else ""
+        shown = err[wrong & np.isfinite(err)]  # the digits that show the smallest wrong entry's error show them all
+        digits = _digits(float(shown.min()) if shown.size else float(err[i]), float(np.abs(want).max(initial=0.0)))
         raise AssertionError(  # where first: a report that cuts a long line keeps it
-            f"{what} is wrong{at} (largest error {float(err[i]):.3g}): expected "
-            f"{np.array2string(want, precision=5)}, got {np.array2string(got_a, precision=5)}"
+            f"{what} is wrong{at} ({many}largest error {float(err[i]):.3g}): expected "
+            f"{np.array2string(want, precision=digits)}, got {np.array2string(got_a, precision=digits)}"
         )
+
+
+def _digits(error: float, size: float) -> int:
+    """Digits after the point that show an ``error`` in a number of ``size``: 5, or more for a smaller error."""
+    if not (np.isfinite(error) and error > 0):
+        return 5
+    return int(min(17, max(5, np.ceil(-np.log10(error)) + 1, np.ceil(np.log10(max(size, 1e-300)) - np.log10(error)))))
 
 
 def same(got: Any, want: Any, what: str) -> None:

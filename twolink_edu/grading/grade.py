@@ -24,9 +24,11 @@ read first for clear messages (:mod:`.rules`): an answer that names the package 
 One question's failure costs that question: the notebook's cells run one at a time, a cell that
 kills the process or runs past ``cell_timeout`` is skipped (the process is restarted and the cells
 before it run again), every call of a student's function is stopped from outside after
-``checks.TIME_LIMIT`` seconds, and the whole notebook's ``timeout`` holds inside a test too.
-Everything the student's code starts is stopped when grading ends; whatever else goes wrong is
-the report's reason, not a traceback.
+``checks.TIME_LIMIT`` seconds of its CPU time or as long idle (time spent waiting for a CPU on a busy
+machine does not count: :class:`~.session.Budget`), and the whole notebook's ``timeout`` holds inside a
+test and through restarts too; when it runs out, the questions graded keep their points and the report
+names those not graded.  Everything the student's code starts is stopped when grading ends; the
+grader's own failure is said to be one, never given as the student's reason.
 """
 
 from __future__ import annotations
@@ -146,15 +148,25 @@ def grade(
         seed_token = checks.HIDDEN_SEED.set(hidden_seed)
         try:
             session.run_cells(deadline)
-            report.questions = [_grade_question(q, session, flags, deadline) for q in questions]
+            for q in questions:  # one at a time: a limit reached later keeps the points of those graded
+                report.questions.append(_grade_question(q, session, flags, deadline))
         except (TimeoutError, NotebookTimeUp):
-            report.problem = f"grading took longer than {timeout:g} s and was stopped: look for a loop that never ends"
+            done = {q.name for q in report.questions}
+            left = [q.name for q in questions if q.name not in done]
+            kept = f"; {', '.join(sorted(done, key=question_order))} kept their points" if done else ""
+            report.problem = (
+                f"grading took longer than {timeout:g} s and was stopped (look for a loop that never ends): "
+                f"{', '.join(left)} not graded{kept}"
+            )
         except StudentProcessDied as died:
             report.problem = f"the student's process could not be started ({died})"
         except StudentProcessHung:
             report.problem = f"the student's process did not start within {STARTUP_SECONDS:g} s"
-        except Exception as err:  # noqa: BLE001  (whatever else goes wrong is this notebook's reason, not a traceback)
-            report.problem = f"grading stopped ({type(err).__name__}: {one_line(err, 200)})"
+        except Exception as err:  # noqa: BLE001  (the grader's own failure: said to be, never the student's)
+            report.problem = (
+                f"the grader failed on this notebook, through no fault of the notebook's ({type(err).__name__}: "
+                f"{one_line(err, 200)}): grade it again, and report this line if it happens again"
+            )
         finally:
             session.stop()
             stop_adopted(began, known)  # what escaped a dying student process, if this process is a subreaper
@@ -186,8 +198,9 @@ def _grade_question(q: Question, session: Session, flags: dict[str, str], deadli
         raise TimeoutError
     try:
         found = session.ask({"op": "inspect", "names": q.answers}, STARTUP_SECONDS).get("names")
-    except (StudentProcessDied, StudentProcessHung):
-        found = {}
+    except (StudentProcessDied, StudentProcessHung) as err:
+        why = f"the student's process {err}" if isinstance(err, StudentProcessDied) else "the student's process hung"
+        return QuestionResult(q.name, 0.0, q.possible, [f"not graded: {why}"])
     found = found if isinstance(found, dict) else {}
     env: dict[str, Any] = {}
     for answer in q.answers:

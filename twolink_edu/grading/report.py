@@ -8,6 +8,12 @@ from dataclasses import dataclass, field
 from twolink_edu.grading.wire import one_line
 
 
+def printable(path: str) -> str:
+    """A path as the report prints it: as it is, or quoted with its control characters escaped (a name that holds a
+    line break cannot start a line of the report)."""
+    return path if path.isprintable() else ascii(path)
+
+
 @dataclass(frozen=True)
 class TestOutcome:
     """One test of a question: its name (hidden tests are numbered, not named), whether it passed, and why not."""
@@ -87,9 +93,9 @@ class Report:
 
     def text(self, verbose: bool = True) -> str:
         """The report: one block, every line of it written here (student text is quoted, one line each)."""
-        lines = [f"Grading {self.notebook}" + (f" as exercise {self.exercise}" if self.exercise else "")]
+        lines = [f"Grading {printable(self.notebook)}" + (f" as exercise {self.exercise}" if self.exercise else "")]
         if self.tests_from:
-            lines.append(f"   tests: {self.tests_from}")
+            lines.append(f"   tests: {one_line(self.tests_from, 400)}")
         if self.seed is not None and any(q.scored_by == "hidden" for q in self.questions):
             lines.append(f"   hidden tests' inputs drawn from seed {self.seed} (--seed {self.seed} draws them again)")
         if self.isolation:

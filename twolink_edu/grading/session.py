@@ -26,8 +26,35 @@ STARTUP_SECONDS = 60.0
 """How long the student's process may take to start (imports) before grading gives up on it."""
 INTERRUPT_GRACE_SECONDS = 2.0
 """After a cell's time limit, how long an interrupted cell has to stop before its process is killed."""
-CALL_GRACE_SECONDS = 1.0
-"""A call may run this much past ``checks.TIME_LIMIT`` (the limit inside the test fires first)."""
+WALL_FACTOR = 10.0
+"""A call or a cell may take this many times its limit of the clock's time (on a machine busy with others): its own
+limit is on the student's process's CPU time, and on its time neither running nor waiting for a CPU (see
+:class:`Budget`), so a busy machine costs no points."""
+
+
+class Budget:
+    """What one request has cost the student's process, as the kernel counts it for its main thread
+    (``/proc/PID/schedstat``): CPU time, time waiting for a CPU (the machine's load, not the student's), and the
+    rest, idle (sleeping, waiting on something).  :meth:`spent`: either of its own past ``seconds``."""
+
+    def __init__(self, pid: int, seconds: float) -> None:
+        self.pid, self.seconds, self.start, self.first = pid, seconds, time.monotonic(), _schedstat(pid)
+
+    def spent(self) -> bool:
+        wall = time.monotonic() - self.start
+        now = _schedstat(self.pid)
+        if now is None or self.first is None:  # no such count here: the clock's time, as a limit of its own
+            return wall > self.seconds
+        run, wait = ((b - a) / 1e9 for a, b in zip(self.first, now, strict=True))
+        return run > self.seconds or wall - run - wait > self.seconds
+
+
+def _schedstat(pid: int) -> tuple[int, int] | None:
+    try:
+        run, wait, _ = Path(f"/proc/{pid}/schedstat").read_text().split()
+        return int(run), int(wait)
+    except (OSError, ValueError):
+        return None
 
 
 LIVE_STUDENT_PROCESSES: set[int] = set()
@@ -230,18 +257,20 @@ class StudentProcess:
             except OSError:
                 raise StudentProcessDied(self._death()) from None
 
-    def request_reply(self, message: dict | None, seconds: float) -> dict:
-        """Send ``message`` (if any; else wait for the last one's reply) and wait at most ``seconds`` for its reply."""
+    def request_reply(self, message: dict | None, seconds: float, limit: float | None = None) -> dict:
+        """Send ``message`` (if any; else wait for the last one's reply) and wait at most ``seconds`` for its reply
+        (and, with a ``limit``, while the student's process has spent less than it: :class:`Budget`)."""
         deadline = time.monotonic() + seconds
+        budget = Budget(self.pid, limit) if limit is not None else None
         if message is not None:
             self._send(message, deadline)
         while True:
-            reply = self._read_line(deadline)
+            reply = self._read_line(deadline, budget)
             if reply.get("id") == self._pending:
                 self._check_processes()
                 return reply
 
-    def _read_line(self, deadline: float) -> dict:
+    def _read_line(self, deadline: float, budget: Budget | None = None) -> dict:
         """The next line the child sends, decoded; at most :data:`wire.MAX_BYTES` of it are ever held (a longer one is
         no reply), and each byte is looked at once (a long reply costs its length, not its square)."""
         while (end := self._buffer.find(b"\n")) < 0:
@@ -250,6 +279,8 @@ class StudentProcess:
                 raise StudentProcessHung()
             ready, _, _ = select.select([self._from_child], [], [], min(left, 0.25))
             self._check_processes()
+            if budget is not None and not ready and budget.spent():
+                raise StudentProcessHung()
             if ready:
                 chunk = os.read(self._from_child, 1 << 20)
                 if not chunk:
@@ -333,12 +364,12 @@ class Session:
             left = self.deadline - time.monotonic()
             if left <= 0:
                 raise TimeoutError
-            limit = self.cell_timeout + INTERRUPT_GRACE_SECONDS
+            limit = self.cell_timeout * WALL_FACTOR
             try:
-                self.child.request_reply({"op": "run", "source": source}, min(limit, left))
+                self.child.request_reply({"op": "run", "source": source}, min(limit, left), self.cell_timeout)
             except (StudentProcessDied, StudentProcessHung) as err:
-                if isinstance(err, StudentProcessHung) and left < limit:
-                    raise TimeoutError from None
+                if isinstance(err, StudentProcessHung) and time.monotonic() >= self.deadline - 0.5:
+                    raise TimeoutError from None  # the notebook's time, not the cell's
                 self.replay.remove((number, source))
                 self.cell_errors.append(
                     f"cell {number} stopped the student's process when it ran again after a restart; left out since"
@@ -396,18 +427,19 @@ class Session:
 
     def _run_cell(self, source: str, limit: float) -> dict:
         assert self.child is not None
+        wall = min(limit * WALL_FACTOR, self.deadline - time.monotonic())
         try:
-            return self.child.request_reply({"op": "run", "source": source}, limit)
+            return self.child.request_reply({"op": "run", "source": source}, wall, limit)
         except StudentProcessHung:
             self.child.interrupt()
             return self.child.request_reply(None, INTERRUPT_GRACE_SECONDS)
 
-    def ask(self, message: dict, seconds: float) -> dict:
+    def ask(self, message: dict, seconds: float, limit: float | None = None) -> dict:
         """One request; if the process dies or hangs, restart it (for the next request) and re-raise."""
         if self.child is None:
             raise StudentProcessDied(self.broken or "it is not running")
         try:
-            return self.child.request_reply(message, seconds)
+            return self.child.request_reply(message, seconds, limit)
         except BaseException:  # noqa: BLE001  (a time limit in the test, a dead process: its state is unknown)
             try:
                 self.restart()
@@ -424,6 +456,9 @@ class Session:
 class Remote:
     """Stands in, in the grader, for one function of the student's notebook: calls go to the student's process."""
 
+    limits_itself = True
+    """Its calls are limited by the student's CPU time here (:class:`Budget`), not by the clock in the test."""
+
     def __init__(self, session: Session, name: str) -> None:
         self.session, self.name = session, name
 
@@ -432,13 +467,15 @@ class Remote:
         left = self.session.deadline - time.monotonic()  # the whole notebook's limit holds inside a test too
         if left <= 0:
             raise NotebookTimeUp
+        wall = checks.TIME_LIMIT * WALL_FACTOR
         try:
-            reply = self.session.ask(message, min(checks.TIME_LIMIT + CALL_GRACE_SECONDS, left))
+            reply = self.session.ask(message, min(wall, left), checks.TIME_LIMIT)
         except StudentProcessHung:
-            if left < checks.TIME_LIMIT + CALL_GRACE_SECONDS:
+            if left < wall and time.monotonic() >= self.session.deadline - 0.5:
                 raise NotebookTimeUp from None
             raise checks.TimeLimitExceeded(
-                f"{self.name} did not finish within {checks.TIME_LIMIT:g} s: is there a loop that never ends?"
+                f"{self.name} did not finish within {checks.TIME_LIMIT:g} s of its CPU time (or as long idle): is "
+                "there a loop that never ends?"
             ) from None
         except StudentProcessDied as died:
             raise RuntimeError(f"the student's process died during the call ({died})") from None
