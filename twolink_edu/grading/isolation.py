@@ -14,8 +14,9 @@ kernel's and dies with the grader.  What the student's code then can and cannot 
   nothing else: no ``/etc/shadow``, no other hand-in, no course file, no HOME of the grader's.
 * **who** -- never root: a grader that runs as root starts the sandbox as root (to bind the interpreter
   from folders only root may read) and the runtime drops to a user of no privilege of its own
-  (:func:`sandbox_user`) before it reads a line of the notebook; any other grader runs it in a user
-  namespace as itself, which can create no further one (``--disable-userns``).
+  (:func:`sandbox_user`) before it reads a line of the notebook (bubblewrap cannot forbid new user
+  namespaces there, which takes one of its own: one made inside sees and gains nothing outside it); any
+  other grader runs it in a user namespace as itself, which can create no further one (``--disable-userns``).
 * **processes** -- it sees only its own (the PID namespace); when the sandbox's first process exits,
   the kernel kills everything left in it.
 * **network** -- none: a loopback device of its own.
