@@ -15,17 +15,20 @@ points come from its hidden tests only (the public ones, whose inputs a student 
 feedback); a practice grade, which has none, scores the tests given (:func:`question_score`).
 
 Where the student's code runs: in the operating system's sandbox (:mod:`.isolation`), cut off from
-this process, the other gradings and the network, writing only its own folders; where the sandbox
-is not available a single notebook is graded without it and the report says so (a class run
-refuses: :mod:`.class_run`).  The rules on answers are enforced while they run (:mod:`.watch`);
-the source is read first only for clear messages (:mod:`.rules`).
+this process, the other gradings and the network, writing only its own folders, and seeing nothing of
+the package: no answer can run the package's code, whatever the notebook's other cells do (a cell
+that needs it fails, and the report says so).  Where the sandbox is not available a single notebook
+is graded without it and the report says so (a class run refuses: :mod:`.class_run`).  The source is
+read first for clear messages (:mod:`.rules`): an answer that names the package scores 0 and says why.
 
 One question's failure costs that question: the notebook's cells run one at a time, a cell that
 kills the process or runs past ``cell_timeout`` is skipped (the process is restarted and the cells
 before it run again), every call of a student's function is stopped from outside after
-``checks.TIME_LIMIT`` seconds, and the whole notebook's ``timeout`` holds inside a test too.
-Everything the student's code starts is stopped when grading ends; whatever else goes wrong is
-the report's reason, not a traceback.
+``checks.TIME_LIMIT`` seconds of its CPU time or as long idle (time spent waiting for a CPU on a busy
+machine does not count: :class:`~.session.Budget`), and the whole notebook's ``timeout`` holds inside a
+test and through restarts too; when it runs out, the questions graded keep their points and the report
+names those not graded.  Everything the student's code starts is stopped when grading ends; the
+grader's own failure is said to be one, never given as the student's reason.
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from twolink_edu.grading import checks, isolation, references
+from twolink_edu.grading import checks, isolation
 from twolink_edu.grading.guard import TAMPERED, EnvironmentCheck, FileGuard
 from twolink_edu.grading.notebook import (
     GradingError,
@@ -140,21 +143,30 @@ def grade(
         cells = student_cells(nb)
         flags = package_use([s for _, s in cells], questions)
         deadline = start + timeout
-        hidden = (masters, *([] if tests.is_relative_to(work) else [tests]))  # the student's code may not read them
-        confinement = Confinement(sandbox, tuple(Path(h).absolute() for h in hidden), timeout + STARTUP_SECONDS)
+        confinement = Confinement(sandbox, timeout + STARTUP_SECONDS)
         session = Session(cells, sandbox_dir, cell_timeout, confinement)
         seed_token = checks.HIDDEN_SEED.set(hidden_seed)
         try:
             session.run_cells(deadline)
-            report.questions = [_grade_question(q, session, name, flags, deadline) for q in questions]
+            for q in questions:  # one at a time: a limit reached later keeps the points of those graded
+                report.questions.append(_grade_question(q, session, flags, deadline))
         except (TimeoutError, NotebookTimeUp):
-            report.problem = f"grading took longer than {timeout:g} s and was stopped: look for a loop that never ends"
+            done = {q.name for q in report.questions}
+            left = [q.name for q in questions if q.name not in done]
+            kept = f"; {', '.join(sorted(done, key=question_order))} kept their points" if done else ""
+            report.problem = (
+                f"grading took longer than {timeout:g} s and was stopped (look for a loop that never ends): "
+                f"{', '.join(left)} not graded{kept}"
+            )
         except StudentProcessDied as died:
             report.problem = f"the student's process could not be started ({died})"
         except StudentProcessHung:
             report.problem = f"the student's process did not start within {STARTUP_SECONDS:g} s"
-        except Exception as err:  # noqa: BLE001  (whatever else goes wrong is this notebook's reason, not a traceback)
-            report.problem = f"grading stopped ({type(err).__name__}: {one_line(err, 200)})"
+        except Exception as err:  # noqa: BLE001  (the grader's own failure: said to be, never the student's)
+            report.problem = (
+                f"the grader failed on this notebook, through no fault of the notebook's ({type(err).__name__}: "
+                f"{one_line(err, 200)}): grade it again, and report this line if it happens again"
+            )
         finally:
             session.stop()
             stop_adopted(began, known)  # what escaped a dying student process, if this process is a subreaper
@@ -181,17 +193,14 @@ def grade(
     return report
 
 
-def _grade_question(
-    q: Question, session: Session, exercise: str, flags: dict[str, str], deadline: float
-) -> QuestionResult:
+def _grade_question(q: Question, session: Session, flags: dict[str, str], deadline: float) -> QuestionResult:
     if time.monotonic() > deadline:
         raise TimeoutError
-    refs = references.of(exercise, q.name)
-    assert session.child is not None
     try:
         found = session.ask({"op": "inspect", "names": q.answers}, STARTUP_SECONDS).get("names")
-    except (StudentProcessDied, StudentProcessHung):
-        found = {}
+    except (StudentProcessDied, StudentProcessHung) as err:
+        why = f"the student's process {err}" if isinstance(err, StudentProcessDied) else "the student's process hung"
+        return QuestionResult(q.name, 0.0, q.possible, [f"not graded: {why}"])
     found = found if isinstance(found, dict) else {}
     env: dict[str, Any] = {}
     for answer in q.answers:
@@ -199,7 +208,7 @@ def _grade_question(
         if info.get("kind") == "function":
             if str(info.get("module", "")).split(".")[0] == "twolink_edu":
                 flags.setdefault(q.name, f"`{answer}` is the package's own {info['module']}.{answer}, not yours")
-            env[answer] = Remote(session, answer, refs, flags, q.name)
+            env[answer] = Remote(session, answer)
         elif info.get("kind") == "other":  # a stand-in of the same type name, so that the check can say what it is
             env[answer] = type(str(info.get("type", "object")), (), {})()
     outcomes, hidden_seen = [], 0

@@ -6,6 +6,7 @@ import builtins
 import contextlib
 import os
 import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -17,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from twolink_edu.grading import checks, isolation, wire
+from twolink_edu.grading import checks, isolation, limits, wire
 from twolink_edu.grading.wire import one_line
 from twolink_edu.processes import stop_tree
 
@@ -25,8 +26,35 @@ STARTUP_SECONDS = 60.0
 """How long the student's process may take to start (imports) before grading gives up on it."""
 INTERRUPT_GRACE_SECONDS = 2.0
 """After a cell's time limit, how long an interrupted cell has to stop before its process is killed."""
-CALL_GRACE_SECONDS = 1.0
-"""A call may run this much past ``checks.TIME_LIMIT`` (the limit inside the test fires first)."""
+WALL_FACTOR = 10.0
+"""A call or a cell may take this many times its limit of the clock's time (on a machine busy with others): its own
+limit is on the student's process's CPU time, and on its time neither running nor waiting for a CPU (see
+:class:`Budget`), so a busy machine costs no points."""
+
+
+class Budget:
+    """What one request has cost the student's process, as the kernel counts it for its main thread
+    (``/proc/PID/schedstat``): CPU time, time waiting for a CPU (the machine's load, not the student's), and the
+    rest, idle (sleeping, waiting on something).  :meth:`spent`: either of its own past ``seconds``."""
+
+    def __init__(self, pid: int, seconds: float) -> None:
+        self.pid, self.seconds, self.start, self.first = pid, seconds, time.monotonic(), _schedstat(pid)
+
+    def spent(self) -> bool:
+        wall = time.monotonic() - self.start
+        now = _schedstat(self.pid)
+        if now is None or self.first is None:  # no such count here: the clock's time, as a limit of its own
+            return wall > self.seconds
+        run, wait = ((b - a) / 1e9 for a, b in zip(self.first, now, strict=True))
+        return run > self.seconds or wall - run - wait > self.seconds
+
+
+def _schedstat(pid: int) -> tuple[int, int] | None:
+    try:
+        run, wait, _ = Path(f"/proc/{pid}/schedstat").read_text().split()
+        return int(run), int(wait)
+    except (OSError, ValueError):
+        return None
 
 
 LIVE_STUDENT_PROCESSES: set[int] = set()
@@ -78,10 +106,9 @@ def private_folders(work: Path) -> tuple[Path, Path]:
 
 @dataclass(frozen=True)
 class Confinement:
-    """Where and within what the student's process runs: the sandbox (or why none), the folders it must not see."""
+    """Where and within what the student's process runs: the sandbox (or why none), its CPU seconds."""
 
     isolation: isolation.Isolation
-    hidden: tuple[Path, ...] = ()
     cpu_seconds: float = 3600.0
 
 
@@ -90,24 +117,42 @@ PASSED_ON = frozenset(
     "TWOLINK_EDU_QUICK".split()
 )
 """The only variables of the grader's environment the student's process gets (and the locale's ``LC_*``)."""
+RUNTIME_FILES = ("sandbox.py", "wire.py")
+"""The student runtime: what the student's process runs, copied beside each other (they import nothing of the
+package, which is not in the sandbox's view)."""
+
+
+def runtime_folder(work: Path) -> Path:
+    """The student runtime's files, copied into a folder beside ``work`` (made once for a grading)."""
+    folder = work.parent / "runtime"
+    if not all((folder / name).is_file() for name in RUNTIME_FILES):
+        folder.mkdir(exist_ok=True)
+        for name in RUNTIME_FILES:
+            shutil.copyfile(Path(__file__).with_name(name), folder / name)
+    return folder
+
+
+def _without_package(path: str) -> str:
+    """A ``PYTHONPATH`` without the folders that hold the package."""
+    return os.pathsep.join(p for p in path.split(os.pathsep) if p and not isolation.holds_package(Path(p)))
 
 
 class StudentProcess:
     """The child that runs the student's code; requests and replies in plain data, with time limits."""
 
-    def __init__(self, work: Path, confinement: Confinement) -> None:
+    def __init__(self, work: Path, confinement: Confinement, startup: float = STARTUP_SECONDS) -> None:
         import site
 
         import psutil
 
-        import twolink_edu
-
         to_child_r, self._to_child = os.pipe()
         self._from_child, from_child_w = os.pipe()
-        self._records, records_w = os.pipe()  # what the answers did while graded (watch.py), written as it happens
-        os.set_blocking(self._records, False)
-        self.closed_records = False
-        home, tmp = private_folders(work)
+        sandboxed = confinement.isolation.on
+        runtime = runtime_folder(work)
+        if sandboxed:
+            home, tmp = isolation.WRITABLE / "home", isolation.WRITABLE / "tmp"
+        else:
+            home, tmp = private_folders(work)
         env = {
             # what the interpreter needs of the grader's environment, nothing else (no tokens, no hidden seed)
             **{k: v for k, v in os.environ.items() if k in PASSED_ON or k.startswith("LC_")},
@@ -118,57 +163,75 @@ class StudentProcess:
             "HOME": str(home), "TMPDIR": str(tmp), "TMP": str(tmp), "TEMP": str(tmp),
             "PYTHONUSERBASE": site.getuserbase(),
         }  # fmt: skip
-        sandboxed = confinement.isolation.on
+        if "PYTHONPATH" in env:
+            env["PYTHONPATH"] = _without_package(env["PYTHONPATH"])
         me = os.getuid()
-        nproc = 0 if me == 0 else sum(1 for q in psutil.process_iter(["uids"]) if q.info["uids"].real == me)
+        uid = isolation.sandbox_user() if sandboxed else None
+        if uid is not None:  # a user of the sandbox's own: its processes are the only ones counted
+            nproc = isolation.MAX_PROCESSES + 1
+        elif me == 0:
+            nproc = 0  # not enforced for root: the grader counts them
+        else:
+            nproc = isolation.MAX_PROCESSES + sum(1 for q in psutil.process_iter(["uids"]) if q.info["uids"].real == me)
+        script = (isolation.RUNTIME if sandboxed else runtime) / "sandbox.py"
         cmd = [
-            sys.executable, "-m", "twolink_edu.grading.sandbox", str(to_child_r), str(from_child_w),
-            # its parent: the grader, or in the sandbox the sandbox's first process (whatever it sees then)
-            "-1" if sandboxed else str(os.getpid()),
-            f"{confinement.cpu_seconds:.0f}",
-            str(nproc + isolation.MAX_PROCESSES if nproc else 0),  # a limit per user: none for root (not enforced)
-            str(records_w),
+            sys.executable, str(script), str(to_child_r), str(from_child_w),
+            "0" if sandboxed else str(os.getpid()),  # the grader, to die with (the sandbox dies with it by itself)
+            str(-1 if uid is None else uid),
+            f"{confinement.cpu_seconds:.0f}", str(isolation.MEMORY_LIMIT), str(isolation.FILE_SIZE_LIMIT), str(nproc),
         ]  # fmt: skip
         if sandboxed:
-            package = Path(twolink_edu.__file__).parent
-            cmd = isolation.command(
-                confinement.isolation.bwrap, cmd, [work, home, tmp], list(confinement.hidden), [package]
-            )
+            assert confinement.isolation.bwrap is not None
+            files = sorted(f for f in work.iterdir() if f.is_file())
+            cmd = isolation.command(confinement.isolation.bwrap, cmd, files, runtime)
+        # a group of its own where the kernel offers one: the sandbox's two processes and the student's counted too
+        self.group = limits.make_group(isolation.MAX_PROCESSES + 3)
+        if self.group is not None:
+            cmd = self.group.wrap(cmd)
+        self.sandboxed = sandboxed
         with CHILDREN_LOCK:
             self.proc = subprocess.Popen(
                 cmd,
                 cwd=work,
                 env=env,
-                pass_fds=(to_child_r, from_child_w, records_w),
+                pass_fds=(to_child_r, from_child_w),
                 stdin=subprocess.DEVNULL,
                 stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL,
                 start_new_session=True,
             )
             LIVE_STUDENT_PROCESSES.add(self.proc.pid)
-        for fd in (to_child_r, from_child_w, records_w):
+        for fd in (to_child_r, from_child_w):
             os.close(fd)
-        self._buffer = b""
+        self._buffer = b""  # the rest of the last chunk that held a line's end (it may hold more lines)
+        self._parts: list[bytes] = []  # the chunks of a line not yet ended, and their bytes
+        self._held = 0
         self._pending = ""
-        self.too_many = False
+        self.too_much = ""  # why the grader stopped it, if it did
         os.set_blocking(self._to_child, False)  # a child that stops reading cannot block the grader
         self.pid = self.proc.pid  # the process that runs the student's code (in the sandbox: found once it answers)
-        self.request_reply({"op": "start"}, STARTUP_SECONDS)
+        self.request_reply({"op": "start"}, startup)
         if sandboxed:  # before any student code runs, the sandbox holds its first process and ours: the deepest
             with contextlib.suppress(psutil.Error, IndexError):
                 self.pid = psutil.Process(self.proc.pid).children(recursive=True)[-1].pid
 
     def _check_processes(self) -> None:
-        """Stop the student's code if it runs more than :data:`isolation.MAX_PROCESSES` processes at once (checked
-        while it works and after each reply, so the cell that started them is the one that dies)."""
+        """Stop the student's code if it runs more than :data:`isolation.MAX_PROCESSES` processes at once, or (where
+        no control group holds it: :mod:`.limits`) holds more memory or files than a notebook may (checked while it
+        works and after each reply, so the cell or call that went past is the one that dies)."""
         import psutil
 
         try:
-            count = len(psutil.Process(self.proc.pid).children(recursive=True))
+            tree = psutil.Process(self.proc.pid).children(recursive=True)
         except psutil.Error:
             return
-        if count > isolation.MAX_PROCESSES + 2:  # the sandbox's first process and the student's own are not counted
-            self.too_many = True
+        if len(tree) > isolation.MAX_PROCESSES + 2:  # the sandbox's first process and the student's own not counted
+            self.too_much = f"it started more than {isolation.MAX_PROCESSES} processes at once and was stopped"
+        elif self.sandboxed or self.group is None:
+            writable = Path(f"/proc/{self.pid}/root{isolation.WRITABLE}") if self.sandboxed else None
+            over = limits.over([] if self.group else [p.pid for p in tree], writable)
+            self.too_much = f"{over}, and was stopped" if over else ""
+        if self.too_much:
             stop_tree(self.proc)
             raise StudentProcessDied(self._death())
 
@@ -177,7 +240,7 @@ class StudentProcess:
 
         # the reply must carry this id: stale or forged lines are dropped
         self._pending = message["id"] = secrets.token_hex(8)
-        data = (wire.encode(message) + "\n").encode()
+        data = memoryview((wire.encode(message) + "\n").encode())  # a view: each write moves on, copies nothing
         while data:
             left = deadline - time.monotonic()
             if left <= 0:
@@ -194,34 +257,47 @@ class StudentProcess:
             except OSError:
                 raise StudentProcessDied(self._death()) from None
 
-    def request_reply(self, message: dict | None, seconds: float) -> dict:
-        """Send ``message`` (if any; else wait for the last one's reply) and wait at most ``seconds`` for its reply."""
+    def request_reply(self, message: dict | None, seconds: float, limit: float | None = None) -> dict:
+        """Send ``message`` (if any; else wait for the last one's reply) and wait at most ``seconds`` for its reply
+        (and, with a ``limit``, while the student's process has spent less than it: :class:`Budget`)."""
         deadline = time.monotonic() + seconds
+        budget = Budget(self.pid, limit) if limit is not None else None
         if message is not None:
             self._send(message, deadline)
         while True:
-            reply = self._read_line(deadline)
+            reply = self._read_line(deadline, budget)
             if reply.get("id") == self._pending:
                 self._check_processes()
                 return reply
 
-    def _read_line(self, deadline: float) -> dict:
-        while b"\n" not in self._buffer:
+    def _read_line(self, deadline: float, budget: Budget | None = None) -> dict:
+        """The next line the child sends, decoded; at most :data:`wire.MAX_BYTES` of it are ever held (a longer one is
+        no reply), and each byte is looked at once (a long reply costs its length, not its square)."""
+        while (end := self._buffer.find(b"\n")) < 0:
             left = deadline - time.monotonic()
             if left <= 0:
                 raise StudentProcessHung()
             ready, _, _ = select.select([self._from_child], [], [], min(left, 0.25))
             self._check_processes()
+            if budget is not None and not ready and budget.spent():
+                raise StudentProcessHung()
             if ready:
                 chunk = os.read(self._from_child, 1 << 20)
                 if not chunk:
                     raise StudentProcessDied(self._death())
-                self._buffer += chunk
-                if len(self._buffer) > wire.MAX_BYTES:
-                    raise StudentProcessDied("it sent more data than an answer can hold")
+                if chunk.find(b"\n") < 0:
+                    self._parts.append(chunk)
+                    self._held += len(chunk)
+                    if self._held > wire.MAX_BYTES:
+                        raise StudentProcessDied(f"it sent more than {wire.MAX_BYTES >> 20} MiB in one reply")
+                    continue
+                self._buffer = b"".join([*self._parts, chunk])
+                self._parts, self._held = [], 0
             elif self.proc.poll() is not None:
                 raise StudentProcessDied(self._death())
-        line, self._buffer = self._buffer.split(b"\n", 1)
+        line, self._buffer = self._buffer[:end], self._buffer[end + 1 :]
+        if len(line) > wire.MAX_BYTES:
+            raise StudentProcessDied(f"it sent more than {wire.MAX_BYTES >> 20} MiB in one reply")
         try:
             reply = wire.decode(line)
         except wire.WireError as err:
@@ -230,31 +306,13 @@ class StudentProcess:
             raise StudentProcessDied("it sent something that is not a reply")
         return reply
 
-    def records(self) -> list[str]:
-        """What the answers did while graded since the last look (see :mod:`.watch`); the pipe closed is one too."""
-        data = b""
-        while True:
-            try:
-                chunk = os.read(self._records, 1 << 16)
-            except BlockingIOError:
-                break
-            except OSError:
-                chunk = b""
-            if not chunk:
-                if not self.closed_records and self.proc.poll() is None:
-                    self.closed_records = True
-                    data += b"reach:closing the grader's record of what answers do\n"
-                break
-            data += chunk
-        return [line for line in data.decode(errors="replace").splitlines() if line]
-
     def interrupt(self) -> None:
         with contextlib.suppress(ProcessLookupError):
             os.kill(self.pid, signal.SIGINT)
 
     def _death(self) -> str:
-        if self.too_many:
-            return f"it started more than {isolation.MAX_PROCESSES} processes at once and was stopped"
+        if self.too_much:
+            return self.too_much
         try:
             code = self.proc.wait(timeout=2)
         except subprocess.TimeoutExpired:
@@ -263,8 +321,10 @@ class StudentProcess:
 
     def stop(self) -> None:
         stop_tree(self.proc)
+        if self.group is not None:
+            self.group.remove()
         LIVE_STUDENT_PROCESSES.discard(self.proc.pid)
-        for fd in (self._to_child, self._from_child, self._records):
+        for fd in (self._to_child, self._from_child):
             with contextlib.suppress(OSError):
                 os.close(fd)
 
@@ -281,20 +341,50 @@ class Session:
     ) -> None:
         self.cells, self.work, self.cell_timeout = cells, work, cell_timeout
         self.confinement = confinement or Confinement(isolation.available())
-        self.replay: list[str] = []  # the sources of the cells that ran to the end (with or without an error)
+        self.replay: list[tuple[int, str]] = []  # the cells that ran to the end (with or without an error)
         self.cell_errors: list[str] = []
         self.child: StudentProcess | None = None
         self.deadline = float("inf")
-        self.unread: list[str] = []
+        self.broken = ""  # why the process could not be started again, if it could not
 
     def _start(self) -> None:
+        """A new student process, the cells that ran before run again in it, all within the notebook's time
+        (``TimeoutError`` when it is up); a cell that stops the process when run again is left out from then on."""
         self.stop()
-        self.child = StudentProcess(self.work, self.confinement)
-        for source in self.replay:
-            self.child.request_reply({"op": "run", "source": source}, self.cell_timeout + INTERRUPT_GRACE_SECONDS)
+        left = self.deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        try:
+            self.child = StudentProcess(self.work, self.confinement, min(STARTUP_SECONDS, left))
+        except StudentProcessHung:
+            if left < STARTUP_SECONDS:
+                raise TimeoutError from None
+            raise
+        for number, source in list(self.replay):
+            left = self.deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError
+            limit = self.cell_timeout * WALL_FACTOR
+            try:
+                self.child.request_reply({"op": "run", "source": source}, min(limit, left), self.cell_timeout)
+            except (StudentProcessDied, StudentProcessHung) as err:
+                if isinstance(err, StudentProcessHung) and time.monotonic() >= self.deadline - 0.5:
+                    raise TimeoutError from None  # the notebook's time, not the cell's
+                self.replay.remove((number, source))
+                self.cell_errors.append(
+                    f"cell {number} stopped the student's process when it ran again after a restart; left out since"
+                )
+                return self._start()
+        return None
 
     def restart(self) -> None:
-        self._start()
+        """:meth:`_start`; if the process cannot be started again, the next request says so (``TimeoutError`` when
+        the notebook's time is up)."""
+        try:
+            self._start()
+        except (StudentProcessDied, StudentProcessHung) as err:
+            self.stop()
+            self.broken = f"it could not be started again: {err or 'it did not answer'}"
 
     def run_cells(self, deadline: float) -> None:
         """Run every cell; one that kills the process or will not stop is skipped; ``TimeoutError`` at ``deadline``."""
@@ -322,37 +412,40 @@ class Session:
                 self.restart()
                 continue
             if reply.get("error") != "KeyboardInterrupt":  # an interrupted cell is not run again on a restart
-                self.replay.append(source)
+                self.replay.append((number, source))
             if not reply.get("ok"):
-                what = (
-                    f"ran too long (over {self.cell_timeout:g} s) and was interrupted"
-                    if reply.get("error") == "KeyboardInterrupt"
-                    else f"raised {reply.get('type')}: {reply.get('message')}"
-                )
+                if reply.get("error") == "KeyboardInterrupt":
+                    what = f"ran too long (over {self.cell_timeout:g} s) and was interrupted"
+                elif reply.get("package"):
+                    what = (
+                        f"needs the package twolink_edu ({reply.get('message')}), which is not there when a notebook "
+                        "is graded (graded code may not use it): the cell stopped there and was skipped"
+                    )
+                else:
+                    what = f"raised {reply.get('type')}: {reply.get('message')}"
                 self.cell_errors.append(f"cell {number} ({first!r}) {what}")
 
     def _run_cell(self, source: str, limit: float) -> dict:
         assert self.child is not None
+        wall = min(limit * WALL_FACTOR, self.deadline - time.monotonic())
         try:
-            return self.child.request_reply({"op": "run", "source": source}, limit)
+            return self.child.request_reply({"op": "run", "source": source}, wall, limit)
         except StudentProcessHung:
             self.child.interrupt()
             return self.child.request_reply(None, INTERRUPT_GRACE_SECONDS)
 
-    def ask(self, message: dict, seconds: float) -> dict:
+    def ask(self, message: dict, seconds: float, limit: float | None = None) -> dict:
         """One request; if the process dies or hangs, restart it (for the next request) and re-raise."""
-        assert self.child is not None
+        if self.child is None:
+            raise StudentProcessDied(self.broken or "it is not running")
         try:
-            return self.child.request_reply(message, seconds)
+            return self.child.request_reply(message, seconds, limit)
         except BaseException:  # noqa: BLE001  (a time limit in the test, a dead process: its state is unknown)
-            self.unread += self.child.records()  # what the call did before it died, kept across the restart
-            self.restart()
+            try:
+                self.restart()
+            except TimeoutError:
+                raise NotebookTimeUp from None
             raise
-
-    def records(self) -> list[str]:
-        """What the answers did while graded since the last look (:mod:`.watch`), across restarts of the process."""
-        out, self.unread = self.unread + (self.child.records() if self.child is not None else []), []
-        return out
 
     def stop(self) -> None:
         if self.child is not None:
@@ -363,49 +456,35 @@ class Session:
 class Remote:
     """Stands in, in the grader, for one function of the student's notebook: calls go to the student's process."""
 
-    def __init__(self, session: Session, name: str, refs: list[str], flags: dict[str, str], question: str) -> None:
-        self.session, self.name, self.refs, self.flags, self.question = session, name, refs, flags, question
+    limits_itself = True
+    """Its calls are limited by the student's CPU time here (:class:`Budget`), not by the clock in the test."""
+
+    def __init__(self, session: Session, name: str) -> None:
+        self.session, self.name = session, name
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         message = {"op": "call", "name": self.name, "args": list(args), "kwargs": kwargs}
         left = self.session.deadline - time.monotonic()  # the whole notebook's limit holds inside a test too
         if left <= 0:
             raise NotebookTimeUp
+        wall = checks.TIME_LIMIT * WALL_FACTOR
         try:
-            reply = self.session.ask(message, min(checks.TIME_LIMIT + CALL_GRACE_SECONDS, left))
+            reply = self.session.ask(message, min(wall, left), checks.TIME_LIMIT)
         except StudentProcessHung:
-            if left < checks.TIME_LIMIT + CALL_GRACE_SECONDS:
+            if left < wall and time.monotonic() >= self.session.deadline - 0.5:
                 raise NotebookTimeUp from None
             raise checks.TimeLimitExceeded(
-                f"{self.name} did not finish within {checks.TIME_LIMIT:g} s: is there a loop that never ends?"
+                f"{self.name} did not finish within {checks.TIME_LIMIT:g} s of its CPU time (or as long idle): is "
+                "there a loop that never ends?"
             ) from None
         except StudentProcessDied as died:
             raise RuntimeError(f"the student's process died during the call ({died})") from None
-        finally:  # each call is judged by what it did, before anything below can raise (or it died or hung)
-            self._judge(self.session.records())
         _unchanged(self.name, args, reply.get("args_after"))
         after = reply.get("kwargs_after") if isinstance(reply.get("kwargs_after"), dict) else {}
         _unchanged(self.name, list(kwargs.values()), [after.get(k) for k in kwargs])
         if not reply.get("ok"):
             raise _exception(reply)
         return reply.get("result")
-
-    def _judge(self, records: list[str]) -> None:
-        """Score the question 0 if the answer ran the package's code or reached past its process (:mod:`.watch`)."""
-        ran = list(dict.fromkeys(r.partition(":")[2] for r in records if r.startswith("package:")))
-        reached = list(dict.fromkeys(r.partition(":")[2] for r in records if r.startswith("reach:")))
-        asked = [r for r in ran if r in self.refs]
-        if asked:
-            self.flags.setdefault(self.question, f"it calls the package's own {', '.join(asked[:3])} while graded")
-        elif ran:
-            self.flags.setdefault(
-                self.question,
-                f"it runs the package's code ({', '.join(ran[:3])}) while graded, which answers may not use",
-            )
-        elif reached:
-            self.flags.setdefault(
-                self.question, f"while graded it tried {', '.join(reached[:3])}, reaching past its own process"
-            )
 
 
 def _unchanged(name: str, sent: list | tuple, after: Any) -> None:
