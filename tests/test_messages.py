@@ -40,7 +40,7 @@ def test_folders_that_cannot_be_made_say_so_without_an_errno(tmp_path, capsys):
     assert "Errno" not in err
     assert main(["reproduce", "fig4", "--out", "/proc/none/figs", "--no-progress"]) == 2
     err = _one_line_error(capsys)
-    assert "cannot make /proc/none/figs (No such file or directory)" in err and "Errno" not in err
+    assert "/proc/none/figs (No such file or directory): choose" in err and "Errno" not in err
     dangling = tmp_path / "dangling"
     dangling.symlink_to(tmp_path / "gone")
     assert main(["reproduce", "fig4", "--out", str(dangling), "--no-progress"]) == 2
@@ -104,3 +104,24 @@ def test_evaluate_scores_a_saved_agent_on_any_env_it_acts_in(tmp_path, capsys):
     assert "is not an agent saved by twolink-edu" in _one_line_error(capsys)
     assert main(["evaluate", "--agent", str(tmp_path / "arm.npz"), "--run", "fig6_ddpg_seed0"]) == 2
     assert "give one of them" in _one_line_error(capsys)
+
+
+def test_sigterm_ends_a_command_as_ctrl_c_does_leaving_no_lock_behind(tmp_path):
+    """``kill``, ``timeout`` or a cancelled job sends SIGTERM to the command alone: it stops as at Ctrl-C, passing it on
+    to its workers, and lets go of every lock (none is left beside the results or in the checkpoints' folder)."""
+    import signal
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "twolink_edu", "reproduce", "sound", "--seeds", "1", "--episodes", "30",
+         "--results", str(tmp_path / "runs"), "--out", str(tmp_path / "figs"), "--no-progress"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 120
+    while not (tmp_path / ".runs.twolink-edu-lock").exists() and time.monotonic() < deadline:
+        time.sleep(0.2)  # training has begun: the results folder is locked
+    time.sleep(2)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM and "twolink-edu: terminated" in err, err[-2000:]
+    assert not [p for p in tmp_path.rglob("*") if p.name.endswith("twolink-edu-lock")]

@@ -244,8 +244,11 @@ def test_a_lone_file_named_like_a_runs_weights_is_never_overwritten(tmp_path, ti
     mine.write_bytes(b"my own weights")
     common = ["reproduce", "sound", "--seeds", "1", "--episodes", "2", "--results", str(results), "--no-progress"]
     assert main([*common, "--out", str(tmp_path / "f1")]) == 2
-    assert "cannot be read" in _one_line_error(capsys) and mine.read_bytes() == b"my own weights"
-    assert main([*common, "--resume", "--out", str(tmp_path / "f2")]) == 0  # moved aside, then trained anew
+    err = _one_line_error(capsys)
+    assert "cannot be read" in err and mine.read_bytes() == b"my own weights"
+    (suggested,) = re.findall(r"`(twolink-edu [^`]*)`", err)  # the command as typed, resumed: the same budget
+    assert shlex.split(suggested)[1:] == [*common, "--out", str(tmp_path / "f1"), "--resume"]
+    assert main(shlex.split(suggested)[1:]) == 0  # moved aside, then trained anew
     assert (results / "damaged" / mine.name).read_bytes() == b"my own weights"
     from twolink_edu import runs
 

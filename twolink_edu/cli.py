@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import functools
 import shlex
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from pathlib import Path
+from types import ModuleType
 
 from twolink_edu import __version__, config, runs
 from twolink_edu.envs import ENVS, REACH_ID, all_envs
@@ -68,7 +73,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out or _figures_folder(names, args.quick, seeds, episodes))
     if args.results and Path(args.results).exists() and not Path(args.results).is_dir():
         raise ValueError(f"--results {args.results} is a file, not a folder: choose a folder for the runs, e.g. runs")
-    own_folder(out, "figures", example="figures/mine")  # refused now, before any training
+    own_folder(out, "figures", example="figures/mine", create=False)  # refused now, made when a figure is written
     if args.results:
         results = Path(args.results)
     elif args.quick:
@@ -96,6 +101,24 @@ def _reproduce(args: argparse.Namespace) -> int:
                 "them into a folder of yours (the shipped runs are read-only)"
             )
     elif trained:
+        _reproduce_into(args, results, trained, seeds, episodes)
+    shown = args.progress and sys.stderr.isatty()  # piped: the figures' paths alone, one a line, no bar between
+    with locked(out, "--out folder"), tqdm(names, desc="figures", unit="fig", disable=not shown) as bar:
+        for name in bar:
+            if name in EXPERIMENT_FIGURES:
+                fig = EXPERIMENT_FIGURES[name](results_dir=results or runs.RESULTS_DIR, seeds=seeds, episodes=episodes)
+            else:
+                fig = FIGURES[name]()
+            for path in save_figure(fig, name, out):
+                bar.write(str(path), file=sys.stdout)  # a line of its own, above the bar, piped or not
+    return 0
+
+
+def _reproduce_into(args: argparse.Namespace, results: Path, trained: list[str], seeds: int, episodes: int) -> None:
+    """Train what ``trained`` lacks into ``results``; a damaged run's error suggests the command as typed, resumed."""
+    from twolink_edu import experiments
+
+    try:
         experiments.reproduce(
             trained,
             seeds=seeds,
@@ -108,16 +131,14 @@ def _reproduce(args: argparse.Namespace) -> int:
             executor=args.executor,
             address=args.address,
         )
-    shown = args.progress and sys.stderr.isatty()  # piped: the figures' paths alone, one a line, no bar between
-    with locked(out, "--out folder"), tqdm(names, desc="figures", unit="fig", disable=not shown) as bar:
-        for name in bar:
-            if name in EXPERIMENT_FIGURES:
-                fig = EXPERIMENT_FIGURES[name](results_dir=results or runs.RESULTS_DIR, seeds=seeds, episodes=episodes)
-            else:
-                fig = FIGURES[name]()
-            for path in save_figure(fig, name, out):
-                bar.write(str(path), file=sys.stdout)  # a line of its own, above the bar, piped or not
-    return 0
+    except DamagedRun as err:
+        if err.path is None or err.path.parent.resolve() == runs.RESULTS_DIR.resolve():
+            raise
+        again = shlex.join(["twolink-edu", *args.typed, *([] if args.resume else ["--resume"])])
+        raise ValueError(
+            f"stored run {err.path} cannot be read: {err.reason}; train it again with `{again}`, which moves the "
+            f"damaged run's files into {err.path.parent / runs.DAMAGED}/ (nothing is deleted) and trains it anew"
+        ) from None
 
 
 def _figures_folder(names: list[str], quick: bool, seeds: int, episodes: int) -> str:
@@ -335,6 +356,13 @@ def _book(args: argparse.Namespace) -> int:
     return 0
 
 
+def _path(value: str) -> str:
+    """A path option's value: refused if empty (an empty ``--out=`` would otherwise mean the default)."""
+    if not value.strip():
+        raise argparse.ArgumentTypeError("a path may not be empty: give a folder or file name")
+    return value
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, with its errors in the command line's one-line form (and its exit code, 2)."""
 
@@ -365,7 +393,9 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"figures to draw (default: all, the paper's: {', '.join([*drawn, 'fig6', 'fig7'])}); named: "
         f"{', '.join(t for t in trained if t not in ('fig6', 'fig7'))}",
     )
-    rep.add_argument("--out", help="output folder for the figures (default: figures/, or figures/quick/ with --quick)")
+    rep.add_argument(
+        "--out", type=_path, help="output folder for the figures (default: figures/, or figures/quick/ with --quick)"
+    )
     rep.add_argument("--seeds", type=int, help=f"seeds per curve for Figs. 6 and 7 (default {DEFAULT_SEEDS})")
     rep.add_argument(
         "--episodes",
@@ -374,6 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument(
         "--results",
+        type=_path,
         help="folder of stored runs to read and train into (default: the runs shipped with the package, read-only)",
     )
     rep.add_argument(
@@ -408,9 +439,10 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="a stored run's final policy instead, e.g. fig6_ddpg_seed0 (a committed run) or a .json path",
     )
-    ev.add_argument("--results", help="with --run: the folder of stored runs (default: the committed runs)")
+    ev.add_argument("--results", type=_path, help="with --run: the folder of stored runs (default: the committed runs)")
     ev.add_argument(
         "--agent",
+        type=_path,
         metavar="FILE",
         help="an agent saved with agent.save(FILE) instead, on --env",
     )
@@ -435,11 +467,17 @@ def build_parser() -> argparse.ArgumentParser:
     gr = sub.add_parser("grade", help="grade exercise notebooks question by question (one, or a class with --csv)")
     gr.add_argument("notebook", nargs="+", help="exercise notebooks, e.g. exercises/05_ddpg/05_ddpg.ipynb")
     gr.add_argument(
-        "--solutions", help="the instructor's masters (default: ./solutions if there): their tests, hidden ones too"
+        "--solutions",
+        type=_path,
+        help="the instructor's masters (default: ./solutions if there): their tests, hidden ones too",
     )
-    gr.add_argument("--tests", help="a folder of tests to use instead (default: the masters, else ./exercises/)")
+    gr.add_argument(
+        "--tests", type=_path, help="a folder of tests to use instead (default: the masters, else ./exercises/)"
+    )
     gr.add_argument("--exercise", help="grade as this exercise, e.g. 05_ddpg (default: the notebook's file name)")
-    gr.add_argument("--csv", help="write one row per notebook (scores per question, reasons) to this CSV file")
+    gr.add_argument(
+        "--csv", type=_path, help="write one row per notebook (scores per question, reasons) to this CSV file"
+    )
     gr.add_argument("--jobs", type=int, help="notebooks graded in parallel (default: one per CPU core)")
     gr.add_argument("--seed", type=int, help="the seed of the hidden tests' inputs (default: a fresh one)")
     gr.add_argument("--cell-timeout", type=float, default=60.0, help="seconds per cell (default 60)")
@@ -454,7 +492,9 @@ def build_parser() -> argparse.ArgumentParser:
     gr.set_defaults(func=_grade)
 
     ex = sub.add_parser("exercises", help="make exercises/ from the masters in solutions/ (otter assign)")
-    ex.add_argument("--root", help="the course checkout holding solutions/ and exercises/ (default: this folder)")
+    ex.add_argument(
+        "--root", type=_path, help="the course checkout holding solutions/ and exercises/ (default: this folder)"
+    )
     ex.add_argument("--check", action="store_true", help="only check that exercises/ is up to date")
     ex.add_argument(
         "--force",
@@ -474,23 +514,52 @@ def build_parser() -> argparse.ArgumentParser:
     bb.add_argument("--quick", action="store_true", help="the chapters on their small budgets (as the tests run them)")
     bb.add_argument(
         "--out",
+        type=_path,
         help="the site's folder (default: site/, or site-quick/ with --quick): a site built before is replaced "
         "whole if it holds only what that build wrote; a folder holding anything else is refused",
     )
-    bb.add_argument("--book", help="the chapters' folder (default: ./book)")
-    bb.add_argument("--exercises", help="the exercises' folder the pages link (default: ./exercises)")
+    bb.add_argument("--book", type=_path, help="the chapters' folder (default: ./book)")
+    bb.add_argument("--exercises", type=_path, help="the exercises' folder the pages link (default: ./exercises)")
     bb.add_argument("--jobs", type=int, default=2, help="chapters run at a time (default 2)")
     bb.set_defaults(func=_book)
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, ``timeout``, a cancelled job): the command ends as Ctrl-C ends it, letting go of every lock
+    and temporary folder."""
+
+    stopping = False
+
+
+def _terminate(psutil: ModuleType, signum: int, frame: object) -> None:
+    """SIGTERM may reach this process alone, where Ctrl-C in a terminal reaches its children too: pass it on to them
+    as Ctrl-C (its pools' workers and a book build's chapters stop as they do at Ctrl-C), then stop as Ctrl-C stops.
+    A second SIGTERM while the first is handled only stops."""
+    if not Terminated.stopping:
+        Terminated.stopping = True
+        for child in psutil.Process().children():
+            with contextlib.suppress(psutil.Error):
+                child.send_signal(signal.SIGINT)
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)  # --version and --help end here, before anything heavy is imported
+    args.typed = argv  # what was typed, for a message that suggests it again
+    main_thread = threading.current_thread() is threading.main_thread()
+    import psutil  # imported before SIGTERM can arrive: its handler uses it
+
+    before = signal.signal(signal.SIGTERM, functools.partial(_terminate, psutil)) if main_thread else None
     try:
         config.check_environment()
         if getattr(args, "quick", False):
             config.QUICK = True
         return args.func(args)
+    except Terminated:
+        print("twolink-edu: terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         print("twolink-edu: interrupted", file=sys.stderr)
         return 130
@@ -500,6 +569,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         message = " ".join(str(err).split()) or type(err).__name__
         print(f"twolink-edu: error: {message}", file=sys.stderr)
         return 2
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, before)
 
 
 def _user_errors() -> tuple[type[BaseException], ...]:

@@ -150,7 +150,8 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
     that carry it (it is then marked, as are the folders made for it). The current
     folder, its parents, the home folder, a git checkout, a symbolic link and a folder holding anything
     else are refused: nothing a user made is replaced. ``option`` names the option that chooses the folder.
-    Files are then written into it with :func:`write_owned`, which replaces only files it wrote.
+    Files are then written into it with :func:`write_owned`, which replaces only files it wrote. ``create=False``
+    only checks, making nothing (a command that may still refuse for another reason checks its folder first).
     """
     folder = Path(folder)
     _refuse_link(folder, what, option, example)
@@ -165,6 +166,12 @@ def own_folder(folder: str | Path, what: str, option: str = "--out", example: st
                 f"choose a new or empty folder for {what}, e.g. {option} {example}"
             )
     made = [p for p in [folder, *folder.parents] if not p.exists() and not p.is_symlink()]
+    if not create:
+        there = next((p for p in [folder, *folder.parents] if p.exists()), None)
+        if there is None or not there.is_dir() or not os.access(there, os.W_OK | os.X_OK):
+            raise NotOurs(f"cannot make {folder} (no folder to write it in): choose a folder you can write to for "
+                          f"{what}, e.g. {option} {example}")  # fmt: skip
+        return folder
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -307,6 +314,7 @@ class Lock:
         self.target, self.what = Path(target), what
         self.path = Path(os.path.abspath(self.target.parent / f".{self.target.name}{LOCK_SUFFIX}"))
         self.fd: int | None = None
+        self.made: list[Path] = []  # folders made for the lock file, removed with it if left empty
 
     def acquire(self, take_over: bool = False) -> Lock:
         """Take the lock, or raise :class:`InUse`; ``take_over``: a lock of ``target`` this process holds already
@@ -319,6 +327,7 @@ class Lock:
             earlier.release()
         while True:
             try:
+                self.made = [p for p in self.path.parents if not p.exists()][::-1] or self.made
                 self.target.parent.mkdir(parents=True, exist_ok=True)
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
             except OSError as err:
@@ -353,6 +362,9 @@ class Lock:
             os.unlink(self.path)  # removed while held: a waiter that opened it sees it gone and starts again
         os.close(self.fd)
         self.fd = None
+        for folder in reversed(self.made):  # made for the lock alone: gone with it (kept if anything was written)
+            with contextlib.suppress(OSError):
+                folder.rmdir()
 
     def __enter__(self) -> Lock:
         return self.acquire()

@@ -221,7 +221,12 @@ class StoredRun:
 
 
 class DamagedRun(ValueError):
-    """A stored run that cannot be read: damaged, incomplete, or not a twolink-edu run."""
+    """A stored run that cannot be read: damaged, incomplete, or not a twolink-edu run (``path``: its ``.json``;
+    ``reason``: what is wrong with it, without the remedy)."""
+
+    def __init__(self, message: str, path: Path | None = None, reason: str | None = None) -> None:
+        super().__init__(message)
+        self.path, self.reason = path, reason or message
 
 
 TRAINED: dict[str, Collection[str]] = {"figures": ()}
@@ -246,7 +251,9 @@ def load(json_path: str | Path, figures: Collection[str] | None = None) -> Store
         meta = _read_meta(json_path)
         arrays = _read_history(json_path.with_suffix(".npz"), meta["episodes"])
     except DamagedRun as err:
-        raise DamagedRun(f"stored run {json_path} cannot be read: {err}; {_remedy(json_path, figures)}") from None
+        raise DamagedRun(
+            f"stored run {json_path} cannot be read: {err}; {_remedy(json_path, figures)}", json_path, str(err)
+        ) from None
     history = History(tuple(arrays))
     history.load({f"history_{k}": v for k, v in arrays.items()})
     return StoredRun(meta, history, json_path)

@@ -15,6 +15,7 @@ the arrays -- refusing NaN or infinite weights.  Each defect is one ``ValueError
 from __future__ import annotations
 
 import json
+import os
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -45,6 +46,8 @@ def save(path: str | Path, learner: str, agent: Any, arrays: dict[str, np.ndarra
 
     A file already at ``path`` is replaced only if it is an agent saved by twolink-edu (only its record is read).
     """
+    if str(path).endswith(("/", os.sep)):
+        raise ValueError(f"{path} names a folder: give the path of a file to save the agent to, e.g. {path}agent.npz")
     path = Path(path)
     if path.is_symlink():
         raise ValueError(f"{path} is a symbolic link: it is left as it is; save the agent to a file's own path")

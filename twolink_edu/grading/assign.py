@@ -138,8 +138,8 @@ def build(solutions: Path, exercises: Path, force: bool = False, command: str = 
             raise ValueError(
                 f"{shown} {'has' if len(theirs) == 1 else 'have'} changed since twolink-edu made "
                 f"{'it' if len(theirs) == 1 else 'them'} (someone's work, saved or run): nothing was written. "
-                f"Keep the work and get a fresh copy with `{command} --force` (it renames each changed "
-                f"file to NAME.mine.ipynb beside the new one), or move it elsewhere first"
+                f"Keep the work and get a fresh copy with `{command} --force` (it renames each changed file or "
+                f"link to a .mine name beside the new one: NAME.mine.ipynb, tests.mine), or move it elsewhere first"
             )
         for path in theirs:
             print(f"kept the changed {path} as {_set_aside(path)}", file=sys.stderr)
