@@ -101,6 +101,7 @@ def _reproduce(args: argparse.Namespace) -> int:
                 "them into a folder of yours (the shipped runs are read-only)"
             )
     elif trained:
+        own_folder(out, "figures", example="figures/mine")  # every check passed: made now (the quick runs go in it)
         _reproduce_into(args, results, trained, seeds, episodes)
     shown = args.progress and sys.stderr.isatty()  # piped: the figures' paths alone, one a line, no bar between
     with locked(out, "--out folder"), tqdm(names, desc="figures", unit="fig", disable=not shown) as bar:
