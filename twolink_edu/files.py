@@ -106,14 +106,19 @@ def _folders_we_made(folder: Path) -> set[str]:
     return {f for f in folders if _inside(f)} if isinstance(folders, list) else set()
 
 
-def no_link_on_the_way(folder: str | Path, rel: str) -> bool:
-    """Whether ``folder/rel`` lies in ``folder`` without a symbolic link on the way (``rel`` itself included)."""
+def link_on_the_way(folder: str | Path, rel: str) -> Path | None:
+    """The first symbolic link on the way from ``folder`` to ``folder/rel`` (``rel`` itself included), or None."""
     path = Path(folder)
     for part in Path(rel).parts:
         path = path / part
         if path.is_symlink():
-            return False
-    return True
+            return path
+    return None
+
+
+def no_link_on_the_way(folder: str | Path, rel: str) -> bool:
+    """Whether ``folder/rel`` lies in ``folder`` without a symbolic link on the way (``rel`` itself included)."""
+    return link_on_the_way(folder, rel) is None
 
 
 def is_ours(folder: str | Path, rel: str) -> bool:
@@ -314,7 +319,7 @@ class Lock:
         self.target, self.what = Path(target), what
         self.path = Path(os.path.abspath(self.target.parent / f".{self.target.name}{LOCK_SUFFIX}"))
         self.fd: int | None = None
-        self.made: list[Path] = []  # folders made for the lock file, removed with it if left empty
+        self.made = [p for p in self.path.parents if not p.exists()][::-1]  # made for the lock, removed with it
 
     def acquire(self, take_over: bool = False) -> Lock:
         """Take the lock, or raise :class:`InUse`; ``take_over``: a lock of ``target`` this process holds already
@@ -327,7 +332,6 @@ class Lock:
             earlier.release()
         while True:
             try:
-                self.made = [p for p in self.path.parents if not p.exists()][::-1] or self.made
                 self.target.parent.mkdir(parents=True, exist_ok=True)
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
             except OSError as err:

@@ -19,7 +19,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from twolink_edu.files import atomic_write, is_ours, locked, made_files, mark
+from twolink_edu.files import atomic_write, is_ours, link_on_the_way, locked, made_files, mark
 
 ASSIGN_LOCK = threading.Lock()
 """otter assign changes the process's working directory (and this captures its stdout): one at a time, even
@@ -162,11 +162,9 @@ def _someones(folder: Path, rel: str, data: bytes) -> Path | None:
     """What writing ``data`` to ``folder/rel`` would replace of someone's, or None: a symbolic link on the way (the
     link itself), or a file there that the marker does not vouch for (changed since it was written, or never
     listed) and that differs from ``data``."""
-    path = folder
-    for part in Path(rel).parts:
-        path = path / part
-        if path.is_symlink():
-            return path
+    link = link_on_the_way(folder, rel)
+    if link is not None:
+        return link
     path = folder / rel
     return path if path.exists() and not is_ours(folder, rel) and path.read_bytes() != data else None
 
