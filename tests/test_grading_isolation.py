@@ -265,6 +265,32 @@ def test_the_environment_check_sees_a_changed_new_or_removed_file_and_not_python
     assert [Path(f).name for f in check.changed()] == ["gone.py", "mod.py", "planted.pth"]
 
 
+def test_of_a_folder_on_the_path_the_environment_check_watches_what_an_import_reads_and_not_a_notebooks_log(
+    tmp_path, monkeypatch
+):
+    """A course folder on ``sys.path`` (the grader started in it) whose exercise notebooks run beside the grading."""
+    from twolink_edu.grading.guard import EnvironmentCheck
+
+    course = tmp_path / "course"
+    (course / "exercises" / "01_two_link_arm").mkdir(parents=True)
+    (course / "pkg").mkdir()
+    (course / "pkg" / "__init__.py").write_text("")
+    (course / "pkg" / "data.json").write_text("{}")
+    (course / "tool.dist-info").mkdir()
+    (course / "tool.dist-info" / "entry_points.txt").write_text("")
+    monkeypatch.setattr(sys, "path", [str(course), *sys.path])
+    check = EnvironmentCheck()
+    (course / "exercises" / "01_two_link_arm" / ".OTTER_LOG").write_text("x")  # a notebook run beside the grading
+    (course / "notes.txt").write_text("mine")
+    (course / ".pytest_cache").mkdir()
+    assert check.changed() == []
+    (course / "pkg" / "data.json").write_text('{"forged": 1}')  # a package's data
+    (course / "exercises" / "planted.py").write_text("")  # a module of a namespace package
+    (course / "tool.dist-info" / "entry_points.txt").write_text("[twolink_edu.learners]\n")  # an entry point
+    (course / "zz.pth").write_text("import os\n")
+    assert sorted(Path(f).name for f in check.changed()) == ["data.json", "entry_points.txt", "planted.py", "zz.pth"]
+
+
 def test_a_cache_python_writes_in_a_folder_new_since_the_snapshot_is_its_own_and_a_forged_one_is_not(tmp_path):
     """A checkout whose caches were never written (PYTHONDONTWRITEBYTECODE) gets its first ones during a grading."""
     import importlib.util

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import importlib.machinery
 import os
 import sys
 from pathlib import Path
@@ -105,30 +106,40 @@ def _cache_matches_source(pyc: Path) -> bool:
 
 
 class EnvironmentCheck:
-    """Every file of the environment the grader runs from (each folder on ``sys.path``, the package, ``extra``),
-    by size and modification time: :meth:`changed` says what differs now (changed, new or removed)."""
+    """Every file of the environment the grader runs from, by size and modification time: :meth:`changed` says what
+    differs now (changed, new or removed).
+
+    Watched whole: the package and ``extra`` (the instructor's masters).  Of each other folder on ``sys.path`` (the
+    site folders, a course folder the grader was started in), what an import reads: modules, caches, extensions and
+    ``.pth`` files, everything inside a regular package (its data) and the installed distributions' metadata (their
+    entry points).  A notebook, a log or a note written beside them is not the grader's.
+    """
 
     def __init__(self, extra: list[Path] | None = None) -> None:
         import twolink_edu
 
-        roots = {Path(p) for p in sys.path if p and os.path.isabs(p)} | {Path(twolink_edu.__file__).parent}
-        found = {r.resolve() for r in roots | set(extra or []) if r.is_dir()}
-        self.roots = sorted(r for r in found if not any(r != o and r.is_relative_to(o) for o in found))
+        whole = {Path(twolink_edu.__file__).parent, *(extra or [])}
+        path = {Path(p) for p in sys.path if p and os.path.isabs(p)}
+        found = {r.resolve(): r in whole for r in path | whole if r.is_dir()}
+        self.roots = {r: w for r, w in found.items() if not any(r != o and r.is_relative_to(o) for o in found)}
         self.files = self._stat()
 
     def _stat(self) -> dict[str, tuple[int, int]]:
         found: dict[str, tuple[int, int]] = {}
-        stack = [str(r) for r in self.roots]
+        stack = [(str(r), whole) for r, whole in self.roots.items()]
         while stack:
+            folder, whole = stack.pop()
             try:
-                entries = list(os.scandir(stack.pop()))
+                entries = list(os.scandir(folder))
             except OSError:
                 continue
+            whole = whole or any(e.name == "__init__.py" for e in entries) or folder.endswith(_METADATA)
             for entry in entries:
                 try:
                     if entry.is_dir(follow_symlinks=False):
-                        stack.append(entry.path)
-                    else:
+                        if whole or _importable_folder(entry.name):
+                            stack.append((entry.path, whole))
+                    elif whole or entry.name.endswith(_IMPORTED):
                         st = entry.stat(follow_symlinks=False)
                         found[entry.path] = (st.st_size, st.st_mtime_ns)
                 except OSError:
@@ -139,6 +150,15 @@ class EnvironmentCheck:
         now = self._stat()
         differ = (f for f in self.files.keys() | now.keys() if self.files.get(f) != now.get(f))
         return sorted(f for f in differ if not (f in now and _own_cache(Path(f))))
+
+
+_METADATA = (".dist-info", ".egg-info")
+_IMPORTED = (*importlib.machinery.all_suffixes(), ".pth", ".egg-link", ".zip", ".egg")
+
+
+def _importable_folder(name: str) -> bool:
+    """A folder an import can enter (a package, a namespace package, a cache) or a distribution's metadata."""
+    return name.isidentifier() or name.endswith(_METADATA)
 
 
 def _own_cache(f: Path) -> bool:
