@@ -200,8 +200,9 @@ def test_an_explorer_shows_its_first_frame_and_says_it_needs_a_kernel(site, brow
         page = visit.open("01_two_link_arm.html")
         note = page.locator(".widget-note")
         assert note.count() >= 1 and "live kernel" in note.first.inner_text()
-        frame = page.locator('.cell_output img[alt="the explorer\'s first frame"]').first
+        frame = page.locator(".cell_output:has(.widget-caption) img").first
         assert frame.evaluate("i => i.complete && i.naturalWidth > 0")
+        assert frame.get_attribute("alt").startswith("Figure"), "an explorer's frame says what it shows"
 
 
 def test_each_chapters_links_lead_to_its_notebook_exercise_and_code(site, browser):

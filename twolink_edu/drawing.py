@@ -6,6 +6,8 @@ animations and the interactive explorer -- is drawn by :func:`draw_scene`.
 
 from __future__ import annotations
 
+import html
+import re
 from collections.abc import Sequence
 
 import numpy as np
@@ -16,6 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
 from twolink_edu.config import LINK_WIDTH
+from twolink_edu.figure import new_figure
 from twolink_edu.kinematics import forward_kinematics
 from twolink_edu.task import ReachTask
 
@@ -205,8 +208,8 @@ def animate_episode(
         raise ValueError(f"qs and targets must both have shape (T, {n}), got {qs.shape} and {targets.shape}")
     if not (isinstance(every, int) and every >= 1):
         raise ValueError(f"every must be a whole number >= 1, got {every!r}")
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
+    task = task or ReachTask()
+    fig = new_figure(figsize)
     ax = fig.add_subplot(projection="3d" if spatial else None)
     if title:
         fig.suptitle(title, fontsize=9)
@@ -224,4 +227,40 @@ def animate_episode(
         else:
             draw_scene(ax, qs[k], targets[k], task, title=label)
 
-    return FuncAnimation(fig, frame, frames=steps, interval=interval_ms * every)
+    alt = _episode_words(qs, targets, task, cumulative, steps, title)
+    return EpisodeAnimation(fig, frame, frames=steps, interval=interval_ms * every, alt=alt)
+
+
+def _episode_words(qs, targets, task: ReachTask, cumulative, steps: list[int], title: str | None) -> str:
+    """An episode's animation in words: what it shows, its frames, where the tip starts and ends against the target."""
+    tips = [task.forward_kinematics(q)[1] if task.dims == 3 else forward_kinematics(q, task.l1, task.l2)[1] for q in qs]
+    d = [float(np.linalg.norm(tip - g)) for tip, g in zip(tips, targets, strict=True)]
+    inside = [bool(task.is_inside(tip, g)) for tip, g in zip(tips, targets, strict=True)]
+    words = [
+        f"Animation of the {'spatial' if task.dims == 3 else 'two-link'} arm over {len(qs) - 1} steps "
+        f"({len(steps)} frames){': ' + ' '.join(title.split()) if title else ''}.",
+        f"The tip starts {d[0]:.3g} from the target and ends {d[-1]:.3g} from it, "
+        f"{'inside' if inside[-1] else 'outside'} the target; it is inside in {sum(inside)} of the {len(qs)} states.",
+    ]
+    if cumulative is not None:
+        words.append(f"The return at the end is {cumulative[-1]:.1f}.")
+    return " ".join(words)
+
+
+class EpisodeAnimation(FuncAnimation):
+    """An animation whose HTML (:meth:`to_jshtml`) a screen reader follows: its frames' image has words (``alt``,
+    the text alternative of the whole episode), and its frame slider and repetition choice are named for it."""
+
+    def __init__(self, fig: Figure, func, *, alt: str, **kw) -> None:
+        super().__init__(fig, func, **kw)
+        self.alt = alt
+
+    def to_jshtml(self, *args, **kw) -> str:
+        page = super().to_jshtml(*args, **kw)
+        ident = re.search(r'id="_anim_img(\w+)"', page).group(1)
+        alt = html.escape(self.alt, quote=True)
+        page = page.replace(f'<img id="_anim_img{ident}"', f'<img id="_anim_img{ident}" alt="{alt}"', 1)
+        frame = f'aria-label="Frame of the animation {ident[:6]}"'
+        page = page.replace(f'<input id="_anim_slider{ident}"', f'<input id="_anim_slider{ident}" {frame}', 1)
+        mode = f'aria-label="Repetition mode of the animation {ident[:6]}"'
+        return page.replace('aria-label="Repetition mode"', mode)

@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from twolink_edu.algos.common import History
+from twolink_edu.figure import new_figure
 from twolink_edu.stats import t_band
 
 
@@ -28,18 +28,26 @@ def learning_curves(
     The moving means start at episode ``window``, where a full window exists (earlier ones would
     average a few episodes and spike).
     """
-    fig = Figure(figsize=(10.0, 4.1), layout="constrained")  # the legend below
-    FigureCanvasAgg(fig)
+    fig = new_figure((10.0, 4.1))  # the legend below
     ax_r, ax_s = fig.subplots(1, 2, sharex=True)  # one episode range in both panels
     for k, (name, history) in enumerate(runs.items()):
-        color = f"C{k}"
+        style = curve_style(k)
         episodes = np.arange(1, len(history) + 1)
         full = slice(min(window, len(history)) - 1, None)
-        ax_r.plot(episodes, history["return"], color=color, alpha=0.15, lw=0.6)
-        ax_r.plot(episodes[full], history.moving_mean("return", window)[full], color=color, lw=1.8, label=name)
-        ax_s.plot(episodes[full], 100 * history.moving_mean("success", window)[full], color=color, lw=1.8, label=name)
+        ax_r.plot(episodes, history["return"], color=style["color"], alpha=0.15, lw=0.6)
+        ax_r.plot(episodes[full], history.moving_mean("return", window)[full], **style, lw=1.8, label=name)
+        ax_s.plot(episodes[full], 100 * history.moving_mean("success", window)[full], **style, lw=1.8, label=name)
     ax_r.plot([], [], color="0.6", lw=0.6, label="faint: each episode's return")  # the legend's entry for them
     return _finish(fig, ax_r, ax_s, window, "episode", title, ceiling, floor, ceiling_success)
+
+
+LINE_STYLES = ("-", "--", "-.", (0, (3, 1, 1, 1, 1, 1)), (0, (6, 2)), (0, (1, 2)))
+"""The line style of the k-th curve beside its colour: curves are told apart without colour too."""
+
+
+def curve_style(k: int) -> dict:
+    """The colour and line style of the ``k``-th curve of a figure (matplotlib's colour cycle, :data:`LINE_STYLES`)."""
+    return {"color": f"C{k % 10}", "ls": LINE_STYLES[k % len(LINE_STYLES)]}
 
 
 def count_ticks(axis) -> None:
@@ -106,8 +114,7 @@ def band_curves(
     """
     if x not in ("episode", "wall_time"):
         raise ValueError(f"x must be 'episode' or 'wall_time', got {x!r}")
-    fig = Figure(figsize=(10.0, 4.3), layout="constrained")  # the legend below
-    FigureCanvasAgg(fig)
+    fig = new_figure((10.0, 4.3))  # the legend below
     ax_r, ax_s = fig.subplots(1, 2)
     for k, (name, histories) in enumerate(runs.items()):
         n = min(len(h) for h in histories)
@@ -118,7 +125,7 @@ def band_curves(
             ax.plot(
                 xs[full],
                 scale * mean,
-                color=f"C{k}",
+                **curve_style(k),
                 lw=1.6,
                 label=f"{name} ({len(histories)} seed{'s' if len(histories) != 1 else ''})",
             )

@@ -1,20 +1,16 @@
-"""A new figure without pyplot's global state, and saving one atomically."""
+"""A new figure without pyplot's global state (one that says what it shows: :mod:`twolink_edu.figure`), and saving
+one atomically."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from twolink_edu.figure import new_figure
 from twolink_edu.files import own_folder, write_owned
 
-
-def new_figure(figsize: tuple[float, float]) -> Figure:
-    """A :class:`~matplotlib.figure.Figure` of ``figsize`` inches, laid out by matplotlib, that a notebook shows."""
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
+__all__ = ["new_figure", "save_figure"]
 
 
 def save_figure(fig: Figure, name: str, out_dir: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:

@@ -24,6 +24,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from twolink_edu.drawing import draw_scene, draw_scene_3d, draw_space
+from twolink_edu.figure import alt_text, new_figure
 from twolink_edu.kinematics import forward_kinematics
 from twolink_edu.plots import count_ticks
 from twolink_edu.task import ReachTask
@@ -42,7 +43,8 @@ def png(fig: Figure) -> bytes:
 def figure_explorer(draw: Callable[..., tuple[Figure, str]], **sliders):
     """Sliders above a picture: ``draw(**values)`` gives ``(figure, text)``, redrawn whenever a slider moves.
 
-    The first frame is drawn at once, into the widget's state.  ``text`` goes under the picture.
+    The first frame is drawn at once, into the widget's state.  ``text`` goes under the picture; the picture's words
+    (:func:`~twolink_edu.figure.alt_text`) are its tooltip, which the web edition makes the frame's ``alt``.
     """
     import ipywidgets as widgets
 
@@ -51,6 +53,7 @@ def figure_explorer(draw: Callable[..., tuple[Figure, str]], **sliders):
     def update(_change=None) -> None:
         fig, caption = draw(**{name: slider.value for name, slider in sliders.items()})
         image.value, text.value = png(fig), f"<pre>{caption}</pre>" if caption else ""
+        image.tooltip = alt_text(fig)
 
     for slider in sliders.values():
         slider.style = LABEL_STYLE
@@ -82,7 +85,7 @@ def explorer(task: ReachTask | None = None):
         obs = task.observe(p_elbow, p_tip, g, inside)
         d = float(np.hypot(*(p_tip - g)))
         r = task.reward(d, inside, False)
-        fig = Figure(figsize=(4.5, 4.5), layout="constrained")
+        fig = new_figure((4.5, 4.5))
         title = f"d = {d:.1f} (the tip's distance to the target)\none step's r = {r:.3f} (the hold not yet done)"
         draw_scene(fig.add_subplot(), q, g, task, title=title)
         return fig, "state: " + np.array2string(obs, precision=3)
@@ -112,7 +115,7 @@ def physics_explorer():
         env = ReachPhysicsEnv(gravity=gravity, max_torque=10.0**log10_torque)
         episode = rollout(env, IKController(env.task), options={"q": (q1, q2), "target": (60.0, 60.0)})
         tips = np.array([decode_state(o, env.task)[1] for o in episode.obs])
-        fig = Figure(figsize=(4.5, 4.5), layout="constrained")
+        fig = new_figure((4.5, 4.5))
         ax = fig.add_subplot()
         outcome = "success" if episode.success else "no success"
         draw_space(
@@ -144,7 +147,7 @@ def discount_explorer(rewards: np.ndarray, gamma: float = 0.9):
     def draw(gamma: float) -> tuple[Figure, str]:
         never = np.zeros(len(rewards), dtype=bool)  # one whole episode: nothing to bootstrap from
         G = n_step_returns(rewards, never, never, np.zeros(len(rewards)), gamma)  # G_t = r_t + gamma G_{t+1}
-        fig = Figure(figsize=(6.0, 3.2), layout="constrained")
+        fig = new_figure((6.0, 3.2))
         ax = fig.add_subplot()
         ax.plot(G, label=f"$G_t$ with $\\gamma$ = {gamma:.3f}")
         ax.plot(np.cumsum(rewards[::-1])[::-1], "k:", lw=1, label="undiscounted return to go")
@@ -168,7 +171,7 @@ def soft_update_explorer(tau: float = 0.01):
         for value in online:
             soft_update(target, np.array([value]), tau)  # the soft update of chapter 05
             path.append(target[0])
-        fig = Figure(figsize=(6.0, 3.0), layout="constrained")
+        fig = new_figure((6.0, 3.0))
         ax = fig.add_subplot()
         ax.plot(online, "k:", label="online parameter θ")
         ax.plot(path, label=f"target θ' (τ = {tau:.3f})")
@@ -192,7 +195,7 @@ def clip_explorer(eps: float = 0.2):
     r = np.linspace(0.3, 1.7, 281)
 
     def draw(eps: float) -> tuple[Figure, str]:
-        fig = Figure(figsize=(8.0, 3.0), layout="constrained")
+        fig = new_figure((8.0, 3.0))
         for k, A in enumerate((1.0, -1.0)):
             ax = fig.add_subplot(1, 2, k + 1)
             column = np.log(r)[:, None]  # one sample per row: the loss of each ratio on its own
@@ -227,7 +230,7 @@ def param_noise_explorer(actor, states: np.ndarray, rng_seed: int = 0):
     def draw(sigma: float, delta: float) -> tuple[Figure, str]:
         rng = np.random.default_rng(rng_seed)
         sigmas = np.geomspace(1e-3, 1.0, 25)
-        fig = Figure(figsize=(9.0, 3.2), layout="constrained")
+        fig = new_figure((9.0, 3.2))
         ax_d, ax_s = fig.subplots(1, 2)
         ax_d.loglog(sigmas, [distance(s, rng) for s in sigmas], ".-", label="d(π, π̃) for weight noise σ")
         ax_d.axvline(sigma, color="C1", label=f"σ = {sigma:.3g}")
@@ -278,7 +281,7 @@ def ik_branches_3d(p, task: ReachTask | None = None) -> tuple[Figure, str]:
 
     task = task or ReachTask(dims=3)
     p = np.asarray(p, dtype=float)
-    fig = Figure(figsize=(7.5, 7.5), layout="constrained")
+    fig = new_figure((7.5, 7.5))
     if np.linalg.norm(p) > task.reach:
         fig.suptitle(f"|p| = {np.linalg.norm(p):.0f} > {task.reach:.0f}: out of reach, no solution")
         return fig, ""

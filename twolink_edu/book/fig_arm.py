@@ -42,10 +42,10 @@ def figure_4(q: tuple[float, float] = (0.5, 1.1)) -> Figure:
     frames = dh_chain(np.asarray(q), TABLE_1_PLANAR)
     p = [f[:2, 3] for f in frames]
     draw_arm(ax, q, task)
-    for k, frame in enumerate(frames):  # each DH frame's x (red) and y (green) axis
+    for k, frame in enumerate(frames):  # each DH frame's x (red, solid) and y (blue, dashed) axis: not by colour alone
         o = frame[:2, 3]
-        for axis, color in ((0, "tab:red"), (1, "tab:green")):
-            ax.annotate("", o + 35 * frame[:2, axis], o, arrowprops=dict(arrowstyle="->", color=color, lw=1.2))
+        for axis, color, ls in ((0, "tab:red", "-"), (1, "tab:blue", "--")):
+            ax.annotate("", o + 35 * frame[:2, axis], o, arrowprops=dict(arrowstyle="->", color=color, lw=1.2, ls=ls))
         ax.text(*(o + np.array([6, -16])), f"$O_{k}$", fontsize=10)
     ax.plot([0, 60], [0, 0], ls=":", color="grey")
     u1 = p[1] - p[0]
@@ -69,7 +69,7 @@ def figure_4(q: tuple[float, float] = (0.5, 1.1)) -> Figure:
     ax.set_xlabel(X_LABEL)
     ax.set_ylabel(Y_LABEL)
     ax.plot([], [], color="tab:red", label="x axis of frame $O_k$")
-    ax.plot([], [], color="tab:green", label="y axis of frame $O_k$")
+    ax.plot([], [], color="tab:blue", ls="--", label="y axis of frame $O_k$")
     ax.legend(fontsize=8, loc="upper left")
     ax.set_title("Fig. 4: two-link arm, standard DH frames (α₁ = α₂ = 0)", pad=10)
     return fig

@@ -9,7 +9,7 @@ from twolink_edu.book.canvas import new_figure
 from twolink_edu.control import decode_state
 from twolink_edu.drawing import draw_scene
 from twolink_edu.envs.kinematic import ReachEnv
-from twolink_edu.plots import count_ticks
+from twolink_edu.plots import count_ticks, curve_style
 
 TRAINED_ACTOR = "fig7_parameter-noise_seed0"
 """The committed run whose final actor Fig. 2 perturbs by default (trained 2000 episodes with parameter noise)."""
@@ -80,8 +80,9 @@ def draw_sigma_paths(ax, runs: list, last: int | None = None) -> None:
     for k, r in enumerate(runs):
         h = r.history
         episodes = np.arange(1, len(h["sigma"][:last]) + 1)  # counted from 1, as the other figures count them
-        ax.semilogy(episodes, h["sigma"][:last], color=f"C{k}", lw=1.2, label=f"σ, seed {r.meta['seed']}")
-        ax.semilogy(episodes, h["distance"][:last], color=f"C{k}", lw=0.6, alpha=0.5)
+        style = curve_style(k)
+        ax.semilogy(episodes, h["sigma"][:last], **style, lw=1.2, label=f"σ, seed {r.meta['seed']}")
+        ax.semilogy(episodes, h["distance"][:last], **style, lw=0.6, alpha=0.5)
     delta = runs[0].history["delta"][:last]
     ax.semilogy(np.arange(1, len(delta) + 1), delta, "k:", lw=1.5, label="δ")
     ax.set_xlabel("episode")

@@ -167,7 +167,8 @@ def _static_outputs(nb: dict) -> None:
     from a CDN: so a widget's output becomes what its saved state shows first (the explorer's
     first frame, from its output area), with a note, and no widget state is kept.  matplotlib's
     animations link Font Awesome from a CDN for their buttons' icons: the link goes (the theme
-    ships Font Awesome).
+    ships Font Awesome).  A figure whose output carries its words (:mod:`twolink_edu.figure`) becomes an image
+    with them as its ``alt``.
     """
     state = nb.get("metadata", {}).pop("widgets", {}).get("application/vnd.jupyter.widget-state+json", {})
     models = state.get("state", {})
@@ -181,13 +182,20 @@ def _static_outputs(nb: dict) -> None:
                     text = _widget_text(models, model_id) or "(a widget with nothing saved to show)"
                     out["data"] = {"text/html": f"<pre>{html.escape(text)}</pre>", "text/plain": text}
                     continue
-                images = "".join(f'<img src="data:image/png;base64,{png}" alt="the explorer\'s first frame">'
-                                 for png in frames)  # fmt: skip
+                images = "".join(_image(png, alt or "the explorer's first frame") for png, alt in frames)
                 settings = ", ".join(f"{name} = {value}" for name, value in _widget_controls(models, model_id))
                 caption = f'<p class="widget-caption">The first frame{f", at {settings}" if settings else ""}.</p>'
                 out["data"] = {"text/html": images + caption + WIDGET_NOTE, "text/plain": "(an interactive explorer)"}
             elif "text/html" in data:
                 data["text/html"] = CDN_LINK.sub("", "".join(data["text/html"]))
+            elif "image/png" in data and out.get("metadata", {}).get("image/png", {}).get("alt"):
+                png, alt = "".join(data["image/png"]).strip(), out["metadata"]["image/png"]["alt"]
+                out["data"] = {"text/html": _image(png, alt), "text/plain": "(a figure)"}
+
+
+def _image(png: str, alt: str) -> str:
+    """A PNG (base64) as an image with its words (:func:`twolink_edu.figure.alt_text`): what a screen reader says."""
+    return f'<img class="figure-image" src="data:image/png;base64,{png}" alt="{html.escape(alt, quote=True)}">'
 
 
 def _widget_models(models: dict, model_id: str):
@@ -232,8 +240,9 @@ def _widget_text(models: dict, model_id: str) -> str:
     return " ".join(p for p in parts if p)
 
 
-def _widget_images(models: dict, model_id: str) -> list[str]:
-    """The PNG images (base64) under widget ``model_id``, as its saved state holds them.
+def _widget_images(models: dict, model_id: str) -> list[tuple[str, str]]:
+    """The PNG images (base64) under widget ``model_id``, as its saved state holds them, each with its alt text
+    (empty where the state keeps none).
 
     Images drawn into output areas, and the value of image widgets (an explorer's picture).
     """
@@ -243,9 +252,10 @@ def _widget_images(models: dict, model_id: str) -> list[str]:
         for output in model.get("outputs", []):
             png = output.get("data", {}).get("image/png")
             if png:
-                found.append("".join(png).strip())
+                found.append(("".join(png).strip(), output.get("metadata", {}).get("image/png", {}).get("alt", "")))
         if model.get("_model_name") == "ImageModel" and model.get("format", "png") == "png":
-            found += [b["data"] for b in entry.get("buffers", []) if b.get("path") == ["value"] and b.get("data")]
+            values = [b["data"] for b in entry.get("buffers", []) if b.get("path") == ["value"] and b.get("data")]
+            found += [(value, model.get("tooltip") or "") for value in values]
     return found
 
 
