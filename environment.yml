@@ -37,4 +37,5 @@ dependencies:
   - pip:
       - otter-grader>=7.0,<8
       - django-static-mathjax>=3.2
+      - axe-playwright-python>=0.1.8
       - --no-deps -e .

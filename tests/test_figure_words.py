@@ -97,7 +97,8 @@ def test_the_learning_curve_plots_tell_six_curves_apart_without_colour():
         return h
 
     runs = {f"learner {k}": history() for k in range(6)}
-    assert colour_only_pairs(learning_curves(runs, window=5)) == []
+    fig = learning_curves(runs, window=5)
+    assert colour_only_pairs(fig) == [] and "What to see: how soon each curve rises" in alt_text(fig)
     assert colour_only_pairs(band_curves({n: [history(), history()] for n in runs}, window=5)) == []
 
 

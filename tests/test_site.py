@@ -242,3 +242,94 @@ def test_chapter_10s_tables_are_tables(site, browser):
         page = visit.open("10_what_holds_up.html")
         headers = page.evaluate("() => [...document.querySelectorAll('.cell_output table th')].map(t => t.innerText)")
         assert "curve" in headers and "claim" in headers, headers[:10]
+
+
+ACCEPTED = {
+    "region": "the theme's primary sidebar opens with the site's title and its search button in a plain <div>, "
+    "outside every landmark (pydata-sphinx-theme's layout); the chapters' own content is inside <main>",
+}
+"""Moderate or minor axe-core findings left, each with the reason; a new kind of finding fails the test."""
+
+
+def _every_page(root: Path) -> list[str]:
+    """Every HTML page of the site (chapters, index, README, code pages, search), as paths under it."""
+    return sorted(p.relative_to(root).as_posix() for p in root.rglob("*.html") if "_static" not in p.parts)
+
+
+def test_every_page_passes_an_accessibility_audit_with_no_critical_or_serious_finding(site, browser):
+    """axe-core (WCAG 2.1 A and AA rules, and its best practices) on every page: nothing critical or serious; what
+    is moderate or minor is a kind listed in :data:`ACCEPTED` with its reason."""
+    from axe_playwright_python.sync_playwright import Axe
+
+    root, base = site
+    axe, found = Axe(), {}
+    options = {"runOnly": {"type": "tag", "values": ["wcag2a", "wcag2aa", "wcag21a", "wcag21aa", "best-practice"]}}
+    with Visit(browser, base) as visit:
+        for name in _every_page(root):
+            page = visit.open(name)
+            for v in axe.run(page, options=options).response["violations"]:
+                where = f"{name} ({len(v['nodes'])} nodes, e.g. {v['nodes'][0]['target']})"
+                found.setdefault((v["id"], v["impact"]), []).append(where)
+    print("axe-core findings:", {k: len(v) for k, v in found.items()} or "none")
+    severe = {k: v[:3] for k, v in found.items() if k[1] in ("critical", "serious")}
+    assert not severe, f"critical or serious accessibility findings: {severe}"
+    unexplained = {k: v[:3] for k, v in found.items() if k[0] not in ACCEPTED}
+    assert not unexplained, f"findings with no reason in ACCEPTED: {unexplained}"
+
+
+FOCUS = """() => { const e = document.activeElement; const s = getComputedStyle(e);
+    return [e.tagName, e.getAttribute('aria-label') || e.getAttribute('title') || e.innerText.slice(0, 40),
+            s.outlineStyle !== 'none' && parseFloat(s.outlineWidth) > 0 || s.boxShadow !== 'none']; }"""
+
+
+def test_a_chapter_is_used_by_keyboard_alone_with_the_focus_always_visible(site, browser):
+    """Tab from the top of a chapter reaches the next chapter's link and an animation's Play button, each focused
+    element visibly marked; Enter on Play plays the animation."""
+    _, base = site
+    with Visit(browser, base) as visit:
+        page = visit.open("05_ddpg.html")
+        frame = page.locator(".animation img").first
+        first, seen = frame.get_attribute("src"), []
+        for _ in range(400):
+            page.keyboard.press("Tab")
+            tag, name, marked = page.evaluate(FOCUS)
+            seen.append((tag, name))
+            assert marked, f"the focus on {tag} {name!r} is not visible"
+            if name == "Play":
+                break
+        assert ("BUTTON", "Play") in seen, f"Tab never reached the animation's Play button: {seen[-5:]}"
+        page.keyboard.press("Enter")
+        page.wait_for_timeout(1500)
+        assert frame.get_attribute("src") != first, "Enter on Play did not play the animation"
+
+
+MEASURE = """() => {
+    const style = e => getComputedStyle(e);
+    const cue = e => style(e).overflowX === 'auto' && style(e).backgroundImage.includes('gradient');
+    const over = e => e.scrollWidth > e.clientWidth + 1;
+    const pres = [...document.querySelectorAll('div.cell_output pre, div.output pre')];
+    const longest = p => Math.max(...p.innerText.split('\\n').map(l => l.length));
+    return {
+        wrapping: pres.filter(p => getComputedStyle(p).whiteSpace !== 'pre').length,
+        unfit: pres.filter(p => over(p) && longest(p) <= 120).map(p => p.innerText.split('\\n')[0].slice(0, 60)),
+        uncued: [...pres, ...document.querySelectorAll('mjx-container[display="true"]')]
+            .filter(e => over(e) && !cue(e)).map(e => e.tagName + ' ' + e.textContent.slice(0, 40)),
+        tables: [...document.querySelectorAll('article table')].filter(t => t.getBoundingClientRect().width >
+            t.closest('article').getBoundingClientRect().width + 1).map(t => t.innerText.slice(0, 40)),
+    };
+}"""
+
+
+@pytest.mark.parametrize("width", [1280, 1920])
+def test_every_chapter_reads_whole_at_a_laptops_width_and_a_wide_screens(site, browser, width):
+    """No output line is wrapped by the page (the package prints lines of up to 120 characters): each fits the
+    column, and a block or display equation wider than the column scrolls with a visible cue; tables fit."""
+    _, base = site
+    with Visit(browser, base) as visit:
+        visit.page.set_viewport_size({"width": width, "height": 900})
+        for name in PAGES[1:]:
+            found = visit.open(name).evaluate(MEASURE)
+            assert found["wrapping"] == 0, f"{name} at {width} px: output blocks that wrap their lines"
+            assert not found["unfit"], f"{name} at {width} px: lines of at most 120 characters scroll: {found['unfit']}"
+            assert not found["uncued"], f"{name} at {width} px: blocks that scroll with no cue: {found['uncued'][:3]}"
+            assert not found["tables"], f"{name} at {width} px: tables wider than the column: {found['tables'][:3]}"

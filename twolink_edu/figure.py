@@ -32,6 +32,12 @@ class WordedFigure(Figure):
         return {"image/png": png.getvalue(), "text/plain": repr(self)}, {"image/png": {"alt": alt_text(self)}}
 
 
+def show_with_words(shell) -> None:
+    """Make an IPython ``shell`` show every matplotlib figure as a :class:`WordedFigure` shows itself (the web
+    edition's kernels do: a figure a chapter makes with matplotlib's own ``Figure`` gets its words too)."""
+    shell.display_formatter.mimebundle_formatter.for_type(Figure, lambda fig: WordedFigure._repr_mimebundle_(fig))
+
+
 def new_figure(figsize: tuple[float, float], **kw) -> WordedFigure:
     """A :class:`WordedFigure` of ``figsize`` inches, laid out by matplotlib (``layout="constrained"`` unless ``kw``
     says otherwise), with its own canvas: no pyplot state."""
@@ -54,6 +60,12 @@ def _panel(ax) -> str:
     """One axes in words: title, axes and ranges, the curves its legend names, or a diagram's first words."""
     title = next((_words(ax.get_title(loc)) for loc in ("center", "left", "right") if ax.get_title(loc)), "")
     head = f"'{title}'" if title else "untitled"
+    if ax.tables:
+        cells = ax.tables[0].get_celld()
+        rows = sorted({r for r, _ in cells})
+        text = ["; ".join(_words(cells[r, c].get_text().get_text()) for c in sorted(c for q, c in cells if q == r))
+                for r in rows]  # fmt: skip
+        return f"{head}: a table of {len(rows) - 1} rows: {' | '.join(text)}"
     if not ax.axison or not ax.has_data():
         texts = [_words(t.get_text()) for t in ax.texts if t.get_text().strip()][:MOST_TEXTS]
         what = "a diagram" if not ax.images else "an image"

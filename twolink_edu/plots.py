@@ -73,6 +73,11 @@ def _finish(fig, ax_r, ax_s, window, xlabel, title, ceiling=None, floor=None, ce
     ax_r.set_ylabel(f"return ({window}-episode mean)")
     ax_s.set_ylabel(f"success rate, % ({window}-episode mean)")
     ax_s.set_ylim(-2, 102)
+    fig.what_to_see = (
+        "how soon each curve rises and where it levels off, in return (left) and success (right)"
+        + ("; the reference lines are what a controller or random actions get" if ceiling or floor else "")
+        + "."
+    )
     entries: dict[str, object] = {}  # label -> handle, each once (the IK controller's line is on both panels)
     for ax in (ax_r, ax_s):
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):

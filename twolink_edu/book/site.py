@@ -126,6 +126,10 @@ def check_requirements() -> None:
         )
 
 
+WORDS_CELL = "from twolink_edu.figure import show_with_words\nshow_with_words(get_ipython())"
+"""The cell run before a chapter's own: every figure it shows carries its words (:mod:`twolink_edu.figure`)."""
+
+
 def _execute(path: Path, quick: bool, timeout: float) -> dict:
     """Run one chapter in a fresh kernel (its own process: the mode is an environment variable) and return it."""
     import time
@@ -139,6 +143,7 @@ def _execute(path: Path, quick: bool, timeout: float) -> dict:
     if quick:
         os.environ["TWOLINK_EDU_QUICK"] = "1"
     nb = nbformat.read(path, as_version=4)
+    nb.cells.insert(0, nbformat.v4.new_code_cell(WORDS_CELL))  # run first, and taken out again below
     # IPC sockets, not TCP ports: kernels started at once by two workers could pick the same free port, and a
     # client would then wait for a kernel that never hears it
     sockets = Path(tempfile.mkdtemp(prefix="twolink-kernel-"))  # absolute: the kernel runs in the chapter's folder
@@ -156,6 +161,7 @@ def _execute(path: Path, quick: bool, timeout: float) -> dict:
         if km.has_kernel:  # a kernel manager we made: nbclient leaves its kernel running, so stop it here
             km.shutdown_kernel(now=True)
         shutil.rmtree(sockets, ignore_errors=True)
+    del nb.cells[0]
     print(f"executed {path.name} in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     return json.loads(nbformat.writes(nb))
 
@@ -320,15 +326,54 @@ from scratch in NumPy, with every output below produced by the package's own cod
 
 
 CSS = """
-/* a long output line wraps inside the column, in a smaller font so that the book's lines of up to 120 characters
-   mostly fit whole; the page takes more of a wide screen */
+/* Output is printed in lines of up to 120 characters: a block never wraps them again; wider than the column, it
+   scrolls sideways, and a shadow at its edge shows that more lies that way. */
 div.cell_output pre, div.output pre {
-  white-space: pre-wrap; overflow-wrap: anywhere; overflow-x: auto; font-size: 0.78em;
+  white-space: pre; overflow-x: auto; font-size: 0.78em;
+  background:
+    linear-gradient(to right, var(--pst-color-surface) 30%, transparent) left / 2em 100% no-repeat local,
+    linear-gradient(to left, var(--pst-color-surface) 30%, transparent) right / 2em 100% no-repeat local,
+    radial-gradient(farthest-side at 0 50%, rgba(0, 0, 0, .25), transparent) left / 0.8em 100% no-repeat scroll,
+    radial-gradient(farthest-side at 100% 50%, rgba(0, 0, 0, .25), transparent) right / 0.8em 100% no-repeat scroll,
+    var(--pst-color-surface);
 }
+/* A display equation wider than the column scrolls the same way, with the same cue. */
+mjx-container[display="true"] {
+  overflow-x: auto; overflow-y: hidden; max-width: 100%;
+  background:
+    linear-gradient(to right, var(--pst-color-background) 30%, transparent) left / 2em 100% no-repeat local,
+    linear-gradient(to left, var(--pst-color-background) 30%, transparent) right / 2em 100% no-repeat local,
+    radial-gradient(farthest-side at 0 50%, rgba(0, 0, 0, .25), transparent) left / 0.8em 100% no-repeat scroll,
+    radial-gradient(farthest-side at 100% 50%, rgba(0, 0, 0, .25), transparent) right / 0.8em 100% no-repeat scroll;
+}
+/* At a laptop's width the page's contents fold into a menu in its header (open on hover or keyboard focus), so that
+   the article takes the width and 120-character output fits; prose keeps a readable measure. */
+@media (min-width: 1200px) and (max-width: 1599.98px) {
+  .bd-main .bd-content .bd-article-container { max-width: 100%; }
+  .bd-sidebar-secondary {
+    position: fixed; top: 0.25rem; right: 8rem; width: 20rem; max-height: 2.5rem; overflow: hidden; z-index: 1030;
+    padding: 0 1rem; border: 1px solid var(--pst-color-border); border-radius: 0.4rem;
+    background: var(--pst-color-background);
+  }
+  .bd-sidebar-secondary .onthispage { height: 2.5rem; min-height: 2.5rem; }
+  .bd-sidebar-secondary .onthispage::after { content: " \\25BE"; }
+  .bd-sidebar-secondary:hover, .bd-sidebar-secondary:focus-within {
+    max-height: 80vh; overflow-y: auto; box-shadow: 0 0.2rem 0.5rem var(--pst-color-shadow);
+  }
+}
+.bd-article p, .bd-article li, .bd-article h1, .bd-article h2, .bd-article h3 { max-width: 52rem; }
 .bd-page-width { max-width: 100rem; }
 /* one search box, the sidebar's: the theme's empty top bar holds only a second one */
 header.bd-header { display: none; }
 div.cell_output img { max-width: 100%; height: auto; }
+/* a table's long names (a module's path, say) break inside their cell: every column stays in sight */
+article td code, article td code span.pre, article th code, article td a {
+  white-space: normal; overflow-wrap: anywhere;
+}
+/* where the keyboard is, always seen: the theme turns some buttons' focus ring off */
+a:focus-visible, button:focus-visible, input:focus-visible, summary:focus-visible, [tabindex]:focus-visible {
+  outline: 3px solid #1a5fb4 !important; outline-offset: 2px;
+}
 .widget-caption { font-size: 0.9em; color: #555; }
 """
 

@@ -147,8 +147,9 @@ def source_page(source: str, title: str, hidden: dict[str, str] | None = None) -
         name = f'<a id="{html.escape(names[n])}"></a>' if n in names else ""
         number = f'<a class="n" href="#L{n}">{n:4d}</a>'
         rows.append(f'<span class="line" id="L{n}">{name}{number}  {html.escape(line)}</span>')
-    # line numbers in #595959 on white: a contrast of 7.0 (WCAG AA asks 4.5 of text this size)
-    style = "body{font-family:monospace;margin:1em}pre{line-height:1.35}.n{color:#595959;text-decoration:none}"
+    # line numbers in #767676: a contrast of 4.5 to the white page (WCAG AA's for text) and of 4.6 to the black code
+    # beside them (a link told apart from its text by colour alone needs 3)
+    style = "body{font-family:monospace;margin:1em}pre{line-height:1.35}.n{color:#767676;text-decoration:none}"
     style += ".line:target{background:#fff3b0}"
     head = f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
     body = f"<style>{style}</style></head><body><main><h1>{html.escape(title)}</h1><pre>" + "\n".join(rows)
