@@ -97,6 +97,102 @@ def test_exercises_never_writes_through_a_symbolic_link(course, tmp_path, capsys
     assert (course / "exercises" / "02_reaching_mdp" / "tests.mine").is_symlink() and tests.is_dir()
 
 
+# --- exercises --into: a student's course folder -------------------------------------------------------
+@pytest.fixture
+def shipped(tmp_path, monkeypatch) -> Path:
+    """The exercises an installation carries (its package data), here a copy of the checkout's ``exercises/``."""
+    from twolink_edu.grading import assign
+
+    copy = tmp_path / "site-packages" / "twolink_edu" / "exercises"
+    shutil.copytree(ROOT / "exercises", copy)
+    monkeypatch.setattr(assign, "shipped", lambda: copy)
+    return copy
+
+
+def _stats(folder: Path) -> dict[str, tuple[int, int]]:
+    return {p.relative_to(folder).as_posix(): (p.stat().st_ino, p.stat().st_mtime_ns) for p in folder.rglob("*")}
+
+
+def _made(folder: Path) -> dict[str, bytes]:
+    """Each exercise's files as ``twolink-edu exercises`` made them (its marker's list), by path under ``folder``."""
+    from twolink_edu.files import made_files
+
+    return {f"{d.name}/{rel}": (d / rel).read_bytes() for d in sorted(folder.iterdir()) if d.is_dir()
+            for rel in made_files(d)}  # fmt: skip
+
+
+def test_exercises_into_a_new_folder_puts_every_exercise_there_and_again_changes_nothing(shipped, tmp_path, capsys):
+    course = tmp_path / "my course"
+    assert main(["exercises", "--into", str(course)]) == 0
+    out = capsys.readouterr().out
+    assert f"wrote 10 exercises into {course}/" in out and shlex.quote(str(course)) in out.splitlines()[-1]
+    assert _made(course) == _made(shipped) and len(_made(course)) > 40  # each notebook and its public tests
+    assert sorted(p.name for p in course.iterdir()) == sorted(p.name for p in shipped.iterdir() if p.is_dir())
+    before = _stats(course)
+    assert main(["exercises", "--into", str(course)]) == 0  # again: nothing to do, nothing touched
+    assert f"the exercises in {course}/ are up to date" in capsys.readouterr().out
+    assert _stats(course) == before
+    assert not list(course.parent.glob("*twolink-edu-lock"))  # the lock went with the command
+
+
+def test_exercises_into_keeps_started_work_and_force_keeps_it_beside(shipped, tmp_path, capsys):
+    course = tmp_path / "course"
+    assert main(["exercises", "--into", str(course)]) == 0
+    notebook = course / "05_ddpg" / "05_ddpg.ipynb"
+    _answer(notebook)
+    (course / "05_ddpg" / "my notes.txt").write_text("Eq. 4 first")
+    before = _tree(course)
+    assert main(["exercises", "--into", str(course)]) == 2
+    err = _one_line_error(capsys)
+    assert "05_ddpg.ipynb has changed since twolink-edu made it" in err and "nothing was written" in err
+    assert _tree(course) == before
+    (suggested,) = re.findall(r"`(twolink-edu [^`]*)`", err)
+    assert suggested == f"twolink-edu exercises --into {course} --force"  # and it works on this situation:
+    assert main(shlex.split(suggested)[1:]) == 0
+    assert notebook.with_name("05_ddpg.mine.ipynb").read_bytes() == before["05_ddpg/05_ddpg.ipynb"]
+    assert notebook.read_bytes() == (shipped / "05_ddpg" / "05_ddpg.ipynb").read_bytes()
+    assert (course / "05_ddpg" / "my notes.txt").read_text() == "Eq. 4 first"
+    assert main(["exercises", "--into", str(course)]) == 0  # the kept work stays beside the fresh copy
+    assert notebook.with_name("05_ddpg.mine.ipynb").is_file()
+
+
+def test_exercises_into_adopts_an_unzipped_exercise_and_refuses_changed_shipped_files(shipped, tmp_path, capsys):
+    course = tmp_path / "course"
+    shutil.copytree(shipped / "01_two_link_arm", course / "01_two_link_arm", ignore=shutil.ignore_patterns(MARKER))
+    assert main(["exercises", "--into", str(course)]) == 0  # the same files, from the site's zip: no one's work
+    assert _made(course) == _made(shipped)
+    _answer(shipped / "02_reaching_mdp" / "02_reaching_mdp.ipynb")
+    assert main(["exercises", "--into", str(tmp_path / "other")]) == 2
+    assert "the exercises this installation carries were changed" in _one_line_error(capsys)
+    assert not (tmp_path / "other").exists()
+    assert main(["exercises", "--into", str(course), "--root", "."]) == 2
+    assert "neither --root nor --check" in _one_line_error(capsys)
+
+
+def test_exercises_into_never_writes_through_a_symbolic_link(shipped, tmp_path, capsys):
+    course, elsewhere = tmp_path / "course", tmp_path / "my-own"
+    elsewhere.mkdir()
+    (elsewhere / "05_ddpg.ipynb").write_text("a notebook of mine")
+    link = tmp_path / "link-to-course"
+    link.symlink_to(elsewhere, target_is_directory=True)
+    assert main(["exercises", "--into", str(link)]) == 2  # the course folder itself a link
+    assert "is a symbolic link" in _one_line_error(capsys)
+    course.mkdir()
+    (course / "05_ddpg").symlink_to(elsewhere, target_is_directory=True)  # an exercise's folder a link
+    assert main(["exercises", "--into", str(course)]) == 2
+    assert f"{course / '05_ddpg'} has changed since" in _one_line_error(capsys)
+    assert _tree(elsewhere) == {"05_ddpg.ipynb": b"a notebook of mine"} and list(course.iterdir()) == [
+        course / "05_ddpg"
+    ]
+    assert main(["exercises", "--into", str(course), "--force"]) == 0  # the link is renamed, not followed
+    assert _tree(elsewhere) == {"05_ddpg.ipynb": b"a notebook of mine"}
+    assert (course / "05_ddpg.mine").is_symlink() and _made(course) == _made(shipped)
+    assert f"kept the changed {course / '05_ddpg'} as {course / '05_ddpg.mine'}" in capsys.readouterr().err
+    with locked(course, "folder for the exercises"):  # a second writer of the same course folder
+        assert main(["exercises", "--into", str(course)]) == 2
+    assert "being written by another twolink-edu command" in _one_line_error(capsys)
+
+
 # --- a folder replaced whole (the site) ----------------------------------------------------------------------
 def _built(path: Path, files: dict[str, str]) -> Path:
     staged = path.with_name(path.name + "-staged")

@@ -30,6 +30,7 @@ The two-link arm of the book, its learners and its figures, from the command lin
   twolink-edu evaluate --run fig6_3d_ddpg_seed0
                                           re-score a shipped run (names: fig6_ddpg_seed0, fig7_action-noise_seed0, ...)
   twolink-edu grade NOTEBOOK              grade an exercise notebook
+  twolink-edu exercises --into DIR        the graded exercises into a course folder of yours (started work kept)
   twolink-edu exercises [--check]         (instructors) make exercises/ from solutions/, in a course checkout
   twolink-edu book build [--quick]        the book as a static web site, every chapter run, into site/
 """
@@ -328,6 +329,20 @@ def _grade(args: argparse.Namespace) -> int:
 def _exercises(args: argparse.Namespace) -> int:
     from twolink_edu.grading import assign
 
+    if args.into is not None:
+        if args.root or args.check:
+            raise ValueError(
+                "--into puts the exercises this installation carries into a course folder: it takes neither --root "
+                "nor --check (those work on the instructor's course checkout)"
+            )
+        into = Path(args.into)
+        written = assign.put_into(into, force=args.force)
+        for path in written:
+            print(path)
+        n = len(written)
+        done = f"wrote {n} exercise{'s' * (n != 1)} into {into}/" if n else f"the exercises in {into}/ are up to date"
+        print(f"{done}: open them with `jupyter lab {shlex.quote(str(into))}`")
+        return 0
     solutions, exercises = assign.course_folders(args.root)
     if args.check:
         problems = assign.stale(solutions, exercises)
@@ -492,7 +507,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     gr.set_defaults(func=_grade)
 
-    ex = sub.add_parser("exercises", help="make exercises/ from the masters in solutions/ (otter assign)")
+    ex = sub.add_parser(
+        "exercises",
+        help="put the graded exercises into a course folder (--into DIR); instructors: make exercises/ from the "
+        "masters in solutions/ (otter assign)",
+    )
+    ex.add_argument(
+        "--into",
+        type=_path,
+        metavar="DIR",
+        help="put the exercises this installation carries into the course folder DIR (made if new): a file there is "
+        "replaced only if twolink-edu put it there and nobody changed it since; started work is refused, or kept "
+        "beside with --force",
+    )
     ex.add_argument(
         "--root", type=_path, help="the course checkout holding solutions/ and exercises/ (default: this folder)"
     )

@@ -13,6 +13,7 @@ import contextlib
 import hashlib
 import io
 import os
+import shlex
 import shutil
 import sys
 import tempfile
@@ -115,24 +116,87 @@ def _set_aside(path: Path) -> Path:
 def build(solutions: Path, exercises: Path, force: bool = False, command: str = "twolink-edu exercises") -> list[Path]:
     """(Re)write ``exercises/`` from the masters; returns the exercise notebooks written.
 
-    Only files twolink-edu made and nobody changed since are replaced: each exercise folder's marker
-    lists the files an earlier build wrote with the SHA-256 of each, and a build removes those it no
-    longer makes. A file there that differs from what the marker recorded (a student's answers, saved
-    or run), a symbolic link, or any file the marker does not list is someone's: the build refuses
-    before writing anything, unless ``force``, which first renames each such file to ``NAME.mine.ipynb``
-    beside it (nothing is deleted). A student's other files (notes, Jupyter's checkpoints) stay. ``command``: how
-    the refusal names the command that made it, for the one it suggests.
+    The files are written by :func:`put`, which replaces only what twolink-edu made and nobody changed since.
+    ``command``: how the refusal names the command that made it, for the one it suggests.
+    """
+    with tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:
+        made = {m.stem: assign(m, Path(tmp) / m.stem)["student"] for m in masters(solutions)}
+        new = {stem: {p.relative_to(d).as_posix(): p.read_bytes() for p in d.rglob("*") if p.is_file()}
+               for stem, d in made.items()}  # fmt: skip
+        return put(new, exercises, force, command, "the exercise {stem}, made from {stem}.ipynb by `twolink-edu "
+                   "exercises`")  # fmt: skip
+
+
+def shipped() -> Path:
+    """The student exercises this installation carries: the course's ``exercises/`` as ``twolink-edu exercises`` made
+    it, shipped as the package data ``twolink_edu.exercises`` (found without importing it). One clear error if this
+    installation has none (the package run from a folder on the path, not installed)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("twolink_edu.exercises")
+    folders = list(spec.submodule_search_locations or []) if spec else []
+    if not folders:
+        raise ValueError(
+            "this installation of twolink-edu carries no exercises: install the package (pip install -e . in a "
+            "course checkout, or its wheel) and run this again"
+        )
+    return Path(folders[0])
+
+
+def shipped_files(source: Path) -> dict[str, dict[str, bytes]]:
+    """The exercises in ``source`` (:func:`shipped`) by name: the files each folder's marker lists, unchanged since
+    ``twolink-edu exercises`` made them (never a grader's log or a run's outputs beside them); a clear error if one
+    was changed or is missing."""
+    found = {}
+    for folder in sorted(p for p in source.iterdir() if p.is_dir() and not p.is_symlink() and made_files(p)):
+        changed = [rel for rel in made_files(folder) if not is_ours(folder, rel)]
+        if changed:
+            raise ValueError(
+                f"the exercises this installation carries were changed since twolink-edu made them "
+                f"({folder / changed[0]}): make them again with `twolink-edu exercises` in the course checkout, "
+                "or reinstall twolink-edu"
+            )
+        found[folder.name] = {rel: (folder / rel).read_bytes() for rel in made_files(folder)}
+    if not found:
+        raise ValueError(f"no exercises in {source}: reinstall twolink-edu")
+    return found
+
+
+def put_into(into: Path, force: bool = False) -> list[Path]:
+    """Put the exercises this installation carries into the course folder ``into`` (``twolink-edu exercises --into
+    DIR``); returns the exercise notebooks written (none if every one there is up to date).
+
+    Nothing of the package's source tree is read, only its package data; started work in ``into`` is kept
+    (:func:`put`).
+    """
+    source = shipped()
+    if into.exists() and into.resolve() == source.resolve():
+        raise ValueError(f"{into} is the folder this installation's exercises ship from: choose a course folder "
+                         "of your own, e.g. --into course")  # fmt: skip
+    command = f"twolink-edu exercises --into {shlex.quote(str(into))}"
+    return put(shipped_files(source), into, force, command, "the exercise {stem}, put here by `" + command + "`")
+
+
+def put(new: dict[str, dict[str, bytes]], exercises: Path, force: bool, command: str, what: str) -> list[Path]:
+    """Write each exercise ``new[stem]`` (relative path -> bytes) into ``exercises/stem/``; returns the notebooks of
+    the exercises where anything was written.
+
+    Only files twolink-edu made and nobody changed since are replaced: each exercise folder's marker lists
+    the files an earlier command wrote with the SHA-256 of each, and one removes those it no longer makes. A file
+    there that differs from what the marker recorded (a student's answers, saved or run), a symbolic link on the
+    way (an exercise's folder itself included), or any file the marker does not list is someone's: nothing is
+    written, unless ``force``, which first renames each such file or link to ``NAME.mine.ipynb`` beside it (nothing
+    is deleted). A student's other files (notes, Jupyter's checkpoints) stay; a file already as it should be is left
+    as it is. ``command``: how the refusal names the command, for the one it suggests; ``what``: the markers'
+    description (``{stem}``: the exercise's name).
     """
     if exercises.is_symlink():
         raise ValueError(f"{exercises} is a symbolic link: it is left as it is; make the exercises in a folder")
-    with locked(exercises, "folder for the exercises"), tempfile.TemporaryDirectory(prefix="twolink-assign-") as tmp:
-        made = {m: assign(m, Path(tmp) / m.stem)["student"] for m in masters(solutions)}
-        new = {
-            m: {p.relative_to(d).as_posix(): p.read_bytes() for p in d.rglob("*") if p.is_file()}
-            for m, d in made.items()
-        }
-        theirs = sorted({p for m, files in new.items() for rel, data in files.items()
-                         if (p := _someones(exercises / m.stem, rel, data))})  # fmt: skip
+    if exercises.exists() and not exercises.is_dir():
+        raise ValueError(f"{exercises} is a file, not a folder: choose a folder for the exercises")
+    with locked(exercises, "folder for the exercises"):
+        theirs = sorted({p for stem, files in new.items() for rel, data in files.items()
+                         if (p := _someones(exercises, stem, rel, data))})  # fmt: skip
         if theirs and not force:
             shown = ", ".join(str(p) for p in theirs[:3]) + (", ..." if len(theirs) > 3 else "")
             raise ValueError(
@@ -144,27 +208,30 @@ def build(solutions: Path, exercises: Path, force: bool = False, command: str = 
         for path in theirs:
             print(f"kept the changed {path} as {_set_aside(path)}", file=sys.stderr)
         written = []
-        for master, files in new.items():
-            target = exercises / master.stem
+        for stem, files in new.items():
+            target = exercises / stem
             known = made_files(target)
-            for rel, data in files.items():
-                atomic_write(target / rel, lambda f, data=data: f.write(data))
-            for rel in set(known) - set(files):  # made by an earlier build, no longer made; kept if changed since
-                if is_ours(target, rel):
-                    (target / rel).unlink()
             hashes = {rel: hashlib.sha256(data).hexdigest() for rel, data in files.items()}
-            mark(target, f"the exercise {master.stem}, made from {master.name} by `twolink-edu exercises`", hashes)
-            written.append(target / master.name)
+            fresh = [rel for rel, data in files.items() if not (is_ours(target, rel) and known[rel] == hashes[rel])]
+            for rel in fresh:
+                atomic_write(target / rel, lambda f, data=files[rel]: f.write(data))
+            gone = [rel for rel in set(known) - set(files) if is_ours(target, rel)]
+            for rel in gone:  # made by an earlier command, no longer made; kept if changed since
+                (target / rel).unlink()
+            if fresh or gone or known != hashes:
+                mark(target, what.format(stem=stem), hashes)
+                written.append(target / f"{stem}.ipynb")
     return written
 
 
-def _someones(folder: Path, rel: str, data: bytes) -> Path | None:
-    """What writing ``data`` to ``folder/rel`` would replace of someone's, or None: a symbolic link on the way (the
-    link itself), or a file there that the marker does not vouch for (changed since it was written, or never
-    listed) and that differs from ``data``."""
-    link = link_on_the_way(folder, rel)
+def _someones(exercises: Path, stem: str, rel: str, data: bytes) -> Path | None:
+    """What writing ``data`` to ``exercises/stem/rel`` would replace of someone's, or None: a symbolic link on the way
+    from ``exercises`` (the link itself), or a file there that the marker of ``exercises/stem`` does not vouch for
+    (changed since it was written, or never listed) and that differs from ``data``."""
+    link = link_on_the_way(exercises, f"{stem}/{rel}")
     if link is not None:
         return link
+    folder = exercises / stem
     path = folder / rel
     return path if path.exists() and not is_ours(folder, rel) and path.read_bytes() != data else None
 
