@@ -115,3 +115,34 @@ def test_grading_and_exercises_outside_the_checkout(installed):
         assert out.returncode == 2 and "no master notebooks" in out.stderr, out.stdout + out.stderr
         assert len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert not (elsewhere / "exercises").exists() and not (_package_dir(venv, elsewhere).parent / "exercises").exists()
+
+
+def test_the_wheel_carries_the_student_exercises_and_puts_them_into_a_course_folder(installed):
+    """``twolink-edu exercises --into DIR`` from the wheel alone: every exercise's notebook and public tests, as the
+    checkout's ``exercises/`` holds them, never a master (the hidden tests); and the notebook grades there."""
+    from twolink_edu.files import made_files
+
+    wheel, venv, elsewhere = installed
+    names = zipfile.ZipFile(wheel).namelist()
+    assert not [n for n in names if "solutions" in n]
+    package = _package_dir(venv, elsewhere)
+    before = _snapshot(package)
+    out = _run(venv, elsewhere, "exercises", "--into", "my-course")
+    assert out.returncode == 0 and "wrote 10 exercises into my-course/" in out.stdout, out.stdout + out.stderr
+    course = elsewhere / "my-course"
+    made = {p.relative_to(course).as_posix() for p in course.rglob("*") if p.is_file() and p.name != ".twolink-edu"}
+    ours = {f"{d.name}/{rel}" for d in (ROOT / "exercises").iterdir() if d.is_dir() for rel in made_files(d)}
+    assert made == ours and all((course / f).read_bytes() == (ROOT / "exercises" / f).read_bytes() for f in made)
+    out = _run(venv, course, "grade", "05_ddpg/05_ddpg.ipynb", "--quiet")
+    assert out.returncode == 0 and "Total: 0 /" in out.stdout, out.stdout + out.stderr  # its tests beside it
+    assert _snapshot(package) == before, "a command wrote into the installed package"
+
+
+def test_the_wheel_lists_every_folder_of_the_package():
+    """pyproject.toml names the packages one by one (the exercises are mapped from exercises/): none left out."""
+    import tomllib
+
+    from setuptools import find_packages
+
+    listed = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    assert sorted(listed) == sorted([*find_packages(str(ROOT), include=["twolink_edu*"]), "twolink_edu.exercises"])
