@@ -116,6 +116,8 @@ class Visit:
 
 
 PAGES = ["index.html", *[f"{p.stem}.html" for p in chapters(ROOT / "book")]]
+PROJECT = ["course.html", "readme.html"]
+"""After the chapters: the Take the course page, then the course's README."""
 CLIPPED = """() => [...document.querySelectorAll('div.cell_output pre, div.output pre')]
     .filter(p => p.scrollWidth > p.clientWidth + 1 && getComputedStyle(p).overflowX !== 'auto'
                  && getComputedStyle(p).overflowX !== 'scroll')
@@ -131,7 +133,7 @@ PROSE = """() => {
 }"""
 
 
-@pytest.mark.parametrize("name", PAGES)
+@pytest.mark.parametrize("name", [*PAGES, *PROJECT])
 def test_every_page_loads_offline_with_its_maths_typeset_and_its_figures(site, browser, name):
     _, base = site
     with Visit(browser, base) as visit:
@@ -157,14 +159,14 @@ def test_the_navigation_reaches_every_chapter_in_order(site, browser):
     with Visit(browser, base) as visit:
         page = visit.open("index.html")
         sidebar = page.evaluate("() => [...document.querySelectorAll('nav.bd-links a')].map(a => a.href)")
-        assert [href.rsplit("/", 1)[-1] for href in sidebar] == [*PAGES[1:], "readme.html"]  # the README last
+        assert [href.rsplit("/", 1)[-1] for href in sidebar] == [*PAGES[1:], *PROJECT]  # the README last
         page = visit.open(PAGES[1])
         seen = [PAGES[1]]
         while page.locator("a.right-next").count():
             page.locator("a.right-next").first.click()
             page.wait_for_load_state("load")
             seen.append(page.url.rsplit("/", 1)[-1].split("#")[0])
-        assert seen == [*PAGES[1:], "readme.html"]
+        assert seen == [*PAGES[1:], *PROJECT]
         assert "Quick start" in page.locator("article").inner_text()  # the course's README, the chapters' reference
 
 
@@ -241,3 +243,21 @@ def test_chapter_10s_tables_are_tables(site, browser):
         page = visit.open("10_what_holds_up.html")
         headers = page.evaluate("() => [...document.querySelectorAll('.cell_output table th')].map(t => t.innerText)")
         assert "curve" in headers and "claim" in headers, headers[:10]
+
+
+def test_the_course_page_leads_only_to_what_the_site_holds(site, browser):
+    """Built without a repository (the checkout's pyproject.toml names none), the Take the course page links nothing
+    outside the site and says where to get the course; the landing page and every chapter with an exercise link it."""
+    _, base = site
+    with Visit(browser, base) as visit:
+        page = visit.open("course.html")
+        text = page.locator("article").inner_text()
+        assert "ask your instructor for the course" in text and "twolink-edu exercises --into" in text
+        hrefs = page.evaluate("() => [...document.querySelectorAll('article a')].map(a => a.href)")
+        assert all(h.startswith(base) for h in hrefs), [h for h in hrefs if not h.startswith(base)]
+        for href in {h.split("#")[0] for h in hrefs}:
+            assert visit.context.request.get(href).ok, href
+        page = visit.open("index.html")
+        assert page.locator('article a[href="course.html"]').count()
+        page = visit.open("05_ddpg.html")
+        assert page.locator('.chapter-links a.chapter-course[href="course.html"]').count()

@@ -3,6 +3,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 from twolink_edu.book import site, site_files
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,3 +104,66 @@ def test_an_exercise_zip_holds_only_the_files_the_exercises_command_made(tmp_pat
     _zip_exercise(folder, tmp_path / "05_ddpg.zip")
     with zipfile.ZipFile(tmp_path / "05_ddpg.zip") as z:
         assert sorted(z.namelist()) == ["05_ddpg/05_ddpg.ipynb", "05_ddpg/tests/q1.py"]  # no grader log, no notes
+
+
+# --- the Take the course page -----------------------------------------------------------------------------------
+def test_the_course_page_links_the_repository_given_and_otherwise_sends_a_student_to_the_instructor(tmp_path):
+    from twolink_edu.book import site_course
+
+    url = "https://example.org/course/twolink-edu"
+    page = site_course.course_page(url)
+    assert f"[{url}]({url})" in page and f'git+{url}"' in page and "ask your instructor" not in page
+    page = site_course.course_page(None)
+    assert "http" not in page and "ask your instructor for the course" in page  # no dead link: where to get it
+    for command, _ in site_course.STEPS:
+        assert command in page
+    pyproject = tmp_path / "pyproject.toml"
+    pyproject.write_text(
+        '[project]\nname = "x"\n[project.urls]\nHomepage = "https://a.org"\nSource = "https://b.org"\n'
+    )
+    assert site_course.project_repository(pyproject) == "https://b.org"  # the repository, not the home page
+    pyproject.write_text('[project]\nname = "x"\n')
+    assert site_course.project_repository(pyproject) is None
+    assert site_course.project_repository(tmp_path / "none.toml") is None
+    with pytest.raises(ValueError, match="is not a web address"):
+        site_course.check_repository("github.com/x/y")
+
+
+def test_book_build_refuses_a_repository_that_is_no_web_address_in_one_line_before_running_a_chapter(tmp_path, capsys):
+    from twolink_edu.cli import main
+
+    out = tmp_path / "site"
+    argv = ["book", "build", "--book", str(ROOT / "book"), "--out", str(out), "--repository", "not a url"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("twolink-edu: error: --repository") and "\n" not in err and not out.exists()
+
+
+def test_the_landing_page_and_chapter_00_lead_to_the_course_page_and_agree_with_it():
+    from twolink_edu.book import site_course
+
+    index = site._index(site.chapters(ROOT / "book"), quick=True, readme=True)
+    assert f"]({site_course.PAGE}.md)" in index and f"\n{site_course.PAGE}\nreadme\n" in index  # linked, in the nav
+    assert "In a clone of the course" not in index
+    intro = "".join("".join(c["source"]) for c in json.loads((ROOT / "book" / "00_how_to_read.ipynb").read_text())
+                    ["cells"] if c["cell_type"] == "markdown")  # fmt: skip
+    assert f"]({site_course.PAGE}.md)" in intro
+    assert "solutions are in `solutions/`" not in intro and "not among what you get" in intro
+    for command, _ in site_course.STEPS[1:]:
+        assert command in intro  # the same course folder, the same commands
+
+
+def test_the_readmes_take_the_course_section_shows_the_pages_steps():
+    import re
+    import sys
+
+    from twolink_edu import __version__
+    from twolink_edu.book import site_course
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_readme import readme_commands
+
+    readme = (ROOT / "README.md").read_text()
+    section = re.search(r"## Take the course\n(.*?)\n## ", readme, flags=re.S).group(1)
+    assert readme_commands(section) == site_course.STEPS
+    assert f"twolink_edu-{__version__}-py3-none-any.whl" in section  # the wheel's name, as built now

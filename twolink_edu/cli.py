@@ -366,7 +366,8 @@ def _book(args: argparse.Namespace) -> int:
 
     out = Path(args.out or ("site-quick" if args.quick else "site"))
     start = time.perf_counter()
-    index = build(out, quick=args.quick, book_dir=args.book, exercises_dir=args.exercises, jobs=args.jobs)
+    index = build(out, quick=args.quick, book_dir=args.book, exercises_dir=args.exercises, jobs=args.jobs,
+                  repository=args.repository)  # fmt: skip
     edition = "quick edition" if args.quick else "full edition"
     print(f"the {edition} is in {out}/ ({time.perf_counter() - start:.0f} s): open {index}")
     return 0
@@ -549,6 +550,12 @@ def build_parser() -> argparse.ArgumentParser:
     bb.add_argument("--book", type=_path, help="the chapters' folder (default: ./book)")
     bb.add_argument("--exercises", type=_path, help="the exercises' folder the pages link (default: ./exercises)")
     bb.add_argument("--jobs", type=int, default=2, help="chapters run at a time (default 2)")
+    bb.add_argument(
+        "--repository",
+        metavar="URL",
+        help="the course's git repository, which the Take the course page links (default: the Repository or Source "
+        "URL of pyproject.toml's [project.urls], if any; without one the page says to ask the instructor)",
+    )
     bb.set_defaults(func=_book)
     return parser
 

@@ -29,6 +29,7 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from twolink_edu.book import site_course
 from twolink_edu.book.site_files import links_cell
 from twolink_edu.files import check_replaceable, locked, replace_folder
 from twolink_edu.processes import CTX, die_with_parent
@@ -62,6 +63,7 @@ def build(
     jobs: int = 2,
     timeout: float = 3600.0,
     on_executed: Callable[[Path, dict], None] | None = None,
+    repository: str | None = None,
 ) -> Path:
     """Execute every chapter and build the site into ``out_dir``; returns its ``index.html``.
 
@@ -70,7 +72,9 @@ def build(
 
     ``book_dir`` and ``exercises_dir`` default to ``book/`` and ``exercises/`` in the current directory.
     ``on_executed(path, nb)`` sees each chapter as it ran (the cells' timestamps in their metadata), before the
-    site's changes to it: :mod:`twolink_edu.book.cell_times` reads the cells' times from it.
+    site's changes to it: :mod:`twolink_edu.book.cell_times` reads the cells' times from it. ``repository``: the
+    course's repository, which the "Take the course" page links (default: the one ``pyproject.toml`` beside
+    ``book_dir`` names among its project URLs; none: the page says to get the course from the instructor).
     """
     book_dir = Path(book_dir) if book_dir else Path.cwd() / "book"
     exercises_dir = Path(exercises_dir) if exercises_dir else Path.cwd() / "exercises"
@@ -79,6 +83,9 @@ def build(
         raise ValueError(f"no chapters (NN_slug.ipynb) in {book_dir}: run this in the course's folder, or pass --book")
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
+    if repository is None:
+        repository = site_course.project_repository(book_dir.parent / "pyproject.toml")
+    repository = site_course.check_repository(repository) if repository else None
     out_dir = Path(out_dir)
     check_replaceable(out_dir, SITE, example=EXAMPLE)  # refused now, not after the chapters ran
     check_requirements()
@@ -98,6 +105,7 @@ def build(
         if readme.is_file():
             (src / "readme.md").write_text(readme.read_text())
         (src / "index.md").write_text(_index(found, quick, readme.is_file()))
+        (src / f"{site_course.PAGE}.md").write_text(site_course.course_page(repository))
         (src / "conf.py").write_text(_CONF)
         _copy_mathjax(src / "_static" / "mathjax")
         (src / "_static" / "twolink.css").write_text(CSS)
@@ -276,7 +284,8 @@ def _index(found: list[Path], quick: bool, readme: bool = False) -> str:
         if readme
         else ""
     )
-    project = "\n```{toctree}\n:hidden:\n:caption: The project\n\nreadme\n```\n" if readme else ""
+    pages = "\n".join([site_course.PAGE, *(["readme"] if readme else [])])
+    project = f"\n```{{toctree}}\n:hidden:\n:caption: The project\n\n{pages}\n```\n"
     return f"""# {TITLE}
 
 An interactive notebook textbook that teaches, and reproduces, *A Manipulator Control Method based on Deep
@@ -291,13 +300,13 @@ from scratch in NumPy, with every output below produced by the package's own cod
 
 * **Read it here.** Each page is a chapter as it ran. The line at its top leads to its notebook, its graded
   exercise and the source files it uses, each function it prints linked where it stands in its file.
-* **Run it yourself.** In a clone of the course, install as its README says
-  (`pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu && pip install -e ".[dev]"`), then
-  `jupyter lab book/` (add `TWOLINK_EDU_QUICK=1` in front for the small budgets): every cell can then be changed
-  and run again, and every explorer's sliders move.
-* **Do the exercises.** A chapter's exercise is a zip of its folder: unzip it into the course's `exercises/`, open
-  the notebook, check each answer with `grader.check("q1")` in it, and grade the whole notebook with
-  `twolink-edu grade exercises/05_ddpg/05_ddpg.ipynb` (chapter 00 explains how).
+* **Take the course.** [{site_course.TITLE}]({site_course.PAGE}.md): where the course is, how to install it, the
+  exercises into a course folder of your own, checking your answers, being graded, and where the worked solutions
+  are.
+* **Run it yourself.** In the course's folder (the page above says how to get it), install as its README's Quick
+  start says (`pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu && pip install -e
+  ".[dev]"`), then `jupyter lab book/` (add `TWOLINK_EDU_QUICK=1` in front for the small budgets): every cell can
+  then be changed and run again, and every explorer's sliders move.
 {about}
 ```{{toctree}}
 :hidden:

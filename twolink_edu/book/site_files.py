@@ -174,8 +174,9 @@ def links_cell(path: Path, nb: dict, exercises_dir: Path, files: Path) -> dict:
         (files / "exercises").mkdir(exist_ok=True)
         _zip_exercise(exercise, files / "exercises" / f"{path.stem}.zip")
         links.append(
-            f'<a class="chapter-exercise" href="exercises/{path.stem}.zip" download>its graded exercises</a> (a zip: '
-            "the notebook and the tests its checks read; unzip it in the course folder's <code>exercises/</code>)"
+            f'<a class="chapter-exercise" href="exercises/{path.stem}.zip" download>its graded exercises</a> (a zip of '
+            "the notebook and the tests its checks read, to unzip into your course folder: "
+            '<a class="chapter-course" href="course.html">Take the course</a>)'
         )
     code = []
     for module in modules(nb):
