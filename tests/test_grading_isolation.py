@@ -307,3 +307,22 @@ def test_a_cache_python_writes_in_a_folder_new_since_the_snapshot_is_its_own_and
     assert guard.restore() == [] and pyc.exists()
     pyc.write_bytes(pyc.read_bytes()[:16] + marshal.dumps(compile("x = 2", str(source), "exec")))
     assert guard.restore() == [f"{pyc} (a forged cache: removed)"] and not pyc.exists()
+
+
+def test_a_venv_made_in_the_course_checkout_is_bound_and_the_checkout_is_not(tmp_path, monkeypatch):
+    """The quick start makes ``.venv`` in the clone's root: the sandbox binds that venv (its interpreter must start)
+    with the package's entries in its site folder masked, and still nothing else of the checkout."""
+    checkout = tmp_path / "twolink-edu"
+    (checkout / "twolink_edu").mkdir(parents=True)
+    (checkout / "twolink_edu" / "__init__.py").write_text("")
+    site = checkout / ".venv" / "lib" / "python3.11" / "site-packages"
+    site.mkdir(parents=True)
+    (site / "__editable___twolink_edu_0_1_0_finder.py").write_text("")
+    (checkout / "tests").mkdir()
+    monkeypatch.setattr(sys, "prefix", str(checkout / ".venv"))
+    monkeypatch.setattr(sys, "exec_prefix", str(checkout / ".venv"))
+    monkeypatch.setattr(sys, "path", [*sys.path, str(site), str(checkout / "tests"), str(checkout)])
+    bound = isolation.readable_folders()
+    assert (checkout / ".venv").resolve() in bound
+    assert not [f for f in bound if f != (checkout / ".venv").resolve() and f.is_relative_to(checkout.resolve())]
+    assert (site / "__editable___twolink_edu_0_1_0_finder.py").resolve() in isolation.package_entries(bound)

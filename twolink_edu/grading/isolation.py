@@ -152,7 +152,10 @@ def readable_folders() -> list[Path]:
     except (ImportError, AttributeError):
         pass
     found = {f.resolve() for f in found if f.exists()}
-    kept = {f for f in found if f.name in ("site-packages", "dist-packages") or not holds_package(f)}  # see masks
+    # the interpreter's own prefix (a venv made in the course checkout, as the quick start makes it) is bound unless
+    # it holds the package itself, or its interpreter could not start; the package in its site folder is masked
+    prefixes = {Path(p).resolve() for p in (sys.prefix, sys.exec_prefix) if not (Path(p) / PACKAGE).exists()}
+    kept = {f for f in found if f.name in ("site-packages", "dist-packages") or f in prefixes or not holds_package(f)}
     kept = {f for f in kept if not f.is_relative_to("/usr")}  # bound with the system
     return sorted(f for f in kept if not any(f != o and f.is_relative_to(o) for o in kept))
 
