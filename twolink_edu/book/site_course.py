@@ -98,7 +98,7 @@ whenever you like: a file is replaced only if `twolink-edu` put it there and nob
 `.twolink-edu` file records what it wrote). A notebook you have started is never overwritten: the command then says
 which file has changed and writes nothing, and `--force` keeps your file beside the fresh one, as
 `05_ddpg.mine.ipynb`. A chapter's page also offers its exercise alone, as a zip of the same folder: unzip it into
-your course folder.
+your course folder before you start it (unzip would write over a started notebook; the command above never does).
 
 ## 3. Work
 
