@@ -65,7 +65,7 @@ def test_steps_at_reads_each_seeds_env_steps_and_censors_the_rest():
     h = History(("return", "success", "steps"))
     for i in range(1, 11):
         h.append(**{"return": 0.0, "success": 0.0, "steps": 100.0 * i})
-    assert steps_at([h, h], [3.0, np.nan]) == Times((300.0, 1000.0), (False, True))
+    assert steps_at([h, h], [3.0, np.nan]) == Times((300.0, 1000.0), (False, True), (1000.0, 1000.0))
 
 
 def test_bootstrap_ci():

@@ -318,3 +318,65 @@ def test_the_textbook_loop_gives_the_numbers_train_gives(learner, cfg):
             np.testing.assert_array_equal(book.history[key], trained.history[key], err_msg=key)
     for name, theta in trained.weights().items():
         np.testing.assert_array_equal(book.weights()[name], theta, err_msg=name)
+
+
+class _CountedSteps(gym.Wrapper):
+    """The reaching arm cut at 40 steps, writing the env steps done over every copy (``ENDS``) where one ends."""
+
+    done = 0  # env steps over every copy, in the order they are taken
+    ENDS: list[int] = []
+
+    def step(self, action):
+        out = super().step(action)
+        _CountedSteps.done += 1
+        if out[2] or out[3]:
+            _CountedSteps.ENDS.append(_CountedSteps.done)
+        return out
+
+
+def _counted_reach() -> gym.Env:
+    return _CountedSteps(gym.wrappers.TimeLimit(ReachEnv(), max_episode_steps=40))
+
+
+@pytest.mark.parametrize("loop", ["train", "textbook_train"])
+def test_ppo_records_each_episode_at_the_env_step_where_it_ended(loop):
+    """Workers in turn take their rollouts in worker order, so a counter over every env is the true step index:
+    an episode's ``steps`` is where it ended, also when it spans rollouts or several end in one (rollouts of 64 steps,
+    episodes of 40)."""
+    _CountedSteps.done, _CountedSteps.ENDS = 0, []
+    cfg = ppo.Config(**TINY, workers=2, parallel=False, rollout_steps=64, epochs=1, max_episode_steps=1000)
+    run = ppo.train if loop == "train" else lambda *a, **k: ppo.textbook_train(*a[:2], **k)
+    h = run(_counted_reach, cfg, seed=0, episodes=8).history
+    assert h["steps"].tolist() == _CountedSteps.ENDS[: len(h)]
+    assert len(set(np.diff(h["steps"]))) > 1  # not every episode one rollout apart: the case the old rule got wrong
+
+
+def test_the_stored_runs_correction_rebuilds_the_true_steps_from_the_lengths(tmp_path):
+    """:func:`~twolink_edu.book.ppo_steps.true_steps` gives the steps a run records from its lengths and workers; a
+    run with the old rule's steps is corrected once (with a note in its JSON), one with other steps is refused."""
+    import json
+
+    from twolink_edu.book import ppo_steps
+    from twolink_edu.runs import write
+
+    cfg = ppo.Config(**TINY, workers=2, parallel=False, rollout_steps=64, epochs=1, max_episode_steps=40)
+    h = ppo.train("twolink_edu/Reach-v0", cfg, seed=1, episodes=7).history
+    args = (h["length"], h["worker"], cfg.rollout_steps, cfg.n_workers)
+    np.testing.assert_array_equal(ppo_steps.true_steps(*args), h["steps"])
+    meta = {"schema": "twolink-edu/run/1", "figure": "fig6", "curve": "DPPO", "learner": "ppo", "seed": 1,
+            "episodes": 7, "config": cfg.as_dict(), "evaluation": {"success_rate": 0, "mean_return": 0}}  # fmt: skip
+
+    def stored(folder, steps):
+        path = write(folder, "fig6_dppo_seed1", meta, h, {})
+        np.savez(path.with_suffix(".npz"), **{k: h[k] for k in h.keys()} | {"steps": steps})
+        return path
+
+    path = stored(tmp_path, ppo_steps.old_steps(*args))  # as the committed runs recorded them
+    assert ppo_steps.main(["--results", str(tmp_path)]) == 0
+    with np.load(path.with_suffix(".npz")) as data:
+        np.testing.assert_array_equal(data["steps"], h["steps"])
+        np.testing.assert_array_equal(data["length"], h["length"])
+    assert [c["by"] for c in json.loads(path.read_text())["corrections"]] == ["python -m twolink_edu.book.ppo_steps"]
+    assert ppo_steps.correct(path) == "already correct"
+    stored(tmp_path / "other", h["steps"] + 1)
+    assert ppo_steps.main(["--results", str(tmp_path / "other")]) == 2

@@ -22,6 +22,7 @@ from twolink_edu.book.verdicts import CLAIMS, PARAM, Context, control_results, v
 from twolink_edu.envs import REACH_ID, REACH_SOUND_ID
 from twolink_edu.experiments import Curve
 from twolink_edu.runs import DamagedRun
+from twolink_edu.stats import STATES
 
 FAST, SLOW, SLOWER = times(100, 110, 90, 105, 95), times(300, 310, 290, 305, 295), times(900, 910, 890, 905, 895)
 CLAIM_7 = "After about 400 episodes, parameter noise converges much faster than action noise."
@@ -167,7 +168,7 @@ def test_robustness_reads_finished_curves_only(tiny, tmp_path):
     assert found.arms[0].control["IK controller"].success_rate == 0.0  # the model is wrong
     assert set(found.applicability.values()) == {"not measured"}  # links 110-90 is not finished
     by_claim = {v.claim.text: v.verdict for v in found.sound if v.reading == "success"}
-    assert by_claim["DDPG converges after about 150 episodes."] in ("holds", "does not hold", "inconclusive")
+    assert by_claim["DDPG converges after about 150 episodes."] in STATES  # 3 episodes: no learning, most likely
     assert by_claim["A3C trains fastest in wall-clock time."] == "not measured"  # sound/A3C is not
     assert len(found.markdown().splitlines()) == 3 + len(CLAIMS) and found.numbers()
     read = {f: experiments.complete(f, tmp_path, 2, 3) for f in ("ablation", "sound", "mismatch")}

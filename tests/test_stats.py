@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from twolink_edu import stats
-from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE, Times
+from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE, NO_LEARNING, Times
 
 T_975 = {1: 12.7062047, 2: 4.3026527, 4: 2.7764451, 9: 2.2621572, 30: 2.0422725}
 """Student's t 97.5% quantiles from published tables."""
@@ -56,6 +56,33 @@ def test_censored_times_keep_the_seeds_that_never_got_there():
     assert Times.of([np.nan] * 3 + [5.0, 6.0], 2000).median() == (2000.0, True)  # most never: at least the budget
 
 
+def test_the_median_is_kaplan_meiers_where_the_seeds_budgets_differ():
+    # four seeds never got there, each within its own budget: S(t) stays at 4/5, so the median is beyond them all
+    t = Times.of([np.nan, np.nan, np.nan, np.nan, 174.0], [241, 264, 247, 249, 300])
+    assert t.median() == (264.0, True)  # not the middle seed's ">=247": one of the five could still be below it
+    # observed 10, censored at 20, observed 30, 40, 50: S = 4/5 after 10, 4/5 * 2/3 after 30, * 1/2 after 40
+    assert Times.of([10.0, np.nan, 30.0, 40.0, 50.0], [100, 20, 100, 100, 100]).median() == (40.0, False)
+    assert Times.of([1.0, 2.0, 3.0, 4.0], 10).median() == (2.0, False)  # an even count: S = 1/2 at the lower middle
+    assert Times.of([np.nan] * 3 + [5.0, 6.0], [30, 20, 10, 99, 99]).median() == (30.0, True)
+    assert Times.of([5.0, np.nan], [9, 9]).scaled(2.0) == Times((10.0, 18.0), (False, True), (18.0, 18.0))
+
+
+def test_the_rank_test_compares_only_what_every_seed_could_have_shown():
+    """Censoring at different budgets breaks the exchangeability the exact test rests on; every seed is first
+    censored at the smallest budget of all, so what happens beyond it (seen only where budgets were longer) no
+    longer moves the test."""
+    a = Times.of([200.0, 7, 15, 9, 62], [200, 200, 200, 50, 100])  # 62 is seen only because its budget was 100
+    b = Times.of([np.nan, 153, np.nan, np.nan, 97], [50, 400, 50, 100, 400])
+    state, p, _ = stats.compare(a, b)
+    assert state == INCONCLUSIVE and p == pytest.approx(stats.compare(*stats.common_censoring(a, b))[1])
+    for late in (51.0, 99.0, 390.0):  # any time beyond 50 of the seeds with longer budgets: the same p
+        b_late = Times.of([np.nan, late, np.nan, np.nan, 97], [50, 400, 50, 100, 400])
+        assert stats.compare(a, b_late)[1] == pytest.approx(p)
+    c = stats.common_censoring(a, b)
+    assert c[0].values == (50.0, 7.0, 15.0, 9.0, 50.0) and c[0].censored == (True, False, False, False, True)
+    assert set(c[1].limits) == {50.0}
+
+
 def test_the_rank_test_is_exact_and_knows_censoring():
     assert stats.rank_test([1, 2, 3, 4, 5], [6, 7, 8, 9, 10]) == pytest.approx(1 / 252)  # the smallest 5-vs-5 p
     assert stats.rank_test([6, 7, 8, 9, 10], [1, 2, 3, 4, 5]) == 1.0
@@ -86,6 +113,21 @@ def test_the_three_states():
     assert stats.state_in(500, np.inf, 75, 300) == FAILS  # a censored slowest seed: at least 500
     assert stats.all_of([HOLDS, HOLDS]) == HOLDS and stats.all_of([HOLDS, INCONCLUSIVE]) == INCONCLUSIVE
     assert stats.all_of([INCONCLUSIVE, FAILS]) == FAILS
+    # a part judged on a curve that never rose: the whole cannot hold, but a failing part still decides it
+    assert stats.all_of([HOLDS, NO_LEARNING]) == NO_LEARNING
+    assert stats.all_of([NO_LEARNING, INCONCLUSIVE]) == NO_LEARNING
+    assert stats.all_of([NO_LEARNING, FAILS]) == FAILS and NO_LEARNING in stats.STATES
+
+
+def test_a_curve_rose_when_it_rises_more_than_its_own_episodes_in_random_order():
+    rng = np.random.default_rng(4)
+    assert stats.rise_against_shuffles(np.zeros(2000), rng) == (0.0, 1.0)  # every episode a failure: no rise at all
+    ramp = (rng.random(2000) < np.linspace(0.0, 0.3, 2000)).astype(float)  # a slow climb to 30% success
+    assert stats.rise_against_shuffles(ramp, rng)[1] <= stats.ALPHA
+    noise = [stats.rise_against_shuffles(rng.normal(size=2000), rng, resamples=100)[1] for _ in range(60)]
+    assert np.mean(np.array(noise) <= stats.ALPHA) <= 0.15  # a flat noisy curve rises rarely: 5% by construction
+    rare = (rng.random(2000) < 0.01).astype(float)  # a success now and then, no trend
+    assert stats.rise_against_shuffles(rare, rng)[1] > stats.ALPHA
 
 
 def test_moving_means_are_historys_own():

@@ -1,4 +1,4 @@
-"""Chapter 10's measurements: episodes to success, censored times, the claims' verdicts in three states."""
+"""Chapter 10's measurements: episodes to success, censored times, the claims' verdicts in four states."""
 
 from types import SimpleNamespace
 
@@ -13,6 +13,10 @@ def times(*values):
     return Times.of(values, 2000)
 
 
+def steps(*values):
+    return Times.of(values, 1e6)  # env steps, within a whole run's
+
+
 STEADY = (0.3, 1500.0, 0.5, 0.5)  # a seed's largest rise: small, late, and no more than gradual learning gives
 
 
@@ -22,8 +26,8 @@ def summary(**kw):
         episodes=2000,
         to_90=times(140, 150, 160, 170, 180),
         to_return=times(110, 120, 130, 140, 150),
-        steps_to_90=times(14e3, 15e3, 16e3, 17e3, 18e3),
-        steps_to_return=times(11e3, 12e3, 13e3, 14e3, 15e3),
+        steps_to_90=steps(14e3, 15e3, 16e3, 17e3, 18e3),
+        steps_to_return=steps(11e3, 12e3, 13e3, 14e3, 15e3),
         train_success=(1.0,) * 5,
         train_return=(55.0, 56.0, 57.0, 56.0, 56.0),
         eval_successes=(0.97, 0.96, 0.98, 0.97, 0.97),
@@ -58,8 +62,8 @@ def test_verdicts_follow_their_criteria():
         "fig6/DDPG": summary(),
         "fig6/A3C": summary(
             eval_successes=(0.5, 0.6, 0.55, 0.5, 0.6),
-            steps_to_90=times(5e3, 6e3, 7e3, 8e3, 9e3),
-            steps_to_return=times(4e3, 5e3, 6e3, 7e3, 8e3),
+            steps_to_90=steps(5e3, 6e3, 7e3, 8e3, 9e3),
+            steps_to_return=steps(4e3, 5e3, 6e3, 7e3, 8e3),
             fluctuations=(3.0, 4.0, 5.0, 6.0, 7.0),
             fluctuations_success=(0.1,) * 5,
         ),
@@ -127,8 +131,8 @@ def test_the_dppo_claim_counts_seeds_abrupt_against_gradual_learning():
 
 def test_the_wall_clock_claim_uses_controlled_costs_per_step_and_is_inconclusive_without_them():
     s = {
-        "fig6/DDPG": summary(steps_to_90=times(30e3, 35e3, 40e3, 45e3, 50e3)),
-        "fig6/A3C": summary(steps_to_90=times(200e3, 250e3, 300e3, 220e3, 240e3)),
+        "fig6/DDPG": summary(steps_to_90=steps(30e3, 35e3, 40e3, 45e3, 50e3)),
+        "fig6/A3C": summary(steps_to_90=steps(200e3, 250e3, 300e3, 220e3, 240e3)),
         "fig6/DPPO": summary(steps_to_90=Times.of([np.nan, np.nan, 400e3, np.nan, np.nan], 420e3)),
     }
     timing = {"timings": [{"curve": "DDPG", "steps": 1000, "wall_s": 1.0, "core_s": 1.0},
@@ -160,6 +164,34 @@ def test_parameter_noise_claim_is_about_speed():
     assert never[1] == "does not hold" and "parameter noise median >=2000" in never[0]
     numbers, state = verdict(summary(to_return=slow), summary(to_return=fast), "return")
     assert state == "does not hold" and "return curve ends below action noise's" in numbers  # the crossing too
+
+
+def test_speed_and_stability_on_a_curve_that_never_rose_are_not_applicable():
+    """A flat curve is "stable" and reaches 90% of its (noise) rise at once: a reading of speed or stability that
+    rests on it is "not applicable: no learning"; readings of a level still judge it, and a failing pair of curves
+    that both rose still decides a comparison."""
+    flat = dict(rose=(False, False, False, True, True), rose_success=(False,) * 5)  # most seeds never rose
+    s = {
+        "fig6/DDPG": summary(rose=(True,) * 5, rose_success=(True,) * 5),
+        "fig6/A3C": summary(
+            **flat, eval_successes=(0.0,) * 5, steps_to_90=steps(5e3, 6e3, 7e3, 8e3, 9e3), fluctuations=(0.1,) * 5
+        ),
+        "fig6/DPPO": summary(rose=(True,) * 5, rose_success=(True,) * 3 + (False,) * 2, fluctuations=(8.0,) * 5),
+    }
+    found = verdicts(s, CTX)
+    returns, result = by_return(found), by_success(found)
+    assert result["A3C trains fastest in wall-clock time."] == "not applicable: no learning"
+    assert returns["A3C trains fastest in wall-clock time."] == "not applicable: no learning"
+    assert returns["DDPG is the most stable of the three."] == "not applicable: no learning"  # DPPO's pair holds
+    assert result["A3C converges less well than DDPG."] == "holds"  # a level: judged, flat or not
+    (v,) = [v for v in found if v.claim.text.startswith("A3C trains") and v.reading == "success"]
+    assert "A3C's success never rose (0/5 seeds rose)" in v.numbers and "not applicable: no learning" in v.criterion
+    assert "200 random orders" in v.criterion
+    s["fig6/DPPO"] = summary(rose=(True,) * 5, fluctuations=(0.1,) * 5)  # more stable than DDPG, and it learned
+    assert by_return(verdicts(s, CTX))["DDPG is the most stable of the three."] == "does not hold"
+    s["fig6/DDPG"] = summary(rose=(True,) * 5, rose_success=(False,) * 5)
+    assert by_success(verdicts(s, CTX))["DDPG converges after about 150 episodes."] == "not applicable: no learning"
+    assert by_return(verdicts(s, CTX))["DDPG converges after about 150 episodes."] == "holds"
 
 
 def test_a_readings_bounds_are_written_once_and_move_its_verdict_and_its_criterion_together():

@@ -1,4 +1,5 @@
-"""Metrics of learning curves (chapters 08-10): when a curve reaches a level, how it fluctuates, how abruptly it rises.
+"""Metrics of learning curves (chapters 08-10): when a curve reaches a level, how it fluctuates, how abruptly it rises,
+whether it rose at all.
 
 Each takes one run's :class:`~twolink_edu.algos.common.History` (its per-episode records) and gives
 one number per seed; the verdicts (:mod:`twolink_edu.book.verdicts`) compare those numbers across
@@ -101,9 +102,21 @@ def rise_against_gradual(history: History, field: str, seed: int, resamples: int
     return Rise(share, end, float(np.percentile(null, 95)) if len(null) else float("nan"), p)
 
 
+RISE_RESAMPLES = 200
+
+
+def rose(history: History, field: str, seed: int, resamples: int = RISE_RESAMPLES) -> bool:
+    """Whether a seed's ``field`` ("return" or "success") rose at all: its rise, from the first full 100-episode
+    window to the highest 100-episode mean, beats the same rise of ``resamples`` random orders of its own episodes at
+    p <= :data:`~twolink_edu.stats.ALPHA` (:func:`~twolink_edu.stats.rise_against_shuffles`; the generator seeded by
+    the run's ``seed`` and the field, so it repeats)."""
+    rng = np.random.default_rng([20261, seed, field == "success"])
+    return stats.rise_against_shuffles(history[field], rng, resamples)[1] <= stats.ALPHA
+
+
 def steps_at(histories: list[History], episodes) -> Times:
     """Each seed's env steps up to the given episode of it, censored at its whole run's steps where it never got
-    there: what :mod:`twolink_edu.timing` turns into controlled seconds."""
+    there: what :mod:`twolink_edu.timing` turns into controlled seconds (each seed's budget its whole run's steps)."""
     reached = [h["steps"][int(e) - 1] if np.isfinite(e) else np.nan for h, e in zip(histories, episodes, strict=True)]
     return Times.of(reached, [h["steps"][-1] for h in histories])
 

@@ -6,14 +6,16 @@ of few roughly normal values.  A time to reach a level is *censored*: a seed tha
 within the budget took at least the budget, and dropping it flatters the rest.  So:
 
 * :func:`t_interval` -- a mean and its 95% t-interval (Student's t with ``n - 1`` degrees of freedom);
-* :class:`Times` -- per-seed times with censoring, their median (the Kaplan-Meier median when every
-  seed has the same budget) and the interval between the smallest and largest seed (for 5 seeds a
-  93.75% interval of the median: the widest distribution-free one 5 values give);
+* :class:`Times` -- per-seed times with censoring and each seed's budget, their Kaplan-Meier median and the
+  interval between the smallest and largest seed (for 5 seeds a 93.75% interval of the median: the widest
+  distribution-free one 5 values give);
 * :func:`rank_test` -- Gehan's generalisation of the Wilcoxon-Mann-Whitney test to censored values,
-  exact over all relabelings of the seeds: is one curve's value smaller than another's?
-* :func:`state_in`, :func:`state_of_test` -- the three states of a verdict: "holds", "does not hold"
-  or "inconclusive" (the interval straddles the criterion's bound, or the test is significant
-  neither way).
+  exact over all relabelings of the seeds, every seed first censored at the smallest budget of all
+  (:func:`common_censoring`): is one curve's value smaller than another's?
+* :func:`rise_against_shuffles` -- whether a curve rose at all: its rise against its own episodes in random order;
+* :func:`state_in`, :func:`state_of_test` -- the states of a verdict: "holds", "does not hold" or
+  "inconclusive" (the interval straddles the criterion's bound, or the test is significant neither way);
+  a reading of speed or stability on a curve that never rose is "not applicable: no learning".
 """
 
 from __future__ import annotations
@@ -25,7 +27,10 @@ from itertools import combinations
 import numpy as np
 
 HOLDS, FAILS, INCONCLUSIVE = "holds", "does not hold", "inconclusive"
-STATES = (HOLDS, FAILS, INCONCLUSIVE)
+NO_LEARNING = "not applicable: no learning"
+"""The state of a reading of speed or stability judged on a curve that never rose (:func:`rise_against_shuffles`):
+how soon or how steadily a flat curve gets somewhere says nothing about learning."""
+STATES = (HOLDS, FAILS, INCONCLUSIVE, NO_LEARNING)
 ALPHA = 0.05
 """One-sided level of :func:`rank_test` in :func:`state_of_test`."""
 LEVEL = 0.95
@@ -108,10 +113,15 @@ def t_band(
 
 @dataclass(frozen=True)
 class Times:
-    """Per-seed times to a level, censored: ``values[i]`` is seed ``i``'s time, or its budget if ``censored[i]``."""
+    """Per-seed times to a level, censored: ``values[i]`` is seed ``i``'s time, or its budget if ``censored[i]``.
+
+    ``budgets[i]``: how long seed ``i`` could have been watched (None: a censored seed's own value, an observed
+    seed's unknown, so at least any other's); seeds of one curve, and two curves, may have different budgets.
+    """
 
     values: tuple[float, ...]
     censored: tuple[bool, ...]
+    budgets: tuple[float, ...] | None = None
 
     @classmethod
     def of(cls, times, budgets) -> Times:
@@ -119,7 +129,9 @@ class Times:
         times = np.asarray(times, dtype=float)
         budgets = np.broadcast_to(np.asarray(budgets, dtype=float), times.shape)
         never = ~np.isfinite(times)
-        return cls(tuple(np.where(never, budgets, times).tolist()), tuple(never.tolist()))
+        if np.any(times[~never] > budgets[~never]):
+            raise ValueError("a seed's time is beyond its budget: give each seed the budget it was run for")
+        return cls(tuple(np.where(never, budgets, times).tolist()), tuple(never.tolist()), tuple(budgets.tolist()))
 
     @property
     def n(self) -> int:
@@ -129,16 +141,38 @@ class Times:
     def reached(self) -> int:
         return self.n - sum(self.censored)
 
+    @property
+    def limits(self) -> tuple[float, ...]:
+        """Each seed's budget: as given, else a censored seed's value and ``inf`` for an observed one."""
+        if self.budgets is not None:
+            return self.budgets
+        return tuple(v if c else math.inf for v, c in zip(self.values, self.censored, strict=True))
+
+    def scaled(self, factor: float) -> Times:
+        """The same times in another unit (steps to seconds, say): values and budgets times ``factor``."""
+        return Times(tuple(v * factor for v in self.values), self.censored, tuple(b * factor for b in self.limits))
+
     def _ordered(self) -> list[tuple[float, bool]]:
         return sorted(zip(self.values, self.censored, strict=True), key=lambda x: (x[0], x[1]))
 
     def median(self) -> tuple[float, bool]:
-        """The median seed's time and whether it is only a lower bound (at most half the seeds got there: ``>=``).
+        """The Kaplan-Meier median and whether it is only a lower bound (``>=``).
 
-        With one budget for every seed this is the Kaplan-Meier median; an even count takes the upper middle.
+        The Kaplan-Meier estimate ``S(t)`` of the share of seeds not there yet by ``t`` drops at each observed time
+        by the share of the seeds still watched (a seed censored at ``t`` is watched until ``t``, so at a tie the
+        observed seeds count first); the median is the first time with ``S(t) <= 1/2``.  Where ``S`` never gets
+        there, the median is at least the largest value (censored): ``>=`` it.  With one budget for every seed this
+        is the middle seed's time (an even count: the lower middle).
         """
-        value, censored = self._ordered()[self.n // 2]
-        return value, censored
+        survive, at_risk = 1.0, self.n
+        ordered = self._ordered()
+        for value, censored in ordered:
+            if not censored:
+                survive *= 1 - 1 / at_risk  # Kaplan-Meier: S(t) = prod over observed t_i <= t of (1 - 1 / at risk)
+                if survive <= 0.5 + 1e-12:
+                    return value, False
+            at_risk -= 1
+        return ordered[-1][0], True
 
     def interval(self) -> tuple[tuple[float, bool], tuple[float, bool]]:
         """The smallest and the largest seed's time, each with its censoring: for 5 seeds a 93.75% interval."""
@@ -157,6 +191,21 @@ class Times:
                f"({self.reached}/{self.n} reached; seeds {seeds})"  # fmt: skip
 
 
+def common_censoring(*groups: Times) -> list[Times]:
+    """Every seed of ``groups`` censored at the smallest budget among them, ``c``: a time beyond ``c`` becomes
+    "at least ``c``".  Then every seed was watched for the same ``c``, as a rank test over relabelings of the seeds
+    assumes: a seed with a longer budget can no longer score against one that could not have been seen as late."""
+    c = min(b for g in groups for b in g.limits)
+    return [
+        Times(
+            tuple(min(v, c) for v in g.values),
+            tuple(bool(cen or v > c) for v, cen in zip(g.values, g.censored, strict=True)),
+            tuple(min(b, c) for b in g.limits),
+        )
+        for g in groups
+    ]
+
+
 def _pair_scores(values: np.ndarray, censored: np.ndarray) -> np.ndarray:
     """Gehan's scores: ``u[i, j]`` = +1 if value ``i`` is certainly below ``j``, -1 if certainly above, else 0.
 
@@ -168,17 +217,24 @@ def _pair_scores(values: np.ndarray, censored: np.ndarray) -> np.ndarray:
     return below.astype(int) - above.astype(int)
 
 
-def rank_test(a, b, a_censored=None, b_censored=None) -> float:
+def rank_test(a, b, a_censored=None, b_censored=None, a_budgets=None, b_budgets=None) -> float:
     """One-sided exact p-value of "``a``'s values are smaller than ``b``'s" (Gehan's test; Mann-Whitney if none
-    is censored).  The statistic sums the pair scores of every ``a`` against every ``b``; the p-value is the share
-    of all relabelings of the pooled seeds into groups of the same sizes that score at least as high.
+    is censored).  Every seed is first censored at the smallest budget of all (:func:`common_censoring`; budgets
+    not given: a censored seed's value, an observed seed's unlimited).  The statistic sums the pair scores of every
+    ``a`` against every ``b``; the p-value is the share of all relabelings of the pooled seeds into groups of the
+    same sizes that score at least as high.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     ac = np.zeros(len(a), bool) if a_censored is None else np.asarray(a_censored, bool)
     bc = np.zeros(len(b), bool) if b_censored is None else np.asarray(b_censored, bool)
     if len(a) == 0 or len(b) == 0 or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
         raise ValueError("a rank test needs finite values in both groups (a censored one at its budget)")
-    u = _pair_scores(np.concatenate([a, b]), np.concatenate([ac, bc]))
+    ta, tb = (
+        Times(tuple(v.tolist()), tuple(c.tolist()), None if lim is None else tuple(np.asarray(lim, float).tolist()))
+        for v, c, lim in ((a, ac, a_budgets), (b, bc, b_budgets))
+    )
+    ta, tb = common_censoring(ta, tb)
+    u = _pair_scores(np.array(ta.values + tb.values), np.array(ta.censored + tb.censored))
     n, k = len(a) + len(b), len(a)
 
     def score(group: tuple[int, ...]) -> int:
@@ -199,8 +255,8 @@ def compare(a: Times | np.ndarray, b: Times | np.ndarray) -> tuple[str, float, f
     """``(state, p, p_reverse)`` of "``a`` is smaller than ``b``", for per-seed values or censored :class:`Times`."""
     ta = a if isinstance(a, Times) else Times.of(a, np.inf)
     tb = b if isinstance(b, Times) else Times.of(b, np.inf)
-    p = rank_test(ta.values, tb.values, ta.censored, tb.censored)
-    q = rank_test(tb.values, ta.values, tb.censored, ta.censored)
+    p = rank_test(ta.values, tb.values, ta.censored, tb.censored, ta.limits, tb.limits)
+    q = rank_test(tb.values, ta.values, tb.censored, ta.censored, tb.limits, ta.limits)
     return state_of_test(p, q), p, q
 
 
@@ -217,9 +273,15 @@ def state_in(lo: float, hi: float, low: float = -np.inf, high: float = np.inf) -
 
 
 def all_of(states) -> str:
-    """The state of "every part holds": does not hold if any part fails, holds if all hold, else inconclusive."""
+    """The state of "every part holds": does not hold if any part fails (whatever the others say), else not
+    applicable if any part was judged on a curve that never rose (the whole cannot be shown), holds if all hold,
+    else inconclusive."""
     states = list(states)
-    return FAILS if FAILS in states else HOLDS if all(s == HOLDS for s in states) else INCONCLUSIVE
+    if FAILS in states:
+        return FAILS
+    if NO_LEARNING in states:
+        return NO_LEARNING
+    return HOLDS if all(s == HOLDS for s in states) else INCONCLUSIVE
 
 
 def moving_means(y: np.ndarray, window: int) -> np.ndarray:
@@ -228,6 +290,29 @@ def moving_means(y: np.ndarray, window: int) -> np.ndarray:
     c = np.cumsum(np.concatenate([np.zeros(y.shape[:-1] + (1,)), y], axis=-1), axis=-1)
     n = np.minimum(np.arange(1, y.shape[-1] + 1), window)
     return (c[..., 1:] - c[..., np.arange(1, y.shape[-1] + 1) - n]) / n
+
+
+def whole_rise(m: np.ndarray, window: int) -> np.ndarray:
+    """Along the last axis of moving means ``m``: the rise from the first full window to the highest point."""
+    return m[..., window - 1 :].max(axis=-1) - m[..., window - 1]
+
+
+def rise_against_shuffles(
+    y: np.ndarray, rng: np.random.Generator, resamples: int = 200, window: int = 100
+) -> tuple[float, float]:
+    """Whether a curve (one value per episode) rose at all: ``(rise, p)``, its :func:`whole_rise` of the
+    ``window``-episode mean and the share of ``resamples`` random orders of its own episodes (counting the curve
+    itself) that rise at least as much.
+
+    Shuffling keeps the episodes' noise and removes any trend, so a curve whose ``p`` is above :data:`ALPHA` rose
+    no more than its noise alone makes it seem to; a curve that never moves (every episode a failure) has ``p = 1``.
+    """
+    y = np.asarray(y, dtype=float)
+    window = min(window, len(y))
+    observed = float(whole_rise(moving_means(y, window), window))
+    shuffled = rng.permuted(np.broadcast_to(y, (resamples, len(y))), axis=1)
+    null = whole_rise(moving_means(shuffled, window), window)
+    return observed, (1 + int(np.sum(null >= observed))) / (1 + resamples)
 
 
 def largest_rise(m: np.ndarray, after: int, span: int, window: int) -> tuple[np.ndarray, np.ndarray]:

@@ -217,6 +217,12 @@ class Rollout:
     worker: tuple[dict[str, np.ndarray], dict] | None = None
     """The worker of one agent as it was at the end of the rollout (:meth:`LocalWorker.state`), for a checkpoint."""
 
+    def ends(self, k: int | None = None) -> list[int]:
+        """The step of the rollout (1 for its first) at which each of its finished episodes ended, in the order of
+        ``episodes`` (agent ``k``'s, of a stack): where an episode's env-step count stands when it ends."""
+        done = self.done if k is None else self.done[k]
+        return (np.flatnonzero(done) + 1).tolist()
+
 
 class EpisodeState:
     """An environment between :func:`collect` calls: its current observation and running episode.

@@ -301,10 +301,9 @@ def textbook_train(env: EnvSpec, cfg: Config, seed: int, episodes: int) -> PPO:
     while len(history) < episodes:
         rollouts = [w.rollout(ac.pi.theta) for w in workers]  # rollout_steps each, with pi_old
         losses = learner.update(rollouts)  # Eq. 12: epochs of minibatch steps on the clipped surrogate, and the critic
-        for wid, ro in enumerate(rollouts):
-            for e in ro.episodes[: episodes - len(history)]:  # the episodes they finished, up to the budget
-                history.append(**e, **losses, worker=wid, steps=steps + e["length"],
-                               wall_time=time.perf_counter() - start)  # fmt: skip
+        for wid, ro in enumerate(rollouts):  # the episodes they finished, up to the budget, at the step each ended
+            for e, end in list(zip(ro.episodes, ro.ends(), strict=True))[: episodes - len(history)]:
+                history.append(**e, **losses, worker=wid, steps=steps + end, wall_time=time.perf_counter() - start)
             steps += ro.rew.shape[-1]
     return PPO(ac, cfg, history, [])
 
@@ -429,8 +428,8 @@ def _record(rollouts: list[Rollout], histories: list[History], recording: list[b
     for k, history in enumerate(histories):
         before, recorded = steps, len(history)  # the steps of the workers before this one count too
         for wid, ro in enumerate(rollouts):
-            for e in ro.episodes[k]:
-                row = {**e, "worker": wid, "steps": before + e["length"], "wall_time": wall}
+            for e, end in zip(ro.episodes[k], ro.ends(k), strict=True):  # each at the env step where it ended
+                row = {**e, "worker": wid, "steps": before + end, "wall_time": wall}
                 row |= {name: float(value[k]) for name, value in losses.items()}
                 if recording[k] and budget.takes(len(history)):
                     history.append(**row)

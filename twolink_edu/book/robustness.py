@@ -41,7 +41,7 @@ from twolink_edu.book.verdicts import (
     with_sampled,
 )
 from twolink_edu.runs import RESULTS_DIR, StoredRun
-from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE
+from twolink_edu.stats import FAILS, HOLDS, STATES
 
 
 def sound_summaries(sound: Mapping[str, list[StoredRun]]) -> dict[str, CurveSummary]:
@@ -257,7 +257,7 @@ def readings_agree(found: list[Verdict]) -> tuple[int, int, int]:
     by: dict[str, dict[str, str]] = {}
     for v in found:
         by.setdefault(v.claim.text, {})[v.reading] = v.verdict
-    measured = [b for b in by.values() if all(b.get(r) in (HOLDS, FAILS, INCONCLUSIVE) for r in READINGS)]
+    measured = [b for b in by.values() if all(b.get(r) in STATES for r in READINGS)]
     judged = [b for b in measured if all(b[r] in (HOLDS, FAILS) for r in READINGS)]
     return sum(b["return"] == b["success"] for b in judged), len(judged), len(measured)
 

@@ -2,10 +2,11 @@
 
 Each :class:`Claim` states what the paper says, the numbers that test it, and the criterion that
 turns them into a verdict -- written down before looking, so that the verdict is not a matter of
-taste.  A verdict has one of three states (:mod:`twolink_edu.stats`): "holds", "does not hold", or
+taste.  A verdict has one of four states (:mod:`twolink_edu.stats`): "holds", "does not hold",
 "inconclusive" when the interval of the measured quantity straddles the criterion's bound or a
-comparison is significant neither way; "not measured" when the runs it needs are missing.  Every
-verdict prints its per-seed values or its interval beside the state.
+comparison is significant neither way, or "not applicable: no learning" when a reading of speed or
+stability (:data:`NEEDS_A_RISE`) is judged on a curve that never rose; "not measured" when the runs
+it needs are missing.  Every verdict prints its per-seed values or its interval beside the state.
 """
 
 from __future__ import annotations
@@ -21,15 +22,17 @@ from twolink_edu import config, stats
 from twolink_edu.curves import (
     NULL_RESAMPLES,
     RISE,
+    RISE_RESAMPLES,
     Rise,
     episodes_to_return,
     episodes_to_success,
     late_fluctuation,
     rise_against_gradual,
+    rose,
     steps_at,
 )
 from twolink_edu.runs import RESULTS_DIR, StoredRun
-from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE, Times
+from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE, NO_LEARNING, Times
 
 RATE = (0.0, 1.0)
 """The values a success rate can take: its intervals are cut to them."""
@@ -60,6 +63,13 @@ class CurveSummary:
     early_peaks: tuple[float, ...] = ()  # highest 100-episode mean return within PAPER_WINDOW, per seed
     return_curve: np.ndarray = field(default_factory=lambda: np.zeros(0))  # seed mean of the 100-episode mean
     sampled: tuple[tuple[float, float], ...] = ()  # on-policy learners: (success, return) acting as trained
+    rose: tuple[bool, ...] = ()  # whether each seed's return rose at all (curves.rose)
+    rose_success: tuple[bool, ...] = ()
+
+    def never_rose(self, field: str) -> bool:
+        """Whether the curve's ``field`` ("return" or "success") never rose: more than half its seeds did not."""
+        rose = self.rose if field == "return" else self.rose_success
+        return 2 * (len(rose) - sum(rose)) > len(rose)
 
     @property
     def final_train_success(self) -> float:
@@ -129,6 +139,8 @@ def summarise(runs: list[StoredRun]) -> CurveSummary:
         rises_success=tuple(rise_against_gradual(x, "success", s) for x, s in zip(h, seeds, strict=True)),
         early_peaks=tuple(float(x.moving_mean("return", 100)[lo - 1 : hi].max()) for x in h if len(x) >= hi),
         return_curve=np.mean([x.moving_mean("return", 100)[:n] for x in h], axis=0),
+        rose=tuple(rose(x, "return", s) for x, s in zip(h, seeds, strict=True)),
+        rose_success=tuple(rose(x, "success", s) for x, s in zip(h, seeds, strict=True)),
     )
 
 
@@ -180,15 +192,11 @@ def smaller(a: Times | tuple, b: Times | tuple) -> str:
     return stats.compare(a if isinstance(a, Times) else np.asarray(a), b if isinstance(b, Times) else np.asarray(b))[0]
 
 
-def scaled(times: Times, factor: float) -> Times:
-    return Times(tuple(v * factor for v in times.values), times.censored)
-
-
 def controlled_seconds(s: Mapping[str, CurveSummary], ctx: Context, key: str, steps: str, what: str) -> Times:
     """A curve's seconds (``wall_s``) or core-seconds (``core_s``) to a level at the controlled cost per env step."""
     from twolink_edu.timing import per_step
 
-    return scaled(getattr(s[key], steps), per_step(ctx.timing, _name(key), what))
+    return getattr(s[key], steps).scaled(per_step(ctx.timing, _name(key), what))
 
 
 def crossing(s: Mapping[str, CurveSummary], above: str, below: str) -> float:
@@ -242,8 +250,8 @@ SEEDS = config.RUN_SEEDS
 """The seeds of each curve a verdict reads."""
 COMPARED = (
     "holds if a one-sided exact rank test over the seeds (Gehan's, which counts a seed that never got there as at "
-    f"least the budget) finds the claimed order at p <= {stats.ALPHA:g}, does not hold if it finds the reverse, "
-    "inconclusive otherwise"
+    "least its budget, every seed first censored at the smallest budget of the seeds compared) finds the claimed "
+    f"order at p <= {stats.ALPHA:g}, does not hold if it finds the reverse, inconclusive otherwise"
 )
 WITHIN = (
     f"holds if the interval from the fastest to the slowest seed ({100 * stats.median_coverage(SEEDS):g}% for the "
@@ -253,6 +261,37 @@ MEAN_WITHIN = (
     f"holds if the {100 * stats.LEVEL:g}% t-interval of the seed mean lies {{}}, does not hold if it lies {{}}, "
     "inconclusive if it straddles"
 )
+
+
+NEEDS_A_RISE = {
+    "to_return": "return",
+    "steps_to_return": "return",
+    "fluctuations": "return",
+    "to_90": "success",
+    "steps_to_90": "success",
+    "fluctuations_success": "success",
+}
+"""The quantities of speed and stability, each with the field whose rise it presupposes: how soon a curve makes its
+rise, or how little it wavers late, says nothing of a curve that never rose (it is then "not applicable: no
+learning", :data:`~twolink_edu.stats.NO_LEARNING`).  A level (a return, an evaluation success) needs no rise."""
+NO_RISE = (
+    "not applicable: no learning where a curve's {} never rose (more than half its seeds rise, from the first full "
+    f"100-episode window to the highest, no more than {RISE_RESAMPLES} random orders of their own episodes do at "
+    f"p <= {stats.ALPHA:g})"
+)
+
+
+def flat(s: Summaries, keys: tuple[str, ...], attr: str) -> list[str]:
+    """Those of the curves ``keys`` whose field that ``attr`` presupposes (:data:`NEEDS_A_RISE`) never rose."""
+    field_ = NEEDS_A_RISE.get(attr)
+    return [k for k in keys if field_ is not None and s[k].never_rose(field_)]
+
+
+def _flat_text(s: Summaries, keys: list[str], attr: str) -> str:
+    """``"; A3C's success never rose (0/5 seeds rose)"`` for each of ``keys`` (nothing if none)."""
+    field_ = NEEDS_A_RISE.get(attr, "")
+    rises = {k: s[k].rose if field_ == "return" else s[k].rose_success for k in keys}
+    return "".join(f"; {_name(k)}'s {field_} never rose ({sum(r)}/{len(r)} seeds rose)" for k, r in rises.items())
 
 
 class Reading:
@@ -298,14 +337,15 @@ class EpisodesNear(OfOneCurve):
         return self.claimed / self.factor, self.claimed * self.factor
 
     def measure(self, s: Summaries, ctx: Context) -> Evidence:
-        t = getattr(s[self.curve], self.attr)
-        return Evidence(f"episodes to {self.what}: {t.text()}", within(t, *self.bounds()))
+        t, never = getattr(s[self.curve], self.attr), flat(s, self.curves, self.attr)
+        state = NO_LEARNING if never else within(t, *self.bounds())
+        return Evidence(f"episodes to {self.what}: {t.text()}{_flat_text(s, never, self.attr)}", state)
 
     @property
     def criterion(self) -> str:
         lo, hi = self.bounds()
         return (f"the seeds' episodes to {self.what} lie within a factor {self.factor:g} of {self.claimed:g} "
-                f"({lo:g}-{hi:g}): {WITHIN}")  # fmt: skip
+                f"({lo:g}-{hi:g}): {WITHIN}; {NO_RISE.format(NEEDS_A_RISE[self.attr])}")  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -373,16 +413,22 @@ class Smaller(Reading):
         return "", []
 
     def measure(self, s: Summaries, ctx: Context) -> Evidence:
-        first = self.values(s, ctx, self.first)
-        states = [smaller(first, self.values(s, ctx, k)) for k in self.others]
+        """One rank test of ``first`` against each of ``others``; a pair with a curve that never rose (where the
+        quantity is one of speed or stability, :data:`NEEDS_A_RISE`) is not applicable, and :func:`stats.all_of`
+        combines the pairs."""
+        first, never = self.values(s, ctx, self.first), flat(s, self.curves, self.attr)
+        states = [
+            NO_LEARNING if {self.first, k} & set(never) else smaller(first, self.values(s, ctx, k)) for k in self.others
+        ]
         extra, also = self.more(s, ctx)
         shown = self.sep.join(f"{_name(k)} {self.show(s, ctx, k)}" for k in self.curves)
-        return Evidence(f"{self.label}: {shown}{extra}", stats.all_of(states + also))
+        return Evidence(f"{self.label}: {shown}{extra}{_flat_text(s, never, self.attr)}", stats.all_of(states + also))
 
     @property
     def criterion(self) -> str:
         than = " and than ".join(f"{_name(k)}'s" for k in self.others)
-        return f"{_name(self.first)}'s {self.words} than {than}: {COMPARED}" + (", for both" * (len(self.others) > 1))
+        rule = f"{_name(self.first)}'s {self.words} than {than}: {COMPARED}" + (", for both" * (len(self.others) > 1))
+        return rule + (f"; {NO_RISE.format(NEEDS_A_RISE[self.attr])}" if self.attr in NEEDS_A_RISE else "")
 
 
 @dataclass(frozen=True)
