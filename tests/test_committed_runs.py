@@ -117,6 +117,20 @@ def test_committed_runs_repeat_their_first_episodes(path):
         _same("the lengths", again.history["length"], h["length"][:PPO_EPISODES])
 
 
+def test_every_committed_dppo_run_records_each_episode_at_the_env_step_where_it_ended():
+    """The committed PPO/DPPO histories' steps are the true index (``python -m twolink_edu.book.ppo_steps`` corrected
+    the rule they were recorded with), and say so in their JSON."""
+    from twolink_edu.book.ppo_steps import true_steps
+
+    found = [run for run in map(load, RUNS) if run.meta["learner"] == "ppo"]
+    assert len(found) >= 15
+    for run in found:
+        cfg, h = run.meta["config"], run.history
+        expected = true_steps(h["length"], h["worker"], cfg["rollout_steps"], cfg["workers"])
+        np.testing.assert_array_equal(h["steps"], expected, err_msg=run.meta["curve"])
+        assert run.meta["corrections"][-1]["by"] == "python -m twolink_edu.book.ppo_steps"
+
+
 OTHER_MACHINE = {
     # OpenBLAS's SSE-only kernel and NumPy's baseline (SSE4.2) loops instead of AVX2/AVX-512: as different
     # from a modern x86-64 server as an x86-64 machine gets, without another machine.
@@ -297,9 +311,10 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
 @pytest.mark.slow(seconds=30)
 def test_the_spatial_report_judges_each_claim_whose_3d_curves_are_committed():
     """`python -m twolink_edu.book.report --spatial` (chapter 11's numbers): every finished 3-D curve in its table, and
-    a verdict in one of the three states for each claim whose curves are finished, "not measured" for the others; the
+    a verdict in one of the four states for each claim whose curves are finished, "not measured" for the others; the
     README's spatial results are its output."""
     from twolink_edu.book.verdicts import CLAIMS
+    from twolink_edu.stats import STATES
 
     printed = subprocess.run([sys.executable, "-m", "twolink_edu.book.report", "--spatial"], capture_output=True,
                              text=True, check=True, timeout=300).stdout  # fmt: skip
@@ -316,7 +331,7 @@ def test_the_spatial_report_judges_each_claim_whose_3d_curves_are_committed():
         line = next(line for line in printed.splitlines() if line.startswith(f"- {claim.text} -> "))
         states = re.findall(r"reading \*\*([^*]+)\*\*", line)
         if set(claim.needs) <= finished:
-            assert all(s in ("holds", "does not hold", "inconclusive", "-") for s in states), line
+            assert all(s in (*STATES, "-") for s in states), line
         else:
             assert all(s in ("not measured", "-") for s in states), line
 

@@ -31,8 +31,9 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
         "",
         "The paper's claims, each read two ways with the criteria in `twolink_edu/book/verdicts.py` (chapter 10): "
         "by the smoothed return the paper's figures plot, and by success, the verdict the book holds to. Each "
-        "verdict is holds, does not hold or inconclusive, with the per-seed values or the interval it rests on; a dash "
-        "marks a reading a claim does not have (a level of return has no success reading):",
+        "verdict is holds, does not hold or inconclusive (or not applicable: no learning, for speed or stability read "
+        "on a curve that never rose), with the per-seed values or the interval it rests on; a dash marks a reading a "
+        "claim does not have (a level of return has no success reading):",
         "",
     ]
     finished = {f: experiments.complete(f, results_dir) for f in ("ablation", "sound", "mismatch")}
