@@ -379,6 +379,29 @@ def test_chapter_11s_reading_of_the_spatial_runs_is_what_they_measure():
         assert abs(run.meta["evaluation"]["mean_return"] - still) < 0.1 * abs(still), run.meta["seed"]
 
 
+@pytest.mark.slow(seconds=20)
+def test_chapter_11s_reading_of_speed_and_stability_on_curves_that_never_rose_is_what_the_verdicts_say():
+    """Chapter 11 (§11.7) and chapter 10 (§10.1): on the spatial arm A3C's return and success never rose, and parameter
+    noise's success never did, so the speed and stability readings resting on them are not applicable (both readings
+    of "A3C trains fastest" and "DDPG is the most stable", the task's reading of parameter noise's speed), while
+    "A3C converges less well than DDPG", a level, holds under both; on the planar arm every curve rose."""
+    from twolink_edu import timing
+    from twolink_edu.book.verdicts import ACTION, PARAM, Context, paper_summaries, verdicts
+    from twolink_edu.stats import NO_LEARNING
+
+    spatial, planar = paper_summaries(arm="_3d"), paper_summaries()
+    never = {(k, f) for k, s in spatial.items() for f in ("return", "success") if s.never_rose(f)}
+    assert never == {("fig6/A3C", "return"), ("fig6/A3C", "success"), (PARAM, "success")}, never
+    assert not any(s.never_rose(f) for s in planar.values() for f in ("return", "success"))
+    found = {(v.claim.text, v.reading): v.verdict for v in verdicts(spatial, Context({}, timing.read()))}
+    for claim in ("A3C trains fastest in wall-clock time.", "DDPG is the most stable of the three."):
+        assert found[claim, "return"] == found[claim, "success"] == NO_LEARNING, claim
+    speed = f"After about 400 episodes, {PARAM.split('/')[1]} converges much faster than {ACTION.split('/')[1]}."
+    assert found[speed, "success"] == NO_LEARNING and found[speed, "return"] != NO_LEARNING
+    level = "A3C converges less well than DDPG."
+    assert found[level, "return"] == found[level, "success"] == "holds"
+
+
 def test_chapter_11s_reading_of_the_reacher_comparison_is_what_it_measured():
     """Chapter 11's reading of the committed Reacher-v5 comparison: our DDPG with Stable-Baselines3's settings
     overlaps SB3's DDPG and TD3; with Fig. 6 settings our DDPG and DPPO beat a motionless arm on every seed but lie

@@ -186,7 +186,7 @@ def test_speed_and_stability_on_a_curve_that_never_rose_are_not_applicable():
     assert result["A3C converges less well than DDPG."] == "holds"  # a level: judged, flat or not
     (v,) = [v for v in found if v.claim.text.startswith("A3C trains") and v.reading == "success"]
     assert "A3C's success never rose (0/5 seeds rose)" in v.numbers and "not applicable: no learning" in v.criterion
-    assert "200 random orders" in v.criterion
+    assert "p > 0.05 against 200 shuffles" in v.criterion
     s["fig6/DPPO"] = summary(rose=(True,) * 5, fluctuations=(0.1,) * 5)  # more stable than DDPG, and it learned
     assert by_return(verdicts(s, CTX))["DDPG is the most stable of the three."] == "does not hold"
     s["fig6/DDPG"] = summary(rose=(True,) * 5, rose_success=(False,) * 5)
@@ -232,6 +232,7 @@ def test_the_criteria_are_worded_from_the_values_the_verdicts_use():
         "assert 'p <= 0.01' in v.COMPARED and 'the 90% t-interval' in v.MEAN_WITHIN, v.COMPARED\n"
         "assert '75% for the median of 3' in v.WITHIN and v.AbruptRise('x', 'return').p == 0.01, v.WITHIN\n"
         "assert 'of 3 seeds' in v.AbruptRise('x', 'return').criterion\n"
+        "assert 'p > 0.01 against 200 shuffles' in v.NO_RISE, v.NO_RISE\n"
     )
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr

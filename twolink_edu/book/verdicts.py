@@ -276,8 +276,8 @@ rise, or how little it wavers late, says nothing of a curve that never rose (it 
 learning", :data:`~twolink_edu.stats.NO_LEARNING`).  A level (a return, an evaluation success) needs no rise."""
 NO_RISE = (
     "not applicable: no learning where a curve's {} never rose (more than half its seeds rise, from the first full "
-    f"100-episode window to the highest, no more than {RISE_RESAMPLES} random orders of their own episodes do at "
-    f"p <= {stats.ALPHA:g})"
+    "100-episode window to the highest 100-episode mean, no more than their own episodes in random order do: "
+    f"p > {stats.ALPHA:g} against {RISE_RESAMPLES} shuffles)"
 )
 
 
