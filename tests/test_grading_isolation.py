@@ -273,6 +273,7 @@ def test_of_a_folder_on_the_path_the_environment_check_watches_what_an_import_re
 
     course = tmp_path / "course"
     (course / "exercises" / "01_two_link_arm").mkdir(parents=True)
+    (course / "exercises" / "__init__.py").write_text("")  # the exercises as a package's data
     (course / "pkg").mkdir()
     (course / "pkg" / "__init__.py").write_text("")
     (course / "pkg" / "data.json").write_text("{}")
@@ -281,11 +282,12 @@ def test_of_a_folder_on_the_path_the_environment_check_watches_what_an_import_re
     monkeypatch.setattr(sys, "path", [str(course), *sys.path])
     check = EnvironmentCheck()
     (course / "exercises" / "01_two_link_arm" / ".OTTER_LOG").write_text("x")  # a notebook run beside the grading
+    (course / "pkg" / ".OTTER_LOG").write_text("x")
     (course / "notes.txt").write_text("mine")
     (course / ".pytest_cache").mkdir()
     assert check.changed() == []
     (course / "pkg" / "data.json").write_text('{"forged": 1}')  # a package's data
-    (course / "exercises" / "planted.py").write_text("")  # a module of a namespace package
+    (course / "exercises" / "planted.py").write_text("")  # a module of a package
     (course / "tool.dist-info" / "entry_points.txt").write_text("[twolink_edu.learners]\n")  # an entry point
     (course / "zz.pth").write_text("import os\n")
     assert sorted(Path(f).name for f in check.changed()) == ["data.json", "entry_points.txt", "planted.py", "zz.pth"]

@@ -111,8 +111,9 @@ class EnvironmentCheck:
 
     Watched whole: the package and ``extra`` (the instructor's masters).  Of each other folder on ``sys.path`` (the
     site folders, a course folder the grader was started in), what an import reads: modules, caches, extensions and
-    ``.pth`` files, everything inside a regular package (its data) and the installed distributions' metadata (their
-    entry points).  A notebook, a log or a note written beside them is not the grader's.
+    ``.pth`` files, the files of a regular package's folders an import can name (its data) and the installed
+    distributions' metadata (their entry points).  A notebook, a log, a hidden file or a note written beside them, or
+    in a folder no import can name (an exercise's ``01_two_link_arm/``), is not the grader's.
     """
 
     def __init__(self, extra: list[Path] | None = None) -> None:
@@ -126,20 +127,21 @@ class EnvironmentCheck:
 
     def _stat(self) -> dict[str, tuple[int, int]]:
         found: dict[str, tuple[int, int]] = {}
-        stack = [(str(r), whole) for r, whole in self.roots.items()]
+        stack = [(str(r), whole, False) for r, whole in self.roots.items()]
         while stack:
-            folder, whole = stack.pop()
+            folder, whole, package = stack.pop()
             try:
                 entries = list(os.scandir(folder))
             except OSError:
                 continue
-            whole = whole or any(e.name == "__init__.py" for e in entries) or folder.endswith(_METADATA)
+            package = package or any(e.name == "__init__.py" for e in entries) or folder.endswith(_METADATA)
             for entry in entries:
+                seen = whole or (not entry.name.startswith(".") and (package or entry.name.endswith(_IMPORTED)))
                 try:
                     if entry.is_dir(follow_symlinks=False):
                         if whole or _importable_folder(entry.name):
-                            stack.append((entry.path, whole))
-                    elif whole or entry.name.endswith(_IMPORTED):
+                            stack.append((entry.path, whole, package))
+                    elif seen:
                         st = entry.stat(follow_symlinks=False)
                         found[entry.path] = (st.st_size, st.st_mtime_ns)
                 except OSError:
