@@ -160,18 +160,19 @@ def test_robustness_reads_finished_curves_only(tiny, tmp_path):
     assert list(sound_summaries(experiments.complete("sound", tmp_path, 2, 3))) == ["fig6/DDPG"]  # the paper's key
 
     ctx = Context(control_results(REACH_ID, episodes=2))
-    found = robustness({}, ctx, tmp_path, seeds=2, episodes=3)
+    found = robustness({}, ctx, tmp_path, seeds=2, episodes=3, tuning_episodes=2)
     assert list(found.ablations) == ["Baselines settings"]
     assert {v.claim.text for v in found.ablations["Baselines settings"]} == {CLAIM_7}
     assert [a.arm for a in found.arms] == ["links 90-110"]
     assert found.arms[0].control["IK controller"].success_rate == 0.0  # the model is wrong
+    assert set(found.arms[0].tuning) == set(found.arms[0].control)  # each controller tuned to the arm
     assert set(found.applicability.values()) == {"not measured"}  # links 110-90 is not finished
     by_claim = {v.claim.text: v.verdict for v in found.sound if v.reading == "success"}
     assert by_claim["DDPG converges after about 150 episodes."] in ("holds", "does not hold", "inconclusive")
     assert by_claim["A3C trains fastest in wall-clock time."] == "not measured"  # sound/A3C is not
     assert len(found.markdown().splitlines()) == 3 + len(CLAIMS) and found.numbers()
     read = {f: experiments.complete(f, tmp_path, 2, 3) for f in ("ablation", "sound", "mismatch")}
-    again = robustness({}, ctx, finished=read)  # runs read once by the caller give the same table
+    again = robustness({}, ctx, finished=read, tuning_episodes=2)  # runs read once by the caller: the same table
     assert again.markdown() == found.markdown() and again.numbers() == found.numbers()
 
 

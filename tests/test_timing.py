@@ -1,6 +1,7 @@
 """The controlled timings behind the wall-clock claim, and the sampled evaluations behind the A3C claims."""
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -94,3 +95,37 @@ def test_a_record_of_another_run_of_the_same_name_is_not_used():
     run = experiments.stored_runs("fig6")["A3C"][0]
     other = {sampled.key(run): {**sampled.of(run, record), "finished": "some other day"}}
     assert sampled.of(run, other) is None
+
+
+def stored(seed, steps, wall, trained_with):
+    history = {"steps": np.asarray(steps, float), "wall_time": np.asarray(wall, float)}
+    return SimpleNamespace(meta={"seed": seed, "provenance": {"trained_with": trained_with, "platform": {"cpu": "X"}}},
+                           history=history)  # fmt: skip
+
+
+def test_the_runs_own_costs_come_from_where_a_learner_trained_alone():
+    stack = {"seeds": [0, 1, 2]}
+    # a stack of three: seed 1 trains on alone from step 3000 (where seed 2 ended) to 5000, in 3 more seconds
+    ddpg = [stored(0, [1000, 2000], [1, 2], stack), stored(1, [1000, 2000, 3000, 4000, 5000], [1, 2, 3, 4.5, 6], stack),
+            stored(2, [1500, 3000], [1.5, 3], stack)]  # fmt: skip
+    a3c = [stored(s, [500, 1000], [0.05, 0.1 + s / 100], "alone") for s in range(3)]
+    record = timing.from_runs({"DDPG": ddpg, "A3C": a3c})
+    (alone,) = [t for t in record["timings"] if t["curve"] == "DDPG"]
+    assert (alone["steps"], alone["wall_s"], alone["stretch"]) == (2000, 3.0, "seed 1 alone, after the stack's other "
+                                                                   "seeds finished")  # fmt: skip
+    assert timing.per_step(record, "DDPG") == pytest.approx(1.5e-3)
+    assert timing.per_step(record, "A3C") == pytest.approx(0.11 / 1000)  # the median seed's whole run
+    assert np.isnan(timing.per_step(record, "A3C", "core_s"))  # not recorded
+    assert record["provenance"] == {"platform": {"cpu": "X"}} and "not controlled" in record["how"]
+    partial = timing.from_runs({"DDPG": ddpg[:2]})  # a stack not all there: when its last seed was alone is unknown
+    assert partial["timings"] == []
+
+
+def test_the_committed_fig6_runs_give_their_training_machines_costs():
+    record = timing.from_runs(experiments.stored_runs("fig6"))
+    assert record["provenance"]["platform"]["cpu"].startswith("Intel")
+    by = {c: [t for t in record["timings"] if t["curve"] == c] for c in timing.CURVES}
+    assert len(by["A3C"]) == 5 and len(by["DDPG"]) == len(by["DPPO"]) == 1  # five runs alone; one stack each
+    assert all(t["steps"] > 1000 for ts in by.values() for t in ts)
+    a3c = [1e6 * t["wall_s"] / t["steps"] for t in by["A3C"]]
+    assert 100 < min(a3c) and max(a3c) < 150  # A3C's five runs: 120-127 µs per step on the Xeon

@@ -89,3 +89,5 @@ RUN_SEEDS: int = 5  # ours: seeds per curve (the paper shows one run; five give 
 IK_GAIN: float = 1.0  # ours: a = clip(K * (q* - q) / DELTA_Q); K = 1 moves at full speed until within one step
 TASK_SPACE_GAIN: float = 0.5  # ours: the task-space controller closes half the tip's error per step
 TASK_SPACE_DAMPING: float = 10.0  # ours: its damped least squares, in units of length (a tenth of a link)
+TUNING_SEED: int = 20_000  # ours: a controller's gain is tuned on episodes 20000, 20001, ...: apart from evaluation's
+TUNING_EPISODES: int = 30  # ours: episodes per gain of a sweep (chapter 10, §10.5)

@@ -18,7 +18,11 @@ measured here: :func:`seconds_at`.
 
 Run ``python -m twolink_edu.timing --out FILE`` on an idle machine; the shipped measurement is
 ``twolink_edu/results/timing.json``.  ``--figure fig6_3d`` times the same learners on the spatial arm (chapter 11;
-shipped as ``timing_3d.json``).
+shipped as ``timing_3d.json``).  The timer warns when the load average says other work is running; it does not wait
+for it to fall.
+
+A cost per step depends on the CPU.  The committed runs' own histories give a second measurement, on the machine that
+trained them: :func:`from_runs` reads the stretches where a learner trained alone.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -113,11 +118,58 @@ def read(path: str | Path | None = None, figure: str = "fig6") -> dict[str, Any]
 
 
 def per_step(record: dict[str, Any], curve: str, what: str = "wall_s") -> float:
-    """The median over repeats of ``curve``'s seconds (``wall_s``) or core-seconds (``core_s``) per env step."""
-    found = [t[what] / t["steps"] for t in record["timings"] if t["curve"] == curve]
-    if not found:
+    """The median over repeats of ``curve``'s seconds (``wall_s``) or core-seconds (``core_s``) per env step (NaN if
+    the record did not measure ``what``: :func:`from_runs` has no core-seconds)."""
+    mine = [t for t in record["timings"] if t["curve"] == curve]
+    if not mine:
         raise ValueError(f"the timing record has no timings of {curve!r}")
-    return float(np.median(found))
+    found = [t[what] / t["steps"] for t in mine if t.get(what) is not None]
+    return float(np.median(found)) if found else float("nan")
+
+
+def from_runs(runs: Mapping[str, list[Any]], figure: str = "fig6") -> dict[str, Any]:
+    """A timing record (as :func:`measure` makes) from stored runs' own histories, by curve: the wall seconds per env
+    step of each stretch where a learner trained alone, on the machine that trained the runs.
+
+    A run trained alone gives its whole run (its history's last ``wall_time`` over its last ``steps``).  A stack of
+    seeds gives the stretch after all its other seeds had finished: its last seed then trains alone, and its
+    history's ``wall_time`` (a seed's share of the stack's time) is the whole time.  Not controlled: no run records
+    what else the machine was doing, nor its core-seconds (``core_s`` is None).
+    """
+    timings: list[dict[str, Any]] = []
+    for curve, stored in runs.items():
+        stacks: dict[tuple, list[Any]] = {}
+        for r in stored:
+            trained = r.meta["provenance"].get("trained_with")
+            if trained == "alone":
+                timings.append({"curve": curve, "seeds": [r.meta["seed"]], "stretch": "the whole run",
+                                "steps": int(r.history["steps"][-1]), "wall_s": float(r.history["wall_time"][-1]),
+                                "core_s": None})  # fmt: skip
+            elif isinstance(trained, dict):
+                stacks.setdefault(tuple(trained["seeds"]), []).append(r)
+        for seeds, stack in stacks.items():
+            if len(stack) != len(seeds) or len(stack) < 2:
+                continue  # a stack not all stored: when its last seed trained alone is not known
+            ends = sorted(float(r.history["steps"][-1]) for r in stack)
+            last = max(stack, key=lambda r: r.history["steps"][-1])
+            steps, wall = np.asarray(last.history["steps"]), np.asarray(last.history["wall_time"])
+            i = int(np.searchsorted(steps, ends[-2]))  # the first episode to end once the others had finished
+            if steps[-1] > steps[i]:
+                timings.append({"curve": curve, "seeds": list(seeds), "stretch": f"seed {last.meta['seed']} alone, "
+                                f"after the stack's other seeds finished", "steps": int(steps[-1] - steps[i]),
+                                "wall_s": float(wall[-1] - wall[i]), "core_s": None})  # fmt: skip
+    first = next(r for stored in runs.values() for r in stored)
+    return {
+        "schema": SCHEMA,
+        "figure": figure,
+        "how": (
+            "the committed runs' own histories: the wall seconds per env step of each stretch where a learner "
+            "trained alone (a run trained alone: its whole run; a stack of seeds: its last seed, after the others "
+            "had finished), on the machine that trained them; not controlled (what else ran is not recorded)"
+        ),
+        "timings": timings,
+        "provenance": {k: v for k, v in first.meta["provenance"].items() if k != "trained_with"},
+    }
 
 
 def seconds_at(steps: float, record: dict[str, Any], curve: str, what: str = "wall_s") -> float:

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from twolink_edu.book.robustness import APPLICABILITY_CLAIM, robustness
+from twolink_edu.book import wallclock
+from twolink_edu.book.robustness import APPLICABILITY_CLAIM, robustness, tuning_table
 from twolink_edu.book.verdicts import CLAIMS, READINGS, TABLE_HEADER, Context, control_results, paper_summaries
+from twolink_edu.config import TUNING_EPISODES
 from twolink_edu.runs import RESULTS_DIR
 
 
@@ -49,6 +51,8 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
         lines.append(f"- {claim.text} -> " + "; ".join(parts))
     found = "; ".join(f"against the {name} **{state}**" for name, state in robust.applicability.items())
     lines.append(f"- {APPLICABILITY_CLAIM} -> {found or 'not measured'} (the model-mismatch arms, below)")
+    lines += ["", f"The wall-clock claim on each CPU whose costs per env step were measured ({wallclock.SHIPPED}):", ""]
+    lines += [f"- {line}" for line in wallclock.lines(wallclock.read())]
     lines += [
         "",
         "Each claim judged again with one set-up changed (chapter 10, §10.5), from the finished curves of the "
@@ -62,6 +66,10 @@ def results_markdown(results_dir: Any = None, eval_episodes: int = 100) -> str:
         *(f"- **{line}**" for line in robust.changes()),
         *([f"- not finished yet, so not judged: {', '.join(unfinished)}"] if unfinished else []),
     ]
+    if table := tuning_table(robust.arms):
+        lines += ["", "Each controller's gain on each mismatched arm, swept on a tuning set apart from the evaluation "
+                  f"set ({TUNING_EPISODES} episodes per gain; success / mean return; the chosen gain in bold):", "",
+                  table]  # fmt: skip
     return "\n".join(lines).rstrip()
 
 

@@ -18,7 +18,7 @@ a claim whose curves are not all finished is "not measured".
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -40,6 +40,7 @@ from twolink_edu.book.verdicts import (
     verdicts,
     with_sampled,
 )
+from twolink_edu.config import TUNING_EPISODES
 from twolink_edu.runs import RESULTS_DIR, StoredRun
 from twolink_edu.stats import FAILS, HOLDS, INCONCLUSIVE
 
@@ -63,12 +64,14 @@ def with_parameter_noise(summaries: Mapping[str, CurveSummary], ctx: Context, pa
 
 @dataclass(frozen=True)
 class ArmResult:
-    """One mismatched arm: DDPG trained on it (its seeds' evaluation success and return) and each controller."""
+    """One mismatched arm: DDPG trained on it (its seeds' evaluation success and return) and each controller, its
+    gain tuned to the arm (``tuning``: each controller's sweep, :mod:`twolink_edu.tuning`; empty: default gains)."""
 
     arm: str
     ddpg_success: tuple[float, ...]
     ddpg_return: float
-    control: Mapping[str, Any]  # controller name -> its EvalResult on this arm (the nominal model)
+    control: Mapping[str, Any]  # controller name -> its EvalResult on this arm (the nominal model, the gain tuned)
+    tuning: Mapping[str, Any] = field(default_factory=dict)  # controller name -> its Tuned sweep on this arm
 
     def state(self, controller: str) -> str:
         """Whether DDPG's seeds succeed more often on this arm than ``controller``: the 95% t-interval of their
@@ -77,9 +80,22 @@ class ArmResult:
         """
         return mean_within(self.ddpg_success, self.control[controller].success_rate + 1e-9, rate=True)
 
+    def gain(self, controller: str) -> str:
+        """``" (gain 0.3, tuned)"``, or ``""`` for a controller not tuned on this arm."""
+        tuned = self.tuning.get(controller)
+        return "" if tuned is None else f" (gain {tuned.gain:g}, tuned)"
 
-def mismatch_results(mismatch: Mapping[str, list[StoredRun]]) -> list[ArmResult]:
-    """Each finished ``mismatch`` curve beside the traditional controllers (nominal model) on the same arm."""
+
+def mismatch_results(
+    mismatch: Mapping[str, list[StoredRun]], tuning_episodes: int = TUNING_EPISODES
+) -> list[ArmResult]:
+    """Each finished ``mismatch`` curve beside the traditional controllers (nominal model) on the same arm, each
+    controller's gain tuned to the arm on its tuning set first (``tuning_episodes`` per gain), then scored on the
+    runs' evaluation set."""
+    from twolink_edu.envs import make_env
+    from twolink_edu.task import ReachTask
+    from twolink_edu.tuning import tune_all
+
     out = []
     for arm, runs in mismatch.items():
         evaluation = [r.meta["evaluation"] for r in runs]
@@ -87,22 +103,48 @@ def mismatch_results(mismatch: Mapping[str, list[StoredRun]]) -> list[ArmResult]
         if len(sizes) != 1:
             raise ValueError(f"the {arm} runs were evaluated on different numbers of episodes ({sorted(sizes)})")
         (episodes,) = sizes  # every seed on one evaluation set, and the controllers on the same
+        task = ReachTask(dims=make_env(runs[0].env).unwrapped.task.dims)  # the nominal model
+        tuned = tune_all(runs[0].env, task, tuning_episodes)
         out.append(
             ArmResult(
                 arm,
                 tuple(e["success_rate"] for e in evaluation),
                 float(np.mean([e["mean_return"] for e in evaluation])),
-                control_results(runs[0].env, episodes),
+                control_results(runs[0].env, episodes, {name: t.gain for name, t in tuned.items()}),
+                tuned,
             )
         )
     return out
+
+
+def tuning_table(arms: list[ArmResult]) -> str:
+    """A markdown table of every controller's sweep on every arm: its default gain, each gain's success and mean
+    return on the tuning set (the chosen one in bold), and the chosen gain's on the evaluation set."""
+    tuned = [(a, name, t) for a in arms for name, t in a.tuning.items()]
+    if not tuned:
+        return ""
+    gains = list(dict.fromkeys(g for _, _, t in tuned for g in t.sweep))
+    head = " | ".join(f"gain {g:g}" for g in gains)
+    lines = [f"| arm | controller | default gain | tuning set: {head} | chosen gain | evaluation set, chosen gain |",
+             "|---" * (len(gains) + 5) + "|"]  # fmt: skip
+    for a, name, t in tuned:
+        cells = []
+        for g in gains:
+            r = t.sweep.get(g)
+            cell = "-" if r is None else f"{100 * r.success_rate:.0f}% / {r.mean_return:.1f}"
+            cells.append(f"**{cell}**" if g == t.gain else cell)
+        c = a.control[name]
+        lines.append(f"| {a.arm} | {name} | {t.default:g} | {' | '.join(cells)} | {t.gain:g} | "
+                     f"{100 * c.success_rate:.0f}% / {c.mean_return:.1f} |")  # fmt: skip
+    return "\n".join(lines)
 
 
 APPLICABILITY_CLAIM = 'DDPG has "stronger applicability" than traditional control.'
 """The paper's conclusion, tested only where the controllers' model is wrong: a row of its own."""
 APPLICABILITY = (
     "on every mismatched arm, DDPG trained on that arm succeeds more often on the evaluation set than the "
-    "controller given the nominal model (links of 100, no dynamics, no delay): the 95% t-interval of its seeds' "
+    "controller given the nominal model (links of 100, no dynamics, no delay), its gain tuned to the arm on a tuning "
+    "set apart from the evaluation set: the 95% t-interval of its seeds' "
     "mean above the controller's success rate on every arm (holds), at or below it on some arm (does not hold: a "
     "tie is not 'more often'), otherwise inconclusive; judged against each controller apart. Given the true arm a "
     "model-based controller would do as on the nominal one: this measures robustness to a wrong model, not "
@@ -127,7 +169,7 @@ def arms_text(arms: list[ArmResult]) -> list[str]:
     return [
         f"{a.arm}: DDPG {per_seed(a.ddpg_success, '%', 100, 0)} (return {a.ddpg_return:.1f}); "
         + "; ".join(
-            f"{name} {100 * c.success_rate:.0f}% (return {c.mean_return:.1f}): {a.state(name)}"
+            f"{name}{a.gain(name)} {100 * c.success_rate:.0f}% (return {c.mean_return:.1f}): {a.state(name)}"
             for name, c in a.control.items()
         )
         for a in arms
@@ -269,6 +311,7 @@ def robustness(
     seeds: int = 5,
     episodes: int = 2000,
     finished: Mapping[str, Mapping[str, list[StoredRun]]] | None = None,
+    tuning_episodes: int = TUNING_EPISODES,
 ) -> Robustness:
     """The verdicts of every claim with each change, from the finished runs in ``results_dir`` (the committed ones).
 
@@ -276,6 +319,7 @@ def robustness(
     :func:`~twolink_edu.book.verdicts.verdicts`); a curve is finished with ``seeds`` runs of ``episodes``.
     ``finished``: the finished curves of ``ablation``, ``sound`` and ``mismatch`` by figure, when the caller has
     read them already (with :func:`~twolink_edu.experiments.complete`); otherwise they are read here.
+    ``tuning_episodes``: each gain's episodes in the controllers' sweep on each mismatched arm.
     """
     from twolink_edu import experiments
     from twolink_edu.envs import REACH_SOUND_ID
@@ -294,5 +338,5 @@ def robustness(
             Verdict(v.claim, v.reading, "-", "-") if v.claim.text in LEVEL_CLAIMS else v
             for v in verdicts(sound_summaries(finished["sound"]), sound_ctx)
         ]
-    arms = mismatch_results(finished["mismatch"])
+    arms = mismatch_results(finished["mismatch"], tuning_episodes)
     return Robustness(verdicts(summaries, ctx), ablations, sound, arms, len(experiments.EXPERIMENTS["mismatch"]))

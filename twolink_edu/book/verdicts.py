@@ -396,8 +396,13 @@ class SmallerInSeconds(Smaller):
         return controlled_seconds(s, ctx, key, self.attr, "wall_s")
 
     def show(self, s: Summaries, ctx: Context, key: str) -> str:
+        from twolink_edu.timing import per_step
+
+        wall = f"{self.values(s, ctx, key).text()} s"
+        if np.isnan(per_step(ctx.timing, _name(key), "core_s")):
+            return wall  # a record of the runs' own times: no core-seconds
         core = controlled_seconds(s, ctx, key, self.attr, "core_s")
-        return f"{self.values(s, ctx, key).text()} s, core-seconds median {Times.show(*core.median())}"
+        return f"{wall}, core-seconds median {Times.show(*core.median())}"
 
     def measure(self, s: Summaries, ctx: Context) -> Evidence:
         return Evidence("no controlled timing", INCONCLUSIVE) if ctx.timing is None else super().measure(s, ctx)
@@ -648,22 +653,20 @@ def with_sampled(summaries: Mapping[str, CurveSummary], runs: Mapping[str, list[
             summaries[name].sampled = tuple((f["success_rate"], f["mean_return"]) for f in found)
 
 
-def control_results(env: Any, episodes: int = 100) -> dict[str, Any]:
+def control_results(env: Any, episodes: int = 100, gains: Mapping[str, float] | None = None) -> dict[str, Any]:
     """The traditional controllers of chapter 02 on ``env``'s evaluation set, by the names the verdicts print.
 
     Each keeps the nominal model (links of 100, no delay) whatever arm ``env`` is, in the arm's space: on the spatial
-    arm, their 3-D forms (chapter 11)."""
-    from twolink_edu.control import IKController, TaskSpaceController
+    arm, their 3-D forms (chapter 11).  ``gains``: a controller's gain by name (a tuned one, :mod:`twolink_edu.tuning`);
+    the others keep their defaults."""
     from twolink_edu.envs import make_env
     from twolink_edu.evaluation import evaluate
     from twolink_edu.task import ReachTask
+    from twolink_edu.tuning import CONTROLLERS, controller
 
-    env = make_env(env)
-    task = ReachTask(dims=env.unwrapped.task.dims)  # the nominal model, not the arm's own links
-    return {
-        "IK controller": evaluate(IKController(task), env, episodes=episodes),
-        "task-space controller": evaluate(TaskSpaceController(task), env, episodes=episodes),
-    }
+    task = ReachTask(dims=make_env(env).unwrapped.task.dims)  # the nominal model, not the arm's own links
+    gains = gains or {}
+    return {name: evaluate(controller(name, task, gains.get(name)), env, episodes=episodes) for name in CONTROLLERS}
 
 
 def paper_summaries(results_dir: Any = None, arm: str = "") -> dict[str, CurveSummary]:
