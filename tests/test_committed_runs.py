@@ -244,7 +244,15 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
         assert a.control["task-space controller"].success_rate == 1.0 == 1 - a.control["IK controller"].success_rate
     physics, late = arms["physics with gravity and weak motors"], arms["commands 3 steps late"]
     assert all(c.success_rate == 1.0 for c in physics.control.values()) and np.mean(physics.ddpg_success) < 1.0
-    assert max(late.ddpg_success) == 0.0 and all(c.success_rate == 0.0 for c in late.control.values())
+    assert max(late.ddpg_success) == 0.0 and all(c.success_rate == 1.0 for c in late.control.values())  # tuned
+    assert all(t.sweep[t.default].success_rate == 0.0 for t in late.tuning.values())  # "default gains fail there too"
+    from twolink_edu.book import wallclock
+
+    sensitivity = wallclock.read()
+    (holds, _, fails) = sensitivity["turns"]["success"]["fig6/DDPG"]
+    xeon = next(m for m in sensitivity["measurements"] if m["cpu"].startswith("Intel"))
+    assert (holds[2], fails[2]) == ("holds", "does not hold")
+    assert xeon["verdicts"] == {"return": "holds", "success": "inconclusive"}  # "on that machine too"
     record = timing.read()
     cost = {c: 1e6 * timing.per_step(record, c) for c in timing.CURVES}
     ctx = Context({}, record)
@@ -289,6 +297,11 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
         f"its episodes average {length[PARAM]:.0f} steps against {length[ACTION]:.0f}",
         "({:.0f} % and {:.0f} % against 0 %)".format(*(100 * np.mean(a.ddpg_success) for a in links)),
         f"both controllers succeed every time and DDPG does not quite ({100 * np.mean(physics.ddpg_success):.0f} %)",
+        f"(IK controller {late.tuning['IK controller'].gain:g}, task-space controller "
+        f"{late.tuning['task-space controller'].gain:g})",
+        f"below {holds[1]:.2f}× the timing's ratio, and does not hold above {fails[0]:.2f}×",
+        f"A3C {xeon['cost_us']['A3C']:.0f} µs and DDPG {xeon['cost_us']['DDPG']:.0f} µs per step, "
+        f"{xeon['factors']['fig6/DDPG']:.2f}× the timing's ratio",
     ]
     missing = [q for q in quoted if q not in readme]
     assert not missing, f"the README's prose no longer matches the committed runs: {missing}"

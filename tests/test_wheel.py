@@ -72,7 +72,7 @@ def test_the_wheel_carries_the_committed_runs(installed):
     wheel, _, _ = installed
     names = zipfile.ZipFile(wheel).namelist()
     shipped = sorted(p.name for p in (ROOT / "twolink_edu" / "results").iterdir() if p.suffix in (".json", ".npz"))
-    assert {"sampled.json", "timing.json"} <= set(shipped)  # the records the verdicts read beside the runs
+    assert {"sampled.json", "timing.json", "wallclock.json"} <= set(shipped)  # the records the verdicts read
     assert sorted(n.split("/")[-1] for n in names if n.startswith("twolink_edu/results/")) == shipped
 
 
