@@ -67,3 +67,11 @@ def test_the_shipped_sensitivity_is_what_the_committed_runs_and_timing_give():
     assert shipped["provenance"]["git_dirty"] is False  # made from a committed tree
     cpus = {m["cpu"] for m in shipped["measurements"]}
     assert any(c.startswith("AMD") for c in cpus) and any(c.startswith("Intel") for c in cpus)
+
+
+def test_the_command_refuses_a_folder_in_one_line(tmp_path, capsys):
+    with pytest.raises(SystemExit) as err:
+        wallclock.main(["--out", str(tmp_path)])
+    assert err.value.code == 2 and "is a folder" in capsys.readouterr().err
+    with pytest.raises(ValueError, match=r"python -m twolink_edu.book.wallclock --out .*missing.json"):
+        wallclock.read(tmp_path / "missing.json")
