@@ -1,6 +1,7 @@
 """The controlled timings behind the wall-clock claim, and the sampled evaluations behind the A3C claims."""
 
 import json
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -129,3 +130,15 @@ def test_the_committed_fig6_runs_give_their_training_machines_costs():
     assert all(t["steps"] > 1000 for ts in by.values() for t in ts)
     a3c = [1e6 * t["wall_s"] / t["steps"] for t in by["A3C"]]
     assert 100 < min(a3c) and max(a3c) < 150  # A3C's five runs: 120-127 µs per step on the Xeon
+
+
+def test_chapter_10s_account_of_the_shipped_timing_is_its_provenance():
+    """Chapter 10 says the shipped record predates the timer's warning (its description is the older timer's), and the
+    README that it was made from a tree with uncommitted changes: a new record, made by today's timer, must change
+    those words."""
+    record = timing.read()
+    assert "meant to be otherwise idle" not in record["how"]  # today's timer writes this beside its warning
+    assert record["provenance"]["git_dirty"] is True
+    chapter = json.loads((Path(__file__).parents[1] / "book" / "10_what_holds_up.ipynb").read_text())
+    text = " ".join(" ".join("".join(c["source"]) for c in chapter["cells"]).split())
+    assert "the shipped record is older than that warning" in text
