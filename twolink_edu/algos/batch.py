@@ -9,7 +9,8 @@ drawn, and a resumed run draws it as the uninterrupted run does.  An id with a n
 form (the kinematic arm's, :func:`~twolink_edu.envs.native_vector`) runs as one ``gym.make_vec``
 of ``K`` arms as arrays; any other environment runs as ``K`` copies stepped in turn.  Either way
 agent ``k``'s environment is seeded with its own seed and gives the numbers a single environment
-with that seed gives.
+with that seed gives.  A goal env (a ``Dict`` observation, :mod:`twolink_edu.envs.goals`) is seen as its networks'
+input (:class:`~twolink_edu.her.GoalInput`), and each step also gives its goals, for hindsight replay.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 from twolink_edu.envs import EnvSpec, make_env, native_vector
+from twolink_edu.her import GoalInput
 
 
 @dataclass
@@ -38,6 +40,9 @@ class Step:
     success: np.ndarray
     """``info["is_success"]`` of each step (of the last step where an episode ended), as a float: NaN where the
     env's ``info`` has none (an env without a notion of success, e.g. Pendulum-v1)."""
+    goal: dict[str, np.ndarray] | None = None
+    """On a goal env: the goal each step achieved (``achieved_goal``) and the entries of its ``info`` the reward
+    reads (:class:`~twolink_edu.her.GoalInput`), a row per agent; None on another env."""
 
 
 class EnvBatch:
@@ -45,7 +50,7 @@ class EnvBatch:
 
     def __init__(self, env: EnvSpec, k: int) -> None:
         self.k = int(k)
-        self.vector = None
+        self.vector, self.goals = None, None
         if native_vector(env):  # its registered vector entry point: K arms as arrays
             self.vector = gym.make_vec(
                 env, num_envs=self.k, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.DISABLED
@@ -57,7 +62,8 @@ class EnvBatch:
             if isinstance(env, gym.Env) and self.k > 1:
                 raise ValueError("several agents need an env id or a factory (one env each), not one env instance")
             self.envs = [make_env(env) for _ in range(self.k)]
-            self.single_observation_space = self.envs[0].observation_space
+            self.goals = GoalInput.of(self.envs[0])
+            self.single_observation_space = self.envs[0].observation_space if self.goals is None else self.goals.space
             self.single_action_space = self.envs[0].action_space
         self.observation_space, self.action_space = self.single_observation_space, self.single_action_space
         self.live = np.arange(self.k)
@@ -74,7 +80,7 @@ class EnvBatch:
         if self.vector is not None:
             obs, _ = self.vector.reset(seed=list(seeds))
             return obs
-        return np.stack([env.reset(seed=int(s))[0] for env, s in zip(self.envs, seeds, strict=True)])
+        return np.stack([self._input(env.reset(seed=int(s))[0]) for env, s in zip(self.envs, seeds, strict=True)])
 
     def step(self, actions: np.ndarray) -> Step:
         """One step of every live environment, ``actions`` of shape ``(live, act_dim)``; none restarts by itself."""
@@ -92,7 +98,11 @@ class EnvBatch:
             return Step(next_obs, next_obs.copy(), reward[rows], terminated[rows], truncated[rows],
                         info["is_success"][rows].copy())  # fmt: skip
         results = [env.step(a) for env, a in zip(self.envs, actions, strict=True)]
-        next_obs = np.stack([r[0] for r in results])
+        next_obs = np.stack([self._input(r[0]) for r in results])
+        goal = None
+        if self.goals is not None:
+            goal = {"achieved_goal": np.stack([r[0]["achieved_goal"] for r in results])}
+            goal |= self.goals.step_info([r[4] for r in results])
         return Step(
             next_obs,
             next_obs.copy(),
@@ -100,6 +110,7 @@ class EnvBatch:
             np.array([r[2] for r in results]),
             np.array([r[3] for r in results]),
             np.array([float(r[4].get("is_success", np.nan)) for r in results]),
+            goal,
         )
 
     def restart(self, mask: np.ndarray, obs: np.ndarray) -> None:
@@ -114,7 +125,11 @@ class EnvBatch:
             obs[mask] = new[self.live[mask]]
             return
         for i in np.flatnonzero(mask):
-            obs[i] = self.envs[i].reset()[0]
+            obs[i] = self._input(self.envs[i].reset()[0])
+
+    def _input(self, obs):
+        """What an env's observation is to the networks: itself, or a goal env's flattened."""
+        return obs if self.goals is None else self.goals.flat(obs)
 
     def keep(self, rows: np.ndarray) -> None:
         """Keep only the environments at positions ``rows`` of the live ones (their agents are still training)."""

@@ -12,6 +12,9 @@ One learning step, on a minibatch of ``N`` transitions from the replay buffer:
 
 ``terminated`` (the episode ended by success) stops the bootstrap; a truncation at 300 steps
 does not -- the state after it still has a future.
+
+On a goal env (``twolink_edu/ReachGoalSparse-v0``, say) the networks see ``[observation, desired_goal]``, and
+``Config(her="future")`` makes the replay hindsight experience replay (:mod:`twolink_edu.her`, chapter 12).
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ from twolink_edu.algos.loop import (
 from twolink_edu.algos.settings import SharedSettings, check_config, config_for
 from twolink_edu.algos.stack import Stack
 from twolink_edu.envs import EnvSpec, make_env
+from twolink_edu.her import STRATEGIES, GoalInput, HindsightReplay
 from twolink_edu.nn import MLP, soft_update
 from twolink_edu.noise import GaussianNoise, exploration_kind, policy_distance
 from twolink_edu.optim import Adam
@@ -109,6 +113,12 @@ class Config(SharedSettings):
     """Target distance delta of Eq. 13; None: the std the Gaussian schedule would have now (paper: delta = sigma)."""
     final_init: float = 3e-3
     """Output layers initialised U(-final_init, final_init) (Lillicrap et al. 2016)."""
+    her: str | None = None
+    """Hindsight experience replay on a goal env, its strategy: "future", "final" or "episode" (Andrychowicz et al.
+    2017, §4.5); None: the replay as stored."""
+    her_k: int = 4
+    """Relabelled goals per real transition, k: a sampled transition gets a new goal with probability k/(k+1)
+    (Andrychowicz et al. 2017, §4.5: k = 4 for "future")."""
 
     @classmethod
     def fig7(cls, **overrides: Any) -> Config:
@@ -122,7 +132,7 @@ class Config(SharedSettings):
             nonnegative=("sigma_start", "sigma_end", "ou_theta", "ou_sigma"),
             unit=("gamma", "tau"),
             fraction=("sigma_decay",),
-            whole=("batch_size", "replay_size", "max_episode_steps", "param_adapt_every", "checkpoint_every"),
+            whole=("batch_size", "replay_size", "max_episode_steps", "param_adapt_every", "checkpoint_every", "her_k"),
             nonnegative_whole=("learning_starts", "param_adapt_starts"),
             flags=("layer_norm",),
         )
@@ -144,6 +154,13 @@ class Config(SharedSettings):
             and self.param_delta > 0
         ):
             raise ValueError(f"Config.param_delta must be None or > 0, got {self.param_delta!r}")
+        if self.her is not None and self.her not in STRATEGIES:
+            raise ValueError(f"Config.her must be None or one of {', '.join(STRATEGIES)}, got {self.her!r}")
+        if self.her is not None and self.learning_starts < self.max_episode_steps:
+            raise ValueError(
+                f"Config.learning_starts ({self.learning_starts}) must be >= max_episode_steps "
+                f"({self.max_episode_steps}) with her: hindsight replay draws from ended episodes"
+            )
 
 
 class DDPG:
@@ -164,7 +181,9 @@ class DDPG:
     LEARNER, Config = "ddpg", Config
     """The learner's module name (what a saved agent records) and its ``Config``, as every learner's agent has."""
 
-    def __init__(self, obs_dim: int, action_space, cfg: Config, seed: int | list[int] = 0) -> None:
+    def __init__(
+        self, obs_dim: int, action_space, cfg: Config, seed: int | list[int] = 0, goals: GoalInput | None = None
+    ) -> None:
         self.cfg = cfg
         self.obs_dim = obs_dim
         self.bounds = ActionBounds.of(action_space)
@@ -194,6 +213,8 @@ class DDPG:
         self.opt_actor = Adam(self.actor.net.size, lr=cfg.lr_actor, dtype=dtype, agents=k)
         self.opt_critic = Adam(self.critic.size, lr=cfg.lr_critic, dtype=dtype, agents=k)
         self.replay = ReplayBuffer(cfg.replay_size, obs_dim, self.act_dim, dtype=dtype, agents=k)
+        if cfg.her is not None and goals is not None:  # hindsight replay, on a goal env (without one: act, not train)
+            self.replay = HindsightReplay(cfg.replay_size, goals, cfg.her, cfg.her_k, dtype=dtype, agents=k)
         self.schedule = GaussianNoise(cfg.sigma_start, cfg.sigma_end, cfg.sigma_decay)  # also delta's schedule
         n = len(self.seeds)
         self.noise = exploration_kind(cfg.noise)(cfg, n, self.act_dim, self.schedule)  # how each agent explores
@@ -208,7 +229,8 @@ class DDPG:
     @classmethod
     def new(cls, env: EnvSpec, cfg: Config, seed: int = 0) -> DDPG:
         """An untrained agent for ``env`` (an id, factory or instance), e.g. to load weights into."""
-        return cls(*box_spaces(make_env(env)), cfg, seed)
+        envs = EnvBatch(env, 1)
+        return cls(*box_spaces(envs), cfg, seed, envs.goals)
 
     @property
     def history(self) -> History:
@@ -345,9 +367,11 @@ class DDPG:
         self.last_distance[:] = d
         return d
 
-    def store(self, obs: np.ndarray, a: np.ndarray, step) -> None:
-        """Put this step's transitions (one per agent of a stack, as :class:`EnvBatch` gives them) into the replay."""
-        self.replay.add(obs, a, step.reward, step.next_obs, step.terminated)
+    def store(self, obs: np.ndarray, a: np.ndarray, step, ended: np.ndarray) -> None:
+        """Put this step's transitions (one per agent of a stack, as :class:`EnvBatch` gives them) into the replay;
+        ``ended``: whose episode ends with it (what hindsight replay needs, with the step's goals)."""
+        hindsight = {"goal": step.goal, "ended": ended} if isinstance(self.replay, HindsightReplay) else {}
+        self.replay.add(obs, a, step.reward, step.next_obs, step.terminated, **hindsight)
 
     def weights(self) -> dict[str, np.ndarray]:
         """The trained networks' parameters, flat: what a stored run keeps of the agent (``actor``, ``critic``)."""
@@ -379,6 +403,10 @@ class DDPG:
         """
         if self.stacked:
             raise ValueError("save() writes one agent: take agent k out of the stack with select(k) first")
+        if replay and isinstance(self.replay, HindsightReplay):
+            raise ValueError(
+                "an agent file keeps a plain replay: a hindsight replay lives in checkpoints; save without it"
+            )
         arrays, meta = self.state()
         if not replay:
             arrays = {k: v for k, v in arrays.items() if not k.startswith("replay_")}
@@ -477,7 +505,7 @@ def train(
     budget, seed = Budget(episodes, total_steps), check_seed(seed)
     saver = None if checkpoint is None else Checkpoint(checkpoint, seed, cfg)
     envs = EnvBatch(env, 1)
-    stack = DDPG(*box_spaces(envs), cfg, [seed])
+    stack = DDPG(*box_spaces(envs), cfg, [seed], check_goals(cfg, envs))
     if agent is not None:
         check_same_spaces(agent, *box_spaces(envs))
         stack.load_state(*agent.state())
@@ -545,7 +573,17 @@ def train_seeds(
     envs = EnvBatch(env, len(seeds))
     warn_if_nothing_is_learned(cfg, budget, envs.episode_limit)
     log = EpisodeLog(log, run_identity("ddpg", seeds, cfg))
-    return _train(DDPG(*box_spaces(envs), cfg, seeds), envs, budget, progress, None, log)
+    return _train(DDPG(*box_spaces(envs), cfg, seeds, check_goals(cfg, envs)), envs, budget, progress, None, log)
+
+
+def check_goals(cfg: Config, envs: EnvBatch) -> GoalInput | None:
+    """The goal env's input for hindsight replay; a one-line error if ``cfg.her`` is set and the env has no goals."""
+    if cfg.her is not None and envs.goals is None:
+        raise ValueError(
+            f"Config.her={cfg.her!r} relabels goals: train on a goal env (a Dict observation with observation, "
+            "achieved_goal and desired_goal, and compute_reward), e.g. twolink_edu/ReachGoalSparse-v0"
+        )
+    return envs.goals
 
 
 def warn_if_nothing_is_learned(cfg: Config, budget: Budget, env_limit: int | None, stored: int = 0) -> None:
@@ -597,8 +635,9 @@ def _train(
         while live:
             a = agent.explore(obs)  # Eq. 1, or the perturbed actor
             step = envs.step(a)
-            agent.store(obs, a, step)
             steps, ret, length = steps + 1, ret + step.reward, length + 1
+            ended = step.terminated | step.truncated | (length >= cfg.max_episode_steps)
+            agent.store(obs, a, step, ended)
             if steps > learns_after:  # the replay holds more than learning_starts transitions
                 try:
                     loss[:] = agent.learn(), agent.last_actor_loss  # Eqs. 4-6
@@ -607,7 +646,6 @@ def _train(
             if agent.noise.adaptive and steps % cfg.param_adapt_every == 0 and steps >= cfg.param_adapt_starts:
                 agent.adapt_param_noise()  # Eq. 13
             obs, wall = step.obs, run.share(len(live))
-            ended = step.terminated | step.truncated | (length >= cfg.max_episode_steps)
             if not ended.any():
                 continue
             _record(agent, ended, ret, length, step.success, steps, wall, loss)

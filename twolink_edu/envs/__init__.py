@@ -4,6 +4,9 @@
 its +1s; chapter 10).  ``Reach3D-v0`` (and ``Reach3DSound-v0``) is the same task for the spatial arm
 of chapter 11: a target cube, three joints, a 12-value state (with the base's heading);
 ``Reach3DPhysics-v0`` its physical twin in MuJoCo (:mod:`twolink_edu.envs.physics3d`, imported when made).
+Each of the four arms is also a goal-conditioned env (:mod:`twolink_edu.envs.goals`, chapter 12):
+``ReachGoal-v0`` (dense reward, Eqs. 14-16) and ``ReachGoalSparse-v0`` (-1 outside the target, 0 inside), and so on
+for ``ReachPhysics``, ``Reach3D`` and ``Reach3DPhysics`` (:data:`GOALS`).
 
 ``gym.make`` wraps both in Gymnasium's ``TimeLimit`` (registered ``max_episode_steps=300``, the
 paper's cap; ``gym.make(id, max_episode_steps=N)`` sets another), which then owns truncation:
@@ -22,12 +25,15 @@ import gymnasium as gym
 
 from twolink_edu import plugins
 from twolink_edu.config import MAX_EPISODE_STEPS
+from twolink_edu.envs.goals import GoalArm, GoalReachEnv, goal_arms
 from twolink_edu.envs.kinematic import KinematicArms, ReachEnv, ReachVectorEnv
 from twolink_edu.envs.physics import PhysicsArms, ReachPhysicsEnv
 from twolink_edu.task import ReachTask
 
 __all__ = [
     "EnvSpec",
+    "GOALS",
+    "GoalReachEnv",
     "env_spec",
     "KinematicArms",
     "PhysicsArms",
@@ -183,6 +189,13 @@ ENVS = (
 :class:`TaskVariant` and a row)."""
 
 
+GOALS: tuple[GoalArm, ...] = goal_arms(
+    [(REACH_ID, make_reach), (REACH_PHYSICS_ID, make_reach_physics), (REACH_3D_ID, SPATIAL.make),
+     (REACH_3D_PHYSICS_ID, make_reach3d_physics)]
+)  # fmt: skip
+"""The arms as goal envs (:class:`~twolink_edu.envs.goals.GoalReachEnv`), registered beside them: a ``Dict``
+observation for the learners that relabel goals (``ddpg.Config(her="future")``), no native vector form."""
+
 ADDED: list[Registered] = []
 """The arms registered since (:func:`register_variant`, or declared by an entry point, :mod:`twolink_edu.plugins`)."""
 
@@ -224,6 +237,9 @@ def register_envs() -> None:
                 register_variant(env_id, plugins.load_declared("envs", env_id))
             except ValueError as err:
                 warnings.warn(f"the arm {env_id} declared by another package is left out: {err}", stacklevel=2)
+    for g in GOALS:
+        if g.id not in gym.registry:
+            gym.register(id=g.id, entry_point=g.make, max_episode_steps=MAX_EPISODE_STEPS)
     for e in ENVS:
         if e.id not in gym.registry:
             gym.register(
