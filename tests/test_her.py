@@ -1,6 +1,8 @@
 """Hindsight experience replay: a relabelling computed by hand, SB3's HerReplayBuffer's sampling statistics on the
 same episodes, a broken relabelling caught, DDPG with HER under every exploration and as a stack, and learning."""
 
+import functools
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -8,6 +10,7 @@ import pytest
 from twolink_edu import her
 from twolink_edu.algos import ddpg
 from twolink_edu.her import STRATEGIES, GoalInput, HindsightReplay
+from twolink_edu.task import ReachTask
 
 UNSET = (-1.0, -1.0)
 """The desired goal every stored transition has: a sampled one with another goal was relabelled."""
@@ -192,3 +195,36 @@ def test_a_run_with_her_resumed_from_its_checkpoint_gives_the_uninterrupted_numb
     with pytest.raises(ValueError, match="hindsight replay lives in checkpoints"):
         whole.save(tmp_path / "agent.npz", replay=True)
     assert ddpg.DDPG.load(whole.save(tmp_path / "agent.npz")).act(np.zeros(6)).shape == (2,)
+
+
+def greedy_success(agent, env_fn, episodes: int = 50, seed: int = 10_000) -> float:
+    """The share of ``episodes`` (seeds ``seed``, ``seed + 1``, ...) the agent's deterministic policy succeeds in."""
+    env = env_fn()
+    goals, wins = GoalInput.of(env), 0
+    for e in range(episodes):
+        obs, _ = env.reset(seed=seed + e)
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(agent.act(goals.flat(obs)))
+            done = terminated or truncated
+        wins += info["is_success"]
+    return wins / episodes
+
+
+REACH_ONCE = functools.partial(gym.make, SPARSE, task=ReachTask(hold_steps=1), max_episode_steps=40)
+"""The sparse planar goal env, success as soon as the tip is inside (a hold of one step), 40 steps an episode."""
+LEARN = dict(hidden_sizes=(64, 64), batch_size=128, learning_starts=160, max_episode_steps=40, lr_actor=1e-3,
+             lr_critic=1e-3, tau=0.05, gamma=0.95, sigma_start=0.2, sigma_end=0.2)  # fmt: skip
+
+
+@pytest.mark.slow(seconds=30)
+def test_ddpg_with_her_learns_to_reach_on_the_sparse_reward_where_ddpg_alone_does_not():
+    """Three seeds as a stack, 6000 steps each, with HER ("future", k = 4) and without; each policy scored on the
+    same 50 episodes.  Measured: HER 0.36, 0.72, 0.82 (median 0.72), DDPG alone about 0.05."""
+    seeds = [0, 1, 2]
+    scores = {}
+    for strategy in ("future", None):
+        agents = ddpg.train_seeds(REACH_ONCE, ddpg.Config(**LEARN, her=strategy), seeds=seeds, total_steps=6000)
+        scores[strategy] = [greedy_success(agent, REACH_ONCE) for agent in agents]
+    with_her, alone = np.median(scores["future"]), np.median(scores[None])
+    assert with_her >= 0.4 and with_her >= alone + 0.25, scores

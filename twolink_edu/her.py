@@ -1,4 +1,4 @@
-"""Hindsight experience replay (Andrychowicz et al. 2017, "HER"): DDPG's replay strategy on a goal env (chapter 12).
+"""Hindsight experience replay (Andrychowicz et al. 2017, "HER"): DDPG's replay strategy on a goal env.
 
 An episode that missed its goal ``g`` still shows how to reach the goals it did achieve.  HER replays a transition
 ``(s_t || g, a_t, r_t, s_{t+1} || g)`` also with a goal ``g'`` the same episode achieved, and the reward
@@ -10,7 +10,7 @@ is what its code and Stable-Baselines3 do, for the same proportions).
 
 * :class:`GoalInput` -- what a goal env's ``Dict`` observation is to the networks: ``[observation, desired_goal /
   scale]``, and the same with another goal put in;
-* :func:`hindsight_goals` and :meth:`HindsightReplay.relabel` -- the strategy itself (what the chapter prints);
+* :func:`hindsight_goals` and :meth:`HindsightReplay.relabel` -- the strategy itself, in 20 lines;
 * :class:`HindsightReplay` -- DDPG's ring replay, keeping each transition's achieved goal, what of its ``info``
   the reward reads, and where its episode begins and ends; minibatches drawn from ended episodes and relabelled.
 """
@@ -85,8 +85,6 @@ def hindsight_goals(
 ) -> tuple[np.ndarray, np.ndarray]:
     """For minibatch transitions at steps ``t`` of episodes of ``T`` steps: which ones get a new goal, and the step
     ``j`` of the same episode whose achieved goal (that of the state ``s_{j+1}`` it reached) it is.
-
-    Shown in chapter 12.
     """
     relabel = rng.random(t.shape) < k / (k + 1)  # k relabelled goals per real one (HER §4.5)
     if strategy == "future":
@@ -164,10 +162,7 @@ class HindsightReplay(ReplayBuffer):
         return batch if self.agents is not None else {name: v[0] for name, v in batch.items()}
 
     def relabel(self, batch: dict[str, np.ndarray], r: int, i: np.ndarray, rng: np.random.Generator) -> dict:
-        """Agent ``r``'s minibatch (transitions ``i``) with hindsight goals (HER Algorithm 1).
-
-        Shown in chapter 12.
-        """
+        """Agent ``r``'s minibatch (transitions ``i``) with hindsight goals (HER Algorithm 1)."""
         start, T = self._rows(self.start)[r, i], self._rows(self.length)[r, i]
         relabel, j = hindsight_goals((i - start) % self.capacity, T, self.strategy, self.k, rng)
         g = self._rows(self.achieved)[r, (start + j) % self.capacity][relabel]  # g' = m(s_{j+1}) (HER §3.3)

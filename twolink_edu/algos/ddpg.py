@@ -14,7 +14,7 @@ One learning step, on a minibatch of ``N`` transitions from the replay buffer:
 does not -- the state after it still has a future.
 
 On a goal env (``twolink_edu/ReachGoalSparse-v0``, say) the networks see ``[observation, desired_goal]``, and
-``Config(her="future")`` makes the replay hindsight experience replay (:mod:`twolink_edu.her`, chapter 12).
+``Config(her="future")`` makes the replay hindsight experience replay (:mod:`twolink_edu.her`).
 """
 
 from __future__ import annotations
@@ -229,8 +229,9 @@ class DDPG:
     @classmethod
     def new(cls, env: EnvSpec, cfg: Config, seed: int = 0) -> DDPG:
         """An untrained agent for ``env`` (an id, factory or instance), e.g. to load weights into."""
-        envs = EnvBatch(env, 1)
-        return cls(*box_spaces(envs), cfg, seed, envs.goals)
+        env = make_env(env)
+        goals = GoalInput.of(env)  # a goal env: its networks' input
+        return cls(*(box_spaces(env) if goals is None else (goals.space.shape[0], env.action_space)), cfg, seed, goals)
 
     @property
     def history(self) -> History:

@@ -4,7 +4,7 @@
 its +1s; chapter 10).  ``Reach3D-v0`` (and ``Reach3DSound-v0``) is the same task for the spatial arm
 of chapter 11: a target cube, three joints, a 12-value state (with the base's heading);
 ``Reach3DPhysics-v0`` its physical twin in MuJoCo (:mod:`twolink_edu.envs.physics3d`, imported when made).
-Each of the four arms is also a goal-conditioned env (:mod:`twolink_edu.envs.goals`, chapter 12):
+Each of the four arms is also a goal-conditioned env (:mod:`twolink_edu.envs.goals`):
 ``ReachGoal-v0`` (dense reward, Eqs. 14-16) and ``ReachGoalSparse-v0`` (-1 outside the target, 0 inside), and so on
 for ``ReachPhysics``, ``Reach3D`` and ``Reach3DPhysics`` (:data:`GOALS`).
 

@@ -1,4 +1,4 @@
-"""The arms as goal-conditioned envs (chapter 12), in Gymnasium-Robotics' convention, for hindsight replay.
+"""The arms as goal-conditioned envs, in Gymnasium-Robotics' convention, for hindsight replay.
 
 A :class:`GoalReachEnv` is one of the package's arms whose observation is a ``Dict``:
 
