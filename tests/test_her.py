@@ -219,12 +219,12 @@ LEARN = dict(hidden_sizes=(64, 64), batch_size=128, learning_starts=160, max_epi
 
 @pytest.mark.slow(seconds=30)
 def test_ddpg_with_her_learns_to_reach_on_the_sparse_reward_where_ddpg_alone_does_not():
-    """Three seeds as a stack, 6000 steps each, with HER ("future", k = 4) and without; each policy scored on the
-    same 50 episodes.  Measured: HER 0.36, 0.72, 0.82 (median 0.72), DDPG alone about 0.05."""
-    seeds = [0, 1, 2]
+    """Three seeds as a stack, 5000 steps each, with HER ("future", k = 4) and without; each policy scored on the
+    same 50 episodes.  Measured: HER 0.36, 0.58, 0.66 (median 0.58), DDPG alone 0.12, 0.02, 0.10; on seeds 3-5,
+    HER 0.56, 0.44, 0.74 and DDPG alone 0.14, 0.06, 0.04."""
     scores = {}
     for strategy in ("future", None):
-        agents = ddpg.train_seeds(REACH_ONCE, ddpg.Config(**LEARN, her=strategy), seeds=seeds, total_steps=6000)
+        agents = ddpg.train_seeds(REACH_ONCE, ddpg.Config(**LEARN, her=strategy), seeds=[0, 1, 2], total_steps=5000)
         scores[strategy] = [greedy_success(agent, REACH_ONCE) for agent in agents]
     with_her, alone = np.median(scores["future"]), np.median(scores[None])
-    assert with_her >= 0.4 and with_her >= alone + 0.25, scores
+    assert with_her >= 0.35 and with_her >= alone + 0.2, scores

@@ -13,7 +13,7 @@ One learning step, on a minibatch of ``N`` transitions from the replay buffer:
 ``terminated`` (the episode ended by success) stops the bootstrap; a truncation at 300 steps
 does not -- the state after it still has a future.
 
-On a goal env (``twolink_edu/ReachGoalSparse-v0``, say) the networks see ``[observation, desired_goal]``, and
+On a goal env (one of :data:`twolink_edu.envs.GOALS`, say) the networks see ``[observation, desired_goal]``, and
 ``Config(her="future")`` makes the replay hindsight experience replay (:mod:`twolink_edu.her`).
 """
 
@@ -582,7 +582,7 @@ def check_goals(cfg: Config, envs: EnvBatch) -> GoalInput | None:
     if cfg.her is not None and envs.goals is None:
         raise ValueError(
             f"Config.her={cfg.her!r} relabels goals: train on a goal env (a Dict observation with observation, "
-            "achieved_goal and desired_goal, and compute_reward), e.g. twolink_edu/ReachGoalSparse-v0"
+            "achieved_goal and desired_goal, and compute_reward), e.g. an id of twolink_edu.envs.GOALS"
         )
     return envs.goals
 
