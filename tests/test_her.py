@@ -180,6 +180,8 @@ def test_her_is_off_by_default_and_its_settings_are_checked():
         ddpg.Config(her="future", her_k=0)
     with pytest.raises(ValueError, match="learning_starts .* must be >= max_episode_steps"):
         ddpg.Config(her="future", learning_starts=10, max_episode_steps=20)
+    with pytest.raises(ValueError, match="replay_size .* must be >= max_episode_steps"):
+        ddpg.Config(her="future", batch_size=8, replay_size=10, learning_starts=20, max_episode_steps=20)
     with pytest.raises(ValueError, match="train on a goal env"):
         ddpg.train("twolink_edu/Reach-v0", ddpg.Config(**{**SMALL, "her": "future"}), episodes=1)
     assert ddpg.Config.from_dict(ddpg.Config(her="final").as_dict()).her == "final"

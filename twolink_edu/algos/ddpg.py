@@ -156,11 +156,12 @@ class Config(SharedSettings):
             raise ValueError(f"Config.param_delta must be None or > 0, got {self.param_delta!r}")
         if self.her is not None and self.her not in STRATEGIES:
             raise ValueError(f"Config.her must be None or one of {', '.join(STRATEGIES)}, got {self.her!r}")
-        if self.her is not None and self.learning_starts < self.max_episode_steps:
-            raise ValueError(
-                f"Config.learning_starts ({self.learning_starts}) must be >= max_episode_steps "
-                f"({self.max_episode_steps}) with her: hindsight replay draws from ended episodes"
-            )
+        for field in ("learning_starts", "replay_size"):
+            if self.her is not None and getattr(self, field) < self.max_episode_steps:
+                raise ValueError(
+                    f"Config.{field} ({getattr(self, field)}) must be >= max_episode_steps ({self.max_episode_steps}) "
+                    "with her: hindsight replay draws from whole episodes, ended and kept"
+                )
 
 
 class DDPG:
