@@ -27,7 +27,7 @@ def test_every_arm_is_registered_as_a_dense_and_a_sparse_goal_env():
 
 
 @pytest.mark.parametrize("env_id", [g.id for g in GOALS])
-def test_gymnasiums_and_sb3s_env_checkers_pass(env_id, capsys):
+def test_gymnasiums_and_sb3s_env_checkers_pass(env_id):
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
