@@ -2,18 +2,18 @@
 
 import numpy as np
 import pytest
-from test_verdicts import IK, summary, times
+from test_verdicts import IK, steps, summary
 
 from twolink_edu import experiments, stats, timing
 from twolink_edu.book import wallclock
-from twolink_edu.book.verdicts import Context, paper_summaries, scaled, smaller
+from twolink_edu.book.verdicts import Context, paper_summaries, smaller
 
 COSTS = {"timings": [{"curve": c, "steps": 1000, "wall_s": w, "core_s": w} for c, w in
                      (("DDPG", 1.0), ("A3C", 1.0), ("DPPO", 1.0))]}  # fmt: skip
 S = {
-    "fig6/A3C": summary(steps_to_90=times(10e3, 11e3, 12e3, 13e3, 14e3)),
-    "fig6/DDPG": summary(steps_to_90=times(20e3, 21e3, 22e3, 23e3, 24e3)),
-    "fig6/DPPO": summary(steps_to_90=times(30e3, 32e3, 34e3, 36e3, 38e3)),
+    "fig6/A3C": summary(steps_to_90=steps(10e3, 11e3, 12e3, 13e3, 14e3)),
+    "fig6/DDPG": summary(steps_to_90=steps(20e3, 21e3, 22e3, 23e3, 24e3)),
+    "fig6/DPPO": summary(steps_to_90=steps(30e3, 32e3, 34e3, 36e3, 38e3)),
 }
 
 
@@ -28,7 +28,7 @@ def test_the_turns_cover_every_factor_and_agree_with_the_rank_test_there():
         assert segments[0][2] == stats.HOLDS and segments[-1][2] == stats.FAILS
         a3c, other = reading.values(S, ctx, "fig6/A3C"), reading.values(S, ctx, key)
         for f in (0.3, 1.0, 1.5, 1.7, 2.0, 2.3, 3.0, 5.0):  # the state at a factor is the rank test's on the seconds
-            assert wallclock.state_at(segments, f) == smaller(scaled(a3c, f), other), (key, f)
+            assert wallclock.state_at(segments, f) == smaller(a3c.scaled(f), other), (key, f)
     # every A3C seed faster than every DDPG seed up to 20/14: the claimed order holds there, the reverse from 24/10
     (low, high, first), *_ = found["fig6/DDPG"]
     assert first == stats.HOLDS and high > 20 / 14 - 1e-9

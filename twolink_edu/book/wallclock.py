@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from twolink_edu.book.verdicts import CLAIMS, READINGS, Context, SmallerInSeconds, Summaries, scaled, smaller
+from twolink_edu.book.verdicts import CLAIMS, READINGS, Context, SmallerInSeconds, Summaries, smaller
 
 SCHEMA = "twolink-edu/wallclock/1"
 SHIPPED = "wallclock.json"
@@ -54,7 +54,7 @@ def turns(reading: SmallerInSeconds, s: Summaries, ctx: Context) -> dict[str, li
         probes = [at[0] / 2, *(np.sqrt(x * y) for x, y in zip(at, at[1:], strict=False)), 2 * at[-1]]
         segments: list[tuple[float, float, str]] = []
         for low, high, f in zip([0.0, *at], [*at, np.inf], probes, strict=True):
-            state = smaller(scaled(first, f), other)
+            state = smaller(first.scaled(f), other)
             if segments and segments[-1][2] == state:
                 segments[-1] = (segments[-1][0], high, state)
             else:
