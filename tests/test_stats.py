@@ -99,29 +99,57 @@ def test_moving_means_are_historys_own():
     assert stats.moving_means(np.arange(4.0), 2).tolist() == [0.0, 0.5, 1.5, 2.5]
 
 
-def test_the_gradual_trend_fits_a_ramp_and_a_plateau_and_not_a_jump():
+RISE = dict(after=250, span=100, window=100)
+
+
+def test_the_gradual_trend_fits_a_ramp_a_plateau_and_a_late_s_curve_and_not_a_jump():
     t = np.arange(2000.0)
     plateau = 50 - 60 * np.exp(-t / 300)
-    np.testing.assert_allclose(stats.gradual_trend(plateau), plateau, atol=0.5)
+    np.testing.assert_allclose(stats.gradual_trend(plateau, **RISE), plateau, atol=1.5)
     ramp = 0.02 * t
-    np.testing.assert_allclose(stats.gradual_trend(ramp), ramp, atol=0.5)
+    np.testing.assert_allclose(stats.gradual_trend(ramp, **RISE), ramp, atol=0.5)
+    late = 50 / (1 + np.exp(-(t - 600) / 150))  # learning that starts slowly: 10% to 90% over 660 episodes
+    np.testing.assert_allclose(stats.gradual_trend(late, **RISE), late, atol=1.0)
+    delayed = 50 * (1 - np.exp(-np.clip(t - 200, 0, None) / 400))  # learning that starts at episode 200
+    np.testing.assert_allclose(stats.gradual_trend(delayed, **RISE), delayed, atol=1.0)
     jump = np.where(t < 700, 0.0, 50.0)
-    assert np.max(np.abs(stats.gradual_trend(jump) - jump)) > 15  # no gradual curve can follow it
-    assert np.all(stats.gradual_trend(-ramp) == np.mean(-ramp))  # a falling curve: a flat line
+    assert np.max(np.abs(stats.gradual_trend(jump, **RISE) - jump)) > 15  # no gradual curve can follow it
+    assert np.all(stats.gradual_trend(-ramp, **RISE) == np.mean(-ramp))  # a falling curve: a flat line
+
+
+def test_the_gradual_family_is_the_curves_that_noise_free_rise_no_more_than_its_bound():
+    curves, shares = stats.gradual_shapes(2000, **RISE)
+    assert shares.max() <= stats.GRADUAL_MOST and len(curves) > 1000
+    t = np.arange(2000.0)
+
+    def share(y):
+        return float(stats.largest_rise(stats.moving_means(y, 100), **RISE)[0])
+
+    # the numbers GRADUAL_MOST's docstring gives
+    assert round(100 * share(t)) == 5 and round(100 * share(1 - np.exp(-t / 300))) == 17
+    assert round(100 * share(1 / (1 + np.exp(-(t - 600) * 2 * np.log(9) / 660)))) == 17
+    assert round(100 * share(0.7 * (1 - np.exp(-t / 300)) + 0.3 * (t >= 500))) == 38
+
+
+def test_block_resampling_keeps_runs_of_the_series_together():
+    z = np.arange(1000.0)
+    out = stats.block_resample(z, np.random.default_rng(0), 3, block=100)
+    assert out.shape == (3, 1000)
+    steps = np.diff(out, axis=1) % 1000
+    assert np.mean(steps == 1) > 0.95  # consecutive within a block, a break only where blocks meet
 
 
 def test_the_gradual_null_of_a_noisy_ramp_sits_near_the_noise_floor_and_a_jump_beats_it():
     rng = np.random.default_rng(3)
     level = np.clip(np.arange(2000) / 2000, 0, 1)
     ramp = (rng.random(2000) < level).astype(float)  # Bernoulli episodes on a steady ramp
-    rise = dict(after=250, span=100, window=100)
-    null = stats.gradual_null(ramp, True, rng, 200, **rise)
-    share, _ = stats.largest_rise(stats.moving_means(ramp, 100), **rise)
-    assert 0.15 < np.median(null) < 0.45  # noise makes far more than a noise-free ramp's tenth
+    null = stats.gradual_null(ramp, rng, 200, **RISE)
+    share, _ = stats.largest_rise(stats.moving_means(ramp, 100), **RISE)
+    assert 0.15 < np.median(null) < 0.6  # noise makes far more than a noise-free ramp's tenth
     assert np.mean(null >= share) > 0.05  # the ramp itself is not abrupt against it
     jump = (rng.random(2000) < np.where(np.arange(2000) < 700, 0.05, 0.9)).astype(float)
-    share, end = stats.largest_rise(stats.moving_means(jump, 100), **rise)
-    null = stats.gradual_null(jump, True, rng, 200, **rise)
+    share, end = stats.largest_rise(stats.moving_means(jump, 100), **RISE)
+    null = stats.gradual_null(jump, rng, 200, **RISE)
     assert share > np.percentile(null, 99) and 700 <= end <= 801
 
 

@@ -78,27 +78,44 @@ class Rise(NamedTuple):
 NULL_RESAMPLES = 200
 
 
+def _generator(seed: int, field: str) -> np.random.Generator:
+    """The generator of a run's gradual resamples, seeded by its ``seed`` and the field, so that they repeat."""
+    return np.random.default_rng([20260, seed, field == "success"])
+
+
 def gradual_shares(history: History, field: str, seed: int, resamples: int = NULL_RESAMPLES) -> np.ndarray:
     """The :func:`late_rise` shares of ``resamples`` gradual curves like the seed's (NaNs dropped), from a generator
     seeded by the run's ``seed`` and the field, so they repeat (:func:`~twolink_edu.stats.gradual_null`)."""
-    rng = np.random.default_rng([20260, seed, field == "success"])
-    null = stats.gradual_null(history[field], field == "success", rng, resamples, **RISE)
+    null = stats.gradual_null(history[field], _generator(seed, field), resamples, **RISE)
     return null[np.isfinite(null)]
+
+
+def rise_of(y: np.ndarray, rng: np.random.Generator, resamples: int = NULL_RESAMPLES) -> Rise:
+    """The largest late rise of the episodes ``y`` and its p-value against ``resamples`` gradual curves like them
+    (:func:`~twolink_edu.stats.gradual_null`): the share of resamples, counting ``y`` itself, at least as abrupt."""
+    nan = float("nan")
+    if len(y) <= RISE["after"] + RISE["span"]:
+        return Rise(nan, nan, nan, nan)
+    share, end = (float(x) for x in stats.largest_rise(stats.moving_means(y, RISE["window"]), **RISE))
+    if not np.isfinite(share):
+        return Rise(share, end, nan, nan)
+    null = stats.gradual_null(y, rng, resamples, **RISE)
+    null = null[np.isfinite(null)]
+    p = (1 + int(np.sum(null >= share))) / (1 + len(null))
+    return Rise(share, end, float(np.percentile(null, 95)) if len(null) else float("nan"), p)
 
 
 def rise_against_gradual(history: History, field: str, seed: int, resamples: int = NULL_RESAMPLES) -> Rise:
     """A seed's largest late rise and its p-value against :func:`~twolink_edu.stats.gradual_null`: the same
-    statistic on ``resamples`` curves with the seed's own noise around the best gradual learning curve through it.
+    statistic on ``resamples`` curves with the seed's own noise around the best gradual learning curve through it
+    (:func:`rise_of`).
 
-    Success episodes are resampled as Bernoulli draws at the trend's level, returns as the trend plus the
-    seed's residuals; the generator is seeded by ``seed`` (the run's), so the p-value repeats.
+    The gradual curves start at any episode, as an exponential approach or an S-shaped logistic, and noise-free
+    make at most :data:`~twolink_edu.stats.GRADUAL_MOST` of their rise in any late 100 episodes; the noise is the
+    seed's residuals in blocks, so it keeps its serial correlation.  The generator is seeded by ``seed`` (the run's),
+    so the p-value repeats.
     """
-    share, end = late_rise(history, field)
-    if not np.isfinite(share):
-        return Rise(share, end, float("nan"), float("nan"))
-    null = gradual_shares(history, field, seed, resamples)
-    p = (1 + int(np.sum(null >= share))) / (1 + len(null))
-    return Rise(share, end, float(np.percentile(null, 95)) if len(null) else float("nan"), p)
+    return rise_of(history[field], _generator(seed, field), resamples)
 
 
 def steps_at(histories: list[History], episodes) -> Times:

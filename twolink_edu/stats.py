@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from itertools import combinations
 
 import numpy as np
@@ -226,8 +227,11 @@ def moving_means(y: np.ndarray, window: int) -> np.ndarray:
     """The mean of the last ``window`` points at each point, along the last axis (fewer at the start)."""
     y = np.asarray(y, dtype=float)
     c = np.cumsum(np.concatenate([np.zeros(y.shape[:-1] + (1,)), y], axis=-1), axis=-1)
-    n = np.minimum(np.arange(1, y.shape[-1] + 1), window)
-    return (c[..., 1:] - c[..., np.arange(1, y.shape[-1] + 1) - n]) / n
+    out = np.empty_like(y)
+    w = min(window, y.shape[-1])
+    out[..., :w] = c[..., 1 : w + 1] / np.arange(1, w + 1)
+    out[..., w:] = (c[..., w + 1 :] - c[..., 1 : c.shape[-1] - w]) / w
+    return out
 
 
 def largest_rise(m: np.ndarray, after: int, span: int, window: int) -> tuple[np.ndarray, np.ndarray]:
@@ -242,43 +246,102 @@ def largest_rise(m: np.ndarray, after: int, span: int, window: int) -> tuple[np.
     return share, (after + span + k + 1).astype(float)
 
 
-def gradual_trend(y: np.ndarray, taus: np.ndarray | None = None) -> np.ndarray:
-    """The best-fitting gradual learning curve through ``y``: ``a + b (1 - exp(-t / tau))`` with ``b >= 0``.
+GRADUAL_MOST = 0.25
+"""How abrupt a gradual learning curve may be: noise-free, its largest late rise (:func:`largest_rise`) is at most
+this share of its whole rise.  A steady climb over 2000 episodes makes 5%, an exponential approach from episode 0
+with a time constant of 300 episodes 17%, a logistic from 10% to 90% over 660 episodes 17%; a jump of 30% of the
+rise at episode 500 on such a climb makes 38%."""
+BLOCK = 100
+"""Episodes per block when :func:`gradual_null` resamples residuals: the noise keeps its serial correlation over
+that many episodes, the span of the moving mean that :func:`largest_rise` reads."""
 
-    An exponential approach to a plateau, the usual model of steady learning; as ``tau`` grows it
-    becomes a straight line.  ``a`` and ``b`` by least squares for each ``tau`` of a log grid from
-    10 to 100 times the length (``taus``), the best of them kept; a falling curve gets a flat line.
+
+SLACK = 5.99
+"""How much worse than the best a gradual curve may fit and still be the null's: this many times the residuals' mean
+square, the 95% point of chi-square with 2 degrees of freedom (onset and time scale)."""
+
+
+@lru_cache(maxsize=4)
+def gradual_shapes(
+    n: int, after: int, span: int, window: int, most: float = GRADUAL_MOST
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every gradual learning curve of ``n`` episodes, from 0 to 1 (one per row, read-only), and its noise-free
+    :func:`largest_rise` share (``after``, ``span``, ``window``): the family that :func:`gradual_trend` fits.
+
+    Two shapes from an onset ``t0`` (any multiple of 25 episodes) with a time scale ``s`` (a log grid from 10 to 100
+    times the length): an exponential approach to a plateau ``1 - exp(-max(t - t0, 0) / s)`` -- a straight line as
+    ``s`` grows -- and a logistic ``1 / (1 + exp(-(t - t0) / s))``, the S-shaped curve of learning that starts slowly.
+    Only those that make at most ``most`` of their rise in :func:`largest_rise` noise-free are gradual; the rest
+    are jumps.
+    """
+    t = np.arange(n, dtype=float)
+    t0, s = (a.ravel()[:, None] for a in np.meshgrid(np.arange(0, n, 25.0), np.geomspace(10, 100 * n, 60)))
+    curves = np.concatenate([1 - np.exp(-np.clip(t - t0, 0, None) / s), 1 / (1 + np.exp(-(t - t0) / s))])
+    with np.errstate(invalid="ignore"):
+        share = largest_rise(moving_means(curves, window), after, span, window)[0]
+    kept = (share <= most) & (np.ptp(curves, axis=1) > 1e-9)
+    curves, share = curves[kept], share[kept]
+    curves.setflags(write=False)
+    share.setflags(write=False)
+    return curves, share
+
+
+@lru_cache(maxsize=4)
+def _centred_shapes(n: int, after: int, span: int, window: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`gradual_shapes` less their means, their sums of squares, and their noise-free shares."""
+    g, share = gradual_shapes(n, after, span, window)
+    gc = g - g.mean(axis=1, keepdims=True)
+    gc.setflags(write=False)
+    return gc, np.einsum("ij,ij->i", gc, gc), share
+
+
+def gradual_trend(y: np.ndarray, slack: float = 0.0, **rise: int) -> np.ndarray:
+    """A gradual learning curve through ``y``: ``a + b g(t)`` with ``b >= 0`` and ``g`` one of :func:`gradual_shapes`
+    (``rise``: ``after``, ``span`` and ``window`` of :func:`largest_rise`), ``a`` and ``b`` by least squares.
+
+    With ``slack`` 0 the best-fitting one; else, of those whose squared error is within ``slack`` times the best
+    one's mean square of the best, the steepest (the largest noise-free share).  A falling curve gets a flat line.
     """
     y = np.asarray(y, dtype=float)
-    t = np.arange(len(y), dtype=float)
-    taus = np.geomspace(10, 100 * len(y), 80) if taus is None else taus
-    best, best_err = np.full_like(y, y.mean()), float(np.sum((y - y.mean()) ** 2))
-    for tau in taus:
-        x = 1 - np.exp(-t / tau)
-        xc, yc = x - x.mean(), y - y.mean()
-        b = float(xc @ yc / (xc @ xc))
-        if b <= 0:
-            continue
-        fit = y.mean() + b * xc
-        err = float(np.sum((y - fit) ** 2))
-        if err < best_err:
-            best, best_err = fit, err
-    return best
+    gc, gg, share = _centred_shapes(len(y), rise["after"], rise["span"], rise["window"])
+    yc = y - y.mean()
+    b = gc @ yc / gg
+    gain = np.where(b > 0, b * b * gg, 0.0)  # how much each shape lowers the squared error below a flat line's
+    if not gain.max() > 0:
+        return np.full_like(y, y.mean())
+    best = float(yc @ yc - gain.max())
+    near = np.flatnonzero(gain >= gain.max() - slack * best / len(y))
+    k = near[np.argmax(share[near])] if slack > 0 else int(np.argmax(gain))
+    return y.mean() + b[k] * gc[k]
 
 
-def gradual_null(
-    y: np.ndarray, binary: bool, rng: np.random.Generator, resamples: int = 200, **rise: int
-) -> np.ndarray:
+def block_resample(z: np.ndarray, rng: np.random.Generator, size: int, block: int = BLOCK) -> np.ndarray:
+    """``size`` series as long as ``z``, each of blocks of ``block`` consecutive values of ``z`` from random starts
+    (wrapping round its end): a circular block bootstrap, which keeps the correlation within a block."""
+    n = len(z)
+    starts = rng.integers(0, n, size=(size, -(-n // block), 1))
+    return z[((starts + np.arange(block)) % n).reshape(size, -1)[:, :n]]
+
+
+def local_spread(r: np.ndarray, window: int) -> np.ndarray:
+    """The root-mean-square of ``r`` over the ``window`` values centred on each (fewer at the ends)."""
+    c = np.cumsum(np.concatenate([[0.0], np.asarray(r, dtype=float) ** 2]))
+    i = np.arange(len(r))
+    lo, hi = np.clip(i - window // 2, 0, len(r)), np.clip(i + window - window // 2, 0, len(r))
+    return np.sqrt((c[hi] - c[lo]) / (hi - lo))
+
+
+def gradual_null(y: np.ndarray, rng: np.random.Generator, resamples: int = 200, **rise: int) -> np.ndarray:
     """:func:`largest_rise` shares of ``resamples`` curves like ``y`` (one value per episode) but learning gradually.
 
-    Each resample is :func:`gradual_trend` of ``y`` plus noise like ``y``'s: Bernoulli draws at the
-    trend's level for a 0/1 ``y`` (success), else the residuals ``y - trend`` resampled with
-    replacement (the return).  ``rise``: ``after``, ``span`` and ``window`` of :func:`largest_rise`.
+    Each resample is :func:`gradual_trend` of ``y`` plus noise like ``y``'s: its residuals ``y - trend`` resampled
+    in blocks of :data:`BLOCK` episodes from anywhere in the run (:func:`block_resample`), so the noise keeps its
+    serial correlation.
+    ``rise``: ``after``, ``span`` and ``window`` of :func:`largest_rise`.
     """
     y = np.asarray(y, dtype=float)
-    trend = gradual_trend(y)
-    if binary:
-        curves = (rng.random((resamples, len(y))) < np.clip(trend, 0, 1)).astype(float)
-    else:
-        curves = trend + rng.choice(y - trend, size=(resamples, len(y)))
+    trend = gradual_trend(y, SLACK, **rise)
+    r = y - trend
+    spread = np.maximum(local_spread(r, 2 * BLOCK), 0.5 * np.sqrt(np.mean(r**2)))
+    curves = trend + spread * block_resample(r / spread, rng, resamples)
     return largest_rise(moving_means(curves, rise["window"]), rise["after"], rise["span"], rise["window"])[0]

@@ -435,11 +435,20 @@ class AbruptRise(OfOneCurve):
     holds_from: int = 3
     fails_to: int = 1
 
+    def abrupt(self, rise: Rise) -> bool:
+        """Whether one seed's rise is abrupt: it ends within ``window`` and gradual learning gives it ``p`` or less."""
+        lo, hi = self.window
+        return bool(lo <= rise.end <= hi and rise.p <= self.p)
+
+    def state(self, abrupt: int) -> str:
+        """The verdict when ``abrupt`` of the seeds are."""
+        return HOLDS if abrupt >= self.holds_from else FAILS if abrupt <= self.fails_to else INCONCLUSIVE
+
     def measure(self, s: Summaries, ctx: Context) -> Evidence:
         rises = getattr(s[self.curve], "rises" if self.field == "return" else "rises_success")
         lo, hi = self.window
-        k = sum(1 for r in rises if lo <= r.end <= hi and r.p <= self.p)
-        state = HOLDS if k >= self.holds_from else FAILS if k <= self.fails_to else INCONCLUSIVE
+        k = sum(self.abrupt(r) for r in rises)
+        state = self.state(k)
         what = "return" if self.field == "return" else "success rate"
         return Evidence(f"largest late 100-episode rise of the {what} (share of its whole rise, where it ends, "
                         f"against gradual learning): {_rises_text(rises)}; abrupt within {lo:g}-{hi:g}: "
@@ -448,11 +457,12 @@ class AbruptRise(OfOneCurve):
     @property
     def criterion(self) -> str:
         lo, hi = self.window
-        noise = ("its episodes resampled as Bernoulli draws around the gradual curve" if self.field == "success"
-                 else "the seed's own noise around the best exponential approach to a plateau")  # fmt: skip
         return (f"the smoothed {'return' if self.field == 'return' else 'success rate'}'s largest 100-episode rise "
                 f"after episode {RISE['after']} ends within {lo:g}-{hi:g} and is larger than gradual learning gives "
-                f"(p <= {self.p:g} against {NULL_RESAMPLES} resamples of {noise}): holds in at least "
+                f"(p <= {self.p:g} against {NULL_RESAMPLES} resamples of the seed's own residuals, in blocks of "
+                f"{stats.BLOCK} episodes each taken from near where it lands, around the best gradual curve through "
+                "it: an exponential approach or a logistic from any onset that, noise-free, makes at most "
+                f"{100 * stats.GRADUAL_MOST:g}% of its rise in any such 100 episodes): holds in at least "
                 f"{self.holds_from} of {SEEDS} seeds, does not hold in at most {self.fails_to}, "
                 "inconclusive in between")  # fmt: skip
 
