@@ -19,6 +19,7 @@ import argparse
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -73,9 +74,11 @@ SCENARIOS: dict[str, tuple[str, np.ndarray, Callable]] = {
     "exponential from episode 200 (time constant 400)": ("gradual", exponential(200, 400), gaussian),
     "logistic, 10% to 90% over episodes 270-930": ("gradual", logistic(270, 930), gaussian),
     "exponential from episode 0, AR(1) noise phi = 0.5": ("gradual", exponential(), ar1),
+    "exponential from episode 0, AR(1) noise phi = 0.9": ("gradual", exponential(), partial(ar1, phi=0.9)),
     "logistic 270-930, 0/1 success episodes": ("gradual", logistic(270, 930), bernoulli),
     **{f"jump of {s:g} of the rise at episode {JUMP_AT}": ("jump", jump(s), gaussian) for s in (0.2, 0.3, 0.5)},
     f"jump of 0.3 at episode {JUMP_AT}, 0/1 success episodes": ("jump", jump(0.3), bernoulli),
+    f"jump of 0.5 at episode {JUMP_AT}, AR(1) noise phi = 0.9": ("jump", jump(0.5), partial(ar1, phi=0.9)),
 }
 """Each scenario: its kind, its noise-free level per episode and the noise added to it."""
 
@@ -128,7 +131,7 @@ def simulate(seeds: int, seed: int, report=print) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", type=int, default=300, help="simulated seeds per scenario (default 300)")
+    parser.add_argument("--seeds", type=int, default=500, help="simulated seeds per scenario (default 500)")
     parser.add_argument("--seed", type=int, default=0, help="the simulation's seed (default 0)")
     parser.add_argument("--out", default=str(Path(RESULTS_DIR) / SIMULATION), help="the JSON record to write")
     args = parser.parse_args(argv)

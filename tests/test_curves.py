@@ -61,6 +61,24 @@ def test_a_jump_in_success_is_abrupt_against_gradual_learning_and_a_noisy_ramp_i
     assert np.isnan(rise_against_gradual(history([1] * 300), "success", seed=0).p)  # too short to say
 
 
+def test_learning_that_starts_late_or_slowly_is_not_abrupt_and_a_jump_still_is():
+    """Gradual learning from episode 200, or S-shaped, is not abrupt (an exponential approach from episode 0 with its
+    residuals resampled one by one called them abrupt); a jump of half the rise at episode 500 still is."""
+    t, rng = np.arange(2000.0), np.random.default_rng(5)
+    gradual = {
+        "from episode 200": 1 - np.exp(-np.clip(t - 200, 0, None) / 400),
+        "S-shaped": 1 / (1 + np.exp(-(t - 600) * 2 * np.log(9) / 660)),  # 10% to 90% over episodes 270-930
+    }
+    for name, level in gradual.items():
+        rises = [rise_against_gradual(returns_history(level + 0.2 * rng.standard_normal(2000)), "return", seed=s)
+                 for s in range(5)]  # fmt: skip
+        assert sum(r.p <= 0.05 for r in rises) <= 1, (name, rises)
+    jump = 0.5 * (1 - np.exp(-t / 300)) + 0.5 * (t >= 500)
+    for s in range(3):
+        rise = rise_against_gradual(returns_history(jump + 0.2 * rng.standard_normal(2000)), "return", seed=s)
+        assert rise.p <= 0.05 and 500 <= rise.end <= 700, rise
+
+
 def test_steps_at_reads_each_seeds_env_steps_and_censors_the_rest():
     h = History(("return", "success", "steps"))
     for i in range(1, 11):
