@@ -69,3 +69,42 @@ def test_the_reproduction_estimate_adds_a_stacks_phases_and_schedules_like_repro
     assert 0 < bench.seconds_per_step(spec, 2, steps=900, skip=100) < 0.1
     with pytest.raises(ValueError, match="no window"):
         bench.seconds_per_step(spec, 1, steps=100, skip=100)
+
+
+def test_the_committed_simulation_of_the_abrupt_criterion_is_the_scripts_and_holds_its_size():
+    """The committed record of ``abrupt_null.py``: every scenario, the criterion's constants as they are now, its
+    provenance; no gradual scenario flagged in more than 5% of seeds, the jump of half the rise in most."""
+    from twolink_edu import stats
+    from twolink_edu.book.fig_verdicts import read_simulation, simulation_table
+    from twolink_edu.book.verdicts import AbruptRise
+    from twolink_edu.curves import NULL_RESAMPLES, RISE
+
+    bench, record = _module("abrupt_null"), read_simulation()
+    c, criterion = record["config"], AbruptRise("x", "return")
+    assert (c["resamples"], c["gradual_most"], c["block"], c["rise"]) == (NULL_RESAMPLES, stats.GRADUAL_MOST,
+                                                                          stats.BLOCK, RISE)  # fmt: skip
+    assert (c["alpha"], tuple(c["window"]), c["holds_from"]) == (criterion.p, criterion.window, criterion.holds_from)
+    assert [r["scenario"] for r in record["rows"]] == list(bench.SCENARIOS) and c["seeds"] >= 300
+    assert {"git_commit", "numpy", "twolink_edu", "platform"} <= set(record["provenance"])
+    assert record["seconds"] > 0 and isinstance(record["seed"], int)
+    gradual = [r for r in record["rows"] if r["kind"] == "gradual"]
+    assert len(gradual) >= 6 and all(r["flagged"] <= stats.ALPHA and r["holds"] <= stats.ALPHA for r in gradual)
+    big = record["rows"][list(bench.SCENARIOS).index("jump of 0.5 of the rise at episode 500")]
+    assert big["flagged"] >= 0.7 and big["holds"] >= 0.9
+    assert simulation_table(record).count("\n") == len(record["rows"]) + 1
+
+
+def test_a_small_run_of_the_abrupt_simulation_agrees_in_kind_and_writes_its_record(tmp_path, capsys):
+    bench = _module("abrupt_null")
+    out = tmp_path / "sim.json"
+    assert bench.main(["--seeds", "5", "--seed", "1", "--out", str(out)]) == 0
+    from twolink_edu.book.fig_verdicts import read_simulation
+
+    record = read_simulation(out)
+    assert record["config"]["seeds"] == 5 and record["seed"] == 1 and record["rows"][0]["sets"] == 1
+    flagged = {r["scenario"]: r["flagged"] for r in record["rows"]}
+    assert all(flagged[k] <= 0.4 for k, (kind, _, _) in bench.SCENARIOS.items() if kind == "gradual"), flagged
+    assert flagged["jump of 0.5 of the rise at episode 500"] >= 0.6, flagged
+    assert "| jump of 0.5 of the rise at episode 500 | jump |" in capsys.readouterr().out
+    assert bench.main(["--seeds", "0", "--out", str(tmp_path / "none.json")]) == 2
+    assert not (tmp_path / "none.json").exists()
