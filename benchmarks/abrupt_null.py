@@ -78,7 +78,10 @@ SCENARIOS: dict[str, tuple[str, np.ndarray, Callable]] = {
     "logistic 270-930, 0/1 success episodes": ("gradual", logistic(270, 930), bernoulli),
     **{f"jump of {s:g} of the rise at episode {JUMP_AT}": ("jump", jump(s), gaussian) for s in (0.2, 0.3, 0.5)},
     f"jump of 0.3 at episode {JUMP_AT}, 0/1 success episodes": ("jump", jump(0.3), bernoulli),
-    f"jump of 0.5 at episode {JUMP_AT}, AR(1) noise phi = 0.9": ("jump", jump(0.5), partial(ar1, phi=0.9)),
+    **{
+        f"jump of 0.5 at episode {JUMP_AT}, AR(1) noise phi = {phi:g}": ("jump", jump(0.5), partial(ar1, phi=phi))
+        for phi in (0.5, 0.7, 0.9)
+    },
 }
 """Each scenario: its kind, its noise-free level per episode and the noise added to it."""
 
