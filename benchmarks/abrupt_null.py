@@ -89,7 +89,7 @@ SCENARIOS: dict[str, tuple[str, np.ndarray, Callable]] = {
 def simulate(seeds: int, seed: int, report=print) -> dict:
     """Judge ``seeds`` curves of every scenario; the record :func:`~twolink_edu.book.fig_verdicts.simulation_table`
     prints."""
-    criterion = AbruptRise("simulated", "return")
+    criterion, made = AbruptRise("simulated", "return"), made_here()  # the checkout as it starts
     rows, start = [], time.perf_counter()
     for i, (name, (kind, level, noise)) in enumerate(SCENARIOS.items()):
         began = time.perf_counter()
@@ -128,7 +128,7 @@ def simulate(seeds: int, seed: int, report=print) -> dict:
         "rows": rows,
         "seconds": time.perf_counter() - start,
         "command": "python benchmarks/abrupt_null.py " + " ".join(sys.argv[1:]),
-        "provenance": made_here(),
+        "provenance": made,
     }
 
 

@@ -89,8 +89,13 @@ def test_the_committed_simulation_of_the_abrupt_criterion_is_the_scripts_and_hol
     assert record["seconds"] > 0 and isinstance(record["seed"], int)
     gradual = [r for r in record["rows"] if r["kind"] == "gradual"]
     assert len(gradual) >= 6 and all(r["flagged"] <= stats.ALPHA and r["holds"] <= stats.ALPHA for r in gradual)
-    big = record["rows"][list(bench.SCENARIOS).index("jump of 0.5 of the rise at episode 500")]
-    assert big["flagged"] >= 0.7 and big["holds"] >= 0.9
+    rows = dict(zip(bench.SCENARIOS, record["rows"], strict=True))
+    big = rows["jump of 0.5 of the rise at episode 500"]
+    assert big["flagged"] >= 0.7 and big["holds"] >= 0.9  # chapter 10: "found in most seeds", "nearly every set"
+    small = [r["flagged"] for k, r in rows.items() if r["kind"] == "jump" and ("0.2" in k or "0.3" in k)]
+    persistent = [r["flagged"] for k, r in rows.items() if r["kind"] == "jump" and "phi" in k]  # phi rising
+    assert len(small) == 3 and max(small) < 0.5 and len(persistent) == 3  # "a third or less is mostly missed"
+    assert max(persistent) < 0.5 and persistent == sorted(persistent, reverse=True)  # "the more persistent"
     assert simulation_table(record).count("\n") == len(record["rows"]) + 1
 
 
