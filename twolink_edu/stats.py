@@ -334,10 +334,12 @@ def local_spread(r: np.ndarray, window: int) -> np.ndarray:
 def gradual_null(y: np.ndarray, rng: np.random.Generator, resamples: int = 200, **rise: int) -> np.ndarray:
     """:func:`largest_rise` shares of ``resamples`` curves like ``y`` (one value per episode) but learning gradually.
 
-    Each resample is :func:`gradual_trend` of ``y`` plus noise like ``y``'s: its residuals ``y - trend`` resampled
-    in blocks of :data:`BLOCK` episodes from anywhere in the run (:func:`block_resample`), so the noise keeps its
-    serial correlation.
-    ``rise``: ``after``, ``span`` and ``window`` of :func:`largest_rise`.
+    Each resample is the steepest gradual curve that fits ``y`` about as well as the best one (:func:`gradual_trend`
+    with :data:`SLACK`) plus noise like ``y``'s: its residuals, each divided by their spread near it
+    (:func:`local_spread` over ``2 * BLOCK`` episodes, at least half their root-mean-square over the run), resampled
+    in blocks of :data:`BLOCK` episodes from anywhere in the run (:func:`block_resample`) and multiplied by the
+    spread where they land.  So the noise keeps its serial correlation and its size at each stage of learning (a
+    0/1 success varies most halfway).  ``rise``: ``after``, ``span`` and ``window`` of :func:`largest_rise`.
     """
     y = np.asarray(y, dtype=float)
     trend = gradual_trend(y, SLACK, **rise)

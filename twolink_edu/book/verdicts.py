@@ -459,10 +459,11 @@ class AbruptRise(OfOneCurve):
         lo, hi = self.window
         return (f"the smoothed {'return' if self.field == 'return' else 'success rate'}'s largest 100-episode rise "
                 f"after episode {RISE['after']} ends within {lo:g}-{hi:g} and is larger than gradual learning gives "
-                f"(p <= {self.p:g} against {NULL_RESAMPLES} resamples of the seed's own residuals, in blocks of "
-                f"{stats.BLOCK} episodes each taken from near where it lands, around the best gradual curve through "
-                "it: an exponential approach or a logistic from any onset that, noise-free, makes at most "
-                f"{100 * stats.GRADUAL_MOST:g}% of its rise in any such 100 episodes): holds in at least "
+                f"(p <= {self.p:g} against {NULL_RESAMPLES} resamples: the steepest gradual curve that fits the seed "
+                "about as well as the best one -- an exponential approach or a logistic from any onset that, "
+                f"noise-free, makes at most {100 * stats.GRADUAL_MOST:g}% of its rise in any such 100 episodes -- plus "
+                f"the seed's own residuals in blocks of {stats.BLOCK} episodes from anywhere in the run, scaled to "
+                "the spread where they land): holds in at least "
                 f"{self.holds_from} of {SEEDS} seeds, does not hold in at most {self.fails_to}, "
                 "inconclusive in between")  # fmt: skip
 
