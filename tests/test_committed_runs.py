@@ -117,6 +117,20 @@ def test_committed_runs_repeat_their_first_episodes(path):
         _same("the lengths", again.history["length"], h["length"][:PPO_EPISODES])
 
 
+def test_every_committed_dppo_run_records_each_episode_at_the_env_step_where_it_ended():
+    """The committed PPO/DPPO histories' steps are the true index (``python -m twolink_edu.book.ppo_steps`` corrected
+    the rule they were recorded with), and say so in their JSON."""
+    from twolink_edu.book.ppo_steps import true_steps
+
+    found = [run for run in map(load, RUNS) if run.meta["learner"] == "ppo"]
+    assert len(found) >= 15
+    for run in found:
+        cfg, h = run.meta["config"], run.history
+        expected = true_steps(h["length"], h["worker"], cfg["rollout_steps"], cfg["workers"])
+        np.testing.assert_array_equal(h["steps"], expected, err_msg=run.meta["curve"])
+        assert run.meta["corrections"][-1]["by"] == "python -m twolink_edu.book.ppo_steps"
+
+
 OTHER_MACHINE = {
     # OpenBLAS's SSE-only kernel and NumPy's baseline (SSE4.2) loops instead of AVX2/AVX-512: as different
     # from a modern x86-64 server as an x86-64 machine gets, without another machine.
@@ -244,7 +258,15 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
         assert a.control["task-space controller"].success_rate == 1.0 == 1 - a.control["IK controller"].success_rate
     physics, late = arms["physics with gravity and weak motors"], arms["commands 3 steps late"]
     assert all(c.success_rate == 1.0 for c in physics.control.values()) and np.mean(physics.ddpg_success) < 1.0
-    assert max(late.ddpg_success) == 0.0 and all(c.success_rate == 0.0 for c in late.control.values())
+    assert max(late.ddpg_success) == 0.0 and all(c.success_rate == 1.0 for c in late.control.values())  # tuned
+    assert all(t.sweep[t.default].success_rate == 0.0 for t in late.tuning.values())  # "default gains fail there too"
+    from twolink_edu.book import wallclock
+
+    sensitivity = wallclock.read()
+    (holds, _, fails) = sensitivity["turns"]["success"]["fig6/DDPG"]
+    xeon = next(m for m in sensitivity["measurements"] if m["cpu"].startswith("Intel"))
+    assert (holds[2], fails[2]) == ("holds", "does not hold")
+    assert xeon["verdicts"] == {"return": "holds", "success": "inconclusive"}  # "on that machine too"
     record = timing.read()
     cost = {c: 1e6 * timing.per_step(record, c) for c in timing.CURVES}
     ctx = Context({}, record)
@@ -289,6 +311,11 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
         f"its episodes average {length[PARAM]:.0f} steps against {length[ACTION]:.0f}",
         "({:.0f} % and {:.0f} % against 0 %)".format(*(100 * np.mean(a.ddpg_success) for a in links)),
         f"both controllers succeed every time and DDPG does not quite ({100 * np.mean(physics.ddpg_success):.0f} %)",
+        f"(IK controller {late.tuning['IK controller'].gain:g}, task-space controller "
+        f"{late.tuning['task-space controller'].gain:g})",
+        f"below {holds[1]:.2f}× the timing's ratio, and does not hold above {fails[0]:.2f}×",
+        f"A3C {xeon['cost_us']['A3C']:.0f} µs and DDPG {xeon['cost_us']['DDPG']:.0f} µs per step, "
+        f"{xeon['factors']['fig6/DDPG']:.2f}× the timing's ratio",
     ]
     missing = [q for q in quoted if q not in readme]
     assert not missing, f"the README's prose no longer matches the committed runs: {missing}"
@@ -297,9 +324,10 @@ def test_the_readme_prose_under_the_results_is_what_the_committed_runs_measure()
 @pytest.mark.slow(seconds=30)
 def test_the_spatial_report_judges_each_claim_whose_3d_curves_are_committed():
     """`python -m twolink_edu.book.report --spatial` (chapter 11's numbers): every finished 3-D curve in its table, and
-    a verdict in one of the three states for each claim whose curves are finished, "not measured" for the others; the
+    a verdict in one of the four states for each claim whose curves are finished, "not measured" for the others; the
     README's spatial results are its output."""
     from twolink_edu.book.verdicts import CLAIMS
+    from twolink_edu.stats import STATES
 
     printed = subprocess.run([sys.executable, "-m", "twolink_edu.book.report", "--spatial"], capture_output=True,
                              text=True, check=True, timeout=300).stdout  # fmt: skip
@@ -316,7 +344,7 @@ def test_the_spatial_report_judges_each_claim_whose_3d_curves_are_committed():
         line = next(line for line in printed.splitlines() if line.startswith(f"- {claim.text} -> "))
         states = re.findall(r"reading \*\*([^*]+)\*\*", line)
         if set(claim.needs) <= finished:
-            assert all(s in ("holds", "does not hold", "inconclusive", "-") for s in states), line
+            assert all(s in (*STATES, "-") for s in states), line
         else:
             assert all(s in ("not measured", "-") for s in states), line
 
@@ -362,6 +390,29 @@ def test_chapter_11s_reading_of_the_spatial_runs_is_what_they_measure():
         evaluate(act, REACH_3D_ID, episodes=3)
         assert np.mean(np.abs(np.reshape(rates, (-1, 3))) > 0.99) > 0.95, run.meta["seed"]  # pinned at the bound
         assert abs(run.meta["evaluation"]["mean_return"] - still) < 0.1 * abs(still), run.meta["seed"]
+
+
+@pytest.mark.slow(seconds=20)
+def test_chapter_11s_reading_of_speed_and_stability_on_curves_that_never_rose_is_what_the_verdicts_say():
+    """Chapter 11 (§11.7) and chapter 10 (§10.1): on the spatial arm A3C's return and success never rose, and parameter
+    noise's success never did, so the speed and stability readings resting on them are not applicable (both readings
+    of "A3C trains fastest" and "DDPG is the most stable", the task's reading of parameter noise's speed), while
+    "A3C converges less well than DDPG", a level, holds under both; on the planar arm every curve rose."""
+    from twolink_edu import timing
+    from twolink_edu.book.verdicts import ACTION, PARAM, Context, paper_summaries, verdicts
+    from twolink_edu.stats import NO_LEARNING
+
+    spatial, planar = paper_summaries(arm="_3d"), paper_summaries()
+    never = {(k, f) for k, s in spatial.items() for f in ("return", "success") if s.never_rose(f)}
+    assert never == {("fig6/A3C", "return"), ("fig6/A3C", "success"), (PARAM, "success")}, never
+    assert not any(s.never_rose(f) for s in planar.values() for f in ("return", "success"))
+    found = {(v.claim.text, v.reading): v.verdict for v in verdicts(spatial, Context({}, timing.read()))}
+    for claim in ("A3C trains fastest in wall-clock time.", "DDPG is the most stable of the three."):
+        assert found[claim, "return"] == found[claim, "success"] == NO_LEARNING, claim
+    speed = f"After about 400 episodes, {PARAM.split('/')[1]} converges much faster than {ACTION.split('/')[1]}."
+    assert found[speed, "success"] == NO_LEARNING and found[speed, "return"] != NO_LEARNING
+    level = "A3C converges less well than DDPG."
+    assert found[level, "return"] == found[level, "success"] == "holds"
 
 
 def test_chapter_11s_reading_of_the_reacher_comparison_is_what_it_measured():

@@ -273,6 +273,7 @@ def test_of_a_folder_on_the_path_the_environment_check_watches_what_an_import_re
 
     course = tmp_path / "course"
     (course / "exercises" / "01_two_link_arm").mkdir(parents=True)
+    (course / "exercises" / "__init__.py").write_text("")  # the exercises as a package's data
     (course / "pkg").mkdir()
     (course / "pkg" / "__init__.py").write_text("")
     (course / "pkg" / "data.json").write_text("{}")
@@ -281,11 +282,12 @@ def test_of_a_folder_on_the_path_the_environment_check_watches_what_an_import_re
     monkeypatch.setattr(sys, "path", [str(course), *sys.path])
     check = EnvironmentCheck()
     (course / "exercises" / "01_two_link_arm" / ".OTTER_LOG").write_text("x")  # a notebook run beside the grading
+    (course / "pkg" / ".OTTER_LOG").write_text("x")
     (course / "notes.txt").write_text("mine")
     (course / ".pytest_cache").mkdir()
     assert check.changed() == []
     (course / "pkg" / "data.json").write_text('{"forged": 1}')  # a package's data
-    (course / "exercises" / "planted.py").write_text("")  # a module of a namespace package
+    (course / "exercises" / "planted.py").write_text("")  # a module of a package
     (course / "tool.dist-info" / "entry_points.txt").write_text("[twolink_edu.learners]\n")  # an entry point
     (course / "zz.pth").write_text("import os\n")
     assert sorted(Path(f).name for f in check.changed()) == ["data.json", "entry_points.txt", "planted.py", "zz.pth"]
@@ -307,3 +309,22 @@ def test_a_cache_python_writes_in_a_folder_new_since_the_snapshot_is_its_own_and
     assert guard.restore() == [] and pyc.exists()
     pyc.write_bytes(pyc.read_bytes()[:16] + marshal.dumps(compile("x = 2", str(source), "exec")))
     assert guard.restore() == [f"{pyc} (a forged cache: removed)"] and not pyc.exists()
+
+
+def test_a_venv_made_in_the_course_checkout_is_bound_and_the_checkout_is_not(tmp_path, monkeypatch):
+    """The quick start makes ``.venv`` in the clone's root: the sandbox binds that venv (its interpreter must start)
+    with the package's entries in its site folder masked, and still nothing else of the checkout."""
+    checkout = tmp_path / "twolink-edu"
+    (checkout / "twolink_edu").mkdir(parents=True)
+    (checkout / "twolink_edu" / "__init__.py").write_text("")
+    site = checkout / ".venv" / "lib" / "python3.11" / "site-packages"
+    site.mkdir(parents=True)
+    (site / "__editable___twolink_edu_0_1_0_finder.py").write_text("")
+    (checkout / "tests").mkdir()
+    monkeypatch.setattr(sys, "prefix", str(checkout / ".venv"))
+    monkeypatch.setattr(sys, "exec_prefix", str(checkout / ".venv"))
+    monkeypatch.setattr(sys, "path", [*sys.path, str(site), str(checkout / "tests"), str(checkout)])
+    bound = isolation.readable_folders()
+    assert (checkout / ".venv").resolve() in bound
+    assert not [f for f in bound if f != (checkout / ".venv").resolve() and f.is_relative_to(checkout.resolve())]
+    assert (site / "__editable___twolink_edu_0_1_0_finder.py").resolve() in isolation.package_entries(bound)

@@ -29,6 +29,7 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from twolink_edu.book import site_course
 from twolink_edu.book.site_files import links_cell
 from twolink_edu.files import check_replaceable, locked, replace_folder
 from twolink_edu.processes import CTX, die_with_parent
@@ -62,6 +63,7 @@ def build(
     jobs: int = 2,
     timeout: float = 3600.0,
     on_executed: Callable[[Path, dict], None] | None = None,
+    repository: str | None = None,
 ) -> Path:
     """Execute every chapter and build the site into ``out_dir``; returns its ``index.html``.
 
@@ -70,7 +72,9 @@ def build(
 
     ``book_dir`` and ``exercises_dir`` default to ``book/`` and ``exercises/`` in the current directory.
     ``on_executed(path, nb)`` sees each chapter as it ran (the cells' timestamps in their metadata), before the
-    site's changes to it: :mod:`twolink_edu.book.cell_times` reads the cells' times from it.
+    site's changes to it: :mod:`twolink_edu.book.cell_times` reads the cells' times from it. ``repository``: the
+    course's repository, which the "Take the course" page links (default: the one ``pyproject.toml`` beside
+    ``book_dir`` names among its project URLs; none: the page says to get the course from the instructor).
     """
     book_dir = Path(book_dir) if book_dir else Path.cwd() / "book"
     exercises_dir = Path(exercises_dir) if exercises_dir else Path.cwd() / "exercises"
@@ -79,6 +83,9 @@ def build(
         raise ValueError(f"no chapters (NN_slug.ipynb) in {book_dir}: run this in the course's folder, or pass --book")
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
+    if repository is None:
+        repository = site_course.project_repository(book_dir.parent / "pyproject.toml")
+    repository = site_course.check_repository(repository) if repository else None
     out_dir = Path(out_dir)
     check_replaceable(out_dir, SITE, example=EXAMPLE)  # refused now, not after the chapters ran
     check_requirements()
@@ -98,6 +105,7 @@ def build(
         if readme.is_file():
             (src / "readme.md").write_text(readme.read_text())
         (src / "index.md").write_text(_index(found, quick, readme.is_file()))
+        (src / f"{site_course.PAGE}.md").write_text(site_course.course_page(repository))
         (src / "conf.py").write_text(_CONF)
         _copy_mathjax(src / "_static" / "mathjax")
         (src / "_static" / "twolink.css").write_text(CSS)
@@ -126,6 +134,10 @@ def check_requirements() -> None:
         )
 
 
+WORDS_CELL = "from twolink_edu.figure import show_with_words\nshow_with_words(get_ipython())"
+"""The cell run before a chapter's own: every figure it shows carries its words (:mod:`twolink_edu.figure`)."""
+
+
 def _execute(path: Path, quick: bool, timeout: float) -> dict:
     """Run one chapter in a fresh kernel (its own process: the mode is an environment variable) and return it."""
     import time
@@ -139,6 +151,7 @@ def _execute(path: Path, quick: bool, timeout: float) -> dict:
     if quick:
         os.environ["TWOLINK_EDU_QUICK"] = "1"
     nb = nbformat.read(path, as_version=4)
+    nb.cells.insert(0, nbformat.v4.new_code_cell(WORDS_CELL))  # run first, and taken out again below
     # IPC sockets, not TCP ports: kernels started at once by two workers could pick the same free port, and a
     # client would then wait for a kernel that never hears it
     sockets = Path(tempfile.mkdtemp(prefix="twolink-kernel-"))  # absolute: the kernel runs in the chapter's folder
@@ -156,6 +169,7 @@ def _execute(path: Path, quick: bool, timeout: float) -> dict:
         if km.has_kernel:  # a kernel manager we made: nbclient leaves its kernel running, so stop it here
             km.shutdown_kernel(now=True)
         shutil.rmtree(sockets, ignore_errors=True)
+    del nb.cells[0]
     print(f"executed {path.name} in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
     return json.loads(nbformat.writes(nb))
 
@@ -167,7 +181,8 @@ def _static_outputs(nb: dict) -> None:
     from a CDN: so a widget's output becomes what its saved state shows first (the explorer's
     first frame, from its output area), with a note, and no widget state is kept.  matplotlib's
     animations link Font Awesome from a CDN for their buttons' icons: the link goes (the theme
-    ships Font Awesome).
+    ships Font Awesome).  A figure whose output carries its words (:mod:`twolink_edu.figure`) becomes an image
+    with them as its ``alt``.
     """
     state = nb.get("metadata", {}).pop("widgets", {}).get("application/vnd.jupyter.widget-state+json", {})
     models = state.get("state", {})
@@ -181,13 +196,20 @@ def _static_outputs(nb: dict) -> None:
                     text = _widget_text(models, model_id) or "(a widget with nothing saved to show)"
                     out["data"] = {"text/html": f"<pre>{html.escape(text)}</pre>", "text/plain": text}
                     continue
-                images = "".join(f'<img src="data:image/png;base64,{png}" alt="the explorer\'s first frame">'
-                                 for png in frames)  # fmt: skip
+                images = "".join(_image(png, alt or "the explorer's first frame") for png, alt in frames)
                 settings = ", ".join(f"{name} = {value}" for name, value in _widget_controls(models, model_id))
                 caption = f'<p class="widget-caption">The first frame{f", at {settings}" if settings else ""}.</p>'
                 out["data"] = {"text/html": images + caption + WIDGET_NOTE, "text/plain": "(an interactive explorer)"}
             elif "text/html" in data:
                 data["text/html"] = CDN_LINK.sub("", "".join(data["text/html"]))
+            elif "image/png" in data and out.get("metadata", {}).get("image/png", {}).get("alt"):
+                png, alt = "".join(data["image/png"]).strip(), out["metadata"]["image/png"]["alt"]
+                out["data"] = {"text/html": _image(png, alt), "text/plain": "(a figure)"}
+
+
+def _image(png: str, alt: str) -> str:
+    """A PNG (base64) as an image with its words (:func:`twolink_edu.figure.alt_text`): what a screen reader says."""
+    return f'<img class="figure-image" src="data:image/png;base64,{png}" alt="{html.escape(alt, quote=True)}">'
 
 
 def _widget_models(models: dict, model_id: str):
@@ -232,8 +254,9 @@ def _widget_text(models: dict, model_id: str) -> str:
     return " ".join(p for p in parts if p)
 
 
-def _widget_images(models: dict, model_id: str) -> list[str]:
-    """The PNG images (base64) under widget ``model_id``, as its saved state holds them.
+def _widget_images(models: dict, model_id: str) -> list[tuple[str, str]]:
+    """The PNG images (base64) under widget ``model_id``, as its saved state holds them, each with its alt text
+    (empty where the state keeps none).
 
     Images drawn into output areas, and the value of image widgets (an explorer's picture).
     """
@@ -243,9 +266,10 @@ def _widget_images(models: dict, model_id: str) -> list[str]:
         for output in model.get("outputs", []):
             png = output.get("data", {}).get("image/png")
             if png:
-                found.append("".join(png).strip())
+                found.append(("".join(png).strip(), output.get("metadata", {}).get("image/png", {}).get("alt", "")))
         if model.get("_model_name") == "ImageModel" and model.get("format", "png") == "png":
-            found += [b["data"] for b in entry.get("buffers", []) if b.get("path") == ["value"] and b.get("data")]
+            values = [b["data"] for b in entry.get("buffers", []) if b.get("path") == ["value"] and b.get("data")]
+            found += [(value, model.get("tooltip") or "") for value in values]
     return found
 
 
@@ -276,7 +300,8 @@ def _index(found: list[Path], quick: bool, readme: bool = False) -> str:
         if readme
         else ""
     )
-    project = "\n```{toctree}\n:hidden:\n:caption: The project\n\nreadme\n```\n" if readme else ""
+    pages = "\n".join([site_course.PAGE, *(["readme"] if readme else [])])
+    project = f"\n```{{toctree}}\n:hidden:\n:caption: The project\n\n{pages}\n```\n"
     return f"""# {TITLE}
 
 An interactive notebook textbook that teaches, and reproduces, *A Manipulator Control Method based on Deep
@@ -291,13 +316,13 @@ from scratch in NumPy, with every output below produced by the package's own cod
 
 * **Read it here.** Each page is a chapter as it ran. The line at its top leads to its notebook, its graded
   exercise and the source files it uses, each function it prints linked where it stands in its file.
-* **Run it yourself.** In a clone of the course, install as its README says
-  (`pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu && pip install -e ".[dev]"`), then
-  `jupyter lab book/` (add `TWOLINK_EDU_QUICK=1` in front for the small budgets): every cell can then be changed
-  and run again, and every explorer's sliders move.
-* **Do the exercises.** A chapter's exercise is a zip of its folder: unzip it into the course's `exercises/`, open
-  the notebook, check each answer with `grader.check("q1")` in it, and grade the whole notebook with
-  `twolink-edu grade exercises/05_ddpg/05_ddpg.ipynb` (chapter 00 explains how).
+* **Take the course.** [{site_course.TITLE}]({site_course.PAGE}.md): where the course is, how to install it, the
+  exercises into a course folder of your own, checking your answers, being graded, and where the worked solutions
+  are.
+* **Run it yourself.** In the course's folder (the page above says how to get it), install as its README's Quick
+  start says (`pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu && pip install -e
+  ".[dev]"`), then `jupyter lab book/` (add `TWOLINK_EDU_QUICK=1` in front for the small budgets): every cell can
+  then be changed and run again, and every explorer's sliders move.
 {about}
 ```{{toctree}}
 :hidden:
@@ -310,15 +335,54 @@ from scratch in NumPy, with every output below produced by the package's own cod
 
 
 CSS = """
-/* a long output line wraps inside the column, in a smaller font so that the book's lines of up to 120 characters
-   mostly fit whole; the page takes more of a wide screen */
+/* Output is printed in lines of up to 120 characters: a block never wraps them again; wider than the column, it
+   scrolls sideways, and a shadow at its edge shows that more lies that way. */
 div.cell_output pre, div.output pre {
-  white-space: pre-wrap; overflow-wrap: anywhere; overflow-x: auto; font-size: 0.78em;
+  white-space: pre; overflow-x: auto; font-size: 0.78em;
+  background:
+    linear-gradient(to right, var(--pst-color-surface) 30%, transparent) left / 2em 100% no-repeat local,
+    linear-gradient(to left, var(--pst-color-surface) 30%, transparent) right / 2em 100% no-repeat local,
+    radial-gradient(farthest-side at 0 50%, rgba(0, 0, 0, .25), transparent) left / 0.8em 100% no-repeat scroll,
+    radial-gradient(farthest-side at 100% 50%, rgba(0, 0, 0, .25), transparent) right / 0.8em 100% no-repeat scroll,
+    var(--pst-color-surface);
 }
+/* A display equation wider than the column scrolls the same way, with the same cue. */
+mjx-container[display="true"] {
+  overflow-x: auto; overflow-y: hidden; max-width: 100%;
+  background:
+    linear-gradient(to right, var(--pst-color-background) 30%, transparent) left / 2em 100% no-repeat local,
+    linear-gradient(to left, var(--pst-color-background) 30%, transparent) right / 2em 100% no-repeat local,
+    radial-gradient(farthest-side at 0 50%, rgba(0, 0, 0, .25), transparent) left / 0.8em 100% no-repeat scroll,
+    radial-gradient(farthest-side at 100% 50%, rgba(0, 0, 0, .25), transparent) right / 0.8em 100% no-repeat scroll;
+}
+/* At a laptop's width the page's contents fold into a menu in its header (open on hover or keyboard focus), so that
+   the article takes the width and 120-character output fits; prose keeps a readable measure. */
+@media (min-width: 1200px) and (max-width: 1599.98px) {
+  .bd-main .bd-content .bd-article-container { max-width: 100%; }
+  .bd-sidebar-secondary {
+    position: fixed; top: 0.25rem; right: 8rem; width: 20rem; max-height: 2.5rem; overflow: hidden; z-index: 1030;
+    padding: 0 1rem; border: 1px solid var(--pst-color-border); border-radius: 0.4rem;
+    background: var(--pst-color-background);
+  }
+  .bd-sidebar-secondary .onthispage { height: 2.5rem; min-height: 2.5rem; }
+  .bd-sidebar-secondary .onthispage::after { content: " \\25BE"; }
+  .bd-sidebar-secondary:hover, .bd-sidebar-secondary:focus-within {
+    max-height: 80vh; overflow-y: auto; box-shadow: 0 0.2rem 0.5rem var(--pst-color-shadow);
+  }
+}
+.bd-article p, .bd-article li, .bd-article h1, .bd-article h2, .bd-article h3 { max-width: 52rem; }
 .bd-page-width { max-width: 100rem; }
 /* one search box, the sidebar's: the theme's empty top bar holds only a second one */
 header.bd-header { display: none; }
 div.cell_output img { max-width: 100%; height: auto; }
+/* a table's long names (a module's path, say) break inside their cell: every column stays in sight */
+article td code, article td code span.pre, article th code, article td a {
+  white-space: normal; overflow-wrap: anywhere;
+}
+/* where the keyboard is, always seen: the theme turns some buttons' focus ring off */
+a:focus-visible, button:focus-visible, input:focus-visible, summary:focus-visible, [tabindex]:focus-visible {
+  outline: 3px solid #1a5fb4 !important; outline-offset: 2px;
+}
 .widget-caption { font-size: 0.9em; color: #555; }
 """
 

@@ -147,11 +147,13 @@ def source_page(source: str, title: str, hidden: dict[str, str] | None = None) -
         name = f'<a id="{html.escape(names[n])}"></a>' if n in names else ""
         number = f'<a class="n" href="#L{n}">{n:4d}</a>'
         rows.append(f'<span class="line" id="L{n}">{name}{number}  {html.escape(line)}</span>')
-    style = "body{font-family:monospace;margin:1em}pre{line-height:1.35}.n{color:#888;text-decoration:none}"
+    # line numbers in #767676: a contrast of 4.5 to the white page (WCAG AA's for text) and of 4.6 to the black code
+    # beside them (a link told apart from its text by colour alone needs 3)
+    style = "body{font-family:monospace;margin:1em}pre{line-height:1.35}.n{color:#767676;text-decoration:none}"
     style += ".line:target{background:#fff3b0}"
     head = f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-    body = f"<style>{style}</style></head><body><h1>{html.escape(title)}</h1><pre>" + "\n".join(rows)
-    return head + body + "</pre></body></html>"
+    body = f"<style>{style}</style></head><body><main><h1>{html.escape(title)}</h1><pre>" + "\n".join(rows)
+    return head + body + "</pre></main></body></html>"
 
 
 def _zip_exercise(folder: Path, archive: Path) -> None:
@@ -174,8 +176,9 @@ def links_cell(path: Path, nb: dict, exercises_dir: Path, files: Path) -> dict:
         (files / "exercises").mkdir(exist_ok=True)
         _zip_exercise(exercise, files / "exercises" / f"{path.stem}.zip")
         links.append(
-            f'<a class="chapter-exercise" href="exercises/{path.stem}.zip" download>its graded exercises</a> (a zip: '
-            "the notebook and the tests its checks read; unzip it in the course folder's <code>exercises/</code>)"
+            f'<a class="chapter-exercise" href="exercises/{path.stem}.zip" download>its graded exercises</a> (a zip of '
+            "the notebook and the tests its checks read, to unzip into your course folder: "
+            '<a class="chapter-course" href="course.html">Take the course</a>)'
         )
     code = []
     for module in modules(nb):
