@@ -70,3 +70,16 @@ def test_checking_a_path_makes_no_folder_and_writing_the_file_makes_them(tmp_pat
     log = EpisodeLog(tmp_path / "logs" / "episodes.csv")
     log.write({"seed": 0, "episode": 1, "return": -1.5})
     assert (tmp_path / "logs" / "episodes.csv").read_text().splitlines() == ["seed,episode,return", "0,1,-1.5"]
+
+
+def test_a_record_command_refuses_an_out_path_that_names_a_folder_and_writes_nothing(tmp_path):
+    """``--out results/`` means a folder: the command says so in one line (exit 2) before it measures anything."""
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-m", "twolink_edu.book.wallclock", "--out", f"{tmp_path}/new/"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 2 and "ends in '/', a folder's name" in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and not (tmp_path / "new").exists()

@@ -15,6 +15,7 @@ import csv
 import hashlib
 import io
 import json
+import os
 import tempfile
 import time
 import weakref
@@ -317,10 +318,27 @@ def save_checkpoint(path: str | Path, arrays: dict[str, np.ndarray], meta: dict[
     atomic_write(path, lambda f: np.savez(f, __meta__=np.array(json.dumps(meta)), **arrays))
 
 
+def record_out(argv: list[str] | None, prog: str, doc: str, what: str, example: str) -> str:
+    """The ``--out FILE`` of a command that measures and writes one JSON record (``python -m ... --out FILE``),
+    checked writable before any measuring (:func:`check_writable`); a bad one ends the command in one line, exit 2."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog=prog, description=doc.split("\n\n")[0])
+    parser.add_argument("--out", required=True, help=f"the JSON file to write (e.g. {example})")
+    args = parser.parse_args(argv)
+    try:
+        check_writable(args.out, what, example)
+    except ValueError as err:
+        parser.exit(2, f"error: {err}\n")
+    return args.out
+
+
 def check_writable(path: str | Path, what: str = "checkpoint", example: str = "run.npz") -> None:
     """A clear error now, before any training, if a file cannot be written at ``path`` (a folder, say).
 
     Nothing is made on the way: the folders the path names are made when the file is written."""
+    if str(path).endswith(("/", os.sep)) and not Path(path).is_dir():  # a folder meant, not a file named like it
+        raise ValueError(f"{what} {path} ends in '/', a folder's name: give a file path in it, e.g. {path}{example}")
     path = Path(path)
     if path.is_symlink():
         raise ValueError(f"{what} {path} is a symbolic link: it is left as it is; give the path of the {what} itself")

@@ -13,7 +13,6 @@ scores them again (exactly on the same platform, within rounding elsewhere).
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 from typing import Any
 
@@ -84,19 +83,13 @@ def read(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m twolink_edu.book.sampled", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", required=True, help="the JSON file to write (e.g. sampled.json)")
-    args = parser.parse_args(argv)
-    from twolink_edu.algos.loop import check_writable
+    from twolink_edu.algos.loop import record_out
     from twolink_edu.files import write_record
 
-    try:
-        check_writable(args.out, "record", "sampled.json")
-    except ValueError as err:
-        parser.exit(2, f"error: {err}\n")
+    out = record_out(argv, "python -m twolink_edu.book.sampled", __doc__, "record", "sampled.json")
     record = measure()
-    write_record(args.out, record)
-    print(f"wrote {args.out} ({len(record['runs'])} runs)")
+    write_record(out, record)
+    print(f"wrote {out} ({len(record['runs'])} runs)")
     return 0
 
 

@@ -18,7 +18,6 @@ the shipped timing give.
 
 from __future__ import annotations
 
-import argparse
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -180,23 +179,22 @@ def read(path: str | Path | None = None) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m twolink_edu.book.wallclock", description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", required=True, help="the JSON file to write (e.g. wallclock.json)")
-    args = parser.parse_args(argv)
     from twolink_edu import experiments, timing
-    from twolink_edu.algos.loop import check_writable
+    from twolink_edu.algos.loop import record_out
     from twolink_edu.book.verdicts import paper_summaries
     from twolink_edu.files import write_record
 
+    out = record_out(
+        argv, "python -m twolink_edu.book.wallclock", __doc__, "wall-clock sensitivity record", "wallclock.json"
+    )
     try:
-        check_writable(args.out, "wall-clock sensitivity record", "wallclock.json")
         ctx = Context({}, timing.read())
     except ValueError as err:
-        parser.exit(2, f"error: {err}\n")
+        raise SystemExit(f"error: {err}") from None
     record = sensitivity(paper_summaries(), ctx, shipped_records(experiments.stored_runs("fig6")))
-    write_record(args.out, record)
+    write_record(out, record)
     print("\n".join(lines(record)))
-    print(f"wrote {args.out}")
+    print(f"wrote {out}")
     return 0
 
 
