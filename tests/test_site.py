@@ -22,7 +22,8 @@ from pathlib import Path
 import pytest
 from newcomer import COMMAND_SECONDS, run_in
 
-from twolink_edu.book.site import chapters
+from twolink_edu.book.site import TITLE, chapters
+from twolink_edu.book.site_pdf import PDF_NAMES, WIDER, render
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -40,14 +41,19 @@ class _QuietHandler(http.server.SimpleHTTPRequestHandler):
         pass
 
 
-BUILD = "twolink-edu book build --quick"
-"""The README's command for the web edition, with ``--quick`` as the README allows; the README test leaves it to us."""
+BUILD = "twolink-edu book build --pdf --quick"
+"""The README's command for the web edition and its print edition, with ``--quick`` as the README allows; the README
+test leaves it to us (and its command without ``--pdf``, which builds the same site)."""
+BUILT: dict[str, str] = {}
+"""What the build said on its standard error (``log``), when the site was built here."""
 
 
 def build_as_the_readme_says(checkout: Path) -> Path:
     """Run :data:`BUILD` as written, in a shell in ``checkout`` in this environment; the site's index."""
     out = run_in(Path(sys.prefix), ["bash", "-c", BUILD], checkout)  # --quick alone makes it quick
     assert out.returncode == 0, f"`{BUILD}` exited with {out.returncode}:\n{out.stdout[-2000:]}{out.stderr[-3000:]}"
+    BUILT["log"] = out.stderr
+    print(out.stderr.strip().splitlines()[-1])  # how long the print took
     return checkout / "site-quick" / "index.html"
 
 
@@ -353,3 +359,147 @@ def test_the_course_page_leads_only_to_what_the_site_holds(site, browser):
         assert page.locator('article a[href="course.html"]').count()
         page = visit.open("05_ddpg.html")
         assert page.locator('.chapter-links a.chapter-course[href="course.html"]').count()
+
+
+# --- the print edition -------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def printed(site, browser):
+    """The print edition's PDF (bytes) and what its print layout let run past the page: the one the build wrote, or,
+    for a site built before (``TWOLINK_EDU_SITE``), printed now."""
+    root, _ = site
+    if "log" in BUILT:
+        path = root / PDF_NAMES[True]
+        assert path.is_file(), f"`{BUILD}` wrote no {path.name}"
+        wider = [line for line in BUILT["log"].splitlines() if line.startswith(WIDER)]
+        return path.read_bytes(), wider
+    done = render(root, TITLE, browser=browser)
+    return done["pdf"], done["overflows"]
+
+
+def _fonts(reader) -> list[tuple[str, bool]]:
+    """``(name, embedded)`` of every font the PDF's pages use (a composite font by its descendant)."""
+    found = {}
+    for page in reader.pages:
+        for font in (page.get("/Resources", {}).get("/Font") or {}).values():
+            font = font.get_object()
+            face = font["/DescendantFonts"][0].get_object() if "/DescendantFonts" in font else font
+            descriptor = face.get("/FontDescriptor")
+            descriptor = descriptor.get_object() if descriptor is not None else {}
+            embedded = any(k in descriptor for k in ("/FontFile", "/FontFile2", "/FontFile3"))
+            found[str(font.get("/BaseFont"))] = embedded or font.get("/Subtype") == "/Type3"
+    return sorted(found.items())
+
+
+def _alt_texts(reader) -> list[str]:
+    """The ``/Alt`` of every element of the PDF's structure tree (what a screen reader says for a figure)."""
+    from pypdf.generic import IndirectObject
+
+    alts, todo, seen = [], [reader.trailer["/Root"].raw_get("/StructTreeRoot")], set()
+    while todo:
+        node = todo.pop()
+        if isinstance(node, IndirectObject):
+            if node.idnum in seen:
+                continue
+            seen.add(node.idnum)
+            node = node.get_object()
+        if isinstance(node, list):
+            todo += list(node)  # its items as stored: indirect references stay references
+        elif isinstance(node, dict):
+            if "/Alt" in node:
+                alts.append(str(node["/Alt"]))
+            if "/K" in node:
+                todo.append(node.raw_get("/K"))
+    return alts
+
+
+def _images_with_words(root: Path) -> list[str]:
+    """The ``alt`` of every image with one in the chapters' articles, as the site's pages hold them."""
+    import re
+
+    found = []
+    for name in PAGES[1:]:
+        text = (root / name).read_text()
+        found += re.findall(r'<img\b[^>]*\balt="([^"]+)', text[text.find("<article") : text.rfind("</article>")])
+    return found
+
+
+def test_the_print_edition_is_one_tagged_pdf_with_a_contents_page_and_every_chapter(site, printed):
+    """One PDF: a contents page that gives each chapter's first page, as the outline does; every chapter in the
+    outline in order; page numbers in the footers; its fonts embedded; tagged, with the figures' words as their
+    ``/Alt`` (an animation's first frame included)."""
+    import io
+
+    from pypdf import PdfReader
+
+    pdf, _ = printed
+    root_dir, _ = site
+    reader = PdfReader(io.BytesIO(pdf))
+    n = len(reader.pages)
+    print(f"the print edition: {n} pages, {len(pdf) / 1e6:.1f} MB")
+    assert 60 <= n <= 600, n
+    root = reader.trailer["/Root"]
+    assert bool(root["/MarkInfo"]["/Marked"]) and "/StructTreeRoot" in root, "the PDF is not tagged"
+    fonts = _fonts(reader)
+    assert fonts and all(embedded for _, embedded in fonts), f"fonts not embedded: {[f for f, e in fonts if not e]}"
+    titles = [json_title(ROOT / "book" / f"{p.stem}.ipynb") for p in chapters(ROOT / "book")]
+    top = [(o.title, reader.get_destination_page_number(o) + 1) for o in reader.outline if not isinstance(o, list)]
+    squeeze = lambda t: "".join(t.split())  # noqa: E731 -- Chromium may drop the space where a heading breaks
+    found = [(t, page) for t, page in top if squeeze(t) in {squeeze(x) for x in titles}]
+    assert [squeeze(t) for t, _ in found] == [squeeze(t) for t in titles], top
+    contents = squeeze(reader.pages[1].extract_text())
+    for title, page in found:
+        assert f"{squeeze(title)}{page}" in contents, f"the contents do not give page {page} for {title}"
+    starts = [page for _, page in found]
+    assert starts == sorted(starts) and starts[0] >= 3, starts  # after the title and the contents
+    for number in (3, n // 2, n):
+        assert f"{number} / {n}" in reader.pages[number - 1].extract_text(), f"no page number on page {number}"
+    alts, images = _alt_texts(reader), _images_with_words(root_dir)
+    assert len(alts) >= len(images) > 20, f"{len(alts)} /Alt in the PDF for {len(images)} images with an alt"
+    assert any(a.startswith("Animation of the two-link arm") for a in alts), "an animation's first frame has no /Alt"
+
+
+def json_title(notebook: Path) -> str:
+    """A chapter's title: the first line of its first cell, the ``#`` left out."""
+    import json
+
+    first = "".join(json.loads(notebook.read_text())["cells"][0]["source"]).splitlines()[0]
+    return first.lstrip("#").strip()
+
+
+def test_nothing_in_the_print_edition_runs_past_the_page(printed):
+    """In the print layout (the page's content width), no output block, equation, image or table is wider than the
+    page: output wraps, figures and maths are scaled to fit."""
+    _, wider = printed
+    assert not wider, f"wider than the page in print: {wider[:5]}"
+
+
+def test_the_print_layout_wraps_output_and_finds_what_would_be_cut(tmp_path, browser):
+    """A two-chapter site: the output block (a notebook cell's) wraps in print; a block that does not wrap is found
+    and named; each chapter starts on its page, the contents say which, and the PDF is written as the site's file."""
+    import io
+
+    from pypdf import PdfReader
+
+    from twolink_edu.book.site_pdf import write_into
+    from twolink_edu.files import check_replaceable, mark_made
+
+    line = "x" * 400
+    for stem, title, body in [
+        ("00_a", "0 · A", f'<div class="cell_output"><pre>{line}</pre></div>'),
+        ("A1_b", "A1 · B", f'<div class="plain"><pre>{line}</pre></div><p><a href="00_a.html#top">back</a></p>'),
+    ]:
+        article = f'<article class="bd-article"><section id="top"><h1>{title}</h1>{body}</section></article>'
+        (tmp_path / "site").mkdir(exist_ok=True)
+        head = '<head><meta charset="utf-8"></head>'
+        (tmp_path / "site" / f"{stem}.html").write_text(f"<html>{head}<body>{article}</body></html>")
+    done = render(tmp_path / "site", "A book", browser=browser)
+    assert done["pages"] == {"00_a": 3, "A1_b": 4}
+    assert [w.split(":")[0] for w in done["overflows"]] == ["pre in A1_b"], done["overflows"]
+    reader = PdfReader(io.BytesIO(done["pdf"]))
+    contents = "".join(reader.pages[1].extract_text().split())
+    assert len(reader.pages) == 4 and "0·A3" in contents and "A1·B4" in contents, contents
+    site = tmp_path / "site"
+    mark_made(site, "the book's web site")
+    path = write_into(site, True, "A book", browser=browser)
+    assert path == site / PDF_NAMES[True] and path.read_bytes()[:5] == b"%PDF-"
+    check_replaceable(site, "the book's web site")  # the PDF is the site's own file: the next build replaces it

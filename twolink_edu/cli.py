@@ -32,7 +32,8 @@ The two-link arm of the book, its learners and its figures, from the command lin
   twolink-edu grade NOTEBOOK              grade an exercise notebook
   twolink-edu exercises --into DIR        the graded exercises into a course folder of yours (started work kept)
   twolink-edu exercises [--check]         (instructors) make exercises/ from solutions/, in a course checkout
-  twolink-edu book build [--quick]        the book as a static web site, every chapter run, into site/
+  twolink-edu book build [--quick] [--pdf]
+                                          the book as a web site, every chapter run, into site/ (--pdf: and a PDF)
 """
 QUICK_SEEDS, QUICK_EPISODES, QUICK_EVAL_EPISODES = 2, 20, 10
 DEFAULT_SEEDS, DEFAULT_EPISODES = config.RUN_SEEDS, config.RUN_EPISODES
@@ -363,13 +364,16 @@ def _book(args: argparse.Namespace) -> int:
     import time
 
     from twolink_edu.book.site import build
+    from twolink_edu.book.site_pdf import PDF_NAMES
 
     out = Path(args.out or ("site-quick" if args.quick else "site"))
     start = time.perf_counter()
     index = build(out, quick=args.quick, book_dir=args.book, exercises_dir=args.exercises, jobs=args.jobs,
-                  repository=args.repository)  # fmt: skip
+                  repository=args.repository, pdf=args.pdf)  # fmt: skip
     edition = "quick edition" if args.quick else "full edition"
     print(f"the {edition} is in {out}/ ({time.perf_counter() - start:.0f} s): open {index}")
+    if args.pdf:
+        print(f"its print edition: {out / PDF_NAMES[args.quick]}")
     return 0
 
 
@@ -547,6 +551,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="the site's folder (default: site/, or site-quick/ with --quick): a site built before is replaced "
         "whole if it holds only what that build wrote; a folder holding anything else is refused",
     )
+    bb.add_argument(
+        "--pdf",
+        action="store_true",
+        help="print the site into one PDF too, in its folder (twolink-edu.pdf, or twolink-edu-quick.pdf with --quick): "
+        "Chromium's print, offline, with a contents page and page numbers",
+    )
     bb.add_argument("--book", type=_path, help="the chapters' folder (default: ./book)")
     bb.add_argument("--exercises", type=_path, help="the exercises' folder the pages link (default: ./exercises)")
     bb.add_argument("--jobs", type=int, default=2, help="chapters run at a time (default 2)")
@@ -616,8 +626,9 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from twolink_edu.algos.common import TrainingDiverged
     from twolink_edu.algos.parallel import WorkerFailed
     from twolink_edu.book.site import BuildError
+    from twolink_edu.book.site_pdf import PrintError
 
-    return (ValueError, OSError, TrainingDiverged, WorkerFailed, BuildError, gym.error.Error)
+    return (ValueError, OSError, TrainingDiverged, WorkerFailed, BuildError, PrintError, gym.error.Error)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """The static HTML edition of the book: every chapter executed, then built into a web site (Sphinx and myst-nb).
 
-``twolink-edu book build [--quick] [--out DIR]`` calls :func:`build`, from a course checkout (the
+``twolink-edu book build [--quick] [--pdf] [--out DIR]`` calls :func:`build`, from a course checkout (the
 chapters in ``book/``, the exercises in ``exercises/``; other folders by option).  The chapters are
 executed first, two at a time on two cores (full scale by default, reading the committed runs;
 ``--quick`` for the small budgets), then rendered without executing them again.
@@ -29,7 +29,7 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from twolink_edu.book import site_course
+from twolink_edu.book import site_course, site_pdf
 from twolink_edu.book.site_files import links_cell
 from twolink_edu.files import check_replaceable, locked, replace_folder
 from twolink_edu.processes import CTX, die_with_parent
@@ -64,6 +64,7 @@ def build(
     timeout: float = 3600.0,
     on_executed: Callable[[Path, dict], None] | None = None,
     repository: str | None = None,
+    pdf: bool = False,
 ) -> Path:
     """Execute every chapter and build the site into ``out_dir``; returns its ``index.html``.
 
@@ -75,6 +76,7 @@ def build(
     site's changes to it: :mod:`twolink_edu.book.cell_times` reads the cells' times from it. ``repository``: the
     course's repository, which the "Take the course" page links (default: the one ``pyproject.toml`` beside
     ``book_dir`` names among its project URLs; none: the page says to get the course from the instructor).
+    ``pdf``: the site printed into one PDF too, in the site's folder (:mod:`twolink_edu.book.site_pdf`).
     """
     book_dir = Path(book_dir) if book_dir else Path.cwd() / "book"
     exercises_dir = Path(exercises_dir) if exercises_dir else Path.cwd() / "exercises"
@@ -89,6 +91,8 @@ def build(
     out_dir = Path(out_dir)
     check_replaceable(out_dir, SITE, example=EXAMPLE)  # refused now, not after the chapters ran
     check_requirements()
+    if pdf:
+        site_pdf.chromium()  # Chromium and Playwright, before any chapter runs
     with locked(out_dir, "--out folder"), tempfile.TemporaryDirectory(prefix="twolink-site-") as tmp:
         src = Path(tmp) / "src"
         (src / "_files").mkdir(parents=True)
@@ -114,6 +118,8 @@ def build(
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
         if done.returncode != 0:
             raise BuildError(f"sphinx could not build the site: {(done.stderr or done.stdout).strip()[-2000:]}")
+        if pdf:
+            site_pdf.write_into(staged, quick, TITLE, owned=False)  # listed by the marker with the site's pages
         replace_folder(staged, out_dir, SITE, example=EXAMPLE)
     return out_dir / "index.html"
 
@@ -334,7 +340,8 @@ from scratch in NumPy, with every output below produced by the package's own cod
 {project}"""
 
 
-CSS = """
+CSS = (
+    """
 /* Output is printed in lines of up to 120 characters: a block never wraps them again; wider than the column, it
    scrolls sideways, and a shadow at its edge shows that more lies that way. */
 div.cell_output pre, div.output pre {
@@ -385,6 +392,8 @@ a:focus-visible, button:focus-visible, input:focus-visible, summary:focus-visibl
 }
 .widget-caption { font-size: 0.9em; color: #555; }
 """
+    + site_pdf.PRINT_CSS
+)
 
 
 def _copy_mathjax(dest: Path) -> None:
