@@ -38,4 +38,5 @@ dependencies:
       - otter-grader>=7.0,<8
       - django-static-mathjax>=3.2
       - axe-playwright-python>=0.1.8
+      - pypdf>=4.0
       - --no-deps -e .

@@ -9,8 +9,8 @@ rather than run inside itself; ``jupyter lab DIR``
 starts a server, which must answer and list ``DIR``, and is then stopped; a command marked
 "full scale" runs with ``--seeds 1 --episodes 3``, and one marked "full edition" with ``--quick``,
 as the README says they can. The web edition's command is the one of these run elsewhere: the
-site test (``test_site.py``) runs it as written, with ``--quick``, and then checks every page it
-built, so it is checked here to be that test's command rather than built a second time.
+site test (``test_site.py``) runs it as written, with ``--quick`` (and ``--pdf``, the README's second form of it),
+and then checks every page it built and the PDF, so it is checked here to be that test's command rather than built a second time.
 """
 
 from __future__ import annotations
@@ -143,8 +143,10 @@ def test_every_readme_command_runs_as_written(newcomer):
         if command == "pytest":
             continue  # the test command: CI runs it (see the test above)
         if command.startswith("twolink-edu book build"):
-            # the site test runs it as written, with --quick, and checks its pages (see the docstring)
-            assert f"{command} --quick" == SITE_BUILD and FULL_EDITION_MARK in comment, (command, SITE_BUILD)
+            # the site test runs it as written, with --quick, and checks its pages (see the docstring); it runs it
+            # with --pdf, which builds the same site and prints it, and checks the PDF too
+            assert f"{command} --quick" in {SITE_BUILD, SITE_BUILD.replace(" --pdf", "")}, (command, SITE_BUILD)
+            assert FULL_EDITION_MARK in comment, command
             continue
         if command.startswith("jupyter lab "):
             folder = command.split()[-1].strip("/")

@@ -350,6 +350,28 @@ def test_book_build_checks_what_it_needs_before_running_any_chapter(tmp_path, ca
     assert not (tmp_path / "site").exists()
 
 
+@pytest.mark.parametrize("missing", ["chromium", "playwright"])
+def test_book_build_pdf_without_chromium_or_playwright_says_so_before_running_any_chapter(
+    tmp_path, capsys, monkeypatch, missing
+):
+    import importlib.util
+
+    from twolink_edu.book import site, site_pdf
+
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setattr(site, "check_requirements", lambda: None)  # the site's own packages: not what is tested
+    if missing == "chromium":
+        monkeypatch.setattr(site_pdf.shutil, "which", lambda name: None)
+    else:
+        real = importlib.util.find_spec
+        monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == missing else real(name, *a))
+    monkeypatch.setattr(site, "_execute", lambda *a: pytest.fail("a chapter ran before the check"))
+    assert main(["book", "build", "--quick", "--pdf", "--out", str(tmp_path / "site")]) == 2
+    err = _one_line_error(capsys)
+    assert f"printing the book needs {'Chromium' if missing == 'chromium' else missing}" in err, err
+    assert not (tmp_path / "site").exists()
+
+
 def test_argparse_errors_are_one_line_too(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["reproduce", "fig99"])
