@@ -9,8 +9,9 @@ rather than run inside itself; ``jupyter lab DIR``
 starts a server, which must answer and list ``DIR``, and is then stopped; a command marked
 "full scale" runs with ``--seeds 1 --episodes 3``, and one marked "full edition" with ``--quick``,
 as the README says they can. The web edition's command is the one of these run elsewhere: the
-site test (``test_site.py``) runs it as written, with ``--quick`` (and ``--pdf``, the README's second form of it),
-and then checks every page it built and the PDF, so it is checked here to be that test's command rather than built a second time.
+site test (``test_site.py``) runs it as written, with ``--quick`` (and ``--pdf``, the README's second form of
+it), and then checks every page it built and the PDF, so it is checked here to be that test's command rather than
+built a second time.
 """
 
 from __future__ import annotations

@@ -29,9 +29,10 @@ from twolink_edu.files import locked, write_owned
 PDF_NAMES = {True: "twolink-edu-quick.pdf", False: "twolink-edu.pdf"}
 """The PDF's name in the site's folder, by edition (quick or not)."""
 SCALE = 0.8
-"""The print's scale: the site's 16 px text as 9.6 pt, and an output line of 120 characters across the page."""
-PAGE = {"format": "A4", "margin": {"top": "15mm", "bottom": "16mm", "left": "15mm", "right": "15mm"}, "scale": SCALE}
-CONTENT_WIDTH = int((210 - 2 * 15) / 25.4 * 96 / SCALE)
+"""The print's scale: the site's 16 px text as 9.6 pt, and an output line of 120 characters (at 0.72 em) across the
+page."""
+PAGE = {"format": "A4", "margin": {"top": "15mm", "bottom": "16mm", "left": "12mm", "right": "12mm"}, "scale": SCALE}
+CONTENT_WIDTH = int((210 - 2 * 12) / 25.4 * 96 / SCALE)
 """The width of an A4 page's content box between its margins, in CSS pixels at :data:`SCALE`: what print lays out
 into."""
 FOOTER = (
@@ -49,11 +50,11 @@ PRINT_CSS = """
   .prev-next-area, .skip-link, .search-button-field, .chapter-links, .headerlink, .anim-controls,
   #pst-back-to-top { display: none !important; }
   .bd-main .bd-content .bd-article-container, .bd-page-width, .bd-article p, .bd-article li { max-width: 100%; }
-  /* output wraps at the page's edge instead of scrolling, and a block, a figure or an equation stays whole */
+  /* output wraps at the page's edge instead of scrolling; a block, a figure, an equation, a table row stays whole */
   div.cell_output pre, div.output pre, div.highlight pre {
-    white-space: pre-wrap; overflow-wrap: anywhere; overflow: visible; background: none; font-size: 0.75em;
+    white-space: pre-wrap; overflow-wrap: anywhere; overflow: visible; background: none; font-size: 0.72em;
   }
-  div.cell_input, div.cell_output pre, div.output pre, div.cell_output img, figure, .animation, table,
+  div.cell_input, div.cell_output pre, div.output pre, div.cell_output img, figure, .animation, tr,
   mjx-container[display="true"] { break-inside: avoid; }
   mjx-container[display="true"] { overflow: visible; background: none; }
   /* MathJax's glyphs are filled, their stroke of width 0: a PDF draws a width of 0 as a hairline, thickening them */
@@ -62,8 +63,11 @@ PRINT_CSS = """
   div.cell_output img, .animation img { max-width: 100%; height: auto; }
   /* line-height 1.2: at the theme's 1.15 Chromium writes a heading's words twice into the PDF's outline */
   h1, h2, h3, h4, h5, h6 { break-after: avoid; line-height: 1.2; }
-  table { max-width: 100%; }
-  td, th { overflow-wrap: anywhere; }
+  /* a table's columns of code (a module's path, breaking anywhere) keep a width to show it in; its headers' words
+     stay whole */
+  td, th { min-width: 3em; overflow-wrap: break-word; }
+  th, th code { overflow-wrap: normal !important; }
+  td:has(code) { min-width: 10em; }
   a { color: inherit; }
 }
 """
