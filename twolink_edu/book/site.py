@@ -12,6 +12,7 @@ its graded exercises and the package's source files it imports -- copies inside 
 published as it is (e.g. on GitHub Pages).  Widgets need a live kernel (and myst-nb's rendering of
 their saved state loads its widget manager from a CDN), so the static pages show an explorer's
 first frame, from its saved state, with a note; animations are embedded JavaScript and play in the page.
+``--pdf`` prints the built site into one PDF in its folder too (:mod:`twolink_edu.book.site_pdf`).
 """
 
 from __future__ import annotations
