@@ -31,7 +31,7 @@ if not CHROMIUM and os.environ.get("TWOLINK_EDU_REQUIRE_BROWSER"):
     raise RuntimeError("the browser test needs Chromium: apt-get install chromium")
 pytestmark = [
     pytest.mark.skipif(not CHROMIUM, reason="Chromium is not installed (apt-get install chromium)"),
-    pytest.mark.slow(seconds=220),  # the build, then the browser
+    pytest.mark.slow(seconds=300),  # the build (and its print), then the browser
     pytest.mark.timeout(3 * COMMAND_SECONDS),  # the build (its own limit: one command's) and the browser's start
 ]
 
@@ -53,7 +53,7 @@ def build_as_the_readme_says(checkout: Path) -> Path:
     out = run_in(Path(sys.prefix), ["bash", "-c", BUILD], checkout)  # --quick alone makes it quick
     assert out.returncode == 0, f"`{BUILD}` exited with {out.returncode}:\n{out.stdout[-2000:]}{out.stderr[-3000:]}"
     BUILT["log"] = out.stderr
-    print(out.stderr.strip().splitlines()[-1])  # how long the print took
+    print(*[line for line in out.stderr.splitlines() if line.startswith("printed ")])  # how long the print took
     return checkout / "site-quick" / "index.html"
 
 
